@@ -1,0 +1,276 @@
+//! Convex polyhedra in their body frame, built from half-spaces.
+//!
+//! A [`Polyhedron`] is the intersection of half-spaces `n_f · x <= d_f` (one [`Plane`] per
+//! face, `n_f` the outward unit normal, `d_f > 0` the distance of the face from the body
+//! origin). The body origin is the centroid: constructors translate the shape so that it is.
+//! Lengths are in whatever unit the planes were given in; the shapes of [`crate::shape`] are
+//! scaled to unit volume, so their lengths are in `V_p^(1/3)`.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::GeomError;
+
+/// Relative tolerance, in units of the polyhedron's largest plane offset, used when the
+/// vertices of a polyhedron are enumerated from its planes (a point is "on" a plane when its
+/// signed distance is below `PLANE_TOL * d_max`). Construction happens once per shape, so this
+/// is not a kernel tolerance.
+pub const PLANE_TOL: f64 = 1e-10;
+
+/// A half-space `n · x <= d` with `n` the outward unit normal (body frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane {
+    /// Outward unit normal.
+    pub n: Vector3<f64>,
+    /// Signed distance of the plane from the origin along `n` (length unit of the shape).
+    pub d: f64,
+}
+
+impl Plane {
+    /// Signed distance of `x` from the plane: negative inside, positive outside.
+    #[inline]
+    pub fn signed_distance(&self, x: &Vector3<f64>) -> f64 {
+        self.n.dot(x) - self.d
+    }
+}
+
+/// A convex polyhedron in its body frame with its centroid at the origin.
+///
+/// Invariants (established by [`Polyhedron::from_planes`]): `faces[f]` lies on `planes[f]`;
+/// each face lists its vertex indices counter-clockwise seen from outside (so the right-hand
+/// rule gives the outward normal); `edges` lists each edge once with the lower index first;
+/// `faces_of_edge[e]` are the two faces sharing `edges[e]`.
+#[derive(Clone, Debug)]
+pub struct Polyhedron {
+    /// One plane per face, outward normals, body frame.
+    pub planes: Vec<Plane>,
+    /// Vertex positions, body frame.
+    pub vertices: Vec<Vector3<f64>>,
+    /// Vertex indices of each face, counter-clockwise seen from outside.
+    pub faces: Vec<Vec<usize>>,
+    /// Each edge once, `[lo, hi]` vertex indices.
+    pub edges: Vec<[usize; 2]>,
+    /// The two faces adjacent to each edge, same order as `edges`.
+    pub faces_of_edge: Vec<[usize; 2]>,
+    /// Volume (cube of the length unit).
+    pub volume: f64,
+    /// Radius of the largest sphere about the centroid inside the shape (= min plane offset).
+    pub inradius: f64,
+    /// Radius of the smallest sphere about the centroid containing the shape (= max vertex norm).
+    pub circumradius: f64,
+}
+
+impl Polyhedron {
+    /// Build the polyhedron bounded by `planes` (normals need not be unit; they are
+    /// normalised). Every plane must contribute a face of positive area; the intersection must
+    /// be bounded and contain the origin strictly. The result is re-centred on its centroid
+    /// (plane offsets adjusted accordingly).
+    pub fn from_planes(planes: &[Plane]) -> Result<Self, GeomError> {
+        if planes.len() < 4 {
+            return Err(GeomError::Degenerate(format!(
+                "a polyhedron needs at least 4 planes, got {}",
+                planes.len()
+            )));
+        }
+        let mut pl: Vec<Plane> = Vec::with_capacity(planes.len());
+        for (i, p) in planes.iter().enumerate() {
+            let norm = p.n.norm();
+            if !(norm.is_finite() && norm > 0.0 && p.d.is_finite()) {
+                return Err(GeomError::Degenerate(format!("plane {i} has a zero or non-finite normal")));
+            }
+            if p.d <= 0.0 {
+                return Err(GeomError::Degenerate(format!(
+                    "plane {i} does not contain the origin strictly (offset {})",
+                    p.d / norm
+                )));
+            }
+            pl.push(Plane { n: p.n / norm, d: p.d / norm });
+        }
+        let dmax = pl.iter().map(|p| p.d).fold(0.0, f64::max);
+        let tol = PLANE_TOL * dmax;
+
+        // Vertices: intersections of plane triples that satisfy every half-space.
+        let mut verts: Vec<Vector3<f64>> = Vec::new();
+        let m = pl.len();
+        for i in 0..m {
+            for j in (i + 1)..m {
+                for k in (j + 1)..m {
+                    let a = Matrix3::from_rows(&[
+                        pl[i].n.transpose(),
+                        pl[j].n.transpose(),
+                        pl[k].n.transpose(),
+                    ]);
+                    if a.determinant().abs() < 1e-12 {
+                        continue;
+                    }
+                    let Some(x) = a.lu().solve(&Vector3::new(pl[i].d, pl[j].d, pl[k].d)) else {
+                        continue;
+                    };
+                    if pl.iter().all(|p| p.signed_distance(&x) <= tol)
+                        && !verts.iter().any(|v| (v - x).norm() <= 10.0 * tol)
+                    {
+                        verts.push(x);
+                    }
+                }
+            }
+        }
+        if verts.len() < 4 {
+            return Err(GeomError::Degenerate("the planes do not bound a solid".into()));
+        }
+        let rmax = verts.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        if rmax > 1e6 * dmax {
+            return Err(GeomError::Degenerate("the planes do not bound a finite solid".into()));
+        }
+
+        // Faces: vertices on each plane, ordered counter-clockwise about the outward normal.
+        let mut faces = Vec::with_capacity(m);
+        for (f, p) in pl.iter().enumerate() {
+            let mut on: Vec<usize> =
+                (0..verts.len()).filter(|&v| p.signed_distance(&verts[v]).abs() <= 10.0 * tol).collect();
+            if on.len() < 3 {
+                return Err(GeomError::Degenerate(format!("plane {f} touches the solid in fewer than 3 vertices")));
+            }
+            let c: Vector3<f64> = on.iter().map(|&v| verts[v]).sum::<Vector3<f64>>() / on.len() as f64;
+            let u = (verts[on[0]] - c).normalize();
+            let w = p.n.cross(&u);
+            on.sort_by(|&a, &b| {
+                let ta = (verts[a] - c).dot(&w).atan2((verts[a] - c).dot(&u));
+                let tb = (verts[b] - c).dot(&w).atan2((verts[b] - c).dot(&u));
+                ta.total_cmp(&tb)
+            });
+            faces.push(on);
+        }
+
+        // Volume and centroid by the divergence theorem (fan of tetrahedra from the origin).
+        let mut vol = 0.0;
+        let mut cen = Vector3::zeros();
+        for face in &faces {
+            let p0 = verts[face[0]];
+            for t in 1..face.len() - 1 {
+                let (p1, p2) = (verts[face[t]], verts[face[t + 1]]);
+                let v6 = p0.dot(&p1.cross(&p2));
+                vol += v6 / 6.0;
+                cen += v6 / 24.0 * (p0 + p1 + p2);
+            }
+        }
+        if !(vol > 0.0) {
+            return Err(GeomError::Degenerate("the solid has no volume".into()));
+        }
+        cen /= vol;
+        for v in &mut verts {
+            *v -= cen;
+        }
+        for p in &mut pl {
+            p.d -= p.n.dot(&cen);
+            if p.d <= 0.0 {
+                return Err(GeomError::Degenerate("the centroid lies on a face".into()));
+            }
+        }
+
+        // Edges from consecutive face vertices; each appears in exactly two faces.
+        let mut edges: Vec<[usize; 2]> = Vec::new();
+        let mut faces_of_edge: Vec<[usize; 2]> = Vec::new();
+        for (f, face) in faces.iter().enumerate() {
+            for t in 0..face.len() {
+                let (a, b) = (face[t], face[(t + 1) % face.len()]);
+                let e = [a.min(b), a.max(b)];
+                match edges.iter().position(|x| *x == e) {
+                    Some(i) => faces_of_edge[i][1] = f,
+                    None => {
+                        edges.push(e);
+                        faces_of_edge.push([f, usize::MAX]);
+                    }
+                }
+            }
+        }
+        if faces_of_edge.iter().any(|fe| fe[1] == usize::MAX) {
+            return Err(GeomError::Degenerate("an edge borders only one face".into()));
+        }
+
+        let inradius = pl.iter().map(|p| p.d).fold(f64::INFINITY, f64::min);
+        let circumradius = verts.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        Ok(Polyhedron { planes: pl, vertices: verts, faces, edges, faces_of_edge, volume: vol, inradius, circumradius })
+    }
+
+    /// The same polyhedron with every length multiplied by `factor > 0`.
+    pub fn scaled(&self, factor: f64) -> Self {
+        let mut p = self.clone();
+        for v in &mut p.vertices {
+            *v *= factor;
+        }
+        for pl in &mut p.planes {
+            pl.d *= factor;
+        }
+        p.volume *= factor.powi(3);
+        p.inradius *= factor;
+        p.circumradius *= factor;
+        p
+    }
+
+    /// Number of faces.
+    pub fn n_faces(&self) -> usize {
+        self.faces.len()
+    }
+
+    /// Whether `x` (body frame) lies inside or on the boundary.
+    pub fn contains(&self, x: &Vector3<f64>) -> bool {
+        self.planes.iter().all(|p| p.signed_distance(x) <= 0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube_planes(a: f64) -> Vec<Plane> {
+        let mut v = Vec::new();
+        for i in 0..3 {
+            for s in [-1.0, 1.0] {
+                let mut n = Vector3::zeros();
+                n[i] = s;
+                v.push(Plane { n, d: a });
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn cube_from_planes() {
+        let p = Polyhedron::from_planes(&cube_planes(0.5)).unwrap();
+        assert_eq!(p.vertices.len(), 8);
+        assert_eq!(p.faces.len(), 6);
+        assert_eq!(p.edges.len(), 12);
+        assert!((p.volume - 1.0).abs() < 1e-12);
+        assert!((p.inradius - 0.5).abs() < 1e-12);
+        assert!((p.circumradius - 0.75f64.sqrt()).abs() < 1e-12);
+        // Counter-clockwise about the outward normal.
+        for (f, face) in p.faces.iter().enumerate() {
+            let (a, b, c) = (p.vertices[face[0]], p.vertices[face[1]], p.vertices[face[2]]);
+            assert!((b - a).cross(&(c - a)).dot(&p.planes[f].n) > 0.0);
+        }
+    }
+
+    #[test]
+    fn off_centre_planes_are_recentred() {
+        let mut pl = cube_planes(0.5);
+        for p in &mut pl {
+            p.d += p.n.dot(&Vector3::new(0.1, -0.05, 0.2));
+        }
+        let p = Polyhedron::from_planes(&pl).unwrap();
+        let c: Vector3<f64> = p.vertices.iter().sum::<Vector3<f64>>() / 8.0;
+        assert!(c.norm() < 1e-12);
+        assert!(p.planes.iter().all(|q| (q.d - 0.5).abs() < 1e-12));
+    }
+
+    #[test]
+    fn unbounded_or_bad_planes_are_errors() {
+        let mut pl = cube_planes(0.5);
+        pl.truncate(5);
+        assert!(Polyhedron::from_planes(&pl).is_err());
+        let mut pl = cube_planes(0.5);
+        pl[0].d = -1.0;
+        assert!(Polyhedron::from_planes(&pl).is_err());
+        let mut pl = cube_planes(0.5);
+        pl[0].n = Vector3::zeros();
+        assert!(Polyhedron::from_planes(&pl).is_err());
+    }
+}

@@ -1,0 +1,27 @@
+//! One module per subcommand; each exposes `Args` (clap) and `run(Args) -> anyhow::Result<i32>`
+//! returning the process exit code.
+
+pub mod inspect;
+
+/// Exit code for an error that reached `main`: 2 when it is bad input ([`BadInput`] anywhere
+/// in the chain), 1 otherwise.
+pub fn exit_code(e: &anyhow::Error) -> i32 {
+    if e.chain().any(|c| c.is::<BadInput>()) {
+        2
+    } else {
+        1
+    }
+}
+
+/// Marker error: the user's input (a file or an argument) is malformed. Wrap with
+/// `anyhow::Error::new(BadInput(msg))` or `.context(...)` on top of it.
+#[derive(Debug)]
+pub struct BadInput(pub String);
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}
