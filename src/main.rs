@@ -18,12 +18,27 @@ struct Cli {
 enum Command {
     /// Print the state of a packing file: N, shape, φ, cell, energy, stress, contacts.
     Inspect(cmd::inspect::Args),
+    /// Structure and mechanics observables of a packing (RDF and T, face-face contacts, clusters, S2, stress).
+    Analyze(cmd::analyze::Args),
+    /// Jam N grains from a dilute random state by minimizing the generalized enthalpy.
+    Jam(cmd::jam::Args),
+    /// Continue a packing down a pressure ladder and extrapolate the jamming density φ_J.
+    Ladder(cmd::ladder::Args),
+    /// Apply an oscillatory or ramped shear stress to a jammed packing.
+    Shear(cmd::shear::Args),
+    /// Benchmarks of the kernels (overlap, evaluation, jam).
+    Bench(cmd::bench::Args),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect(a) => cmd::inspect::run(a),
+        Command::Analyze(a) => cmd::analyze::run(a),
+        Command::Jam(a) => cmd::jam::run(a),
+        Command::Ladder(a) => cmd::ladder::run(a),
+        Command::Shear(a) => cmd::shear::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
     };
     match result {
         Ok(code) => std::process::exit(code),

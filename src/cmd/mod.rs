@@ -2,6 +2,11 @@
 //! returning the process exit code.
 
 pub mod inspect;
+pub mod analyze;
+pub mod jam;
+pub mod ladder;
+pub mod shear;
+pub mod bench;
 
 /// Exit code for an error that reached `main`: 2 when it is bad input ([`BadInput`] anywhere
 /// in the chain), 1 otherwise.

@@ -1,0 +1,11 @@
+//! `jamflow analyze` (in construction).
+
+/// Arguments of `jamflow analyze`.
+#[derive(clap::Args)]
+pub struct Args {}
+
+/// Run the command.
+pub fn run(args: Args) -> anyhow::Result<i32> {
+    let _ = args;
+    anyhow::bail!("analyze: in construction")
+}

@@ -1,0 +1,11 @@
+//! `jamflow bench` (in construction).
+
+/// Arguments of `jamflow bench`.
+#[derive(clap::Args)]
+pub struct Args {}
+
+/// Run the command.
+pub fn run(args: Args) -> anyhow::Result<i32> {
+    let _ = args;
+    anyhow::bail!("bench: in construction")
+}

@@ -1,0 +1,11 @@
+//! `jamflow ladder` (in construction).
+
+/// Arguments of `jamflow ladder`.
+#[derive(clap::Args)]
+pub struct Args {}
+
+/// Run the command.
+pub fn run(args: Args) -> anyhow::Result<i32> {
+    let _ = args;
+    anyhow::bail!("ladder: in construction")
+}

@@ -1,0 +1,11 @@
+//! `jamflow shear` (in construction).
+
+/// Arguments of `jamflow shear`.
+#[derive(clap::Args)]
+pub struct Args {}
+
+/// Run the command.
+pub fn run(args: Args) -> anyhow::Result<i32> {
+    let _ = args;
+    anyhow::bail!("shear: in construction")
+}
