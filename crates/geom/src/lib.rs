@@ -11,7 +11,7 @@ pub mod shape;
 
 pub use overlap::{overlap, Overlap};
 pub use polyhedron::{Plane, Polyhedron};
-pub use shape::{Body, Shape, ShapeKind};
+pub use shape::{Body, Shape, ShapeKind, ShapeParseError, ShapeTolerances};
 
 use nalgebra::{UnitQuaternion, Vector3};
 

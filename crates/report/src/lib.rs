@@ -1,1 +1,36 @@
-//! (in construction)
+//! Result tables and figures of jamflow.
+//!
+//! This crate knows nothing of the physics: the binary hands it plain rows and series.
+//!
+//! * Tables ([`table`], [`tables`], [`release`]): each table is declared once with
+//!   [`declare_table!`] (column name, type, unit, meaning); rows are written as CSV and Parquet
+//!   through polars, deterministically, with a generated data dictionary
+//!   (`reports/data/README.md`).
+//! * Figures ([`chart`], [`scene`], [`figures`]): plotters, SVG backend only, text as SVG text.
+//!
+//! Units everywhere: Y = 1, V_p = 1, lengths in V_p^(1/3), stresses in Y, compression positive.
+//!
+//! ```
+//! use report::{tables::MethodRow, Table};
+//! let rows = vec![MethodRow {
+//!     study: "speed".into(), shape: "tetrahedron".into(), n: 100, seed: 1,
+//!     cell: "variable".into(), minimizer: "lbfgs".into(), settings: "tol=1e-8".into(),
+//!     tolerance: 1e-8, ladder_len: 6, p_ext: 1e-6, iterations: 900, cpu_s: 2.0,
+//!     converged: true, status: "converged".into(), phi_j: Some(0.62), phi_j_error: Some(1e-4),
+//! }];
+//! let dir = tempfile::tempdir().unwrap();
+//! let written = report::release::write_release(dir.path(), &[Table::from_rows(&rows)]).unwrap();
+//! assert_eq!(written.len(), 3); // methods.csv, methods.parquet, README.md
+//! ```
+
+pub mod chart;
+pub mod error;
+pub mod figures;
+pub mod scene;
+pub mod release;
+pub mod table;
+pub mod tables;
+
+pub use error::{FigureError, TableError};
+pub use release::{export, Format};
+pub use table::{CellValue, ColumnData, ColumnSpec, CsvFormat, DType, Row, Table, TableSpec, Value};

@@ -1,0 +1,325 @@
+//! Nematic order S2 of cubic-symmetry grains (cubes and the octahedral family).
+//!
+//! A cubic grain has three {100} axes u_1, u_2, u_3 (lab frame, sign-free) and no preferred one,
+//! so its axes are sorted among three orthonormal directors d_1, d_2, d_3 (the paper, after
+//! Betts & al.), iterating until the assignment is stable:
+//! 1. each grain's axes go to the directors by the permutation π maximising
+//!    Σ_k (d_k · u_π(k))² (all 6 permutations tried; the sign of u never matters);
+//! 2. each director's tensor Q'_k = (1/N) Σ_i u_i,π(k) u_i,π(k)^T is formed and d_k set to its
+//!    leading eigenvector;
+//! 3. the three d_k are re-orthogonalised to the nearest rotation (polar factor U V^T of the SVD
+//!    of [d_1 d_2 d_3], which treats the directors alike).
+//!
+//! The iteration can stop in a local optimum, so it is started from the lab axes and from the
+//! axes of a few grains spread through the list ([`NematicSettings::starts`]); the start with
+//! the largest Σ_k λ_max(Q'_k) wins.
+//!
+//! Two conventions (DESIGN §5), both reported for every director:
+//! - S2 = λ_max(Q_k), Q_k = (1/N) Σ (3/2 u u^T - I/2) = (3/2) Q'_k - I/2: the standard uniaxial
+//!   order parameter, 1 for perfect alignment, 0 for isotropic without sorting;
+//! - S2' = 2 λ_max(Q'_k) - 1, the paper's "2 λ_max - 1" applied to Q'. Since
+//!   λ_max(Q) = (3/2) λ_max(Q') - 1/2, S2' = (4 S2 - 1)/3.
+//!
+//! The sorting makes uniformly random orientations score well above zero, so the same
+//! statistic for N uniformly random orientations (mean and sample standard deviation over
+//! [`NematicSettings::baseline_draws`] fixed-seed draws) is reported beside it.
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{AnalysisError, Result};
+
+/// The six permutations of (0, 1, 2): `PERMS[p][k]` is the axis given to director k.
+const PERMS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+
+/// Settings of the director sorting and of the random baseline.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NematicSettings {
+    /// Cap on sorting iterations per start. Default 100 (aligned and ordered packings settle
+    /// in a few; random ones in tens).
+    pub max_iter: usize,
+    /// Number of starts: the lab axes plus `starts - 1` grains' own axes. Default 4.
+    pub starts: usize,
+    /// Number of uniformly random draws of N orientations for the baseline; 0 skips it.
+    /// Default 12.
+    pub baseline_draws: usize,
+    /// Seed of the baseline's ChaCha8 stream. Default 2013.
+    pub baseline_seed: u64,
+}
+
+impl Default for NematicSettings {
+    fn default() -> Self {
+        NematicSettings { max_iter: 100, starts: 4, baseline_draws: 12, baseline_seed: 2013 }
+    }
+}
+
+/// One director and its order.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Director {
+    /// Unit director (lab frame, sign arbitrary): leading eigenvector of Q'_k.
+    pub axis: [f64; 3],
+    /// S2 = λ_max(Q_k), Q = (1/N) Σ (3/2 u u - I/2).
+    pub s2: f64,
+    /// S2' = 2 λ_max(Q'_k) - 1, Q' = (1/N) Σ u u.
+    pub s2_prime: f64,
+}
+
+/// Nematic order of a set of cubic grains.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NematicOrder {
+    /// The three directors, largest S2 first.
+    pub directors: Vec<Director>,
+    /// S2 of the largest director (the reported value).
+    pub s2: f64,
+    /// S2' of the largest director.
+    pub s2_prime: f64,
+    /// Sorting iterations of the winning start.
+    pub iterations: usize,
+    /// Whether the winning start reached a stable assignment within `max_iter`.
+    pub converged: bool,
+}
+
+/// The same statistic for uniformly random orientations at the same N.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NematicBaseline {
+    /// Number of grains per draw.
+    pub n: usize,
+    /// Number of draws.
+    pub draws: usize,
+    /// Seed of the draws.
+    pub seed: u64,
+    /// Mean of S2 (largest director) over the draws.
+    pub s2_mean: f64,
+    /// Sample standard deviation of S2 over the draws.
+    pub s2_std: f64,
+    /// Mean of S2'.
+    pub s2_prime_mean: f64,
+    /// Sample standard deviation of S2'.
+    pub s2_prime_std: f64,
+}
+
+/// Nematic order and its random baseline.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Nematic {
+    /// The packing's order.
+    pub order: NematicOrder,
+    /// Baseline for N random orientations (`None` when `baseline_draws` is 0).
+    pub baseline: Option<NematicBaseline>,
+}
+
+/// Lab-frame {100} axes of each grain: `q_i * axes[k]`.
+pub fn lab_axes(q: &[UnitQuaternion<f64>], axes: &[Vector3<f64>; 3]) -> Vec<[Vector3<f64>; 3]> {
+    q.iter().map(|q| [q * axes[0], q * axes[1], q * axes[2]]).collect()
+}
+
+struct Sorted {
+    t: [Matrix3<f64>; 3],
+    iterations: usize,
+    converged: bool,
+}
+
+fn leading(m: &Matrix3<f64>) -> (f64, Vector3<f64>) {
+    let e = m.symmetric_eigen();
+    let k = e.eigenvalues.imax();
+    (e.eigenvalues[k], e.eigenvectors.column(k).into_owned())
+}
+
+/// One start of the sorting iteration from the directors `d` (columns).
+fn sort_from(u: &[[Vector3<f64>; 3]], mut d: Matrix3<f64>, max_iter: usize, assign: &mut [u8]) -> Sorted {
+    assign.iter_mut().for_each(|a| *a = u8::MAX);
+    let mut iterations = 0;
+    loop {
+        iterations += 1;
+        let dk = [d.column(0).into_owned(), d.column(1).into_owned(), d.column(2).into_owned()];
+        let mut t = [Matrix3::zeros(); 3];
+        let mut changed = false;
+        for (axes, a) in u.iter().zip(assign.iter_mut()) {
+            let mut c = [[0.0; 3]; 3];
+            for k in 0..3 {
+                for m in 0..3 {
+                    c[k][m] = dk[k].dot(&axes[m]).powi(2);
+                }
+            }
+            let mut best = 0;
+            let mut best_v = f64::NEG_INFINITY;
+            for (p, perm) in PERMS.iter().enumerate() {
+                let v = c[0][perm[0]] + c[1][perm[1]] + c[2][perm[2]];
+                if v > best_v {
+                    best_v = v;
+                    best = p;
+                }
+            }
+            if *a != best as u8 {
+                changed = true;
+                *a = best as u8;
+            }
+            for k in 0..3 {
+                let x = &axes[PERMS[best][k]];
+                t[k] += x * x.transpose();
+            }
+        }
+        if !changed || iterations >= max_iter {
+            return Sorted { t, iterations, converged: !changed };
+        }
+        let e = Matrix3::from_columns(&[leading(&t[0]).1, leading(&t[1]).1, leading(&t[2]).1]);
+        let svd = e.svd(true, true);
+        d = svd.u.expect("u requested") * svd.v_t.expect("v_t requested");
+    }
+}
+
+/// Sort the axes `u` (per grain, lab frame, unit) among three directors and measure S2.
+pub fn nematic_order(u: &[[Vector3<f64>; 3]], settings: &NematicSettings) -> Result<NematicOrder> {
+    let n = u.len();
+    if n == 0 {
+        return Err(AnalysisError::TooFewSamples { what: "nematic order", needed: 1, got: 0 });
+    }
+    if settings.max_iter == 0 || settings.starts == 0 {
+        return Err(AnalysisError::Setting { name: "nematic", reason: "max_iter and starts must be >= 1".into() });
+    }
+    for (i, axes) in u.iter().enumerate() {
+        if !axes.iter().all(|a| a.iter().all(|x| x.is_finite())) {
+            return Err(AnalysisError::NonFinite { what: "grain axis", index: i });
+        }
+    }
+    let mut assign = vec![u8::MAX; n];
+    let mut best: Option<(f64, Sorted)> = None;
+    for st in 0..settings.starts {
+        let d0 = if st == 0 {
+            Matrix3::identity()
+        } else {
+            let g = &u[(st * n / settings.starts).min(n - 1)];
+            Matrix3::from_columns(g)
+        };
+        let s = sort_from(u, d0, settings.max_iter, &mut assign);
+        let obj: f64 = s.t.iter().map(|t| leading(t).0).sum();
+        if best.as_ref().is_none_or(|(b, _)| obj > *b) {
+            best = Some((obj, s));
+        }
+    }
+    let (_, s) = best.expect("at least one start");
+    let mut directors: Vec<Director> = s
+        .t
+        .iter()
+        .map(|t| {
+            let (l, v) = leading(&(t / n as f64));
+            Director { axis: [v[0], v[1], v[2]], s2: 1.5 * l - 0.5, s2_prime: 2.0 * l - 1.0 }
+        })
+        .collect();
+    directors.sort_by(|a, b| b.s2.total_cmp(&a.s2));
+    Ok(NematicOrder {
+        s2: directors[0].s2,
+        s2_prime: directors[0].s2_prime,
+        directors,
+        iterations: s.iterations,
+        converged: s.converged,
+    })
+}
+
+/// S2 statistics of `draws` sets of `n` uniformly random orientations (ChaCha8 from `seed`).
+pub fn random_baseline(n: usize, settings: &NematicSettings) -> Result<NematicBaseline> {
+    let draws = settings.baseline_draws;
+    if draws < 2 {
+        return Err(AnalysisError::TooFewSamples { what: "nematic baseline draws", needed: 2, got: draws });
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(settings.baseline_seed);
+    let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
+    let mut s2 = Vec::with_capacity(draws);
+    let mut s2p = Vec::with_capacity(draws);
+    for _ in 0..draws {
+        let q: Vec<UnitQuaternion<f64>> = (0..n).map(|_| crate::random::uniform_rotation(&mut rng)).collect();
+        let o = nematic_order(&lab_axes(&q, &axes), settings)?;
+        s2.push(o.s2);
+        s2p.push(o.s2_prime);
+    }
+    let stats = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
+        (m, var.sqrt())
+    };
+    let (s2_mean, s2_std) = stats(&s2);
+    let (s2_prime_mean, s2_prime_std) = stats(&s2p);
+    Ok(NematicBaseline { n, draws, seed: settings.baseline_seed, s2_mean, s2_std, s2_prime_mean, s2_prime_std })
+}
+
+/// Nematic order of grains with orientations `q` and body-frame {100} axes `axes`, with the
+/// random baseline when `settings.baseline_draws > 0`.
+pub fn nematic(q: &[UnitQuaternion<f64>], axes: &[Vector3<f64>; 3], settings: &NematicSettings) -> Result<Nematic> {
+    let order = nematic_order(&lab_axes(q, axes), settings)?;
+    let baseline = if settings.baseline_draws > 0 { Some(random_baseline(q.len(), settings)?) } else { None };
+    Ok(Nematic { order, baseline })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::random::uniform_rotations;
+    use rand::RngExt;
+
+    const E: [Vector3<f64>; 3] = [Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0), Vector3::new(0.0, 0.0, 1.0)];
+
+    #[test]
+    fn aligned_grains_give_one() {
+        let q0 = UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0);
+        // the same orientation up to cubic symmetry operations (90° turns, axis swaps)
+        let ops = [
+            UnitQuaternion::identity(),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI),
+        ];
+        let q: Vec<_> = (0..50).map(|i| q0 * ops[i % 3]).collect();
+        let o = nematic_order(&lab_axes(&q, &E), &NematicSettings::default()).unwrap();
+        for d in &o.directors {
+            assert!((d.s2 - 1.0).abs() < 1e-12 && (d.s2_prime - 1.0).abs() < 1e-12, "{d:?}");
+        }
+        assert!(o.converged);
+        let lead = Vector3::from(o.directors[0].axis);
+        let best = (0..3).map(|k| lead.dot(&(q0 * E[k])).abs()).fold(0.0, f64::max);
+        assert!((best - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn in_plane_disorder_gives_the_known_partial_order() {
+        // Every grain's z axis along lab z, rotated about it by a uniform angle. The z director
+        // has S2 = 1. In the plane, each grain's nearest axis makes an angle ψ uniform on
+        // [-π/4, π/4] with its director, <cos² ψ> = 1/2 + 1/π, so the in-plane directors have
+        // S2 = (3/2)(1/2 + 1/π) - 1/2 = 1/4 + 3/(2π) ≈ 0.7275.
+        let n = 4000;
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let q: Vec<_> = (0..n)
+            .map(|_| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::TAU * rng.random::<f64>()))
+            .collect();
+        let o = nematic_order(&lab_axes(&q, &E), &NematicSettings::default()).unwrap();
+        assert!((o.s2 - 1.0).abs() < 1e-12);
+        assert!(Vector3::from(o.directors[0].axis).z.abs() > 1.0 - 1e-12);
+        let expect = 0.25 + 1.5 / std::f64::consts::PI;
+        for d in &o.directors[1..] {
+            // sampling error of <cos²ψ> over 4000 grains ~ 0.2/sqrt(4000) = 0.003
+            assert!((d.s2 - expect).abs() < 0.015, "{} vs {expect}", d.s2);
+            assert!((d.s2_prime - (4.0 * d.s2 - 1.0) / 3.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn random_orientations_give_the_baseline() {
+        let n = 400;
+        let set = NematicSettings::default();
+        let b = random_baseline(n, &set).unwrap();
+        // well above zero: sorting alone orders random axes
+        assert!(b.s2_mean > 0.1 && b.s2_std > 0.0 && b.s2_std < 0.1, "{b:?}");
+        for seed in [101, 102, 103] {
+            let o = nematic_order(&lab_axes(&uniform_rotations(n, seed), &E), &set).unwrap();
+            assert!((o.s2 - b.s2_mean).abs() < 4.0 * b.s2_std, "{} vs {} ± {}", o.s2, b.s2_mean, b.s2_std);
+        }
+        // deterministic
+        assert_eq!(random_baseline(n, &set).unwrap(), b);
+    }
+
+    #[test]
+    fn bad_input() {
+        assert!(nematic_order(&[], &NematicSettings::default()).is_err());
+        let bad = [[Vector3::new(f64::NAN, 0.0, 0.0), Vector3::y(), Vector3::z()]];
+        assert!(nematic_order(&bad, &NematicSettings::default()).is_err());
+    }
+}

@@ -1,0 +1,332 @@
+//! Radial distribution function g(r) of grain centroids and the translational order T.
+//!
+//! g(r) in a periodic triclinic cell, every image resolved ([`crate::periodic`]):
+//!
+//! `g_k = n_k / (N ρ ΔV_k)`, with `n_k` the number of ordered pairs of distinct points of the
+//! periodic system (grain i, image of grain j at `s_j + n`, including a grain's own images)
+//! whose centroid separation falls in bin k, `ρ = N / V` the number density and
+//! `ΔV_k = (4π/3)(r_{k+1}^3 - r_k^3)` the exact shell volume. This is the ideal-gas shell
+//! normalisation of an infinite periodic system: a perfect lattice gives the exact coordination
+//! numbers `∫ ρ g 4π r² dr`, and N independent uniform points give `E[g] = (N - 1)/N` (the
+//! canonical-ensemble deficit of one point, which vanishes as N grows).
+//!
+//! Distances are reported in units of R_min, the minimum centroid separation of two touching
+//! grains (for every shape here twice the inradius: tetrahedra face to face, cubes face to
+//! face, spheres 2R). Bins start at r = 0 with a width [`RdfSettings::bin_width`] (default
+//! 0.02 R_min), so r = R_min, 2 R_min and 4 R_min are bin edges.
+//!
+//! T = (1/(r_max - r_min)) ∫_{r_min}^{r_max} |g(r) - 1| dr, integrated exactly over the
+//! piecewise-constant histogram, r in units of R_min (so T is dimensionless and independent of
+//! the unit). Main reading (DESIGN §5): [r_min, r_max] = [1, 4] R_min. Literal reading of the
+//! paper's text (R'_min = R_min / 2, integrate R'_min..4 R'_min): [0.5, 2] R_min, reported as
+//! `t_literal`.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{AnalysisError, Result};
+use crate::periodic::{for_each_pair_within, CellGeom};
+
+/// Histogram settings of g(r), all lengths in units of R_min.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RdfSettings {
+    /// Bin width Δr (units of R_min). Default 0.02: about 100 pairs per bin near r = 2 R_min at
+    /// N = 1600 and φ ≈ 0.6, fine enough to resolve the contact peak of width ~0.1 R_min.
+    pub bin_width: f64,
+    /// Upper end of the histogram (units of R_min). Default 5, beyond T's upper limit 4.
+    pub r_max: f64,
+    /// T's integration range [r_min, r_max] (units of R_min). Default [1, 4] (DESIGN §5).
+    pub t_range: [f64; 2],
+    /// Range of the literal reading of T (units of R_min). Default [0.5, 2].
+    pub t_literal_range: [f64; 2],
+}
+
+impl Default for RdfSettings {
+    fn default() -> Self {
+        RdfSettings { bin_width: 0.02, r_max: 5.0, t_range: [1.0, 4.0], t_literal_range: [0.5, 2.0] }
+    }
+}
+
+impl RdfSettings {
+    fn check(&self) -> Result<()> {
+        let bad = |name, reason: &str| Err(AnalysisError::Setting { name, reason: reason.into() });
+        if !(self.bin_width > 0.0 && self.bin_width.is_finite()) {
+            return bad("rdf.bin_width", "must be positive and finite");
+        }
+        if !(self.r_max.is_finite() && self.r_max >= self.bin_width) {
+            return bad("rdf.r_max", "must be finite and at least one bin width");
+        }
+        if self.r_max / self.bin_width > 1e6 {
+            return bad("rdf.r_max", "more than 10^6 bins");
+        }
+        for (name, r) in [("rdf.t_range", self.t_range), ("rdf.t_literal_range", self.t_literal_range)] {
+            if !(r[0] >= 0.0 && r[1] > r[0] && r[1] <= self.r_max + 1e-12 * self.r_max) {
+                return bad(name, "needs 0 <= lo < hi <= r_max");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// g(r) of centroids; r in units of R_min.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Rdf {
+    /// R_min in length units (V_p^(1/3)): the unit of `r`.
+    pub r_min_length: f64,
+    /// Bin width (units of R_min).
+    pub bin_width: f64,
+    /// Bin centres (units of R_min); bin k covers [k Δr, (k+1) Δr).
+    pub r: Vec<f64>,
+    /// g in each bin (dimensionless).
+    pub g: Vec<f64>,
+    /// Poisson standard error of g per bin, `sqrt(2 n_k) / (N ρ ΔV_k)` (each unordered pair is
+    /// counted twice in `n_k`); for an empty bin, that of one pair.
+    pub g_err: Vec<f64>,
+    /// Ordered pair counts n_k.
+    pub counts: Vec<u64>,
+    /// Number of grains N.
+    pub n: usize,
+    /// Number density ρ = N / V (per V_p^(1/3) cubed).
+    pub density: f64,
+}
+
+/// Compute g(r) of the centroids `s` (fractional coordinates of `cell`), distances in units of
+/// `r_min_length` (R_min, length unit V_p^(1/3)).
+pub fn rdf(cell: &CellGeom, s: &[Vector3<f64>], r_min_length: f64, settings: &RdfSettings) -> Result<Rdf> {
+    settings.check()?;
+    if !(r_min_length > 0.0 && r_min_length.is_finite()) {
+        return Err(AnalysisError::Setting { name: "r_min_length", reason: format!("{r_min_length} is not positive") });
+    }
+    for (i, x) in s.iter().enumerate() {
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(AnalysisError::NonFinite { what: "fractional position", index: i });
+        }
+    }
+    let n = s.len();
+    let nbins = (settings.r_max / settings.bin_width).round().max(1.0) as usize;
+    let dr = settings.bin_width * r_min_length; // length units
+    let cutoff = nbins as f64 * dr;
+    let mut counts = vec![0u64; nbins];
+    for_each_pair_within(cell, s, cutoff, |_, _, _, r2| {
+        let k = (r2.sqrt() / dr) as usize;
+        if k < nbins {
+            counts[k] += 2; // ordered pairs (i, j) and (j, i)
+        }
+    });
+    let density = n as f64 / cell.volume;
+    let mut r = Vec::with_capacity(nbins);
+    let mut g = Vec::with_capacity(nbins);
+    let mut g_err = Vec::with_capacity(nbins);
+    for (k, &c) in counts.iter().enumerate() {
+        let (lo, hi) = (k as f64 * dr, (k + 1) as f64 * dr);
+        let shell = 4.0 / 3.0 * std::f64::consts::PI * (hi.powi(3) - lo.powi(3));
+        let norm = n as f64 * density * shell;
+        r.push((k as f64 + 0.5) * settings.bin_width);
+        if norm > 0.0 {
+            g.push(c as f64 / norm);
+            g_err.push((2.0 * (c.max(2)) as f64).sqrt() / norm);
+        } else {
+            g.push(0.0);
+            g_err.push(0.0);
+        }
+    }
+    Ok(Rdf { r_min_length, bin_width: settings.bin_width, r, g, g_err, counts, n, density })
+}
+
+/// T = (1/(b - a)) ∫_a^b |g(r) - 1| dr over the piecewise-constant histogram, `[a, b]` in units
+/// of R_min (partial bins weighted by their overlap with [a, b]). Parts of [a, b] beyond the
+/// histogram count as g = 0.
+pub fn translational_order(rdf: &Rdf, range: [f64; 2]) -> f64 {
+    let [a, b] = range;
+    let dr = rdf.bin_width;
+    let mut integral = 0.0;
+    let mut covered = 0.0;
+    for (k, g) in rdf.g.iter().enumerate() {
+        let (lo, hi) = (k as f64 * dr, (k + 1) as f64 * dr);
+        let w = (hi.min(b) - lo.max(a)).max(0.0);
+        integral += w * (g - 1.0).abs();
+        covered += w;
+    }
+    integral += ((b - a) - covered).max(0.0);
+    integral / (b - a)
+}
+
+/// Both readings of the translational order parameter (dimensionless).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TranslationalOrder {
+    /// T over [1, 4] R_min (by default), R_min the minimum separation of touching grains.
+    pub t: f64,
+    /// Integration range of `t` (units of R_min).
+    pub t_range: [f64; 2],
+    /// T under the paper's literal reading, over [0.5, 2] R_min by default.
+    pub t_literal: f64,
+    /// Integration range of `t_literal` (units of R_min).
+    pub t_literal_range: [f64; 2],
+}
+
+/// Evaluate both readings of T on `rdf`.
+pub fn translational_orders(rdf: &Rdf, settings: &RdfSettings) -> TranslationalOrder {
+    TranslationalOrder {
+        t: translational_order(rdf, settings.t_range),
+        t_range: settings.t_range,
+        t_literal: translational_order(rdf, settings.t_literal_range),
+        t_literal_range: settings.t_literal_range,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::random::uniform_points;
+    use nalgebra::Matrix3;
+
+    /// Sum of ρ g ΔV over the bins whose centres lie in [lo, hi] (units of R_min): the number of
+    /// neighbours per grain in that shell.
+    fn coordination(rdf: &Rdf, lo: f64, hi: f64) -> f64 {
+        rdf.r
+            .iter()
+            .zip(&rdf.counts)
+            .filter(|(r, _)| **r >= lo && **r <= hi)
+            .map(|(_, c)| *c as f64 / rdf.n as f64)
+            .sum()
+    }
+
+    fn lattice(basis: &[[f64; 3]], m: usize) -> Vec<Vector3<f64>> {
+        let mut s = Vec::new();
+        for a in 0..m {
+            for b in 0..m {
+                for c in 0..m {
+                    for p in basis {
+                        let v = Vector3::new(a as f64 + p[0], b as f64 + p[1], c as f64 + p[2]);
+                        s.push(v / m as f64);
+                    }
+                }
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn simple_cubic_peaks_and_coordination() {
+        let (m, a) = (4, 1.3);
+        let cell = CellGeom::new(Matrix3::identity() * (m as f64 * a)).unwrap();
+        let s = lattice(&[[0.0; 3]], m);
+        // R_min slightly off the lattice constant so no distance sits on a bin edge.
+        let rmin = 0.97 * a;
+        let g = rdf(&cell, &s, rmin, &RdfSettings { r_max: 2.2, ..Default::default() }).unwrap();
+        for (d, z) in [(1.0, 6.0), (2f64.sqrt(), 12.0), (3f64.sqrt(), 8.0), (2.0, 6.0)] {
+            let r = d * a / rmin;
+            assert_eq!(coordination(&g, r - 0.05, r + 0.05), z, "shell at {d} a");
+            // the peak is the bin holding r
+            let k = (r / g.bin_width) as usize;
+            assert!(g.g[k] > 10.0);
+        }
+        // ∫ ρ g 4π r² dr agrees with the counts: the normalisation is exact.
+        let total: f64 = g.g.iter().enumerate().map(|(k, gk)| {
+            let dr = g.bin_width * rmin;
+            let (lo, hi) = (k as f64 * dr, (k + 1) as f64 * dr);
+            gk * g.density * 4.0 / 3.0 * std::f64::consts::PI * (hi.powi(3) - lo.powi(3))
+        }).sum();
+        assert!((total - 32.0).abs() < 1e-9, "6 + 12 + 8 + 6 neighbours, got {total}");
+        // nothing below the first shell
+        assert!(g.counts[..((0.95 * a / rmin) / g.bin_width) as usize].iter().all(|&c| c == 0));
+    }
+
+    #[test]
+    fn fcc_peaks_and_coordination() {
+        let (m, a) = (3, 1.0);
+        let cell = CellGeom::new(Matrix3::identity() * (m as f64 * a)).unwrap();
+        let s = lattice(&[[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]], m);
+        let rmin = 0.69; // nearest neighbour a/√2 ≈ 0.7071
+        let g = rdf(&cell, &s, rmin, &RdfSettings { r_max: 2.2, ..Default::default() }).unwrap();
+        for (d, z) in [(0.5f64.sqrt(), 12.0), (1.0, 6.0), (1.5f64.sqrt(), 24.0), (2f64.sqrt(), 12.0)] {
+            assert_eq!(coordination(&g, d / rmin - 0.03, d / rmin + 0.03), z, "fcc shell at {d} a");
+        }
+    }
+
+    #[test]
+    fn sheared_cell_of_the_same_system_gives_the_same_g() {
+        // The same periodic point set described by h' = h M, M unimodular (a thin, sheared cell),
+        // with s' = M^-1 s wrapped into [0, 1).
+        let l = 6.0;
+        let h = Matrix3::identity() * l;
+        let s = uniform_points(300, 11);
+        let m = Matrix3::new(1.0, 2.0, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0);
+        assert!((m.determinant() - 1.0).abs() < 1e-12);
+        let minv = m.try_inverse().unwrap();
+        let s2: Vec<Vector3<f64>> = s.iter().map(|x| (minv * x).map(|v| v - v.floor())).collect();
+        let set = RdfSettings { r_max: 3.0, ..Default::default() };
+        let g1 = rdf(&CellGeom::new(h).unwrap(), &s, 0.8, &set).unwrap();
+        let g2 = rdf(&CellGeom::new(h * m).unwrap(), &s2, 0.8, &set).unwrap();
+        let diff: u64 = g1.counts.iter().zip(&g2.counts).map(|(a, b)| a.abs_diff(*b)).sum();
+        let total: u64 = g1.counts.iter().sum();
+        // identical up to pairs whose distance rounds across a bin edge (none expected)
+        assert!(diff <= 4, "{diff} of {total} pair counts differ");
+        assert!(total > 10_000);
+        // a sheared lattice equals the cubic lattice too
+        let sl = lattice(&[[0.0; 3]], 4);
+        let sl2: Vec<Vector3<f64>> = sl.iter().map(|x| (minv * x).map(|v| v - v.floor())).collect();
+        let set = RdfSettings { r_max: 2.5, ..Default::default() };
+        let a = rdf(&CellGeom::new(Matrix3::identity() * 4.0).unwrap(), &sl, 0.97, &set).unwrap();
+        let b = rdf(&CellGeom::new(Matrix3::identity() * 4.0 * m).unwrap(), &sl2, 0.97, &set).unwrap();
+        assert_eq!(a.counts, b.counts);
+    }
+
+    #[test]
+    fn ideal_gas_is_flat_and_t_falls_with_n() {
+        let rho = 0.6;
+        let set = RdfSettings::default();
+        let mut ts = Vec::new();
+        for (n, seed) in [(200usize, 1u64), (800, 2), (3200, 3)] {
+            let l = (n as f64 / rho).cbrt();
+            let cell = CellGeom::new(Matrix3::identity() * l).unwrap();
+            let s = uniform_points(n, seed);
+            let g = rdf(&cell, &s, 0.8, &set).unwrap();
+            // beyond the first few bins (few counts) g is (N-1)/N within its Poisson error:
+            // χ²/dof near 1.
+            let expect = (n as f64 - 1.0) / n as f64;
+            let (mut chi2, mut dof) = (0.0, 0);
+            for k in 25..g.g.len() {
+                chi2 += ((g.g[k] - expect) / g.g_err[k]).powi(2);
+                dof += 1;
+            }
+            let red = chi2 / dof as f64;
+            assert!(red > 0.6 && red < 1.5, "N = {n}: χ²/dof = {red}");
+            ts.push(translational_orders(&g, &set).t);
+        }
+        // T ~ N^(-1/2) at fixed density: each fourfold N halves it.
+        assert!(ts[1] < 0.7 * ts[0] && ts[2] < 0.7 * ts[1], "T = {ts:?}");
+    }
+
+    #[test]
+    fn t_of_known_histograms() {
+        let mut g = Rdf {
+            r_min_length: 1.0,
+            bin_width: 0.5,
+            r: vec![0.25, 0.75, 1.25, 1.75, 2.25],
+            g: vec![0.0, 0.0, 2.0, 1.0, 1.5],
+            g_err: vec![0.0; 5],
+            counts: vec![0; 5],
+            n: 1,
+            density: 1.0,
+        };
+        // over [1, 2.5]: |2-1|*0.5 + 0 + 0.5*0.5 = 0.75, / 1.5
+        assert!((translational_order(&g, [1.0, 2.5]) - 0.5).abs() < 1e-15);
+        // partial bins: [0.75, 1.25] = 0.25*1 + 0.25*1 = 0.5 over 0.5
+        assert!((translational_order(&g, [0.75, 1.25]) - 1.0).abs() < 1e-15);
+        // beyond the histogram g counts as 0
+        g.g = vec![1.0; 5];
+        assert!((translational_order(&g, [2.0, 3.5]) - 2.0 / 3.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_settings_are_errors() {
+        let cell = CellGeom::new(Matrix3::identity()).unwrap();
+        let s = vec![Vector3::zeros()];
+        let set = RdfSettings { bin_width: 0.0, ..Default::default() };
+        assert!(rdf(&cell, &s, 1.0, &set).is_err());
+        let set = RdfSettings { t_range: [1.0, 9.0], ..Default::default() };
+        assert!(rdf(&cell, &s, 1.0, &set).is_err());
+        assert!(rdf(&cell, &[Vector3::new(f64::NAN, 0.0, 0.0)], 1.0, &RdfSettings::default()).is_err());
+    }
+}

@@ -1,0 +1,1 @@
+//! Timing the overlap kernel without criterion (for `jamflow bench overlap`).

@@ -1,0 +1,441 @@
+//! Polyhedron–polyhedron kernel: face clipping in A's body frame (see the module doc of
+//! [`super`] for the method, the near-parallel split and the coincident-plane tie rule).
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::{Overlap, OverlapTol};
+use crate::{GeomError, Polyhedron, Pose};
+
+/// Largest number of faces (planes) of a polyhedron the kernel accepts (bit masks are u32).
+pub const MAX_FACES: usize = 32;
+/// Largest number of vertices of a polyhedron the kernel accepts.
+pub const MAX_VERTS: usize = 48;
+/// Capacity of a clipped polygon: a face of n vertices clipped by k planes has at most n + k
+/// vertices, so a face may have at most `MAX_POLY - MAX_FACES` vertices.
+pub const MAX_POLY: usize = 48;
+
+type V3 = Vector3<f64>;
+
+/// How a nearly parallel face pair (face i of A, face j of B) is split.
+#[derive(Clone, Copy)]
+struct NearPair {
+    /// Face of A.
+    i: u8,
+    /// Face of B.
+    j: u8,
+    /// Shared splitting plane Q: q_n · x - q_d (A's frame). A's face keeps Q ≤ 0; B's face keeps
+    /// `b_sign` · Q ≤ 0.
+    q_n: V3,
+    q_d: f64,
+    b_sign: f64,
+}
+
+/// Capacity of the near-parallel pair list: each face of A has at most one nearly parallel
+/// face of B per orientation once the tilt threshold is below the smallest angle between two
+/// faces of B, so 2 · MAX_FACES suffices.
+const MAX_NEAR: usize = 2 * MAX_FACES;
+
+fn too_big(p: &Polyhedron) -> Option<GeomError> {
+    if p.planes.len() > MAX_FACES
+        || p.vertices.len() > MAX_VERTS
+        || p.faces.iter().any(|f| f.len() > MAX_POLY - MAX_FACES)
+    {
+        Some(GeomError::UnsupportedPair(
+            format!("polyhedron with {} faces, {} vertices", p.planes.len(), p.vertices.len()),
+            format!("the kernel's limit of {MAX_FACES} faces, {MAX_VERTS} vertices"),
+        ))
+    } else {
+        None
+    }
+}
+
+/// Whether a face plane of either grain strictly separates them. `rot` maps B's body frame to
+/// A's, `t` is B's centroid in A's frame. Only planes with the other grain's centroid outside
+/// can separate (the centroid lies in the grain).
+#[inline]
+fn separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3) -> bool {
+    for p in &pa.planes {
+        let s = p.n.dot(t) - p.d;
+        if s > 0.0 {
+            if s >= pb.circumradius {
+                return true;
+            }
+            // min over B's vertices of n·(R v + t) - d = s + min (Rᵀ n)·v.
+            let m = rot.tr_mul(&p.n);
+            let mut lo = f64::INFINITY;
+            for v in &pb.vertices {
+                lo = lo.min(m.dot(v));
+            }
+            if s + lo > 0.0 {
+                return true;
+            }
+        }
+    }
+    for p in &pb.planes {
+        let n = rot * p.n;
+        let d = p.d + n.dot(t);
+        if d < 0.0 {
+            if -d >= pa.circumradius {
+                return true;
+            }
+            let mut lo = f64::INFINITY;
+            for v in &pa.vertices {
+                lo = lo.min(n.dot(v));
+            }
+            if lo - d > 0.0 {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+/// Clip the convex polygon `src` by the half-space n·x - d ≤ 0 into `dst`; returns the vertex
+/// count. A vertex with n·x - d = 0 counts as inside. The crossing point of an edge is
+/// computed by a formula symmetric in its end points, so an edge shared by two faces is cut at
+/// the same point from both sides.
+#[inline]
+fn clip(src: &[V3], n: &V3, d: f64, dst: &mut [V3; MAX_POLY]) -> usize {
+    let m = src.len();
+    let mut out = 0;
+    let mut prev = src[m - 1];
+    let mut dprev = n.dot(&prev) - d;
+    for &cur in src {
+        let dcur = n.dot(&cur) - d;
+        if dcur <= 0.0 {
+            if dprev > 0.0 {
+                dst[out] = (prev * dcur - cur * dprev) / (dcur - dprev);
+                out += 1;
+            }
+            dst[out] = cur;
+            out += 1;
+        } else if dprev <= 0.0 {
+            dst[out] = (prev * dcur - cur * dprev) / (dcur - dprev);
+            out += 1;
+        }
+        prev = cur;
+        dprev = dcur;
+    }
+    out
+}
+
+/// Running sums over the pieces of ∂I, in A's body frame.
+struct Acc {
+    /// Reference point o of the volume sum (first vertex of the first piece).
+    o: Option<V3>,
+    /// 3 V = Σ_f A_f n_f · (p_f - o).
+    vol3: f64,
+    /// Σ_{f on A} A_f n_f.
+    s_a: V3,
+    /// Σ_{f on A} (A_f c_f) × n_f, lever arm from A's centroid (the origin).
+    tau_a: V3,
+    /// Σ_{f on B} (A_f c_f) × n_f about the origin; shifted to B's centroid at the end.
+    tau_b0: V3,
+    /// Σ_{f on B} A_f n_f (closure: equals -s_a up to rounding).
+    s_b: V3,
+    /// Area of each face's piece.
+    area_a: [f64; MAX_FACES],
+    area_b: [f64; MAX_FACES],
+    total_area: f64,
+}
+
+impl Acc {
+    /// Add the piece `poly` (convex, counter-clockwise about its unit normal `n`).
+    /// Returns its area A_f and first moment A_f c_f (about the origin).
+    #[inline]
+    fn piece(&mut self, poly: &[V3], n: &V3) -> (f64, V3) {
+        let p0 = poly[0];
+        let mut a2 = 0.0;
+        let mut m6 = V3::zeros();
+        let mut e1 = poly[1] - p0;
+        for q in &poly[2..] {
+            let e2 = q - p0;
+            // Twice the signed area of the fan triangle (p0, p_k, p_k+1) about n.
+            let t2 = n.dot(&e1.cross(&e2));
+            a2 += t2;
+            m6 += t2 * (e1 + e2);
+            e1 = e2;
+        }
+        let area = 0.5 * a2;
+        // First moment: Σ_tri area_tri (p0 + p_k + p_k+1)/3 = A p0 + Σ (t2/2)(e1 + e2)/3.
+        let moment = area * p0 + m6 / 6.0;
+        let o = *self.o.get_or_insert(p0);
+        self.vol3 += area * n.dot(&(p0 - o));
+        self.total_area += area;
+        (area, moment)
+    }
+}
+
+/// The polyhedral kernel; see [`super::overlap`].
+pub(super) fn poly_poly(
+    pa: &Polyhedron,
+    posa: &Pose,
+    pb: &Polyhedron,
+    posb: &Pose,
+    tol: &OverlapTol,
+) -> Result<Option<Overlap>, GeomError> {
+    let d_lab = posb.r - posa.r;
+    let rsum = pa.circumradius + pb.circumradius;
+    if !(d_lab.norm_squared() < rsum * rsum) {
+        return Ok(None);
+    }
+    if let Some(e) = too_big(pa).or_else(|| too_big(pb)) {
+        return Err(e);
+    }
+    let qa_inv = posa.q.inverse();
+    let rot: Matrix3<f64> = (qa_inv * posb.q).to_rotation_matrix().into_inner();
+    let t: V3 = qa_inv * d_lab;
+    if separated(pa, pb, &rot, &t) {
+        return Ok(None);
+    }
+    Ok(clip_all(pa, pb, &rot, &t, tol).map(|(r, _)| {
+        let q = &posa.q;
+        Overlap {
+            volume: r.volume,
+            dv_dr_a: q * r.dv_dr_a,
+            dv_dtheta_a: q * r.dv_dtheta_a,
+            dv_dtheta_b: q * r.dv_dtheta_b,
+            faces_a: r.faces_a,
+            faces_b: r.faces_b,
+        }
+    }))
+}
+
+/// The clipping stage in A's body frame: the overlap with vectors in A's frame, and Σ_{f on B}
+/// A_f n_f (for closure checks). `None` when I is empty or of zero volume.
+pub(super) fn clip_all(
+    pa: &Polyhedron,
+    pb: &Polyhedron,
+    rot: &Matrix3<f64>,
+    t: &V3,
+    tol: &OverlapTol,
+) -> Option<(Overlap, V3)> {
+    let nfa = pa.planes.len();
+    let nfb = pb.planes.len();
+    let scale = pa.circumradius.max(pb.circumradius);
+
+    // B's planes and vertices in A's frame.
+    let mut nb = [V3::zeros(); MAX_FACES];
+    let mut db = [0.0; MAX_FACES];
+    for (j, p) in pb.planes.iter().enumerate() {
+        nb[j] = rot * p.n;
+        db[j] = p.d + nb[j].dot(t);
+    }
+    let mut vb = [V3::zeros(); MAX_VERTS];
+    for (k, v) in pb.vertices.iter().enumerate() {
+        vb[k] = rot * v + t;
+    }
+    let vb = &vb[..pb.vertices.len()];
+
+    // Nearly parallel and coincident face pairs.
+    let mut near = [NearPair { i: 0, j: 0, q_n: V3::zeros(), q_d: 0.0, b_sign: 1.0 }; MAX_NEAR];
+    let mut n_near = 0;
+    let mut near_a = [0u32; MAX_FACES]; // bits j: B planes handled by Q for A's face i
+    let mut near_b = [0u32; MAX_FACES]; // bits i: A planes handled by Q for B's face j
+    let mut skip_a = [0u32; MAX_FACES]; // bits j: coincident, A's face i is not cut by Q
+    let mut drop_b = 0u32; // B faces coincident with a face of A (same side): dropped
+    {
+        let np2 = tol.near_parallel * tol.near_parallel;
+        let reach = 3.0 * tol.near_parallel * scale + tol.coplanar * scale;
+        let cn2 = tol.coplanar * tol.coplanar;
+        let cd = tol.coplanar * scale;
+        for (i, p) in pa.planes.iter().enumerate() {
+            for j in 0..nfb {
+                // The split line can meet face i (|x| <= R_A) or face j (|x| <= |t| + R_B
+                // <= R_A + 2 R_B) only if |Δd| <= |Δn| (R_A + 2 R_B) < 3 tilt L.
+                let (dd_same, dd_opp) = (db[j] - p.d, db[j] + p.d);
+                let dn = nb[j] - p.n;
+                let sn = nb[j] + p.n;
+                let (q_n, q_d, b_sign) = if dd_same.abs() <= reach && dn.norm_squared() < np2 {
+                    if dn.norm_squared() <= cn2 && dd_same.abs() <= cd {
+                        skip_a[i] |= 1 << j;
+                        drop_b |= 1 << j;
+                    }
+                    (dn, dd_same, -1.0)
+                } else if dd_opp.abs() <= reach && sn.norm_squared() < np2 {
+                    if sn.norm_squared() <= cn2 && dd_opp.abs() <= cd {
+                        // Face-to-face touching: I lies in a slab of width <= coplanar · L.
+                        return None;
+                    }
+                    (sn, dd_opp, 1.0)
+                } else {
+                    continue;
+                };
+                if n_near < MAX_NEAR {
+                    near[n_near] = NearPair { i: i as u8, j: j as u8, q_n, q_d, b_sign };
+                    n_near += 1;
+                    near_a[i] |= 1 << j;
+                    near_b[j] |= 1 << i;
+                }
+            }
+        }
+    }
+    let near = &near[..n_near];
+
+    // Outside masks: bit j of out_a[v] when A's vertex v is strictly outside B's plane j, bit i
+    // of out_b[k] when B's vertex k is strictly outside A's plane i.
+    let mut out_a = [0u32; MAX_VERTS];
+    for (v, x) in pa.vertices.iter().enumerate() {
+        let mut m = 0u32;
+        for j in 0..nfb {
+            if nb[j].dot(x) > db[j] {
+                m |= 1 << j;
+            }
+        }
+        out_a[v] = m;
+    }
+    let mut out_b = [0u32; MAX_VERTS];
+    for (k, x) in vb.iter().enumerate() {
+        let mut m = 0u32;
+        for (i, p) in pa.planes.iter().enumerate() {
+            if p.n.dot(x) > p.d {
+                m |= 1 << i;
+            }
+        }
+        out_b[k] = m;
+    }
+
+    let mut acc = Acc {
+        o: None,
+        vol3: 0.0,
+        s_a: V3::zeros(),
+        tau_a: V3::zeros(),
+        tau_b0: V3::zeros(),
+        s_b: V3::zeros(),
+        area_a: [0.0; MAX_FACES],
+        area_b: [0.0; MAX_FACES],
+        total_area: 0.0,
+    };
+    let mut buf1 = [V3::zeros(); MAX_POLY];
+    let mut buf2 = [V3::zeros(); MAX_POLY];
+
+    // Faces of A clipped by B.
+    for i in 0..nfa {
+        let face = &pa.faces[i];
+        let (mut any, mut all) = (0u32, u32::MAX);
+        for &v in face {
+            any |= out_a[v];
+            all &= out_a[v];
+        }
+        let nq = near_a[i];
+        if all & !nq != 0 {
+            continue;
+        }
+        let cut = (any & !nq) | (nq & !skip_a[i]);
+        let n = &pa.planes[i].n;
+        let (area, moment) = if cut == 0 {
+            for (k, &v) in face.iter().enumerate() {
+                buf1[k] = pa.vertices[v];
+            }
+            acc.piece(&buf1[..face.len()], n)
+        } else {
+            for (k, &v) in face.iter().enumerate() {
+                buf1[k] = pa.vertices[v];
+            }
+            let (mut src, mut dst) = (&mut buf1, &mut buf2);
+            let mut m = face.len();
+            let mut bits = cut;
+            while bits != 0 && m >= 3 {
+                let j = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                m = if nq & (1 << j) != 0 {
+                    match near.iter().find(|p| p.i as usize == i && p.j as usize == j) {
+                        Some(pr) => clip(&src[..m], &pr.q_n, pr.q_d, dst),
+                        None => clip(&src[..m], &nb[j], db[j], dst),
+                    }
+                } else {
+                    clip(&src[..m], &nb[j], db[j], dst)
+                };
+                std::mem::swap(&mut src, &mut dst);
+            }
+            if m < 3 {
+                continue;
+            }
+            acc.piece(&src[..m], n)
+        };
+        acc.area_a[i] = area;
+        acc.s_a += area * n;
+        acc.tau_a += moment.cross(n);
+    }
+
+    // Faces of B clipped by A.
+    for j in 0..nfb {
+        if drop_b & (1 << j) != 0 {
+            continue;
+        }
+        let face = &pb.faces[j];
+        let (mut any, mut all) = (0u32, u32::MAX);
+        for &v in face {
+            any |= out_b[v];
+            all &= out_b[v];
+        }
+        let nq = near_b[j];
+        if all & !nq != 0 {
+            continue;
+        }
+        let cut = (any & !nq) | nq;
+        let n = nb[j];
+        for (k, &v) in face.iter().enumerate() {
+            buf1[k] = vb[v];
+        }
+        let (area, moment) = if cut == 0 {
+            acc.piece(&buf1[..face.len()], &n)
+        } else {
+            let (mut src, mut dst) = (&mut buf1, &mut buf2);
+            let mut m = face.len();
+            let mut bits = cut;
+            while bits != 0 && m >= 3 {
+                let i = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                m = if nq & (1 << i) != 0 {
+                    match near.iter().find(|p| p.i as usize == i && p.j as usize == j) {
+                        Some(pr) => clip(&src[..m], &(pr.b_sign * pr.q_n), pr.b_sign * pr.q_d, dst),
+                        None => clip(&src[..m], &pa.planes[i].n, pa.planes[i].d, dst),
+                    }
+                } else {
+                    let p = &pa.planes[i];
+                    clip(&src[..m], &p.n, p.d, dst)
+                };
+                std::mem::swap(&mut src, &mut dst);
+            }
+            if m < 3 {
+                continue;
+            }
+            acc.piece(&src[..m], &n)
+        };
+        acc.area_b[j] = area;
+        acc.s_b += area * n;
+        acc.tau_b0 += moment.cross(&n);
+    }
+
+    let volume = acc.vol3 / 3.0;
+    if !(volume > 0.0) {
+        return None;
+    }
+    let thr = tol.face_area * acc.total_area;
+    let mut faces_a = 0u64;
+    for i in 0..nfa {
+        if acc.area_a[i] > thr {
+            faces_a |= 1 << i;
+        }
+    }
+    let mut faces_b = 0u64;
+    for j in 0..nfb {
+        if acc.area_b[j] > thr {
+            faces_b |= 1 << j;
+        }
+    }
+    // Lever arms from B's centroid t: Σ A_f (c_f - t) × n_f = Σ (A_f c_f) × n_f - t × Σ A_f n_f.
+    let dv_dtheta_b = acc.tau_b0 - t.cross(&acc.s_b);
+    Some((
+        Overlap {
+            volume,
+            dv_dr_a: acc.s_a,
+            dv_dtheta_a: acc.tau_a,
+            dv_dtheta_b,
+            faces_a,
+            faces_b,
+        },
+        acc.s_b,
+    ))
+}

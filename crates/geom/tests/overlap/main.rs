@@ -1,0 +1,5 @@
+//! Integration tests of the overlap kernel (`geom::overlap`): finite differences, closed forms,
+//! Monte Carlo, symmetries and invariances, robustness, and a cross-check against parry.
+
+mod common;
+mod fd;

@@ -1,0 +1,430 @@
+//! Energy, forces, torques and internal stress of a packing (DESIGN §3).
+//!
+//! For every overlapping pair of periodic images (a grain's own images in a thin cell
+//! included), with V_ab the intersection volume from [`geom::overlap`]:
+//!
+//! - energy E_ab = 0.25 Y V_ab² / V_p, U = Σ E_ab;
+//! - force on a, F_{a<-b} = -(0.5 Y V_ab / V_p) dV/dr_a, and F_{b<-a} = -F_{a<-b};
+//! - torque on a (about a's centroid, lab frame) T_a = -(0.5 Y V_ab / V_p) dV/dθ_a, likewise b;
+//! - internal stress, compression positive, σ_int = (1/V) Σ F_{a<-b} ⊗ (r_a - r_b), with the
+//!   image-resolved branch vector r_a - r_b (so (σ_int)_kl = (1/V) Σ F_k (r_a - r_b)_l).
+//!
+//! Each unordered image pair is counted once: grain i and the image of j shifted by the
+//! lattice vector n (separation h~ (s_j + n - s_i)). For i = j the images +n and -n are the
+//! same contact, so it appears once; both its "a" and "b" force and torque act on grain i.
+//!
+//! Determinism: the per-pair kernel calls run in parallel (rayon) into a vector in pair
+//! order; every sum is then accumulated serially in that order, so results are bit-identical
+//! for any number of threads.
+
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+
+use cell::ImagePair;
+use geom::{Overlap, Pose};
+
+use crate::{Packing, PackingError};
+
+/// One overlapping image pair.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    /// Grain a (index into the packing).
+    pub i: usize,
+    /// Grain b (index into the packing); `j == i` for a contact with an own image.
+    pub j: usize,
+    /// Lattice shift n of b's image: r_b = r_a + h~ ((s_j - s_i) + n).
+    pub shift: [i32; 3],
+    /// Branch vector r_a - r_b = -h~ ((s_j - s_i) + n), lab frame, length unit V_p^(1/3).
+    pub branch: Vector3<f64>,
+    /// The kernel's result for a at r_a = h~ s_i and b at r_b (lab frame).
+    pub overlap: Overlap,
+}
+
+impl Contact {
+    /// Energy E_ab = 0.25 Y V_ab² / V_p (unit Y V_p).
+    pub fn energy(&self, y: f64, vp: f64) -> f64 {
+        0.25 * y * self.overlap.volume * self.overlap.volume / vp
+    }
+
+    /// Force on a from b, F_{a<-b} = -(0.5 Y V_ab / V_p) dV/dr_a (lab frame, unit Y V_p^(2/3)).
+    pub fn force_on_a(&self, y: f64, vp: f64) -> Vector3<f64> {
+        self.overlap.dv_dr_a * (-0.5 * y * self.overlap.volume / vp)
+    }
+
+    /// Torque on a about a's centroid, -(0.5 Y V_ab / V_p) dV/dθ_a (lab frame, unit Y V_p).
+    pub fn torque_on_a(&self, y: f64, vp: f64) -> Vector3<f64> {
+        self.overlap.dv_dtheta_a * (-0.5 * y * self.overlap.volume / vp)
+    }
+
+    /// Torque on b about b's centroid, -(0.5 Y V_ab / V_p) dV/dθ_b (lab frame, unit Y V_p).
+    pub fn torque_on_b(&self, y: f64, vp: f64) -> Vector3<f64> {
+        self.overlap.dv_dtheta_b * (-0.5 * y * self.overlap.volume / vp)
+    }
+
+    /// Contact depth δ_ab = V_ab / |S_ab|, S_ab = dV/dr_a the contact's area vector (length
+    /// unit V_p^(1/3)); 0 when |S_ab| = 0.
+    pub fn depth(&self) -> f64 {
+        let s = self.overlap.dv_dr_a.norm();
+        if s > 0.0 {
+            self.overlap.volume / s
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Everything [`evaluate`] computes. Lab frame; units Y = 1, V_p = 1, lengths V_p^(1/3).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    /// The overlapping image pairs, in the order of the pair list.
+    pub contacts: Vec<Contact>,
+    /// Total energy U = Σ 0.25 Y V_ab² / V_p (unit Y V_p).
+    pub energy: f64,
+    /// Net contact force on each grain, F_i = Σ_b F_{i<-b} = -dU/dr_i (unit Y V_p^(2/3)).
+    pub forces: Vec<Vector3<f64>>,
+    /// Net contact torque on each grain about its centroid, T_i = -dU/dθ_i (unit Y V_p).
+    pub torques: Vec<Vector3<f64>>,
+    /// Internal stress σ_int = (1/V) Σ F_{a<-b} ⊗ (r_a - r_b), compression positive, unit Y.
+    /// Not symmetric away from torque balance.
+    pub stress: Matrix3<f64>,
+    /// Symmetric part (σ_int + σ_int^T) / 2 (unit Y).
+    pub stress_sym: Matrix3<f64>,
+    /// Frobenius norm of the antisymmetric part, |(σ_int - σ_int^T) / 2|_F (unit Y).
+    pub stress_antisym_norm: f64,
+    /// Internal pressure p_int = tr(σ_int) / 3 (unit Y, compression positive).
+    pub p_int: f64,
+    /// Maximum shear stress τ_max = (λ_max - λ_min) / 2 over the eigenvalues λ of
+    /// `stress_sym` (unit Y).
+    pub tau_max: f64,
+    /// Number of overlapping image pairs N_c.
+    pub n_contacts: usize,
+    /// Mean contact number Z = 2 N_c / N (rattlers included).
+    pub z: f64,
+    /// Mean contact depth ⟨δ⟩ = (1/N_c) Σ V_ab / |S_ab| (length unit V_p^(1/3)); 0 without
+    /// contacts.
+    pub mean_depth: f64,
+}
+
+/// Every pair of periodic images whose centroids are closer than 2 × circumradius (the only
+/// pairs that can overlap), own images included; each unordered image pair once.
+pub fn candidate_pairs(p: &Packing) -> Result<Vec<ImagePair>, PackingError> {
+    cell::try_pairs_within(&p.cell, &p.s, 2.0 * p.shape.circumradius()).map_err(PackingError::Cell)
+}
+
+/// Evaluate the packing over all image pairs within 2 × circumradius (see the module doc).
+pub fn evaluate(p: &Packing) -> Result<Evaluation, PackingError> {
+    p.validate()?;
+    let pairs = candidate_pairs(p)?;
+    evaluate_pairs(p, &pairs)
+}
+
+/// Evaluate the packing over a given pair list (e.g. an engine's neighbour list, which may
+/// hold pairs beyond contact range: those are skipped). Each unordered image pair must appear
+/// at most once, or its contact is counted twice. A pair whose index is out of range is an
+/// error.
+pub fn evaluate_pairs(p: &Packing, pairs: &[ImagePair]) -> Result<Evaluation, PackingError> {
+    p.validate()?;
+    let n = p.n();
+    if let Some(bad) = pairs.iter().find(|pr| pr.i as usize >= n || pr.j as usize >= n) {
+        return Err(PackingError::PairIndex { i: bad.i as usize, j: bad.j as usize, n });
+    }
+    let h = p.cell.h();
+    let r: Vec<Vector3<f64>> = p.s.iter().map(|s| h * s).collect();
+    let cutoff = 2.0 * p.shape.circumradius();
+    let cutoff2 = cutoff * cutoff;
+
+    // Parallel phase: one kernel call per pair, no allocation per pair.
+    let per_pair: Vec<Result<Option<Contact>, geom::GeomError>> = pairs
+        .par_iter()
+        .map(|pr| {
+            let (i, j) = (pr.i as usize, pr.j as usize);
+            // Same rounding as `ImagePair::separation`: h~ ((s_j - s_i) + n).
+            let d = h * pr.fractional_separation(&p.s);
+            if d.norm_squared() >= cutoff2 {
+                return Ok(None);
+            }
+            let pa = Pose::new(r[i], p.q[i]);
+            let pb = Pose::new(r[i] + d, p.q[j]);
+            Ok(geom::overlap(&p.shape, &pa, &p.shape, &pb)?.map(|overlap| Contact {
+                i,
+                j,
+                shift: pr.shift,
+                branch: -d,
+                overlap,
+            }))
+        })
+        .collect();
+
+    // Serial phase, in pair order.
+    let mut contacts = Vec::new();
+    for (pr, res) in pairs.iter().zip(per_pair) {
+        match res {
+            Ok(Some(c)) => contacts.push(c),
+            Ok(None) => {}
+            Err(source) => {
+                return Err(PackingError::Kernel { i: pr.i as usize, j: pr.j as usize, shift: pr.shift, source })
+            }
+        }
+    }
+    Ok(accumulate(p, contacts))
+}
+
+/// Sum the contacts' energies, forces, torques and stress serially, in their order.
+fn accumulate(p: &Packing, contacts: Vec<Contact>) -> Evaluation {
+    let (y, vp, n) = (p.y, p.vp, p.n());
+    let mut energy = 0.0;
+    let mut forces = vec![Vector3::zeros(); n];
+    let mut torques = vec![Vector3::zeros(); n];
+    let mut virial = Matrix3::zeros();
+    let mut depth_sum = 0.0;
+    for c in &contacts {
+        energy += c.energy(y, vp);
+        let f = c.force_on_a(y, vp);
+        forces[c.i] += f;
+        forces[c.j] -= f;
+        torques[c.i] += c.torque_on_a(y, vp);
+        torques[c.j] += c.torque_on_b(y, vp);
+        virial += f * c.branch.transpose();
+        depth_sum += c.depth();
+    }
+    let stress = virial / p.cell.volume();
+    let stress_sym = (stress + stress.transpose()) * 0.5;
+    let stress_antisym_norm = ((stress - stress.transpose()) * 0.5).norm();
+    let p_int = stress.trace() / 3.0;
+    let eig = stress_sym.symmetric_eigenvalues();
+    let tau_max = 0.5 * (eig.max() - eig.min());
+    let n_contacts = contacts.len();
+    Evaluation {
+        energy,
+        forces,
+        torques,
+        stress,
+        stress_sym,
+        stress_antisym_norm,
+        p_int,
+        tau_max,
+        n_contacts,
+        z: 2.0 * n_contacts as f64 / n as f64,
+        mean_depth: if n_contacts > 0 { depth_sum / n_contacts as f64 } else { 0.0 },
+        contacts,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testutil::{random_packing, sheared};
+    use geom::ShapeKind;
+    use nalgebra::UnitQuaternion;
+
+    fn packing_at(kind: ShapeKind, cell: cell::Cell, s: Vec<Vector3<f64>>, q: Vec<UnitQuaternion<f64>>) -> Packing {
+        Packing::new(geom::Shape::new(kind).unwrap(), cell, s, q).unwrap()
+    }
+
+    /// Energy with grain i moved by `dr` (lab frame) and rotated by the lab rotation vector `dth`.
+    fn energy_moved(p: &Packing, i: usize, dr: Vector3<f64>, dth: Vector3<f64>) -> f64 {
+        let mut m = p.clone();
+        m.s[i] = m.cell.to_fractional(&(m.cell.to_cartesian(&p.s[i]) + dr));
+        m.q[i] = UnitQuaternion::from_scaled_axis(dth) * p.q[i];
+        evaluate(&m).unwrap().energy
+    }
+
+    /// Central difference of f along a unit step, Richardson-combined over steps h and h/2
+    /// (truncation ~h^4 instead of ~h^2; DESIGN §3 on near-parallel faces).
+    fn richardson(f: impl Fn(f64) -> f64, h: f64) -> f64 {
+        let d1 = (f(h) - f(-h)) / (2.0 * h);
+        let d2 = (f(0.5 * h) - f(-0.5 * h)) / h;
+        (4.0 * d2 - d1) / 3.0
+    }
+
+    fn check_gradients(p: &Packing) {
+        let ev = evaluate(p).unwrap();
+        assert!(ev.n_contacts > 0, "test packing must have contacts");
+        let h = 1e-5;
+        for i in 0..p.n() {
+            for k in 0..3 {
+                let e = Vector3::ith(k, 1.0);
+                let du_dr = richardson(|t| energy_moved(p, i, e * t, Vector3::zeros()), h);
+                let du_dth = richardson(|t| energy_moved(p, i, Vector3::zeros(), e * t), h);
+                // Tolerance: FD truncation ~h^4 V''''' plus rounding ~eps U / h ~ 1e-11.
+                let (f, t) = (ev.forces[i][k], ev.torques[i][k]);
+                assert!((f + du_dr).abs() <= 1e-8 + 1e-6 * f.abs(), "grain {i} force_{k}: {f} vs -dU/dr {}", -du_dr);
+                assert!((t + du_dth).abs() <= 1e-8 + 1e-6 * t.abs(), "grain {i} torque_{k}: {t} vs -dU/dθ {}", -du_dth);
+            }
+        }
+    }
+
+    #[test]
+    fn forces_and_torques_are_minus_the_energy_gradient() {
+        // Dense enough for several contacts per grain; sheared cell so branch vectors matter.
+        for (kind, l, seed) in [
+            (ShapeKind::Sphere, 2.4, 1),
+            (ShapeKind::Tetrahedron, 2.6, 2),
+            (ShapeKind::Cube, 2.4, 3),
+            (ShapeKind::Octahedral { s: 0.5 }, 2.4, 4),
+        ] {
+            check_gradients(&random_packing(kind, 8, sheared(l, 0.4), seed));
+        }
+    }
+
+    #[test]
+    fn forces_sum_to_zero() {
+        let p = random_packing(ShapeKind::Tetrahedron, 24, sheared(3.4, 0.7), 11);
+        let ev = evaluate(&p).unwrap();
+        assert!(ev.n_contacts > 10);
+        let sum: Vector3<f64> = ev.forces.iter().sum();
+        let scale: f64 = ev.forces.iter().map(|f| f.norm()).sum();
+        assert!(sum.norm() <= 1e-13 * scale, "net force {sum} (scale {scale})");
+        // Torque balance about the origin: Σ (T_i + r_i x F_i) over the contacts of each
+        // pair is zero, so the total is zero up to rounding when image offsets are resolved
+        // per contact.
+        let mut net = Vector3::zeros();
+        for c in &ev.contacts {
+            let f = c.force_on_a(p.y, p.vp);
+            net += c.torque_on_a(p.y, p.vp) + c.torque_on_b(p.y, p.vp) + c.branch.cross(&f);
+        }
+        let tscale: f64 = ev.torques.iter().map(|t| t.norm()).sum();
+        assert!(net.norm() <= 1e-12 * tscale.max(1e-300), "net angular momentum source {net}");
+    }
+
+    #[test]
+    fn stress_of_two_aligned_cubes_matches_hand_computation() {
+        // Unit cubes, faces along the axes, b 0.8 further along x than a: the intersection is
+        // a 0.2 x 1 x 1 slab. V = 0.2, dV/dr_a = (1, 0, 0), F_a = -(0.5 V) x = (-0.1, 0, 0),
+        // branch r_a - r_b = (-0.8, 0, 0): σ_xx = 0.08 / L^3, all else 0. Placed across the
+        // periodic boundary so the branch vector must be image-resolved.
+        let l = 5.0;
+        let sa = Vector3::new(0.02, 0.5, 0.5);
+        let sb = Vector3::new(0.02 + 0.8 / l + 0.0, 0.5, 0.5);
+        for (sa, sb) in [(sa, sb), (Vector3::new(0.98, 0.3, 0.1), Vector3::new(0.98 + 0.8 / l - 1.0, 0.3, 0.1))] {
+            let p = packing_at(ShapeKind::Cube, cell::Cell::cubic(l), vec![sa, sb], vec![UnitQuaternion::identity(); 2]);
+            let ev = evaluate(&p).unwrap();
+            assert_eq!(ev.n_contacts, 1);
+            let v = l * l * l;
+            assert!((ev.energy - 0.25 * 0.04).abs() < 1e-12);
+            assert!((ev.forces[0] - Vector3::new(-0.1, 0.0, 0.0)).norm() < 1e-12, "{}", ev.forces[0]);
+            assert!((ev.forces[1] - Vector3::new(0.1, 0.0, 0.0)).norm() < 1e-12);
+            assert!(ev.torques.iter().all(|t| t.norm() < 1e-12));
+            let mut expect = Matrix3::zeros();
+            expect[(0, 0)] = 0.08 / v;
+            assert!((ev.stress - expect).norm() < 1e-14, "{}", ev.stress);
+            assert!((ev.p_int - 0.08 / v / 3.0).abs() < 1e-15);
+            assert!((ev.tau_max - 0.04 / v).abs() < 1e-15);
+            assert!(ev.stress_antisym_norm < 1e-15);
+            assert!((ev.z - 1.0).abs() == 0.0);
+            assert!((ev.mean_depth - 0.2).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn stress_of_two_spheres_matches_the_lens_formula() {
+        // Lens of two spheres of radius R at distance d: V = π (4R + d)(2R - d)² / 12,
+        // dV/dd = -π (4R² - d²) / 4. Force on a along the branch r_a - r_b = -d u:
+        // |F| = 0.5 V |dV/dd|, so σ = |F| d u u^T / L³.
+        let r = (3.0 / (4.0 * std::f64::consts::PI)).cbrt();
+        let (d, l) = (1.1, 4.0);
+        let u = Vector3::new(1.0, 2.0, -0.5).normalize();
+        let sa = Vector3::new(0.3, 0.4, 0.6);
+        let sb = sa + u * (d / l);
+        let p = packing_at(ShapeKind::Sphere, cell::Cell::cubic(l), vec![sa, sb], vec![UnitQuaternion::identity(); 2]);
+        let ev = evaluate(&p).unwrap();
+        let pi = std::f64::consts::PI;
+        let vol = pi * (4.0 * r + d) * (2.0 * r - d).powi(2) / 12.0;
+        let fmag = 0.5 * vol * pi * (4.0 * r * r - d * d) / 4.0;
+        let expect = u * u.transpose() * (fmag * d / l.powi(3));
+        assert_eq!(ev.n_contacts, 1);
+        assert!((ev.energy - 0.25 * vol * vol).abs() < 1e-12);
+        assert!((ev.forces[0] + u * fmag).norm() < 1e-12);
+        assert!((ev.stress - expect).norm() < 1e-13 * expect.norm(), "{} vs {}", ev.stress, expect);
+        assert!((ev.p_int - fmag * d / l.powi(3) / 3.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn own_image_contact_in_a_thin_cell() {
+        // An aligned unit cube in a cell 0.9 wide along x overlaps its own images at ±0.9 x:
+        // one contact (the ±x images are the same unordered pair), V = 0.1, U = 0.25 V²,
+        // zero net force, σ_xx = 0.5 V · 0.9 / (0.9 · 3 · 3).
+        let g = Matrix3::from_diagonal(&Vector3::new(0.81, 9.0, 9.0));
+        let p = packing_at(ShapeKind::Cube, cell::Cell::from_metric(g).unwrap(), vec![Vector3::new(0.5, 0.5, 0.5)], vec![UnitQuaternion::identity()]);
+        let ev = evaluate(&p).unwrap();
+        assert_eq!(ev.n_contacts, 1);
+        let c = &ev.contacts[0];
+        assert_eq!((c.i, c.j), (0, 0));
+        assert_eq!(c.shift[0].abs(), 1);
+        assert_eq!((c.shift[1], c.shift[2]), (0, 0));
+        assert!((c.overlap.volume - 0.1).abs() < 1e-12);
+        assert!((ev.energy - 0.0025).abs() < 1e-14);
+        assert!(ev.forces[0].norm() < 1e-14);
+        assert!((ev.stress[(0, 0)] - 0.5 * 0.1 * 0.9 / 8.1).abs() < 1e-14);
+        assert!((ev.z - 2.0).abs() == 0.0); // both neighbours along x are images of itself
+    }
+
+    #[test]
+    fn thin_cell_agrees_with_its_supercell() {
+        // Independent check of own-image handling: a thin sheared cell (one lattice vector
+        // shorter than a grain) and the same packing replicated 3 times along that vector,
+        // where every contact is between distinct grains along it: U triples, σ and Z agree.
+        let mut lat = sheared(2.6, 0.3);
+        lat.set_column(0, &Vector3::new(0.85, 0.1, 0.0));
+        let p = random_packing(ShapeKind::Tetrahedron, 4, lat, 21);
+        let mut big = lat;
+        big.set_column(0, &(lat.column(0) * 3.0));
+        // Each cell's h~ = sqrt(g) is its lattice rotated by its own R (h~ = R lattice), so
+        // orientations and stresses map from the thin cell's frame to the big one's by
+        // R_big R_thin^T.
+        let (_, r_thin) = cell::Cell::from_lattice_vectors_with_rotation(lat).unwrap();
+        let (big_cell, r_big) = cell::Cell::from_lattice_vectors_with_rotation(big).unwrap();
+        let rot = r_big * r_thin.transpose();
+        let qrot = UnitQuaternion::from_matrix(&rot);
+        let mut s = Vec::new();
+        let mut q = Vec::new();
+        for k in 0..3 {
+            for (si, qi) in p.s.iter().zip(&p.q) {
+                s.push(Vector3::new((si.x + k as f64) / 3.0, si.y, si.z));
+                q.push(qrot * qi);
+            }
+        }
+        let ps = Packing::new(p.shape.clone(), big_cell, s, q).unwrap();
+        let (e1, e3) = (evaluate(&p).unwrap(), evaluate(&ps).unwrap());
+        assert!(e1.contacts.iter().any(|c| c.i == c.j), "the thin cell must have an own-image contact");
+        assert_eq!(3 * e1.n_contacts, e3.n_contacts);
+        assert!((3.0 * e1.energy - e3.energy).abs() <= 1e-12 * e3.energy);
+        let mapped = rot * e1.stress * rot.transpose();
+        assert!((mapped - e3.stress).norm() <= 1e-11 * e3.stress.norm(), "{mapped} vs {}", e3.stress);
+        assert!((e1.mean_depth - e3.mean_depth).abs() <= 1e-12 * e1.mean_depth);
+        assert_eq!(e1.z, e3.z);
+        for (i, f) in e1.forces.iter().enumerate() {
+            for k in 0..3 {
+                assert!((rot * f - e3.forces[i + 4 * k]).norm() <= 1e-11 * (1.0 + f.norm()));
+            }
+        }
+    }
+
+    #[test]
+    fn bit_identical_for_one_and_two_threads() {
+        let p = random_packing(ShapeKind::Octahedral { s: 0.5 }, 64, sheared(4.6, 0.5), 5);
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| evaluate(&p).unwrap())
+        };
+        let (a, b) = (run(1), run(2));
+        assert!(a.n_contacts > 50);
+        assert_eq!(a.energy.to_bits(), b.energy.to_bits());
+        for (x, y) in a.forces.iter().zip(&b.forces).chain(a.torques.iter().zip(&b.torques)) {
+            assert!(x.iter().zip(y.iter()).all(|(u, v)| u.to_bits() == v.to_bits()));
+        }
+        assert!(a.stress.iter().zip(b.stress.iter()).all(|(u, v)| u.to_bits() == v.to_bits()));
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn given_pair_list_matches_the_own_search_and_rejects_bad_indices() {
+        let p = random_packing(ShapeKind::Cube, 12, sheared(3.0, 0.6), 8);
+        // A neighbour list with a skin holds extra pairs beyond contact range: same result.
+        let wide = cell::pairs_within(&p.cell, &p.s, 2.0 * p.shape.circumradius() + 0.5);
+        let (a, b) = (evaluate(&p).unwrap(), evaluate_pairs(&p, &wide).unwrap());
+        assert_eq!(a.n_contacts, b.n_contacts);
+        assert!((a.energy - b.energy).abs() <= 1e-14 * a.energy);
+        let bad = [ImagePair { i: 0, j: 12, shift: [0, 0, 0] }];
+        assert!(matches!(evaluate_pairs(&p, &bad), Err(PackingError::PairIndex { .. })));
+    }
+}

@@ -1,0 +1,105 @@
+//! The crate's error type and the located diagnostics of the schema stage.
+//!
+//! A [`Diagnostic`] names a file, a 1-based line and column, and a message that says what was
+//! found and what was expected. Loading collects every problem it can find into
+//! [`Diagnostics`] before failing, so a user fixes a study in one pass.
+
+use std::fmt;
+use std::path::PathBuf;
+
+/// One located problem in an input file.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Diagnostic {
+    /// The file as it was named (relative to the working directory or absolute).
+    pub file: PathBuf,
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column, in characters.
+    pub column: usize,
+    /// What is wrong and what was expected.
+    pub message: String,
+}
+
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}:{}: {}", self.file.display(), self.line, self.column, self.message)
+    }
+}
+
+/// Every problem found while loading, in file order.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Diagnostics(pub Vec<Diagnostic>);
+
+impl Diagnostics {
+    /// Sort by file, line, column and drop exact duplicates (a value inherited by several
+    /// studies is reported once).
+    pub fn normalize(&mut self) {
+        self.0.sort();
+        self.0.dedup();
+    }
+}
+
+impl fmt::Display for Diagnostics {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for d in &self.0 {
+            writeln!(f, "{d}")?;
+        }
+        let n = self.0.len();
+        write!(f, "{n} problem{} found", if n == 1 { "" } else { "s" })
+    }
+}
+
+/// Errors of the pipeline library.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The pipeline or a study file is malformed; every problem found is listed.
+    #[error("invalid pipeline input:\n{0}")]
+    Invalid(Diagnostics),
+    /// A file or directory could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path involved.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A `--target` names no figure, table, study or task of the plan.
+    #[error("unknown target `{name}`; known targets: {known}")]
+    UnknownTarget {
+        /// The requested name.
+        name: String,
+        /// The valid target names, comma separated.
+        known: String,
+    },
+    /// `cache gc` needs the cache idle but a run holds it.
+    #[error("cache {0} is in use by a running pipeline; retry when it has finished")]
+    CacheBusy(PathBuf),
+    /// A cache file exists but does not parse (a damaged entry; `cache verify` reports it).
+    #[error("cache file {path} is damaged: {message}")]
+    CacheCorrupt {
+        /// The damaged file.
+        path: PathBuf,
+        /// What did not parse.
+        message: String,
+    },
+    /// A plan built by hand (not from YAML) is inconsistent: a cycle, a duplicate name, a
+    /// dependency out of range.
+    #[error("inconsistent task graph: {0}")]
+    Graph(String),
+}
+
+impl Error {
+    /// True when the error is the user's input (exit code 2 in the binary), false for
+    /// environment failures (I/O, a busy cache).
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, Error::Invalid(_) | Error::UnknownTarget { .. })
+    }
+
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Error {
+        Error::Io { path: path.into(), source }
+    }
+}
+
+/// Convenience alias.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,780 @@
+//! Chart primitives on plotters' SVG backend: series (lines, markers, error bars) with a legend,
+//! axes with units and optional log scale, several panels and a strip of 3-D thumbnails in one
+//! SVG. Text is SVG `<text>` (no fonts are read).
+//!
+//! Robustness: non-finite points (and non-positive ones on a log axis) are dropped and counted
+//! in the axis label; a panel without any drawable point says "no data"; a single point or a
+//! zero span gets a padded range. Nothing here panics on user data.
+//!
+//! Marker accounting (the tests rely on it): every drawn point of a series with markers is one
+//! SVG `<circle>`, and every labelled series with markers adds one `<circle>` in the legend.
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use crate::error::FigureError;
+use crate::scene::{draw_scene, Scene, View};
+
+/// The SVG drawing area type used throughout.
+pub type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+
+/// Colour-blind-safe categorical palette (Okabe and Ito), then greys.
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(230, 159, 0),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(170, 150, 0),
+    RGBColor(110, 110, 110),
+];
+
+/// Font family of all text.
+const FONT: &str = "sans-serif";
+
+/// Colour of a series.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Colour {
+    /// Entry `i % 8` of [`PALETTE`].
+    Palette(usize),
+    /// Black (averages, references).
+    Black,
+    /// Mid grey (reference lines).
+    Grey,
+}
+
+impl Colour {
+    fn rgb(self) -> RGBColor {
+        match self {
+            Colour::Palette(i) => PALETTE[i % PALETTE.len()],
+            Colour::Black => BLACK,
+            Colour::Grey => RGBColor(128, 128, 128),
+        }
+    }
+}
+
+/// How a series' points are joined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LineKind {
+    None,
+    Solid,
+    Dashed,
+}
+
+/// How a series' points are marked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Marker {
+    None,
+    /// Filled circle.
+    Filled,
+    /// Open circle (e.g. a run that did not converge).
+    Hollow,
+}
+
+/// One data series: points in data units, optional symmetric error bars.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Legend entry; `None` = not in the legend.
+    pub label: Option<String>,
+    /// (x, y) in the axes' data units.
+    pub points: Vec<(f64, f64)>,
+    /// Half-widths of horizontal error bars, one per point (same units as x).
+    pub x_err: Option<Vec<f64>>,
+    /// Half-widths of vertical error bars, one per point (same units as y).
+    pub y_err: Option<Vec<f64>>,
+    pub line: LineKind,
+    pub marker: Marker,
+    pub colour: Colour,
+}
+
+impl Series {
+    fn new(label: &str, points: Vec<(f64, f64)>, line: LineKind, marker: Marker) -> Self {
+        Series {
+            label: if label.is_empty() { None } else { Some(label.to_string()) },
+            points,
+            x_err: None,
+            y_err: None,
+            line,
+            marker,
+            colour: Colour::Palette(0),
+        }
+    }
+    /// A solid line without markers (empty label = no legend entry).
+    pub fn line(label: &str, points: Vec<(f64, f64)>) -> Self {
+        Series::new(label, points, LineKind::Solid, Marker::None)
+    }
+    /// Filled markers without a line.
+    pub fn scatter(label: &str, points: Vec<(f64, f64)>) -> Self {
+        Series::new(label, points, LineKind::None, Marker::Filled)
+    }
+    /// A solid line with filled markers.
+    pub fn line_markers(label: &str, points: Vec<(f64, f64)>) -> Self {
+        Series::new(label, points, LineKind::Solid, Marker::Filled)
+    }
+    /// Set the colour.
+    pub fn colour(mut self, c: Colour) -> Self {
+        self.colour = c;
+        self
+    }
+    /// Set the marker.
+    pub fn marker(mut self, m: Marker) -> Self {
+        self.marker = m;
+        self
+    }
+    /// Set the line kind.
+    pub fn line_kind(mut self, l: LineKind) -> Self {
+        self.line = l;
+        self
+    }
+    /// Vertical error bars (half-widths).
+    pub fn y_err(mut self, e: Vec<f64>) -> Self {
+        self.y_err = Some(e);
+        self
+    }
+    /// Horizontal error bars (half-widths).
+    pub fn x_err(mut self, e: Vec<f64>) -> Self {
+        self.x_err = Some(e);
+        self
+    }
+}
+
+/// Linear or base-10 logarithmic axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    Linear,
+    Log,
+}
+
+/// An axis: its quantity, unit and scale.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// The quantity, e.g. "φ_J".
+    pub label: String,
+    /// Unit in the project's system ("Y", "s", "deg"); "" or "1" = dimensionless, not shown.
+    pub unit: String,
+    pub scale: Scale,
+    /// Fixed range in data units; `None` = fit the data (padded 5 %).
+    pub range: Option<(f64, f64)>,
+}
+
+impl Axis {
+    /// A linear axis.
+    pub fn linear(label: &str, unit: &str) -> Self {
+        Axis { label: label.into(), unit: unit.into(), scale: Scale::Linear, range: None }
+    }
+    /// A log10 axis.
+    pub fn log(label: &str, unit: &str) -> Self {
+        Axis { label: label.into(), unit: unit.into(), scale: Scale::Log, range: None }
+    }
+    /// Fix the range (data units).
+    pub fn range(mut self, lo: f64, hi: f64) -> Self {
+        self.range = Some((lo, hi));
+        self
+    }
+    /// "label [unit]" as drawn.
+    pub fn description(&self) -> String {
+        if self.unit.is_empty() || self.unit == "1" {
+            self.label.clone()
+        } else {
+            format!("{} [{}]", self.label, self.unit)
+        }
+    }
+    fn to_plot(&self, v: f64) -> Option<f64> {
+        match self.scale {
+            Scale::Linear if v.is_finite() => Some(v),
+            Scale::Log if v.is_finite() && v > 0.0 => Some(v.log10()),
+            _ => None,
+        }
+    }
+}
+
+/// Where the legend goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LegendPos {
+    /// The corner with the fewest data points.
+    Auto,
+    UpperLeft,
+    UpperRight,
+    LowerLeft,
+    LowerRight,
+}
+
+/// A text label at a data position.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Annotation {
+    pub x: f64,
+    pub y: f64,
+    pub text: String,
+}
+
+/// One chart: axes, series, reference lines, annotations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Panel {
+    pub title: String,
+    pub x: Axis,
+    pub y: Axis,
+    pub series: Vec<Series>,
+    /// Horizontal reference lines: (label, y in data units), drawn grey dashed, in the legend.
+    pub hlines: Vec<(String, f64)>,
+    pub annotations: Vec<Annotation>,
+    pub legend: LegendPos,
+}
+
+impl Panel {
+    /// An empty panel.
+    pub fn new(title: &str, x: Axis, y: Axis) -> Self {
+        Panel {
+            title: title.into(),
+            x,
+            y,
+            series: Vec::new(),
+            hlines: Vec::new(),
+            annotations: Vec::new(),
+            legend: LegendPos::Auto,
+        }
+    }
+    /// Add a series.
+    pub fn with(mut self, s: Series) -> Self {
+        self.series.push(s);
+        self
+    }
+}
+
+/// A labelled 3-D thumbnail below the panels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Thumbnail {
+    pub label: String,
+    pub scene: Scene,
+}
+
+/// A whole figure: a title, panels on a grid, optional thumbnails with their colour legend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// File stem after "fig": `fig<id>.svg`.
+    pub id: String,
+    pub title: String,
+    pub panels: Vec<Panel>,
+    /// Panels per row.
+    pub cols: usize,
+    pub thumbnails: Vec<Thumbnail>,
+    /// Colours the thumbnails' colour indices map to, and their legend labels.
+    pub thumbnail_palette: Vec<(RGBColor, String)>,
+    /// Title of the thumbnails' colour legend.
+    pub thumbnail_legend_title: String,
+    /// Width of the SVG in pixels.
+    pub width: u32,
+    /// Height of one panel row in pixels.
+    pub panel_height: u32,
+    /// Height of one thumbnail row in pixels.
+    pub thumbnail_height: u32,
+    /// Thumbnails per row.
+    pub thumbnails_per_row: usize,
+    pub view: View,
+}
+
+impl Figure {
+    /// A figure with default sizes (900 px wide per column up to 1400, 420 px per panel row).
+    pub fn new(id: &str, title: &str, panels: Vec<Panel>, cols: usize) -> Self {
+        let cols = cols.max(1);
+        Figure {
+            id: id.into(),
+            title: title.into(),
+            panels,
+            cols,
+            thumbnails: Vec::new(),
+            thumbnail_palette: Vec::new(),
+            thumbnail_legend_title: String::new(),
+            width: (700 * cols as u32).clamp(800, 1400),
+            panel_height: 420,
+            thumbnail_height: 260,
+            thumbnails_per_row: 4,
+            view: View::default(),
+        }
+    }
+}
+
+/// Render a figure to an SVG string.
+pub fn render_svg(fig: &Figure) -> Result<String, FigureError> {
+    let derr = |e: &dyn std::fmt::Display| FigureError::Draw {
+        figure: fig.id.clone(),
+        message: e.to_string(),
+    };
+    let cols = fig.cols.max(1);
+    let rows = fig.panels.len().div_ceil(cols).max(1) as u32;
+    let title_h = 40u32;
+    let tpr = fig.thumbnails_per_row.max(1);
+    let thumb_rows = fig.thumbnails.len().div_ceil(tpr) as u32;
+    let thumb_label_h = 24u32;
+    let legend_h = if fig.thumbnails.is_empty() || fig.thumbnail_palette.is_empty() { 0 } else { 34 };
+    let thumbs_h = thumb_rows * (fig.thumbnail_height + thumb_label_h) + legend_h;
+    let height = title_h + rows * fig.panel_height + thumbs_h;
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (fig.width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| derr(&e))?;
+        let (title_area, rest) = root.split_vertically(title_h);
+        title_area
+            .draw(&Text::new(
+                fig.title.clone(),
+                (fig.width as i32 / 2, title_h as i32 / 2),
+                text_style(20, Pos::new(HPos::Center, VPos::Center)),
+            ))
+            .map_err(|e| derr(&e))?;
+        let (panels_area, thumbs_area) = rest.split_vertically(rows * fig.panel_height);
+        let areas = panels_area.split_evenly((rows as usize, cols));
+        for (panel, area) in fig.panels.iter().zip(areas.iter()) {
+            draw_panel(area, panel, &fig.id)?;
+        }
+        if !fig.thumbnails.is_empty() {
+            draw_thumbnails(&thumbs_area, fig, thumb_rows as usize, thumb_label_h, legend_h)?;
+        }
+        root.present().map_err(|e| derr(&e))?;
+    }
+    Ok(out)
+}
+
+/// Render `fig` and write it to `<dir>/fig<id>.svg` (temp file + rename); returns the path.
+pub fn write_figure(fig: &Figure, dir: &Path) -> Result<PathBuf, FigureError> {
+    let svg = render_svg(fig)?;
+    let path = dir.join(format!("fig{}.svg", fig.id));
+    let io = |source| FigureError::Io { path: path.clone(), source };
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let tmp = dir.join(format!(".fig{}.svg.tmp{}", fig.id, std::process::id()));
+    std::fs::write(&tmp, svg).map_err(io)?;
+    std::fs::rename(&tmp, &path).map_err(io)?;
+    Ok(path)
+}
+
+fn text_style(size: u32, pos: Pos) -> TextStyle<'static> {
+    TextStyle::from((FONT, size).into_font()).color(&BLACK).pos(pos)
+}
+
+/// A series reduced to drawable points in plot coordinates (log10 applied).
+struct Prepared {
+    /// (x, y, x error interval, y error interval) in plot coordinates.
+    pts: Vec<(f64, f64, Option<(f64, f64)>, Option<(f64, f64)>)>,
+}
+
+/// Error interval [v - e, v + e] in plot coordinates; on a log axis the lower end is clipped
+/// to a tenth of v when v - e <= 0.
+fn err_interval(axis: &Axis, v: f64, e: Option<f64>) -> Option<(f64, f64)> {
+    let e = e.filter(|e| e.is_finite() && *e > 0.0)?;
+    let lo = axis.to_plot(v - e).or_else(|| axis.to_plot(v / 10.0))?;
+    let hi = axis.to_plot(v + e)?;
+    Some((lo, hi))
+}
+
+fn prepare(panel: &Panel) -> (Vec<Prepared>, usize) {
+    let mut dropped = 0;
+    let prepared = panel
+        .series
+        .iter()
+        .map(|s| {
+            let mut pts = Vec::with_capacity(s.points.len());
+            for (i, &(x, y)) in s.points.iter().enumerate() {
+                match (panel.x.to_plot(x), panel.y.to_plot(y)) {
+                    (Some(px), Some(py)) => {
+                        let xe = err_interval(&panel.x, x, s.x_err.as_ref().and_then(|v| v.get(i).copied()));
+                        let ye = err_interval(&panel.y, y, s.y_err.as_ref().and_then(|v| v.get(i).copied()));
+                        pts.push((px, py, xe, ye));
+                    }
+                    _ => dropped += 1,
+                }
+            }
+            Prepared { pts }
+        })
+        .collect();
+    (prepared, dropped)
+}
+
+/// Padded plot-coordinate range of `vals`, or the axis' fixed range if valid.
+fn axis_range(axis: &Axis, vals: &[f64]) -> (f64, f64) {
+    if let Some((lo, hi)) = axis.range {
+        if let (Some(a), Some(b)) = (axis.to_plot(lo), axis.to_plot(hi)) {
+            if a < b {
+                return (a, b);
+            }
+        }
+    }
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &v in vals.iter().filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let span = hi - lo;
+    // A zero span (one point, or constant data) gets a window proportional to the value; 10^-12
+    // relative is far below any plotted precision.
+    if span <= 1e-12 * lo.abs().max(hi.abs()) || span == 0.0 {
+        let d = match axis.scale {
+            Scale::Log => 0.5,
+            Scale::Linear if lo != 0.0 => 0.1 * lo.abs(),
+            Scale::Linear => 1.0,
+        };
+        return (lo - d, hi + d);
+    }
+    (lo - 0.05 * span, hi + 0.05 * span)
+}
+
+/// Tick label of plot coordinate `v` (10^v on a log axis).
+pub fn tick_label(v: f64, scale: Scale) -> String {
+    match scale {
+        Scale::Linear => fmt_num(v),
+        Scale::Log => fmt_num(10f64.powf(v)),
+    }
+}
+
+/// Compact number: up to 4 significant digits, scientific outside [1e-3, 1e5).
+pub fn fmt_num(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let a = v.abs();
+    // Values within rounding noise of zero (a tick at 0 computed as 1e-17) print as 0.
+    if a < 1e-300 {
+        return "0".into();
+    }
+    if (1e-3..1e5).contains(&a) {
+        let decimals = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+        let s = format!("{v:.decimals$}");
+        let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+        if s == "-0" { "0".into() } else { s }
+    } else {
+        let s = format!("{v:.2e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
+        format!("{m}e{e}")
+    }
+}
+
+fn legend_position(panel: &Panel, prepared: &[Prepared], xr: (f64, f64), yr: (f64, f64)) -> SeriesLabelPosition {
+    let pick = |p: LegendPos| match p {
+        LegendPos::UpperLeft => SeriesLabelPosition::UpperLeft,
+        LegendPos::LowerLeft => SeriesLabelPosition::LowerLeft,
+        LegendPos::LowerRight => SeriesLabelPosition::LowerRight,
+        _ => SeriesLabelPosition::UpperRight,
+    };
+    if panel.legend != LegendPos::Auto {
+        return pick(panel.legend);
+    }
+    // Count points in each corner region (outer 45 % of each axis); the emptiest corner wins,
+    // ties in the order UR, UL, LR, LL.
+    let order = [LegendPos::UpperRight, LegendPos::UpperLeft, LegendPos::LowerRight, LegendPos::LowerLeft];
+    let mut counts = [0usize; 4];
+    for p in prepared {
+        for &(x, y, _, _) in &p.pts {
+            let fx = (x - xr.0) / (xr.1 - xr.0);
+            let fy = (y - yr.0) / (yr.1 - yr.0);
+            let right = fx > 0.55;
+            let left = fx < 0.45;
+            let up = fy > 0.55;
+            let low = fy < 0.45;
+            if up && right { counts[0] += 1 }
+            if up && left { counts[1] += 1 }
+            if low && right { counts[2] += 1 }
+            if low && left { counts[3] += 1 }
+        }
+    }
+    let best = (0..4).min_by_key(|&i| (counts[i], i)).unwrap_or(0);
+    pick(order[best])
+}
+
+/// Draw one panel into `area`.
+pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), FigureError> {
+    let derr = |e: &dyn std::fmt::Display| FigureError::Draw {
+        figure: figure.to_string(),
+        message: e.to_string(),
+    };
+    for (i, s) in panel.series.iter().enumerate() {
+        for (what, errs) in [("x_err", &s.x_err), ("y_err", &s.y_err)] {
+            if let Some(e) = errs {
+                if e.len() != s.points.len() {
+                    return Err(FigureError::LengthMismatch {
+                        figure: figure.to_string(),
+                        what: format!("{what} of series {i} ({})", s.label.as_deref().unwrap_or("")),
+                        expected: s.points.len(),
+                        got: e.len(),
+                    });
+                }
+            }
+        }
+    }
+    let (prepared, dropped) = prepare(panel);
+    let n_points: usize = prepared.iter().map(|p| p.pts.len()).sum();
+    let (w, h) = area.dim_in_pixel();
+    if n_points == 0 {
+        area.draw(&Text::new(
+            panel.title.clone(),
+            (w as i32 / 2, 14),
+            text_style(17, Pos::new(HPos::Center, VPos::Top)),
+        ))
+        .map_err(|e| derr(&e))?;
+        area.draw(&Rectangle::new([(70, 44), (w as i32 - 20, h as i32 - 50)], BLACK.mix(0.4)))
+            .map_err(|e| derr(&e))?;
+        let msg = format!("no data ({} vs {})", panel.y.description(), panel.x.description());
+        area.draw(&Text::new(msg, (w as i32 / 2, h as i32 / 2), text_style(16, Pos::new(HPos::Center, VPos::Center))))
+            .map_err(|e| derr(&e))?;
+        return Ok(());
+    }
+    let mut xs = Vec::new();
+    let mut ys = Vec::new();
+    for p in &prepared {
+        for &(x, y, xe, ye) in &p.pts {
+            xs.push(x);
+            ys.push(y);
+            if let Some((a, b)) = xe {
+                xs.extend([a, b]);
+            }
+            if let Some((a, b)) = ye {
+                ys.extend([a, b]);
+            }
+        }
+    }
+    for (_, v) in &panel.hlines {
+        if let Some(v) = panel.y.to_plot(*v) {
+            ys.push(v);
+        }
+    }
+    let xr = axis_range(&panel.x, &xs);
+    let yr = axis_range(&panel.y, &ys);
+
+    let mut chart = ChartBuilder::on(area)
+        .caption(panel.title.clone(), (FONT, 17))
+        .margin(12)
+        .margin_right(24)
+        .x_label_area_size(48)
+        .y_label_area_size(72)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(|e| derr(&e))?;
+    let mut x_desc = panel.x.description();
+    if dropped > 0 {
+        let why = if panel.x.scale == Scale::Log || panel.y.scale == Scale::Log { "non-finite or ≤ 0 on a log axis" } else { "non-finite" };
+        x_desc.push_str(&format!("   ({dropped} points {why}, not shown)"));
+    }
+    let xs_scale = panel.x.scale;
+    let ys_scale = panel.y.scale;
+    let x_fmt = move |v: &f64| tick_label(*v, xs_scale);
+    let y_fmt = move |v: &f64| tick_label(*v, ys_scale);
+    let n_ticks = |r: (f64, f64), s: Scale| match s {
+        // On a log axis ask for about one label per decade so they land on powers of ten.
+        Scale::Log => ((r.1 - r.0).ceil() as usize + 1).clamp(2, 8),
+        Scale::Linear => 6,
+    };
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(panel.y.description())
+        .x_labels(n_ticks(xr, xs_scale))
+        .y_labels(n_ticks(yr, ys_scale))
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 15))
+        .light_line_style(RGBColor(240, 240, 240))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .draw()
+        .map_err(|e| derr(&e))?;
+
+    let mut any_label = false;
+    for (label, v) in &panel.hlines {
+        if let Some(v) = panel.y.to_plot(*v) {
+            let style = ShapeStyle::from(RGBColor(128, 128, 128)).stroke_width(1);
+            let anno = chart
+                .draw_series(DashedLineSeries::new(vec![(xr.0, v), (xr.1, v)], 6, 4, style))
+                .map_err(|e| derr(&e))?;
+            if !label.is_empty() {
+                any_label = true;
+                anno.label(label.clone()).legend(move |(x, y)| PathElement::new(vec![(x - 10, y), (x + 10, y)], style));
+            }
+        }
+    }
+
+    let cap_w = 0.006 * (xr.1 - xr.0);
+    let cap_h = 0.006 * (yr.1 - yr.0);
+    for (s, p) in panel.series.iter().zip(&prepared) {
+        let rgb = s.colour.rgb();
+        let bar = ShapeStyle::from(rgb.mix(0.8)).stroke_width(1);
+        for &(x, y, xe, ye) in &p.pts {
+            if let Some((lo, hi)) = ye {
+                let segs = [
+                    vec![(x, lo), (x, hi)],
+                    vec![(x - cap_w, lo), (x + cap_w, lo)],
+                    vec![(x - cap_w, hi), (x + cap_w, hi)],
+                ];
+                chart.draw_series(segs.into_iter().map(|v| PathElement::new(v, bar))).map_err(|e| derr(&e))?;
+            }
+            if let Some((lo, hi)) = xe {
+                let segs = [
+                    vec![(lo, y), (hi, y)],
+                    vec![(lo, y - cap_h), (lo, y + cap_h)],
+                    vec![(hi, y - cap_h), (hi, y + cap_h)],
+                ];
+                chart.draw_series(segs.into_iter().map(|v| PathElement::new(v, bar))).map_err(|e| derr(&e))?;
+            }
+        }
+        let line_style = ShapeStyle::from(rgb).stroke_width(2);
+        let xy: Vec<(f64, f64)> = p.pts.iter().map(|&(x, y, _, _)| (x, y)).collect();
+        let marker_style = match s.marker {
+            Marker::Filled => ShapeStyle::from(rgb).filled(),
+            Marker::Hollow => ShapeStyle::from(rgb).stroke_width(2),
+            Marker::None => ShapeStyle::from(TRANSPARENT),
+        };
+        let mut anno = None;
+        match s.line {
+            LineKind::Solid => anno = Some(chart.draw_series(LineSeries::new(xy.clone(), line_style)).map_err(|e| derr(&e))?),
+            LineKind::Dashed => {
+                anno = Some(chart.draw_series(DashedLineSeries::new(xy.clone(), 8, 5, line_style)).map_err(|e| derr(&e))?)
+            }
+            LineKind::None => {}
+        }
+        if s.marker != Marker::None {
+            anno = Some(
+                chart
+                    .draw_series(xy.iter().map(|&c| Circle::new(c, 4, marker_style)))
+                    .map_err(|e| derr(&e))?,
+            );
+        }
+        if let (Some(anno), Some(label)) = (anno, &s.label) {
+            any_label = true;
+            let legend_line = if s.line == LineKind::None { ShapeStyle::from(TRANSPARENT) } else { line_style };
+            anno.label(label.clone()).legend(move |(x, y)| {
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(-10, 0), (10, 0)], legend_line)
+                    + Circle::new((0, 0), 4, marker_style)
+            });
+        }
+    }
+    for a in &panel.annotations {
+        if let (Some(x), Some(y)) = (panel.x.to_plot(a.x), panel.y.to_plot(a.y)) {
+            chart
+                .draw_series(std::iter::once(Text::new(a.text.clone(), (x, y), text_style(13, Pos::new(HPos::Left, VPos::Bottom)))))
+                .map_err(|e| derr(&e))?;
+        }
+    }
+    if any_label {
+        chart
+            .configure_series_labels()
+            .position(legend_position(panel, &prepared, xr, yr))
+            .margin(8)
+            .label_font((FONT, 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .draw()
+            .map_err(|e| derr(&e))?;
+    }
+    Ok(())
+}
+
+fn draw_thumbnails(area: &Area, fig: &Figure, rows: usize, label_h: u32, legend_h: u32) -> Result<(), FigureError> {
+    let derr = |e: &dyn std::fmt::Display| FigureError::Draw { figure: fig.id.clone(), message: e.to_string() };
+    let (w, h) = area.dim_in_pixel();
+    let (grid, legend) = area.split_vertically(h - legend_h);
+    let tpr = fig.thumbnails_per_row.max(1);
+    let cells = grid.split_evenly((rows.max(1), tpr));
+    for (t, cell) in fig.thumbnails.iter().zip(cells.iter()) {
+        let (cw, _) = cell.dim_in_pixel();
+        cell.draw(&Text::new(t.label.clone(), (cw as i32 / 2, 4), text_style(14, Pos::new(HPos::Center, VPos::Top))))
+            .map_err(|e| derr(&e))?;
+        let (_, body) = cell.split_vertically(label_h);
+        let palette: Vec<RGBColor> = fig.thumbnail_palette.iter().map(|(c, _)| *c).collect();
+        draw_scene(&body.margin(2, 6, 6, 6), &t.scene, &palette, &fig.view, &fig.id)?;
+    }
+    if legend_h > 0 {
+        let mut x = 20i32;
+        let y = legend_h as i32 / 2;
+        legend
+            .draw(&Text::new(fig.thumbnail_legend_title.clone(), (x, y), text_style(14, Pos::new(HPos::Left, VPos::Center))))
+            .map_err(|e| derr(&e))?;
+        x += 14 + 8 * fig.thumbnail_legend_title.chars().count() as i32;
+        for (c, label) in &fig.thumbnail_palette {
+            legend.draw(&Rectangle::new([(x, y - 7), (x + 14, y + 7)], c.filled())).map_err(|e| derr(&e))?;
+            legend.draw(&Rectangle::new([(x, y - 7), (x + 14, y + 7)], BLACK.stroke_width(1))).map_err(|e| derr(&e))?;
+            legend
+                .draw(&Text::new(label.clone(), (x + 20, y), text_style(13, Pos::new(HPos::Left, VPos::Center))))
+                .map_err(|e| derr(&e))?;
+            x += 34 + 8 * label.chars().count() as i32;
+            if x > w as i32 - 40 {
+                break;
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_format_compactly() {
+        assert_eq!(fmt_num(0.627), "0.627");
+        assert_eq!(fmt_num(1600.0), "1600");
+        assert_eq!(fmt_num(1e-4), "1e-4");
+        assert_eq!(fmt_num(3.5e-5), "3.5e-5");
+        assert_eq!(fmt_num(0.0), "0");
+        assert_eq!(fmt_num(-0.00001), "-1e-5");
+        assert_eq!(fmt_num(2.0e6), "2e6");
+        assert_eq!(tick_label(-4.0, Scale::Log), "1e-4");
+        assert_eq!(tick_label(2.0, Scale::Log), "100");
+    }
+
+    #[test]
+    fn ranges_of_degenerate_data() {
+        let a = Axis::linear("x", "");
+        assert_eq!(axis_range(&a, &[]), (0.0, 1.0));
+        assert_eq!(axis_range(&a, &[f64::NAN]), (0.0, 1.0));
+        let (lo, hi) = axis_range(&a, &[2.0]);
+        assert!(lo < 2.0 && hi > 2.0);
+        let (lo, hi) = axis_range(&a, &[0.0, 0.0]);
+        assert_eq!((lo, hi), (-1.0, 1.0));
+        let (lo, hi) = axis_range(&Axis::log("x", ""), &[-4.0]);
+        assert_eq!((lo, hi), (-4.5, -3.5));
+        let (lo, hi) = axis_range(&a, &[1.0, 3.0]);
+        assert!((lo - 0.9).abs() < 1e-12 && (hi - 3.1).abs() < 1e-12);
+        // An invalid fixed range is ignored.
+        assert_eq!(axis_range(&a.clone().range(1.0, 1.0), &[]), (0.0, 1.0));
+        assert_eq!(axis_range(&Axis::log("x", "").range(-1.0, 10.0), &[]), (0.0, 1.0));
+    }
+
+    fn count(svg: &str, pat: &str) -> usize {
+        svg.matches(pat).count()
+    }
+
+    #[test]
+    fn markers_legend_and_units_are_in_the_svg() {
+        let p = Panel::new("A title", Axis::linear("φ_J", ""), Axis::log("τ_max", "Y"))
+            .with(Series::scatter("first", vec![(0.6, 1e-5), (0.61, 2e-5), (0.62, 4e-5)]).y_err(vec![1e-6; 3]))
+            .with(Series::line("a line", vec![(0.6, 1e-5), (0.62, 3e-5)]).colour(Colour::Palette(1)))
+            .with(Series::scatter("", vec![(0.6, f64::NAN), (0.63, -1.0), (0.64, 1e-5)]).marker(Marker::Hollow));
+        let svg = render_svg(&Figure::new("t", "Fig title", vec![p], 1)).unwrap();
+        assert!(svg.contains("Fig title") && svg.contains("A title"));
+        assert!(svg.contains("τ_max [Y]") && svg.contains("φ_J"));
+        assert!(svg.contains("first") && svg.contains("a line"));
+        assert!(svg.contains("2 points"), "dropped points are reported");
+        // 3 + 1 markers drawn, plus one legend marker for the labelled scatter.
+        assert_eq!(count(&svg, "<circle"), 5);
+    }
+
+    #[test]
+    fn empty_and_single_point_panels_render() {
+        let empty = Panel::new("Empty", Axis::linear("x", "s"), Axis::linear("y", ""))
+            .with(Series::scatter("nan", vec![(f64::NAN, 1.0)]));
+        let single = Panel::new("Single", Axis::log("x", ""), Axis::linear("y", "")).with(Series::scatter("one", vec![(1.0, 1.0)]));
+        let svg = render_svg(&Figure::new("t", "T", vec![empty, single, Panel::new("None", Axis::linear("a", ""), Axis::linear("b", ""))], 2)).unwrap();
+        assert_eq!(count(&svg, "no data"), 2);
+        assert_eq!(count(&svg, "<circle"), 2);
+    }
+
+    #[test]
+    fn error_length_mismatch_is_typed() {
+        let p = Panel::new("E", Axis::linear("x", ""), Axis::linear("y", "")).with(Series::scatter("s", vec![(1.0, 1.0)]).y_err(vec![]));
+        let e = render_svg(&Figure::new("t", "T", vec![p], 1)).unwrap_err();
+        assert!(matches!(e, FigureError::LengthMismatch { expected: 1, got: 0, .. }), "{e}");
+    }
+}

@@ -1,0 +1,533 @@
+//! One function per figure of DESIGN §6 (the paper's Figs. 1c–8c and our method charts). Each
+//! takes plain data, writes `<dir>/fig<id>.svg` (dir = `reports/`) and returns its path.
+//! Empty or non-finite data yields panels saying "no data", never a panic; inconsistent
+//! lengths of parallel arrays are [`FigureError::LengthMismatch`].
+//!
+//! Units: stresses in Y (ratios to p_ext dimensionless), lengths in V_p^(1/3), angles in
+//! degrees, times in seconds.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use plotters::style::RGBColor;
+
+use crate::chart::{write_figure, Annotation, Axis, Colour, Figure, LegendPos, LineKind, Marker, Panel, Series, Thumbnail};
+use crate::error::FigureError;
+use crate::scene::{faces_from_indices, Scene, SceneGrain};
+
+/// A data point with optional symmetric error bars (half-widths, same units as the value).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct XyPoint {
+    pub x: f64,
+    pub y: f64,
+    pub x_err: Option<f64>,
+    pub y_err: Option<f64>,
+}
+
+impl XyPoint {
+    /// A point without error bars.
+    pub fn new(x: f64, y: f64) -> Self {
+        XyPoint { x, y, x_err: None, y_err: None }
+    }
+}
+
+/// A set of points drawn in one colour with one legend entry (e.g. one N, one seed, one cell).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Group {
+    pub label: String,
+    pub points: Vec<XyPoint>,
+}
+
+/// A literature or reference point, drawn black, labelled beside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RefPoint {
+    pub label: String,
+    pub x: f64,
+    pub y: f64,
+}
+
+/// A labelled curve y(x).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Curve {
+    pub label: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+}
+
+/// Data of a scatter figure (2b, 3a, 3b, 5a, 5b, 7b, 8b, 8c): groups, reference points,
+/// horizontal reference lines, thumbnails.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ScatterData {
+    pub groups: Vec<Group>,
+    pub references: Vec<RefPoint>,
+    /// (label, y) drawn as grey dashed lines (e.g. S2 of random orientations).
+    pub hlines: Vec<(String, f64)>,
+    pub thumbnails: Vec<Thumbnail>,
+}
+
+/// Cluster-size bins used to colour thumbnail grains (Figs. 2b, 5a, 8b). A grain's colour index
+/// is the bin of the size of its face-face cluster.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClusterBins {
+    /// Inclusive upper bounds of all bins but the last (open) one, increasing.
+    pub upper: Vec<usize>,
+}
+
+impl Default for ClusterBins {
+    /// Bins 1 | 2 | 3–4 | 5–9 | 10–19 | ≥ 20 grains.
+    fn default() -> Self {
+        ClusterBins { upper: vec![1, 2, 4, 9, 19] }
+    }
+}
+
+impl ClusterBins {
+    /// Colour index of a grain in a cluster of `size` grains.
+    pub fn index(&self, size: usize) -> usize {
+        self.upper.iter().position(|&u| size <= u).unwrap_or(self.upper.len())
+    }
+    /// The thumbnail palette and legend labels, one per bin.
+    pub fn palette(&self) -> Vec<(RGBColor, String)> {
+        const COLOURS: [RGBColor; 8] = [
+            RGBColor(205, 205, 205),
+            RGBColor(86, 180, 233),
+            RGBColor(0, 114, 178),
+            RGBColor(0, 158, 115),
+            RGBColor(230, 159, 0),
+            RGBColor(213, 94, 0),
+            RGBColor(204, 121, 167),
+            RGBColor(120, 60, 20),
+        ];
+        let mut out = Vec::new();
+        let mut lo = 1usize;
+        for (i, &u) in self.upper.iter().enumerate() {
+            let label = if u <= lo { format!("{u}") } else { format!("{lo}–{u}") };
+            out.push((COLOURS[i % COLOURS.len()], label));
+            lo = u + 1;
+        }
+        out.push((COLOURS[self.upper.len() % COLOURS.len()], format!("≥ {lo}")));
+        out
+    }
+}
+
+fn check_len(figure: &str, what: &str, expected: usize, got: usize) -> Result<(), FigureError> {
+    if expected != got {
+        return Err(FigureError::LengthMismatch { figure: figure.into(), what: what.into(), expected, got });
+    }
+    Ok(())
+}
+
+fn group_series(i: usize, g: &Group) -> Series {
+    let pts = g.points.iter().map(|p| (p.x, p.y)).collect();
+    let mut s = Series::scatter(&g.label, pts).colour(Colour::Palette(i));
+    if g.points.iter().any(|p| p.x_err.is_some()) {
+        s = s.x_err(g.points.iter().map(|p| p.x_err.unwrap_or(0.0)).collect());
+    }
+    if g.points.iter().any(|p| p.y_err.is_some()) {
+        s = s.y_err(g.points.iter().map(|p| p.y_err.unwrap_or(0.0)).collect());
+    }
+    s
+}
+
+/// A panel of the data's groups, reference points and lines.
+fn scatter_panel(title: &str, x: Axis, y: Axis, d: &ScatterData) -> Panel {
+    let mut p = Panel::new(title, x, y);
+    for (i, g) in d.groups.iter().enumerate() {
+        p.series.push(group_series(i, g));
+    }
+    for r in &d.references {
+        p.series.push(Series::scatter("", vec![(r.x, r.y)]).colour(Colour::Black).marker(Marker::Hollow));
+        p.annotations.push(Annotation { x: r.x, y: r.y, text: format!("  {}", r.label) });
+    }
+    p.hlines = d.hlines.clone();
+    p
+}
+
+/// Mean of y over all groups at each distinct x (exact x values), sorted by x; non-finite y
+/// are left out of the mean.
+pub fn mean_by_x(groups: &[Group]) -> Vec<(f64, f64)> {
+    let mut acc: BTreeMap<u64, (f64, f64, usize)> = BTreeMap::new();
+    for p in groups.iter().flat_map(|g| &g.points) {
+        if p.x.is_finite() && p.y.is_finite() {
+            // Key by the bit pattern of x + 0.0 so that -0 and +0 share a bin.
+            let e = acc.entry((p.x + 0.0).to_bits()).or_insert((p.x, 0.0, 0));
+            e.1 += p.y;
+            e.2 += 1;
+        }
+    }
+    let mut v: Vec<(f64, f64)> = acc.into_values().map(|(x, s, n)| (x, s / n as f64)).collect();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    v
+}
+
+fn with_mean_line(mut p: Panel, groups: &[Group]) -> Panel {
+    let m = mean_by_x(groups);
+    if !m.is_empty() {
+        p.series.push(Series::line("mean over realizations", m).colour(Colour::Black));
+    }
+    p
+}
+
+fn with_thumbnails(mut f: Figure, thumbs: &[Thumbnail], bins: &ClusterBins) -> Figure {
+    f.thumbnails = thumbs.to_vec();
+    f.thumbnail_palette = bins.palette();
+    f.thumbnail_legend_title = "face-face cluster size:".into();
+    f
+}
+
+/// Fig. 1c data: a minimization trace.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TraceData {
+    /// Number of grains N.
+    pub n: u64,
+    /// External pressure p_ext in Y.
+    pub p_ext: f64,
+    pub iteration: Vec<f64>,
+    /// Packing fraction φ.
+    pub phi: Vec<f64>,
+    /// p_int / p_ext.
+    pub p_ratio: Vec<f64>,
+    /// Generalized enthalpy H in Y V_p.
+    pub enthalpy: Vec<f64>,
+}
+
+/// Fig. 1c: φ, p_int/p_ext and H against iteration (three stacked panels).
+pub fn fig1c(dir: &Path, d: &TraceData) -> Result<PathBuf, FigureError> {
+    let n = d.iteration.len();
+    check_len("1c", "phi", n, d.phi.len())?;
+    check_len("1c", "p_ratio", n, d.p_ratio.len())?;
+    check_len("1c", "enthalpy", n, d.enthalpy.len())?;
+    let it = Axis::linear("iteration", "");
+    let mk = |title: &str, y: Axis, v: &[f64], c: usize| {
+        let pts = d.iteration.iter().copied().zip(v.iter().copied()).collect();
+        Panel::new(title, it.clone(), y).with(Series::line("", pts).colour(Colour::Palette(c)))
+    };
+    let mut ratio = mk("internal over external pressure", Axis::log("p_int / p_ext", ""), &d.p_ratio, 1);
+    ratio.hlines.push(("p_int = p_ext".into(), 1.0));
+    let panels = vec![
+        mk("packing fraction", Axis::linear("φ", ""), &d.phi, 0),
+        ratio,
+        mk("generalized enthalpy", Axis::linear("H", "Y V_p"), &d.enthalpy, 2),
+    ];
+    let mut f = Figure::new("1c", &format!("Fig. 1c — minimization of {} grains at p_ext = {} Y", d.n, crate::chart::fmt_num(d.p_ext)), panels, 1);
+    f.panel_height = 300;
+    write_figure(&f, dir)
+}
+
+/// An RDF curve of Fig. 2a.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RdfCurve {
+    pub label: String,
+    /// r / R_min (R_min = minimum centroid separation of two touching grains).
+    pub r_over_rmin: Vec<f64>,
+    /// g(r).
+    pub g: Vec<f64>,
+    /// Translational order T of this packing, shown in the legend.
+    pub t_order: Option<f64>,
+}
+
+/// Fig. 2a: RDFs of jammed tetrahedra, T in the legend.
+pub fn fig2a(dir: &Path, curves: &[RdfCurve]) -> Result<PathBuf, FigureError> {
+    let mut p = Panel::new("radial distribution function", Axis::linear("r / R_min", ""), Axis::linear("g(r)", ""));
+    for (i, c) in curves.iter().enumerate() {
+        check_len("2a", &format!("g of `{}`", c.label), c.r_over_rmin.len(), c.g.len())?;
+        let label = match c.t_order {
+            Some(t) => format!("{} (T = {:.3})", c.label, t),
+            None => c.label.clone(),
+        };
+        let pts = c.r_over_rmin.iter().copied().zip(c.g.iter().copied()).collect();
+        p.series.push(Series::line(&label, pts).colour(Colour::Palette(i)));
+    }
+    p.hlines.push(("g = 1".into(), 1.0));
+    p.legend = LegendPos::UpperRight;
+    write_figure(&Figure::new("2a", "Fig. 2a — RDF of hydrostatically jammed tetrahedra", vec![p], 1), dir)
+}
+
+/// Fig. 2b: T against φ_J per N (groups), with cluster-coloured thumbnails.
+pub fn fig2b(dir: &Path, d: &ScatterData, bins: &ClusterBins) -> Result<PathBuf, FigureError> {
+    let p = scatter_panel("translational order against jamming threshold", Axis::linear("φ_J", ""), Axis::linear("T", ""), d);
+    let f = with_thumbnails(Figure::new("2b", "Fig. 2b — T vs φ_J, variable cells (tetrahedra)", vec![p], 1), &d.thumbnails, bins);
+    write_figure(&f, dir)
+}
+
+/// Fig. 3a: Z_ff against T, fixed vs variable cell (groups), literature references.
+pub fn fig3a(dir: &Path, d: &ScatterData) -> Result<PathBuf, FigureError> {
+    let p = scatter_panel("face-face contacts against translational order", Axis::linear("T", ""), Axis::linear("Z_ff", ""), d);
+    write_figure(&Figure::new("3a", "Fig. 3a — Z_ff vs T, fixed and variable cells", vec![p], 1), dir)
+}
+
+/// Fig. 3b: T against τ_max (log axis: the variable cell's τ_max is near zero).
+pub fn fig3b(dir: &Path, d: &ScatterData) -> Result<PathBuf, FigureError> {
+    let p = scatter_panel("translational order against residual shear stress", Axis::log("τ_max", "Y"), Axis::linear("T", ""), d);
+    write_figure(&Figure::new("3b", "Fig. 3b — T vs τ_max, fixed and variable cells", vec![p], 1), dir)
+}
+
+/// One shear history (Figs. 4a, 4b).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShearHistory {
+    /// e.g. "variable cell".
+    pub label: String,
+    /// Pseudo-time t.
+    pub t: Vec<f64>,
+    /// Δτ_xy / p_ext.
+    pub dtau_over_p: Vec<f64>,
+    /// Shear strain ε_xy.
+    pub eps_xy: Vec<f64>,
+    /// Volumetric strain ε_V.
+    pub eps_v: Vec<f64>,
+    /// Index of the yield step, if one was detected.
+    pub yield_index: Option<usize>,
+}
+
+fn check_history(fig: &str, h: &ShearHistory) -> Result<(), FigureError> {
+    let n = h.t.len();
+    check_len(fig, &format!("dtau_over_p of `{}`", h.label), n, h.dtau_over_p.len())?;
+    check_len(fig, &format!("eps_xy of `{}`", h.label), n, h.eps_xy.len())?;
+    check_len(fig, &format!("eps_v of `{}`", h.label), n, h.eps_v.len())
+}
+
+/// Fig. 4a: Δτ_xy/p, ε_xy and ε_V against pseudo-time, one colour per history.
+pub fn fig4a(dir: &Path, hs: &[ShearHistory]) -> Result<PathBuf, FigureError> {
+    let t = Axis::linear("pseudo-time t", "");
+    let mut panels = vec![
+        Panel::new("applied shear-stress difference", t.clone(), Axis::linear("Δτ_xy / p_ext", "")),
+        Panel::new("shear strain", t.clone(), Axis::linear("ε_xy", "")),
+        Panel::new("volumetric strain", t, Axis::linear("ε_V", "")),
+    ];
+    for (i, h) in hs.iter().enumerate() {
+        check_history("4a", h)?;
+        for (p, v) in panels.iter_mut().zip([&h.dtau_over_p, &h.eps_xy, &h.eps_v]) {
+            let pts: Vec<(f64, f64)> = h.t.iter().copied().zip(v.iter().copied()).collect();
+            if let Some(k) = h.yield_index.filter(|&k| k < pts.len()) {
+                p.annotations.push(Annotation { x: pts[k].0, y: pts[k].1, text: format!(" yield ({})", h.label) });
+            }
+            p.series.push(Series::line(&h.label, pts).colour(Colour::Palette(i)));
+        }
+    }
+    let mut f = Figure::new("4a", "Fig. 4a — strain response to oscillatory shear stress (tetrahedra)", panels, 1);
+    f.panel_height = 300;
+    write_figure(&f, dir)
+}
+
+/// Fig. 4b: Lissajous–Bowditch curves ε_xy against Δτ_xy/p, yield point marked.
+pub fn fig4b(dir: &Path, hs: &[ShearHistory]) -> Result<PathBuf, FigureError> {
+    let mut p = Panel::new("Lissajous–Bowditch curves", Axis::linear("Δτ_xy / p_ext", ""), Axis::linear("ε_xy", ""));
+    for (i, h) in hs.iter().enumerate() {
+        check_history("4b", h)?;
+        let pts: Vec<(f64, f64)> = h.dtau_over_p.iter().copied().zip(h.eps_xy.iter().copied()).collect();
+        if let Some(k) = h.yield_index.filter(|&k| k < pts.len()) {
+            p.series.push(Series::scatter("", vec![pts[k]]).colour(Colour::Black).marker(Marker::Hollow));
+            p.annotations.push(Annotation { x: pts[k].0, y: pts[k].1, text: format!("  yield ({})", h.label) });
+        }
+        p.series.push(Series::line(&h.label, pts).colour(Colour::Palette(i)));
+    }
+    write_figure(&Figure::new("4b", "Fig. 4b — ε_xy vs Δτ_xy (tetrahedra, N = 100)", vec![p], 1), dir)
+}
+
+/// Fig. 5a: S2 against φ_J for cubes, thumbnails, random-orientation baseline as an hline.
+pub fn fig5a(dir: &Path, d: &ScatterData, bins: &ClusterBins) -> Result<PathBuf, FigureError> {
+    let p = scatter_panel("nematic order against jamming threshold", Axis::linear("φ_J", ""), Axis::linear("S_2", ""), d);
+    let f = with_thumbnails(Figure::new("5a", "Fig. 5a — S_2 vs φ_J, cubes in variable cells", vec![p], 1), &d.thumbnails, bins);
+    write_figure(&f, dir)
+}
+
+/// Fig. 5b: Z_ff against S2, with a second panel zoomed on S2 ≤ `small_s2_max` (the paper's
+/// inset).
+pub fn fig5b(dir: &Path, d: &ScatterData, small_s2_max: f64) -> Result<PathBuf, FigureError> {
+    let full = scatter_panel("face-face contacts against nematic order", Axis::linear("S_2", ""), Axis::linear("Z_ff", ""), d);
+    let small = ScatterData {
+        groups: d
+            .groups
+            .iter()
+            .map(|g| Group { label: g.label.clone(), points: g.points.iter().copied().filter(|p| p.x <= small_s2_max).collect() })
+            .collect(),
+        references: vec![],
+        hlines: vec![],
+        thumbnails: vec![],
+    };
+    let zoom = scatter_panel(&format!("detail: S_2 ≤ {}", crate::chart::fmt_num(small_s2_max)), Axis::linear("S_2", ""), Axis::linear("Z_ff", ""), &small);
+    write_figure(&Figure::new("5b", "Fig. 5b — Z_ff vs S_2, cubes", vec![full, zoom], 2), dir)
+}
+
+/// Fig. 6 data: a shear ramp up to yield and back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RampData {
+    /// Number of grains N.
+    pub n: u64,
+    /// Applied τ_xy / p_ext in step order (up, then down).
+    pub tau_over_p: Vec<f64>,
+    pub eps_v: Vec<f64>,
+    pub z_ff: Vec<f64>,
+    pub s2: Vec<f64>,
+}
+
+/// Fig. 6: ε_V, Z_ff and S2 against applied τ_xy/p; loading (up to the largest τ) and
+/// unloading drawn as two series.
+pub fn fig6(dir: &Path, d: &RampData) -> Result<PathBuf, FigureError> {
+    let n = d.tau_over_p.len();
+    check_len("6", "eps_v", n, d.eps_v.len())?;
+    check_len("6", "z_ff", n, d.z_ff.len())?;
+    check_len("6", "s2", n, d.s2.len())?;
+    // The turning point: the first largest finite τ.
+    let turn = (0..n)
+        .filter(|&i| d.tau_over_p[i].is_finite())
+        .max_by(|&a, &b| d.tau_over_p[a].total_cmp(&d.tau_over_p[b]).then(b.cmp(&a)))
+        .unwrap_or(0);
+    let x = Axis::linear("τ_xy / p_ext", "");
+    let mk = |title: &str, y: Axis, v: &[f64]| {
+        let pts: Vec<(f64, f64)> = d.tau_over_p.iter().copied().zip(v.iter().copied()).collect();
+        let (up, down) = if pts.is_empty() { (vec![], vec![]) } else { (pts[..=turn].to_vec(), pts[turn..].to_vec()) };
+        Panel::new(title, x.clone(), y)
+            .with(Series::line_markers("loading", up).colour(Colour::Palette(0)))
+            .with(Series::line_markers("unloading", down).colour(Colour::Palette(1)).marker(Marker::Hollow).line_kind(LineKind::Dashed))
+    };
+    let panels = vec![
+        mk("volumetric strain", Axis::linear("ε_V", ""), &d.eps_v),
+        mk("face-face contacts", Axis::linear("Z_ff", ""), &d.z_ff),
+        mk("nematic order", Axis::linear("S_2", ""), &d.s2),
+    ];
+    let mut f = Figure::new("6", &format!("Fig. 6 — shear ramp of {} cubes", d.n), panels, 1);
+    f.panel_height = 300;
+    write_figure(&f, dir)
+}
+
+/// One shape of Fig. 7a: a convex polyhedron given by vertices and faces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapeView {
+    /// Shape parameter s.
+    pub s: f64,
+    /// Vertices in the body frame (V_p^(1/3)).
+    pub vertices: Vec<[f64; 3]>,
+    /// Faces as loops of vertex indices.
+    pub faces: Vec<Vec<usize>>,
+    /// Per face: 0 = {100} plane (green), 1 = {111} plane (blue), other = grey.
+    pub face_class: Vec<usize>,
+}
+
+/// Fig. 7a: the octahedral family against s, {100} faces green and {111} faces blue.
+pub fn fig7a(dir: &Path, shapes: &[ShapeView]) -> Result<PathBuf, FigureError> {
+    let mut thumbs = Vec::new();
+    for sh in shapes {
+        check_len("7a", &format!("face_class of s = {}", sh.s), sh.faces.len(), sh.face_class.len())?;
+        let faces = faces_from_indices(&sh.vertices, &sh.faces, "7a")?;
+        let grain = SceneGrain { faces, colour: 2, face_colours: sh.face_class.iter().map(|&c| c.min(2)).collect() };
+        thumbs.push(Thumbnail { label: format!("s = {:.2}", sh.s), scene: Scene { grains: vec![grain], lattice: None, origin: [0.0; 3] } });
+    }
+    let mut f = Figure::new("7a", "Fig. 7a — octahedrally symmetric grains against shape parameter s", vec![], 1);
+    f.panel_height = 0;
+    f.thumbnails_per_row = shapes.len().clamp(1, 6);
+    f.thumbnail_height = 200;
+    f.width = 1200;
+    f.thumbnails = thumbs;
+    f.thumbnail_palette = vec![
+        (RGBColor(40, 170, 70), "{100} faces".into()),
+        (RGBColor(50, 100, 210), "{111} faces".into()),
+        (RGBColor(160, 160, 160), "other".into()),
+    ];
+    f.thumbnail_legend_title = "face planes:".into();
+    if shapes.is_empty() {
+        f.panels.push(Panel::new("shapes", Axis::linear("s", ""), Axis::linear("", "")));
+        f.panel_height = 200;
+    }
+    write_figure(&f, dir)
+}
+
+/// Fig. 7b: φ_J against s per seed (groups), black mean line.
+pub fn fig7b(dir: &Path, d: &ScatterData) -> Result<PathBuf, FigureError> {
+    let p = with_mean_line(scatter_panel("jamming threshold against shape", Axis::linear("s", ""), Axis::linear("φ_J", ""), d), &d.groups);
+    write_figure(&Figure::new("7b", "Fig. 7b — φ_J vs s, octahedral family", vec![p], 1), dir)
+}
+
+/// Fig. 8a: PDF of θ_ff per s (curves; x in degrees, y in 1/deg).
+pub fn fig8a(dir: &Path, curves: &[Curve]) -> Result<PathBuf, FigureError> {
+    let mut p = Panel::new("face-face alignment angle", Axis::linear("θ_ff", "deg"), Axis::linear("PDF", "1/deg"));
+    for (i, c) in curves.iter().enumerate() {
+        check_len("8a", &format!("y of `{}`", c.label), c.x.len(), c.y.len())?;
+        p.series.push(Series::line(&c.label, c.x.iter().copied().zip(c.y.iter().copied()).collect()).colour(Colour::Palette(i)));
+    }
+    p.legend = LegendPos::UpperRight;
+    write_figure(&Figure::new("8a", "Fig. 8a — PDF of θ_ff, octahedral family", vec![p], 1), dir)
+}
+
+/// Fig. 8b: Z_ff against s per seed, mean line, cluster thumbnails.
+pub fn fig8b(dir: &Path, d: &ScatterData, bins: &ClusterBins) -> Result<PathBuf, FigureError> {
+    let p = with_mean_line(scatter_panel("face-face contacts against shape", Axis::linear("s", ""), Axis::linear("Z_ff", ""), d), &d.groups);
+    let f = with_thumbnails(Figure::new("8b", "Fig. 8b — Z_ff vs s, octahedral family", vec![p], 1), &d.thumbnails, bins);
+    write_figure(&f, dir)
+}
+
+/// Fig. 8c: Z_ff against l_e/l_f per seed with mean line (left), Z_ff against S2 (right).
+pub fn fig8c(dir: &Path, by_edge_ratio: &ScatterData, by_s2: &ScatterData) -> Result<PathBuf, FigureError> {
+    let a = with_mean_line(
+        scatter_panel("against edge-to-face length ratio", Axis::linear("l_e / l_f", ""), Axis::linear("Z_ff", ""), by_edge_ratio),
+        &by_edge_ratio.groups,
+    );
+    let b = scatter_panel("against nematic order", Axis::linear("S_2", ""), Axis::linear("Z_ff", ""), by_s2);
+    write_figure(&Figure::new("8c", "Fig. 8c — Z_ff vs l_e/l_f and vs S_2, octahedral family", vec![a, b], 2), dir)
+}
+
+/// One run of a method comparison.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MethodRun {
+    /// Method name (minimizer and settings), one legend entry each.
+    pub method: String,
+    /// External pressure p_ext in Y (lowest reached).
+    pub p_ext: f64,
+    pub iterations: u64,
+    /// CPU time in seconds.
+    pub cpu_s: f64,
+    pub converged: bool,
+    /// |φ_J − reference|, if the run produced a φ_J.
+    pub phi_j_error: Option<f64>,
+}
+
+fn by_method(runs: &[MethodRun]) -> BTreeMap<&str, Vec<&MethodRun>> {
+    let mut m: BTreeMap<&str, Vec<&MethodRun>> = BTreeMap::new();
+    for r in runs {
+        m.entry(r.method.as_str()).or_default().push(r);
+    }
+    m
+}
+
+/// Split runs into converged (filled) and not converged (hollow, unlabelled) series.
+fn method_series(i: usize, name: &str, runs: &[&MethodRun], xy: impl Fn(&MethodRun) -> Option<(f64, f64)>) -> Vec<Series> {
+    let ok: Vec<(f64, f64)> = runs.iter().filter(|r| r.converged).filter_map(|r| xy(r)).collect();
+    let bad: Vec<(f64, f64)> = runs.iter().filter(|r| !r.converged).filter_map(|r| xy(r)).collect();
+    let mut v = vec![Series::scatter(name, ok).colour(Colour::Palette(i))];
+    if !bad.is_empty() {
+        v.push(Series::scatter("", bad).colour(Colour::Palette(i)).marker(Marker::Hollow));
+    }
+    v
+}
+
+/// Speed against accuracy: |φ_J error| against CPU time per method (log–log); open markers =
+/// not converged.
+pub fn fig_speed_accuracy(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, FigureError> {
+    let mut p = Panel::new("φ_J error against cost (open: not converged)", Axis::log("CPU time", "s"), Axis::log("|φ_J − φ_J,ref|", ""));
+    for (i, (name, rs)) in by_method(runs).into_iter().enumerate() {
+        p.series.extend(method_series(i, name, &rs, |r| r.phi_j_error.map(|e| (r.cpu_s, e))));
+    }
+    write_figure(&Figure::new("_speed_accuracy", "Speed against accuracy of the φ_J estimate", vec![p], 1), dir)
+}
+
+/// Where methods fail: iterations against p_ext per method (open = not converged), and the
+/// fraction of converged runs against p_ext.
+pub fn fig_method_failure(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, FigureError> {
+    let mut it = Panel::new("iterations (open: not converged)", Axis::log("p_ext", "Y"), Axis::log("iterations", ""));
+    let mut frac = Panel::new("fraction of runs converged", Axis::log("p_ext", "Y"), Axis::linear("converged fraction", "").range(-0.05, 1.05));
+    for (i, (name, rs)) in by_method(runs).into_iter().enumerate() {
+        it.series.extend(method_series(i, name, &rs, |r| Some((r.p_ext, r.iterations as f64))));
+        let mut at: BTreeMap<u64, (f64, usize, usize)> = BTreeMap::new();
+        for r in &rs {
+            if r.p_ext.is_finite() {
+                let e = at.entry(r.p_ext.to_bits()).or_insert((r.p_ext, 0, 0));
+                e.1 += usize::from(r.converged);
+                e.2 += 1;
+            }
+        }
+        let mut pts: Vec<(f64, f64)> = at.into_values().map(|(p, ok, n)| (p, ok as f64 / n as f64)).collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        frac.series.push(Series::line_markers(name, pts).colour(Colour::Palette(i)));
+    }
+    frac.legend = LegendPos::LowerLeft;
+    write_figure(&Figure::new("_method_failure", "Where the minimizers fail", vec![it, frac], 2), dir)
+}

@@ -1,0 +1,307 @@
+//! 3-D thumbnails of packings: orthographic projection of convex polyhedra with a painter's
+//! algorithm, cell edges in black.
+//!
+//! Input is plain geometry in the lab frame (lengths in V_p^(1/3)): per grain its face polygons
+//! and a colour index. Each grain is convex, so after culling the faces that point away from
+//! the viewer its visible faces do not overlap each other; grains are painted far to near by
+//! the depth of their centroid (exact for separated convex grains, and close enough for the
+//! small overlaps of a soft packing). A face's outward normal is taken by Newell's formula and
+//! oriented away from the grain centroid, so the vertex order given need not be consistent.
+
+use plotters::prelude::*;
+
+use crate::chart::Area;
+use crate::error::FigureError;
+
+/// One grain: its faces as lab-frame vertex loops (V_p^(1/3)), and colours.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneGrain {
+    /// Each face: its vertices in order around the face (either orientation).
+    pub faces: Vec<Vec<[f64; 3]>>,
+    /// Colour index of the grain into the figure's thumbnail palette (e.g. a cluster-size bin).
+    pub colour: usize,
+    /// Optional colour index per face (overrides `colour`; empty = unused).
+    pub face_colours: Vec<usize>,
+}
+
+/// A packing to draw: grains and the periodic cell.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Scene {
+    pub grains: Vec<SceneGrain>,
+    /// The three lattice vectors a_1, a_2, a_3 (columns of the cell matrix h), lab frame,
+    /// V_p^(1/3); `None` = no cell drawn.
+    pub lattice: Option<[[f64; 3]; 3]>,
+    /// Lab position of the cell corner the lattice vectors start from.
+    pub origin: [f64; 3],
+}
+
+/// Viewing direction: the viewer sits along (cos e cos a, cos e sin a, sin e) with z up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    /// Azimuth a about z from +x, degrees.
+    pub azimuth_deg: f64,
+    /// Elevation e above the xy plane, degrees.
+    pub elevation_deg: f64,
+}
+
+impl Default for View {
+    /// A three-quarter view (a = 30°, e = 22°) that shows three faces of a cubic cell.
+    fn default() -> Self {
+        View { azimuth_deg: 30.0, elevation_deg: 22.0 }
+    }
+}
+
+type V3 = [f64; 3];
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: V3, b: V3) -> V3 {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+fn norm(a: V3) -> V3 {
+    let l = dot(a, a).sqrt();
+    if l > 0.0 {
+        [a[0] / l, a[1] / l, a[2] / l]
+    } else {
+        a
+    }
+}
+
+/// Camera frame: (right, up, towards-viewer) unit vectors.
+pub fn camera(view: &View) -> (V3, V3, V3) {
+    let (a, e) = (view.azimuth_deg.to_radians(), view.elevation_deg.to_radians());
+    let d = [e.cos() * a.cos(), e.cos() * a.sin(), e.sin()];
+    // z x d normalized, written out so that it stays defined when looking straight down.
+    let right = [-a.sin(), a.cos(), 0.0];
+    let up = cross(d, right);
+    (right, up, d)
+}
+
+/// Newell normal of a polygon (not normalized; zero for a degenerate polygon).
+fn newell(poly: &[V3]) -> V3 {
+    let mut n = [0.0; 3];
+    for i in 0..poly.len() {
+        let (p, q) = (poly[i], poly[(i + 1) % poly.len()]);
+        n[0] += (p[1] - q[1]) * (p[2] + q[2]);
+        n[1] += (p[2] - q[2]) * (p[0] + q[0]);
+        n[2] += (p[0] - q[0]) * (p[1] + q[1]);
+    }
+    n
+}
+
+fn centroid(pts: impl Iterator<Item = V3>) -> V3 {
+    let (mut c, mut k) = ([0.0; 3], 0.0);
+    for p in pts {
+        c = [c[0] + p[0], c[1] + p[1], c[2] + p[2]];
+        k += 1.0;
+    }
+    if k > 0.0 {
+        [c[0] / k, c[1] / k, c[2] / k]
+    } else {
+        c
+    }
+}
+
+/// Faces with n.d below this (n unit normal, d unit view direction) are culled as edge-on:
+/// rounding of cos(90 deg) is ~1e-16, any visible face has n.d well above 1e-9.
+const EDGE_ON: f64 = 1e-9;
+
+/// A face ready to paint: projected vertices, colour index, brightness factor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Projected {
+    /// (right, up) screen coordinates in V_p^(1/3).
+    pub pts: Vec<(f64, f64)>,
+    pub colour: usize,
+    /// Lambert shading factor in [0.45, 1].
+    pub shade: f64,
+}
+
+/// Check the scene (faces of at least 3 finite vertices, face colours matching faces) and
+/// return the visible faces in painting order (far grains first).
+pub fn project(scene: &Scene, view: &View, figure: &str) -> Result<Vec<Projected>, FigureError> {
+    let (right, up, d) = camera(view);
+    let light = norm([d[0] + 0.4 * up[0] + 0.3 * right[0], d[1] + 0.4 * up[1] + 0.3 * right[1], d[2] + 0.4 * up[2] + 0.3 * right[2]]);
+    let mut order: Vec<(f64, usize)> = Vec::with_capacity(scene.grains.len());
+    for (gi, g) in scene.grains.iter().enumerate() {
+        if !g.face_colours.is_empty() && g.face_colours.len() != g.faces.len() {
+            return Err(FigureError::BadPolygon {
+                figure: figure.into(),
+                what: format!("grain {gi}: {} face colours for {} faces", g.face_colours.len(), g.faces.len()),
+            });
+        }
+        for (fi, f) in g.faces.iter().enumerate() {
+            if f.len() < 3 || f.iter().any(|p| p.iter().any(|c| !c.is_finite())) {
+                return Err(FigureError::BadPolygon {
+                    figure: figure.into(),
+                    what: format!("grain {gi} face {fi}: needs at least 3 finite vertices, has {}", f.len()),
+                });
+            }
+        }
+        let c = centroid(g.faces.iter().flatten().copied());
+        order.push((dot(c, d), gi));
+    }
+    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let mut out = Vec::new();
+    for &(_, gi) in &order {
+        let g = &scene.grains[gi];
+        let c = centroid(g.faces.iter().flatten().copied());
+        for (fi, f) in g.faces.iter().enumerate() {
+            let mut n = norm(newell(f));
+            if dot(n, sub(centroid(f.iter().copied()), c)) < 0.0 {
+                n = [-n[0], -n[1], -n[2]];
+            }
+            // Edge-on faces (|n.d| at rounding level) cover no area; skip them with the back faces.
+            if dot(n, d) <= EDGE_ON {
+                continue;
+            }
+            let colour = if g.face_colours.is_empty() { g.colour } else { g.face_colours[fi] };
+            let shade = 0.45 + 0.55 * dot(n, light).max(0.0);
+            out.push(Projected { pts: f.iter().map(|&p| (dot(p, right), dot(p, up))).collect(), colour, shade });
+        }
+    }
+    Ok(out)
+}
+
+/// The 12 edges of the cell parallelepiped, projected.
+fn cell_edges(scene: &Scene, view: &View) -> Vec<[(f64, f64); 2]> {
+    let Some(a) = scene.lattice else { return Vec::new() };
+    let (right, up, _) = camera(view);
+    let corner = |i: usize, j: usize, k: usize| {
+        let p: V3 = std::array::from_fn(|c| scene.origin[c] + i as f64 * a[0][c] + j as f64 * a[1][c] + k as f64 * a[2][c]);
+        (dot(p, right), dot(p, up))
+    };
+    let mut e = Vec::with_capacity(12);
+    for u in 0..2 {
+        for v in 0..2 {
+            e.push([corner(0, u, v), corner(1, u, v)]);
+            e.push([corner(u, 0, v), corner(u, 1, v)]);
+            e.push([corner(u, v, 0), corner(u, v, 1)]);
+        }
+    }
+    e
+}
+
+/// Draw `scene` fitted into `area` (aspect preserved). Colour index i maps to `palette[i]`
+/// (grey if out of range).
+pub fn draw_scene(area: &Area, scene: &Scene, palette: &[RGBColor], view: &View, figure: &str) -> Result<(), FigureError> {
+    let derr = |e: &dyn std::fmt::Display| FigureError::Draw { figure: figure.into(), message: e.to_string() };
+    let faces = project(scene, view, figure)?;
+    let edges = cell_edges(scene, view);
+    let (w, h) = area.dim_in_pixel();
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in faces.iter().flat_map(|f| f.pts.iter()).chain(edges.iter().flatten()) {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        area.draw(&Text::new("no data", (w as i32 / 2 - 25, h as i32 / 2), ("sans-serif", 14).into_font())).map_err(|e| derr(&e))?;
+        return Ok(());
+    }
+    let span = (x1 - x0).max(y1 - y0).max(1e-12);
+    let scale = (w.min(h) as f64 - 4.0).max(1.0) / span;
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let px = |(x, y): (f64, f64)| -> (i32, i32) {
+        (
+            (w as f64 / 2.0 + (x - cx) * scale).round() as i32,
+            (h as f64 / 2.0 - (y - cy) * scale).round() as i32,
+        )
+    };
+    let outline = ShapeStyle::from(RGBColor(30, 30, 30).mix(0.6)).stroke_width(1);
+    for f in &faces {
+        let base = palette.get(f.colour).copied().unwrap_or(RGBColor(160, 160, 160));
+        let c = RGBColor(
+            (base.0 as f64 * f.shade).round() as u8,
+            (base.1 as f64 * f.shade).round() as u8,
+            (base.2 as f64 * f.shade).round() as u8,
+        );
+        let pts: Vec<(i32, i32)> = f.pts.iter().map(|&p| px(p)).collect();
+        area.draw(&Polygon::new(pts.clone(), c.filled())).map_err(|e| derr(&e))?;
+        let mut closed = pts;
+        closed.push(closed[0]);
+        area.draw(&PathElement::new(closed, outline)).map_err(|e| derr(&e))?;
+    }
+    for [a, b] in edges {
+        area.draw(&PathElement::new(vec![px(a), px(b)], BLACK.stroke_width(2))).map_err(|e| derr(&e))?;
+    }
+    Ok(())
+}
+
+/// Lab-frame faces of a convex polyhedron given by vertices and faces as index loops.
+pub fn faces_from_indices(vertices: &[[f64; 3]], faces: &[Vec<usize>], figure: &str) -> Result<Vec<Vec<[f64; 3]>>, FigureError> {
+    faces
+        .iter()
+        .enumerate()
+        .map(|(fi, f)| {
+            f.iter()
+                .map(|&i| {
+                    vertices.get(i).copied().ok_or_else(|| FigureError::BadPolygon {
+                        figure: figure.into(),
+                        what: format!("face {fi} refers to vertex {i}, there are {}", vertices.len()),
+                    })
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Unit cube centred at c, faces wound inconsistently on purpose.
+    pub(crate) fn cube(c: V3, colour: usize) -> SceneGrain {
+        let v = |x: f64, y: f64, z: f64| [c[0] + x - 0.5, c[1] + y - 0.5, c[2] + z - 0.5];
+        let faces = vec![
+            vec![v(0., 0., 0.), v(0., 1., 0.), v(1., 1., 0.), v(1., 0., 0.)],
+            vec![v(0., 0., 1.), v(1., 0., 1.), v(1., 1., 1.), v(0., 1., 1.)],
+            vec![v(0., 0., 0.), v(1., 0., 0.), v(1., 0., 1.), v(0., 0., 1.)],
+            vec![v(0., 1., 0.), v(1., 1., 0.), v(1., 1., 1.), v(0., 1., 1.)],
+            vec![v(0., 0., 0.), v(0., 0., 1.), v(0., 1., 1.), v(0., 1., 0.)],
+            vec![v(1., 0., 0.), v(1., 1., 0.), v(1., 1., 1.), v(1., 0., 1.)],
+        ];
+        SceneGrain { faces, colour, face_colours: vec![] }
+    }
+
+    #[test]
+    fn a_cube_shows_three_faces_from_a_generic_view() {
+        let s = Scene { grains: vec![cube([0.0; 3], 0)], lattice: None, origin: [0.0; 3] };
+        let p = project(&s, &View::default(), "t").unwrap();
+        assert_eq!(p.len(), 3, "a cube seen from a generic direction shows 3 faces");
+        // Looking straight down z: only the top face.
+        let top = project(&s, &View { azimuth_deg: 0.0, elevation_deg: 90.0 }, "t");
+        assert_eq!(top.unwrap().len(), 1, "seen from straight above only the top face shows");
+    }
+
+    #[test]
+    fn painter_order_far_to_near() {
+        let view = View::default();
+        let (_, _, d) = camera(&view);
+        let near = [3.0 * d[0], 3.0 * d[1], 3.0 * d[2]];
+        let s = Scene { grains: vec![cube(near, 1), cube([0.0; 3], 2)], lattice: None, origin: [0.0; 3] };
+        let p = project(&s, &view, "t").unwrap();
+        assert_eq!(p.len(), 6);
+        assert!(p[..3].iter().all(|f| f.colour == 2), "the far cube is painted first");
+        assert!(p[3..].iter().all(|f| f.colour == 1));
+    }
+
+    #[test]
+    fn bad_faces_are_typed_errors() {
+        let mut g = cube([0.0; 3], 0);
+        g.faces[0].truncate(2);
+        let s = Scene { grains: vec![g], ..Default::default() };
+        assert!(matches!(project(&s, &View::default(), "t"), Err(FigureError::BadPolygon { .. })));
+        let e = faces_from_indices(&[[0.0; 3]], &[vec![0, 1, 2]], "t").unwrap_err();
+        assert!(matches!(e, FigureError::BadPolygon { .. }));
+    }
+
+    #[test]
+    fn cell_has_twelve_edges() {
+        let s = Scene { grains: vec![], lattice: Some([[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]), origin: [0.0; 3] };
+        assert_eq!(cell_edges(&s, &View::default()).len(), 12);
+    }
+}

@@ -1,0 +1,177 @@
+//! Limited-memory BFGS with a diagonal preconditioner (the paper's minimizer).
+//!
+//! Direction `d = -H_k ∇f` by the two-loop recursion over the last `m` pairs
+//! `s_i = x_{i+1} - x_i`, `y_i = ∇f_{i+1} - ∇f_i`, with the initial inverse Hessian
+//! `H_0 = γ P`: `P` the objective's diagonal preconditioner at the current point and
+//! `γ = (s·y) / (y·P y)` from the newest pair (the Shanno–Phua scaling in `P`'s metric), so `P`
+//! sets the relative scale of the variable blocks and `γ` the common stiffness.
+//! A pair enters the history only when `s·y > ε_curv |s| |y|` (positive curvature).
+//! The step length comes from the strong-Wolfe [`LineSearch`]; when it fails, or the direction is
+//! not one of descent, the history is dropped and the search restarts from `d = -P ∇f`; a second
+//! failure in a row ends the run with [`Status::LineSearchFailure`].
+//!
+//! Re-basing (see [`Objective::rebase`]) keeps the history: the stored pairs of re-based
+//! variables then describe curvature in the previous chart, a small, self-correcting error that
+//! is cheaper than discarding all pairs every time a few grains re-base.
+
+use std::collections::VecDeque;
+
+use super::{dot, inf_norm, precond, Criterion, Driver, LineSearch, LineSearchOutcome, Minimizer, Monitor, Objective, Report, RunOptions, Status};
+
+/// Settings of L-BFGS.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lbfgs {
+    /// Number of stored pairs `m`. Default 10.
+    pub memory: usize,
+    /// Use the objective's diagonal preconditioner (`false`: `P = I`). Default true.
+    pub precondition: bool,
+    /// The line search (`c2` = 0.9 by default).
+    pub line_search: LineSearch,
+    /// Relative curvature threshold `ε_curv` for accepting a pair. Default 1e-10.
+    pub curvature_eps: f64,
+}
+
+impl Default for Lbfgs {
+    fn default() -> Self {
+        Lbfgs { memory: 10, precondition: true, line_search: LineSearch::default(), curvature_eps: 1e-10 }
+    }
+}
+
+struct Pair {
+    s: Vec<f64>,
+    y: Vec<f64>,
+    rho: f64,
+}
+
+/// `d = -H g` by the two-loop recursion with `H_0 = γ diag(p)`.
+fn direction(g: &[f64], hist: &VecDeque<Pair>, p: &[f64], d: &mut [f64], alpha: &mut Vec<f64>) {
+    d.copy_from_slice(g);
+    alpha.clear();
+    for pair in hist.iter().rev() {
+        let a = pair.rho * dot(&pair.s, d);
+        for (dk, yk) in d.iter_mut().zip(&pair.y) {
+            *dk -= a * yk;
+        }
+        alpha.push(a);
+    }
+    let gamma = match hist.back() {
+        Some(last) => {
+            let ypy: f64 = last.y.iter().zip(p).map(|(y, p)| y * p * y).sum();
+            (1.0 / last.rho) / ypy
+        }
+        None => 1.0,
+    };
+    for (dk, pk) in d.iter_mut().zip(p) {
+        *dk *= gamma * pk;
+    }
+    for (pair, a) in hist.iter().zip(alpha.iter().rev()) {
+        let b = pair.rho * dot(&pair.y, d);
+        for (dk, sk) in d.iter_mut().zip(&pair.s) {
+            *dk += (a - b) * sk;
+        }
+    }
+    d.iter_mut().for_each(|v| *v = -*v);
+}
+
+impl Minimizer for Lbfgs {
+    fn name(&self) -> String {
+        if self.precondition { "lbfgs".into() } else { "lbfgs-nopre".into() }
+    }
+
+    fn minimize(&self, obj: &mut dyn Objective, x: &mut [f64], crit: &Criterion, opts: &RunOptions, monitor: Option<Monitor<'_>>) -> Report {
+        let n = obj.dim();
+        assert_eq!(x.len(), n, "x has the objective's dimension");
+        let mut drv = Driver::new(self.name(), obj, crit, opts, monitor);
+        let mut g = vec![0.0; n];
+        let mut f = drv.eval(obj, x, &mut g);
+        if !f.is_finite() || !inf_norm(&g).is_finite() {
+            let r = obj.residuals(x, &g);
+            return drv.finish(obj, x, f, r, Status::NonFinite);
+        }
+        let mut p = vec![1.0; n];
+        precond(obj, x, &mut p, self.precondition);
+        let (mut res, stop) = drv.observe(obj, x, &g, f);
+        if res.meets(crit) {
+            return drv.finish(obj, x, f, res, Status::Converged);
+        }
+        if stop {
+            return drv.finish(obj, x, f, res, Status::Interrupted);
+        }
+        let mut hist: VecDeque<Pair> = VecDeque::with_capacity(self.memory + 1);
+        let mut d = vec![0.0; n];
+        let mut xn = vec![0.0; n];
+        let mut gn = vec![0.0; n];
+        let mut alpha_buf = Vec::with_capacity(self.memory);
+        let mut failed_in_row = 0usize;
+        loop {
+            if drv.out_of_budget() {
+                return drv.finish(obj, x, f, res, Status::IterationCap);
+            }
+            direction(&g, &hist, &p, &mut d, &mut alpha_buf);
+            let mut gd = dot(&g, &d);
+            if !(gd < 0.0) {
+                // Not a descent direction (curvature information gone stale): restart.
+                hist.clear();
+                drv.restarts += 1;
+                direction(&g, &hist, &p, &mut d, &mut alpha_buf);
+                gd = dot(&g, &d);
+                if !(gd < 0.0) {
+                    return drv.finish(obj, x, f, res, Status::LineSearchFailure);
+                }
+            }
+            let amax = obj.max_step(x, &d);
+            // Without history the direction has the preconditioner's scale only: start at a
+            // unit-length step and let the bracketing expand.
+            let a0 = if hist.is_empty() { (1.0 / d.iter().map(|v| v * v).sum::<f64>().sqrt()).min(1.0) } else { 1.0 };
+            let ls = self.line_search.search(&mut drv, obj, x, f, &g, &d, a0, amax, &mut xn, &mut gn);
+            if ls.outcome == LineSearchOutcome::Failed {
+                failed_in_row += 1;
+                if failed_in_row >= 2 || hist.is_empty() {
+                    drv.ensure_last(obj, x, &mut f, &mut g);
+                    res = obj.residuals(x, &g);
+                    return drv.finish(obj, x, f, res, Status::LineSearchFailure);
+                }
+                hist.clear();
+                drv.restarts += 1;
+                continue;
+            }
+            failed_in_row = 0;
+            // Curvature pair.
+            let mut s = vec![0.0; n];
+            let mut y = vec![0.0; n];
+            for k in 0..n {
+                s[k] = xn[k] - x[k];
+                y[k] = gn[k] - g[k];
+            }
+            let sy = dot(&s, &y);
+            let (ss, yy) = (dot(&s, &s), dot(&y, &y));
+            if sy > self.curvature_eps * (ss * yy).sqrt() && sy.is_finite() {
+                if hist.len() == self.memory {
+                    hist.pop_front();
+                }
+                hist.push_back(Pair { s, y, rho: 1.0 / sy });
+            }
+            x.copy_from_slice(&xn);
+            g.copy_from_slice(&gn);
+            f = ls.f;
+            drv.iterations += 1;
+            drv.ensure_last(obj, x, &mut f, &mut g);
+            if obj.rebase(x, &mut g, &mut []) {
+                drv.rebases += 1;
+                drv.rebased(x);
+            }
+            precond(obj, x, &mut p, self.precondition);
+            let (r, stop) = drv.observe(obj, x, &g, f);
+            res = r;
+            if !res.is_finite() {
+                return drv.finish(obj, x, f, res, Status::NonFinite);
+            }
+            if res.meets(crit) {
+                return drv.finish(obj, x, f, res, Status::Converged);
+            }
+            if stop {
+                return drv.finish(obj, x, f, res, Status::Interrupted);
+            }
+        }
+    }
+}
