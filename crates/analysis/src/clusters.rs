@@ -37,9 +37,11 @@ pub struct Cluster {
 /// The face-face clusters of a packing.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Clusters {
-    /// All clusters of size >= 2, largest first (ties by smallest grain index).
+    /// All clusters with at least one face-face contact (size >= 2, or a single grain touching
+    /// its own image), largest first (ties by smallest grain index).
     pub clusters: Vec<Cluster>,
-    /// For each grain, the index into `clusters` of its cluster; `None` for isolated grains.
+    /// For each grain, the index into `clusters` of its cluster; `None` for grains without
+    /// face-face contacts.
     pub cluster_of: Vec<Option<usize>>,
     /// For each grain, the size of its cluster (1 for isolated grains): the colouring of the
     /// paper's thumbnails.
@@ -69,11 +71,13 @@ pub fn face_face_graph(n: usize, edges: &[(usize, usize, [i32; 3])]) -> UnGraph<
     g
 }
 
-/// Reduce integer vectors to an echelon basis of the lattice they generate (fraction-free:
-/// Euclid's algorithm on each column, so the basis spans the same integer lattice).
+/// Reduce integer vectors to the Hermite normal form basis of the lattice they generate
+/// (fraction-free: Euclid's algorithm on each column keeps the same integer lattice; then each
+/// pivot is positive and the entries above it are reduced into [0, pivot), which makes the
+/// basis unique for a given lattice).
 pub fn lattice_basis(vectors: &[[i64; 3]]) -> Vec<[i64; 3]> {
     let mut rows: Vec<[i64; 3]> = vectors.iter().copied().filter(|v| *v != [0, 0, 0]).collect();
-    let mut basis = Vec::new();
+    let mut basis: Vec<[i64; 3]> = Vec::new();
     for col in 0..3 {
         // Euclid on column `col` among the remaining rows until at most one is nonzero there.
         loop {
@@ -94,6 +98,12 @@ pub fn lattice_basis(vectors: &[[i64; 3]]) -> Vec<[i64; 3]> {
             let mut v = rows.swap_remove(p);
             if v[col] < 0 {
                 v = [-v[0], -v[1], -v[2]];
+            }
+            for b in basis.iter_mut() {
+                let f = b[col].div_euclid(v[col]);
+                for c in 0..3 {
+                    b[c] -= f * v[c];
+                }
             }
             basis.push(v);
         }
@@ -173,8 +183,9 @@ pub fn clusters(graph: &UnGraph<(), [i32; 3]>) -> Clusters {
             size_of_grain[m] = cl.size;
         }
     }
-    // Keep clusters of size >= 2, largest first; the root (smallest index) breaks ties.
-    let mut big: Vec<(usize, Cluster, Vec<usize>)> = found.into_iter().filter(|(_, cl, _)| cl.size >= 2).collect();
+    // Keep clusters with a face-face contact (size >= 2, or one grain touching its own image),
+    // largest first; the root (smallest index) breaks ties.
+    let mut big: Vec<(usize, Cluster, Vec<usize>)> = found.into_iter().filter(|(_, cl, _)| cl.n_edges > 0).collect();
     big.sort_by(|a, b| b.1.size.cmp(&a.1.size).then(a.0.cmp(&b.0)));
     let mut cluster_of = vec![None; n];
     for (k, (_, _, members)) in big.iter().enumerate() {

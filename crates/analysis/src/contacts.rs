@@ -62,27 +62,22 @@ pub struct GrainGeometry {
 }
 
 impl GrainGeometry {
-    /// The geometry of a `geom::Shape`: its face normals, {100} axes and R_min = 2 × inradius.
+    /// The geometry of a `geom::Shape`: its face normals (face index as in the overlap's
+    /// masks), {100} axes and R_min = `Shape::min_contact_separation` (2 × inradius).
     pub fn from_shape(shape: &geom::Shape) -> Self {
-        let face_normals = match &shape.body {
-            geom::Body::Polyhedron(p) => p.planes.iter().map(|pl| pl.n.normalize()).collect(),
-            geom::Body::Sphere { .. } => Vec::new(),
-        };
         GrainGeometry {
-            name: shape_name(&shape.kind),
-            face_normals,
+            name: shape_name(shape),
+            face_normals: shape.planes().iter().map(|pl| pl.n.normalize()).collect(),
             axes_100: shape.axes_100(),
-            r_min: 2.0 * shape.inradius(),
+            r_min: shape.min_contact_separation(),
         }
     }
 }
 
-fn shape_name(kind: &geom::ShapeKind) -> String {
-    match kind {
-        geom::ShapeKind::Tetrahedron => "tetrahedron".into(),
-        geom::ShapeKind::Cube => "cube".into(),
-        geom::ShapeKind::Octahedral { s } => format!("octahedral(s={s})"),
-        geom::ShapeKind::Sphere => "sphere".into(),
+fn shape_name(shape: &geom::Shape) -> String {
+    match shape.s() {
+        Some(s) => format!("{}(s={s})", shape.name()),
+        None => shape.name().to_string(),
     }
 }
 
@@ -284,9 +279,12 @@ mod tests {
         let qb = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), g) * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), b);
         let t = theta_ff(&n, &UnitQuaternion::identity(), &qb, 1, 2).unwrap();
         assert!((t - (b.cos() * g.cos()).acos().to_degrees()).abs() < 1e-9);
-        // More bounding faces: the minimum is taken. B's -y face also bounds I but is 90° off.
+        // More bounding faces: the minimum is taken. With A's +y and B's -y faces too, that
+        // pair is off by γ = 4° only (the y-rotation leaves B's y axis alone), below the 5° of
+        // the x faces.
+        assert!(t > 4.9);
         let t2 = theta_ff(&n, &UnitQuaternion::identity(), &qb, 1 | 4, 2 | 8).unwrap();
-        assert!((t2 - t).abs() < 1e-12);
+        assert!((t2 - 4.0).abs() < 1e-12);
         // Tiny angles are resolved (atan2, not acos).
         let qb = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 1e-9);
         let t = theta_ff(&n, &UnitQuaternion::identity(), &qb, 1, 2).unwrap();

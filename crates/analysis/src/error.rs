@@ -63,9 +63,9 @@ pub enum AnalysisError {
         /// Given.
         got: usize,
     },
-    /// The grain shape has no {100} axes (nematic order is defined for cubic symmetry only).
-    #[error("shape {0} has no cubic symmetry axes; S2 is defined for cubes and the octahedral family")]
-    NotCubic(String),
+    /// Evaluating the packing's contacts failed.
+    #[error("evaluating the packing: {0}")]
+    Packing(#[from] packing::PackingError),
 }
 
 /// Result alias of this crate.

@@ -3,7 +3,8 @@
 //! Everything here works on plain inputs — a cell matrix, fractional positions, orientations,
 //! a contact list with the faces bounding each overlap, a stress tensor — collected in a
 //! [`Snapshot`], and returns plain structs that serialise under documented names (the `--json`
-//! output of `jamflow analyze`).
+//! output of `jamflow analyze`). [`adapt`] builds a [`Snapshot`] from a `packing::Packing` and
+//! its evaluation.
 //!
 //! | observable | module | definition |
 //! | --- | --- | --- |
@@ -41,6 +42,7 @@
 //! assert_eq!(a.clusters.clusters[0].winding_basis, vec![[1, 0, 0]]); // a ring around the cell
 //! ```
 
+pub mod adapt;
 pub mod clusters;
 pub mod contacts;
 pub mod error;

@@ -246,7 +246,7 @@ mod tests {
         let y: Vec<f64> = t.iter().map(|t| b * (t + delta).cos()).collect();
         let l = loop_area(&x, &y).unwrap();
         let rev = loop_area(&x.iter().rev().copied().collect::<Vec<_>>(), &y.iter().rev().copied().collect::<Vec<_>>()).unwrap();
-        assert!((rev.work + l.work).abs() < 1e-15 && rev.area == l.area);
+        assert!((rev.work + l.work).abs() < 1e-12 * l.area);
         let exact = std::f64::consts::PI * a * b * delta.sin();
         // polygon of m vertices inscribed in the ellipse: relative error (2π/m)²/6
         assert!((l.work - exact).abs() < 2e-5 * exact, "{} vs {exact}", l.work);

@@ -18,7 +18,9 @@
 //! - S2 = λ_max(Q_k), Q_k = (1/N) Σ (3/2 u u^T - I/2) = (3/2) Q'_k - I/2: the standard uniaxial
 //!   order parameter, 1 for perfect alignment, 0 for isotropic without sorting;
 //! - S2' = 2 λ_max(Q'_k) - 1, the paper's "2 λ_max - 1" applied to Q'. Since
-//!   λ_max(Q) = (3/2) λ_max(Q') - 1/2, S2' = (4 S2 - 1)/3.
+//!   λ_max(Q) = (3/2) λ_max(Q') - 1/2, S2' = (4 S2 - 1)/3;
+//! - S2_literal = 2 λ_max(Q_k) - 1 = 2 S2 - 1, the paper's formula taken literally with its
+//!   own Q (its Eq. for Q, then "S2 = 2 λ_max - 1"). All three are 1 for perfect alignment.
 //!
 //! The sorting makes uniformly random orientations score well above zero, so the same
 //! statistic for N uniformly random orientations (mean and sample standard deviation over
@@ -64,6 +66,8 @@ pub struct Director {
     pub s2: f64,
     /// S2' = 2 λ_max(Q'_k) - 1, Q' = (1/N) Σ u u.
     pub s2_prime: f64,
+    /// S2_literal = 2 λ_max(Q_k) - 1 = 2 S2 - 1 (the paper's formula with its Q).
+    pub s2_literal: f64,
 }
 
 /// Nematic order of a set of cubic grains.
@@ -75,6 +79,8 @@ pub struct NematicOrder {
     pub s2: f64,
     /// S2' of the largest director.
     pub s2_prime: f64,
+    /// S2_literal of the largest director.
+    pub s2_literal: f64,
     /// Sorting iterations of the winning start.
     pub iterations: usize,
     /// Whether the winning start reached a stable assignment within `max_iter`.
@@ -98,6 +104,10 @@ pub struct NematicBaseline {
     pub s2_prime_mean: f64,
     /// Sample standard deviation of S2'.
     pub s2_prime_std: f64,
+    /// Mean of S2_literal.
+    pub s2_literal_mean: f64,
+    /// Sample standard deviation of S2_literal.
+    pub s2_literal_std: f64,
 }
 
 /// Nematic order and its random baseline.
@@ -204,13 +214,14 @@ pub fn nematic_order(u: &[[Vector3<f64>; 3]], settings: &NematicSettings) -> Res
         .iter()
         .map(|t| {
             let (l, v) = leading(&(t / n as f64));
-            Director { axis: [v[0], v[1], v[2]], s2: 1.5 * l - 0.5, s2_prime: 2.0 * l - 1.0 }
+            Director { axis: [v[0], v[1], v[2]], s2: 1.5 * l - 0.5, s2_prime: 2.0 * l - 1.0, s2_literal: 3.0 * l - 2.0 }
         })
         .collect();
     directors.sort_by(|a, b| b.s2.total_cmp(&a.s2));
     Ok(NematicOrder {
         s2: directors[0].s2,
         s2_prime: directors[0].s2_prime,
+        s2_literal: directors[0].s2_literal,
         directors,
         iterations: s.iterations,
         converged: s.converged,
@@ -227,11 +238,13 @@ pub fn random_baseline(n: usize, settings: &NematicSettings) -> Result<NematicBa
     let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
     let mut s2 = Vec::with_capacity(draws);
     let mut s2p = Vec::with_capacity(draws);
+    let mut s2l = Vec::with_capacity(draws);
     for _ in 0..draws {
         let q: Vec<UnitQuaternion<f64>> = (0..n).map(|_| crate::random::uniform_rotation(&mut rng)).collect();
         let o = nematic_order(&lab_axes(&q, &axes), settings)?;
         s2.push(o.s2);
         s2p.push(o.s2_prime);
+        s2l.push(o.s2_literal);
     }
     let stats = |v: &[f64]| {
         let m = v.iter().sum::<f64>() / v.len() as f64;
@@ -240,7 +253,18 @@ pub fn random_baseline(n: usize, settings: &NematicSettings) -> Result<NematicBa
     };
     let (s2_mean, s2_std) = stats(&s2);
     let (s2_prime_mean, s2_prime_std) = stats(&s2p);
-    Ok(NematicBaseline { n, draws, seed: settings.baseline_seed, s2_mean, s2_std, s2_prime_mean, s2_prime_std })
+    let (s2_literal_mean, s2_literal_std) = stats(&s2l);
+    Ok(NematicBaseline {
+        n,
+        draws,
+        seed: settings.baseline_seed,
+        s2_mean,
+        s2_std,
+        s2_prime_mean,
+        s2_prime_std,
+        s2_literal_mean,
+        s2_literal_std,
+    })
 }
 
 /// Nematic order of grains with orientations `q` and body-frame {100} axes `axes`, with the
@@ -272,6 +296,7 @@ mod tests {
         let o = nematic_order(&lab_axes(&q, &E), &NematicSettings::default()).unwrap();
         for d in &o.directors {
             assert!((d.s2 - 1.0).abs() < 1e-12 && (d.s2_prime - 1.0).abs() < 1e-12, "{d:?}");
+            assert!((d.s2_literal - 1.0).abs() < 1e-12);
         }
         assert!(o.converged);
         let lead = Vector3::from(o.directors[0].axis);
@@ -298,6 +323,7 @@ mod tests {
             // sampling error of <cos²ψ> over 4000 grains ~ 0.2/sqrt(4000) = 0.003
             assert!((d.s2 - expect).abs() < 0.015, "{} vs {expect}", d.s2);
             assert!((d.s2_prime - (4.0 * d.s2 - 1.0) / 3.0).abs() < 1e-12);
+            assert!((d.s2_literal - (2.0 * d.s2 - 1.0)).abs() < 1e-12);
         }
     }
 

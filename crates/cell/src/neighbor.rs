@@ -32,7 +32,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::cell::Cell;
 use crate::error::CellError;
 use crate::linalg::min_singular_value;
-use crate::pairs::{frac_sep, pairs_within_with, ImagePair, PairCutoff, PairSearchConfig};
+use crate::pairs::{norm2, pairs_within_with, rows, separation_arr, ImagePair, PairCutoff, PairSearchConfig};
 
 /// Tolerances of the neighbour list.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -143,10 +143,11 @@ impl NeighborList {
         cell: &'a Cell,
         frac: &'a [Vector3<f64>],
     ) -> impl Iterator<Item = (ImagePair, Vector3<f64>)> + 'a {
+        let h = rows(cell);
         self.pairs.iter().filter_map(move |p| {
             let c = self.rule.cutoff(p.i as usize, p.j as usize);
-            let r = cell.h() * frac_sep(&frac[p.i as usize], &frac[p.j as usize], p.shift);
-            (r.norm_squared() < c * c).then_some((*p, r))
+            let r = separation_arr(&h, &frac[p.i as usize].into(), &frac[p.j as usize].into(), p.shift);
+            (norm2(&r) < c * c).then_some((*p, Vector3::from(r)))
         })
     }
 

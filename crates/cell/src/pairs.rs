@@ -45,17 +45,45 @@ impl ImagePair {
     /// the image of grain j. Panics if an index is out of range for `frac`.
     #[inline]
     pub fn separation(&self, cell: &Cell, frac: &[Vector3<f64>]) -> Vector3<f64> {
-        cell.h() * self.fractional_separation(frac)
+        let (si, sj) = (frac[self.i as usize].into(), frac[self.j as usize].into());
+        Vector3::from(separation_arr(&rows(cell), &si, &sj, self.shift))
     }
 }
 
 #[inline(always)]
 pub(crate) fn frac_sep(si: &Vector3<f64>, sj: &Vector3<f64>, shift: [i32; 3]) -> Vector3<f64> {
-    Vector3::new(
-        (sj.x - si.x) + shift[0] as f64,
-        (sj.y - si.y) + shift[1] as f64,
-        (sj.z - si.z) + shift[2] as f64,
-    )
+    Vector3::from(frac_sep_arr(&(*si).into(), &(*sj).into(), shift))
+}
+
+#[inline(always)]
+fn frac_sep_arr(si: &[f64; 3], sj: &[f64; 3], shift: [i32; 3]) -> [f64; 3] {
+    [(sj[0] - si[0]) + shift[0] as f64, (sj[1] - si[1]) + shift[1] as f64, (sj[2] - si[2]) + shift[2] as f64]
+}
+
+/// Row-major copy of h~ for the kernels below.
+pub(crate) type Rows = [[f64; 3]; 3];
+
+pub(crate) fn rows(cell: &Cell) -> Rows {
+    let h = cell.h();
+    std::array::from_fn(|a| std::array::from_fn(|b| h[(a, b)]))
+}
+
+/// r = h~ d with a fixed order of operations: every search and every caller of
+/// [`ImagePair::separation`] gets the same bits for the same pair.
+#[inline(always)]
+pub(crate) fn mat_vec(h: &Rows, d: &[f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|a| h[a][0] * d[0] + h[a][1] * d[1] + h[a][2] * d[2])
+}
+
+#[inline(always)]
+pub(crate) fn norm2(r: &[f64; 3]) -> f64 {
+    r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+}
+
+/// Cartesian separation r_ij = h~ ((s_j - s_i) + shift) in the canonical evaluation order.
+#[inline(always)]
+pub(crate) fn separation_arr(h: &Rows, si: &[f64; 3], sj: &[f64; 3], shift: [i32; 3]) -> [f64; 3] {
+    mat_vec(h, &frac_sep_arr(si, sj, shift))
 }
 
 /// True if the first nonzero component of `shift` is positive (so `shift != 0`).
@@ -207,8 +235,9 @@ pub fn pairs_brute_force_radii(cell: &Cell, frac: &[Vector3<f64>], radii: &[f64]
 pub fn brute_force(cell: &Cell, frac: &[Vector3<f64>], rule: &PairCutoff) -> Vec<ImagePair> {
     let n = frac.len();
     assert!(n <= u32::MAX as usize);
-    let h = cell.h();
+    let h = rows(cell);
     let w = cell.perpendicular_widths();
+    let sa: Vec<[f64; 3]> = frac.iter().map(|s| (*s).into()).collect();
     let mut out = Vec::new();
     for i in 0..n {
         for j in i..n {
@@ -225,8 +254,7 @@ pub fn brute_force(cell: &Cell, frac: &[Vector3<f64>], rule: &PairCutoff) -> Vec
                         if i == j && !is_lexicographically_positive(shift) {
                             continue;
                         }
-                        let r = h * frac_sep(&frac[i], &frac[j], shift);
-                        if r.norm_squared() < c2 {
+                        if norm2(&separation_arr(&h, &sa[i], &sa[j], shift)) < c2 {
                             out.push(ImagePair { i: i as u32, j: j as u32, shift });
                         }
                     }
@@ -294,15 +322,7 @@ pub fn pairs_within_with(
         return Ok((Vec::new(), PairSearchStats::default()));
     }
     let grid = Grid::new(cell, n, cmax, config)?;
-    let mut out = Vec::new();
-    let candidates = grid.for_each_candidate(frac, |i, j, shift| {
-        let c = rule.cutoff(i, j);
-        let r = cell.h() * frac_sep(&frac[i], &frac[j], shift);
-        if r.norm_squared() < c * c {
-            out.push(ImagePair { i: i as u32, j: j as u32, shift });
-        }
-    });
-    out.sort_unstable();
+    let (out, candidates) = grid.search(cell, frac, rule);
     Ok((out, PairSearchStats { bins: grid.n, reach: grid.reach, candidates }))
 }
 
@@ -336,77 +356,178 @@ impl Grid {
         Ok(Grid { n, reach })
     }
 
-    /// Calls `visit(i, j, shift)` for every candidate with j >= i (i == j only with a
-    /// lexicographically positive shift) that the bins cannot exclude. Returns the count.
-    fn for_each_candidate(&self, frac: &[Vector3<f64>], mut visit: impl FnMut(usize, usize, [i32; 3])) -> u64 {
-        let [n0, n1, n2] = self.n;
-        let nbins = n0 * n1 * n2;
-        let nk = [n0 as i64, n1 as i64, n2 as i64];
-        // integer cell of each grain (floor(s)) and its bin inside the wrapped cell
+    /// Every candidate (i, j >= i, shift) the bins cannot exclude (i == j only with a
+    /// lexicographically positive shift) is tested with |r_ij|^2 < c_ij^2; returns the pairs
+    /// sorted by (i, j, shift) and the number of candidates.
+    fn search(&self, cell: &Cell, frac: &[Vector3<f64>], rule: &PairCutoff) -> (Vec<ImagePair>, u64) {
+        let h = rows(cell);
+        let nk = [self.n[0] as i32, self.n[1] as i32, self.n[2] as i32];
+        let nbins = self.n[0] * self.n[1] * self.n[2];
+        // Per grain: integer cell floor(s) (|s| <= 1e6 was checked, so it fits i32) and bin
+        // coordinates of the wrapped position s - floor(s).
         let mut cellint = Vec::with_capacity(frac.len());
         let mut bcoord = Vec::with_capacity(frac.len());
-        let mut counts = vec![0usize; nbins + 1];
+        let mut start = vec![0usize; nbins + 1];
         for s in frac {
-            let mut ci = [0i64; 3];
-            let mut bc = [0i64; 3];
+            let mut ci = [0i32; 3];
+            let mut bc = [0i32; 3];
             for k in 0..3 {
                 let fl = s[k].floor();
-                ci[k] = fl as i64;
+                ci[k] = fl as i32;
                 let wrapped = s[k] - fl; // in [0, 1]; == 1 only by rounding of a tiny negative s
-                bc[k] = ((wrapped * nk[k] as f64) as i64).min(nk[k] - 1);
+                bc[k] = ((wrapped * nk[k] as f64) as i32).min(nk[k] - 1);
             }
             let bin = ((bc[0] * nk[1] + bc[1]) * nk[2] + bc[2]) as usize;
-            counts[bin + 1] += 1;
+            start[bin + 1] += 1;
             cellint.push(ci);
             bcoord.push(bc);
         }
         for b in 0..nbins {
-            counts[b + 1] += counts[b];
+            start[b + 1] += start[b];
         }
-        let start = counts.clone();
-        let mut fill = counts;
-        let mut order = vec![0u32; frac.len()];
+        // Counting sort by bin (stable: ascending grain index inside a bin); the grains'
+        // data are copied in bin order so the inner loop reads contiguous memory.
+        let mut fill = start.clone();
+        let mut sorted: Vec<(u32, [f64; 3], [i32; 3])> = vec![(0, [0.0; 3], [0; 3]); frac.len()];
         for (i, bc) in bcoord.iter().enumerate() {
             let bin = ((bc[0] * nk[1] + bc[1]) * nk[2] + bc[2]) as usize;
-            order[fill[bin]] = i as u32;
+            sorted[fill[bin]] = (i as u32, frac[i].into(), cellint[i]);
             fill[bin] += 1;
         }
-        let [r0, r1, r2] = self.reach;
+        // Unwrapped bin index u in [-R, n + R) -> (stored bin, whole-cell shift), tabulated
+        // to keep integer division out of the loop.
+        let table: [Vec<(i32, i32)>; 3] = std::array::from_fn(|k| {
+            let r = self.reach[k] as i32;
+            (-r..nk[k] + r).map(|u| (u.rem_euclid(nk[k]), u.div_euclid(nk[k]))).collect()
+        });
+        let reach = self.reach.map(|r| r as i32);
+        let mut out: Vec<ImagePair> = Vec::new();
         let mut candidates = 0u64;
         for i in 0..frac.len() {
+            let seg = out.len();
             let bi = bcoord[i];
             let ki = cellint[i];
-            for o0 in -r0..=r0 {
-                let u0 = bi[0] + o0;
-                let (c0, m0) = (u0.rem_euclid(nk[0]), u0.div_euclid(nk[0]));
-                for o1 in -r1..=r1 {
-                    let u1 = bi[1] + o1;
-                    let (c1, m1) = (u1.rem_euclid(nk[1]), u1.div_euclid(nk[1]));
-                    for o2 in -r2..=r2 {
-                        let u2 = bi[2] + o2;
-                        let (c2, m2) = (u2.rem_euclid(nk[2]), u2.div_euclid(nk[2]));
-                        let bin = ((c0 * nk[1] + c1) * nk[2] + c2) as usize;
-                        let slice = &order[start[bin]..start[bin + 1]];
-                        let first = slice.partition_point(|&j| (j as usize) < i);
-                        for &j in &slice[first..] {
-                            let j = j as usize;
-                            let kj = cellint[j];
-                            // image of j in unwrapped bin u: s_j - floor(s_j) + m, relative to s_i - floor(s_i)
-                            let shift = [
-                                (m0 - kj[0] + ki[0]) as i32,
-                                (m1 - kj[1] + ki[1]) as i32,
-                                (m2 - kj[2] + ki[2]) as i32,
-                            ];
-                            if j == i && !is_lexicographically_positive(shift) {
+            let si: [f64; 3] = frac[i].into();
+            for o0 in 0..=2 * reach[0] {
+                let (c0, m0) = table[0][(bi[0] + o0) as usize];
+                for o1 in 0..=2 * reach[1] {
+                    let (c1, m1) = table[1][(bi[1] + o1) as usize];
+                    let row = (c0 * nk[1] + c1) * nk[2];
+                    for o2 in 0..=2 * reach[2] {
+                        let (c2, m2) = table[2][(bi[2] + o2) as usize];
+                        let bin = (row + c2) as usize;
+                        let slice = &sorted[start[bin]..start[bin + 1]];
+                        let first = slice.partition_point(|e| (e.0 as usize) < i);
+                        // image of j in unwrapped bin u: (s_j - floor(s_j)) + m relative to
+                        // s_i - floor(s_i), i.e. shift = m - floor(s_j) + floor(s_i)
+                        let base = [m0 + ki[0], m1 + ki[1], m2 + ki[2]];
+                        for &(j, sj, kj) in &slice[first..] {
+                            let shift = [base[0] - kj[0], base[1] - kj[1], base[2] - kj[2]];
+                            if j as usize == i && !is_lexicographically_positive(shift) {
                                 continue;
                             }
                             candidates += 1;
-                            visit(i, j, shift);
+                            let c = rule.cutoff(i, j as usize);
+                            if norm2(&separation_arr(&h, &si, &sj, shift)) < c * c {
+                                out.push(ImagePair { i: i as u32, j, shift });
+                            }
                         }
                     }
                 }
             }
+            out[seg..].sort_unstable();
         }
-        candidates
+        (out, candidates)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix3;
+
+    fn one_grain() -> Vec<Vector3<f64>> {
+        vec![Vector3::new(0.3, 0.6, 0.2)]
+    }
+
+    fn both(cell: &Cell, frac: &[Vector3<f64>], c: f64) -> Vec<ImagePair> {
+        let bf = pairs_brute_force(cell, frac, c);
+        assert_eq!(bf, pairs_within(cell, frac, c), "cell list differs from brute force");
+        bf
+    }
+
+    #[test]
+    fn self_images_in_a_unit_cube_counted_by_hand() {
+        let cell = Cell::cubic(1.0);
+        // lattice vectors n with |n| < 1.5: 6 of length 1, 12 of length sqrt 2; each pair
+        // {n, -n} once -> 9
+        let p = both(&cell, &one_grain(), 1.5);
+        assert_eq!(p.len(), 9);
+        assert!(p.iter().all(|q| q.i == 0 && q.j == 0 && is_lexicographically_positive(q.shift)));
+        // strict inequality: images at exactly distance 1 are not within cutoff 1
+        assert_eq!(both(&cell, &one_grain(), 1.0).len(), 0);
+        assert_eq!(both(&cell, &one_grain(), 1.01).len(), 3);
+        // cutoff larger than the cell: |n|^2 in {1, 2, 3, 4}: 6 + 12 + 8 + 6 = 32 -> 16 pairs
+        assert_eq!(both(&cell, &one_grain(), 2.01).len(), 16);
+    }
+
+    #[test]
+    fn strongly_sheared_basis_of_the_cubic_lattice() {
+        // b = (3, 1, 0) = b_cubic + 3 a: the same lattice, tilted by 71.6 degrees. Rounding
+        // fractional differences misses images here; the count must stay 9 (see above).
+        let h = Matrix3::new(1.0, 3.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+        let cell = Cell::from_lattice_vectors(h).unwrap();
+        let p = both(&cell, &one_grain(), 1.5);
+        assert_eq!(p.len(), 9);
+        let mut d: Vec<f64> = p.iter().map(|q| q.separation(&cell, &one_grain()).norm()).collect();
+        d.sort_by(f64::total_cmp);
+        for (k, x) in d.iter().enumerate() {
+            let expect = if k < 3 { 1.0 } else { 2f64.sqrt() };
+            assert!((x - expect).abs() < 1e-12, "{d:?}");
+        }
+    }
+
+    #[test]
+    fn two_grains_unwrapped_coordinates_counted_by_hand() {
+        let cell = Cell::cubic(1.0);
+        // grains at x = 0 and x = 0.5 (given as 3.5): the two images at distance 0.5 along x
+        let frac = vec![Vector3::new(0.0, 0.0, 0.0), Vector3::new(3.5, 0.0, 0.0)];
+        let p = both(&cell, &frac, 0.6);
+        let shifts: Vec<[i32; 3]> = p.iter().map(|q| q.shift).collect();
+        assert_eq!(shifts, vec![[-4, 0, 0], [-3, 0, 0]]);
+        assert!(p.iter().all(|q| (q.i, q.j) == (0, 1)));
+        for q in &p {
+            assert!((q.separation(&cell, &frac).norm() - 0.5).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn thin_cell_grain_overlaps_its_own_images() {
+        // 10 x 10 x 0.4: own images at 0.4 and 0.8 along z are within 1.0
+        let cell = Cell::from_metric(Matrix3::from_diagonal(&Vector3::new(100.0, 100.0, 0.16))).unwrap();
+        let p = both(&cell, &one_grain(), 1.0);
+        let shifts: Vec<[i32; 3]> = p.iter().map(|q| q.shift).collect();
+        assert_eq!(shifts, vec![[0, 0, 1], [0, 0, 2]]);
+    }
+
+    #[test]
+    fn invalid_input_is_an_error() {
+        let cell = Cell::cubic(1.0);
+        assert!(matches!(try_pairs_within(&cell, &one_grain(), -1.0), Err(CellError::InvalidLength { .. })));
+        assert!(matches!(try_pairs_within(&cell, &one_grain(), f64::NAN), Err(CellError::InvalidLength { .. })));
+        let bad = vec![Vector3::new(0.0, f64::NAN, 0.0)];
+        assert!(matches!(try_pairs_within(&cell, &bad, 1.0), Err(CellError::InvalidCoordinate { index: 0, .. })));
+        assert!(matches!(try_pairs_within(&cell, &one_grain(), 1e4), Err(CellError::TooManyImages { .. })));
+        assert!(matches!(pairs_within_radii(&cell, &one_grain(), &[1.0, 2.0], 0.0), Err(CellError::LengthMismatch { .. })));
+        assert!(try_pairs_within(&cell, &[], 1.0).unwrap().is_empty());
+        assert!(try_pairs_within(&cell, &one_grain(), 0.0).unwrap().is_empty());
+    }
+
+    #[test]
+    fn lexicographic_sign() {
+        assert!(is_lexicographically_positive([0, 0, 1]));
+        assert!(is_lexicographically_positive([1, -5, -5]));
+        assert!(!is_lexicographically_positive([0, -1, 7]));
+        assert!(!is_lexicographically_positive([0, 0, 0]));
     }
 }

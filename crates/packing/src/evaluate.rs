@@ -43,33 +43,28 @@ pub struct Contact {
 impl Contact {
     /// Energy E_ab = 0.25 Y V_ab² / V_p (unit Y V_p).
     pub fn energy(&self, y: f64, vp: f64) -> f64 {
-        0.25 * y * self.overlap.volume * self.overlap.volume / vp
+        self.overlap.energy(y, vp)
     }
 
     /// Force on a from b, F_{a<-b} = -(0.5 Y V_ab / V_p) dV/dr_a (lab frame, unit Y V_p^(2/3)).
     pub fn force_on_a(&self, y: f64, vp: f64) -> Vector3<f64> {
-        self.overlap.dv_dr_a * (-0.5 * y * self.overlap.volume / vp)
+        self.overlap.force_on_a(y, vp)
     }
 
     /// Torque on a about a's centroid, -(0.5 Y V_ab / V_p) dV/dθ_a (lab frame, unit Y V_p).
     pub fn torque_on_a(&self, y: f64, vp: f64) -> Vector3<f64> {
-        self.overlap.dv_dtheta_a * (-0.5 * y * self.overlap.volume / vp)
+        self.overlap.torque_on_a(y, vp)
     }
 
     /// Torque on b about b's centroid, -(0.5 Y V_ab / V_p) dV/dθ_b (lab frame, unit Y V_p).
     pub fn torque_on_b(&self, y: f64, vp: f64) -> Vector3<f64> {
-        self.overlap.dv_dtheta_b * (-0.5 * y * self.overlap.volume / vp)
+        self.overlap.torque_on_b(y, vp)
     }
 
     /// Contact depth δ_ab = V_ab / |S_ab|, S_ab = dV/dr_a the contact's area vector (length
-    /// unit V_p^(1/3)); 0 when |S_ab| = 0.
+    /// unit V_p^(1/3)); infinite when |S_ab| = 0, i.e. one grain lies wholly inside the other.
     pub fn depth(&self) -> f64 {
-        let s = self.overlap.dv_dr_a.norm();
-        if s > 0.0 {
-            self.overlap.volume / s
-        } else {
-            0.0
-        }
+        self.overlap.depth()
     }
 }
 
@@ -101,7 +96,7 @@ pub struct Evaluation {
     /// Mean contact number Z = 2 N_c / N (rattlers included).
     pub z: f64,
     /// Mean contact depth ⟨δ⟩ = (1/N_c) Σ V_ab / |S_ab| (length unit V_p^(1/3)); 0 without
-    /// contacts.
+    /// contacts, infinite if a grain lies wholly inside another.
     pub mean_depth: f64,
 }
 
@@ -246,10 +241,10 @@ mod tests {
                 let e = Vector3::ith(k, 1.0);
                 let du_dr = richardson(|t| energy_moved(p, i, e * t, Vector3::zeros()), h);
                 let du_dth = richardson(|t| energy_moved(p, i, Vector3::zeros(), e * t), h);
-                // Tolerance: FD truncation ~h^4 V''''' plus rounding ~eps U / h ~ 1e-11.
+                // Tolerance: Richardson truncation ~h^4 plus rounding ~eps U / h; observed <= 3e-11.
                 let (f, t) = (ev.forces[i][k], ev.torques[i][k]);
-                assert!((f + du_dr).abs() <= 1e-8 + 1e-6 * f.abs(), "grain {i} force_{k}: {f} vs -dU/dr {}", -du_dr);
-                assert!((t + du_dth).abs() <= 1e-8 + 1e-6 * t.abs(), "grain {i} torque_{k}: {t} vs -dU/dθ {}", -du_dth);
+                assert!((f + du_dr).abs() <= 1e-9 + 1e-7 * f.abs(), "grain {i} force_{k}: {f} vs -dU/dr {}", -du_dr);
+                assert!((t + du_dth).abs() <= 1e-9 + 1e-7 * t.abs(), "grain {i} torque_{k}: {t} vs -dU/dθ {}", -du_dth);
             }
         }
     }

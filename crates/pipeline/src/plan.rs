@@ -48,6 +48,7 @@ pub struct Plan {
     deps: Vec<Vec<usize>>,
     dependents: Vec<Vec<usize>>,
     graph: DiGraph<usize, ()>,
+    order: Vec<usize>,
     targets: BTreeMap<String, usize>,
 }
 
@@ -126,6 +127,20 @@ impl Plan {
                 }
             }
         }
+        // A topological order that keeps the given order where it already is one (as for an
+        // expanded plan): repeatedly take the lowest-index task whose inputs are all placed.
+        let mut indeg: Vec<usize> = deps.iter().map(|d| d.len()).collect();
+        let mut ready: BTreeSet<usize> = (0..n).filter(|&i| indeg[i] == 0).collect();
+        let mut order = Vec::with_capacity(n);
+        while let Some(i) = ready.pop_first() {
+            order.push(i);
+            for &j in &dependents[i] {
+                indeg[j] -= deps[j].iter().filter(|&&d| d == i).count();
+                if indeg[j] == 0 {
+                    ready.insert(j);
+                }
+            }
+        }
         if let Err(c) = petgraph::algo::toposort(&graph, None) {
             return Err(Error::Graph(format!("cycle through task `{}`", tasks[c.node_id().index()].name)));
         }
@@ -146,6 +161,7 @@ impl Plan {
             deps,
             dependents,
             graph,
+            order,
             targets,
         })
     }
@@ -154,6 +170,11 @@ impl Plan {
     /// made by [`Plan::expand`].
     pub fn tasks(&self) -> &[TaskSpec] {
         &self.tasks
+    }
+
+    /// Task indices in a deterministic topological order.
+    pub fn order(&self) -> &[usize] {
+        &self.order
     }
 
     /// Inputs of task `i`, in the order the runner receives them.
@@ -295,7 +316,7 @@ impl Builder {
 
 fn expand_study(b: &mut Builder, study: &Study) -> Vec<usize> {
     let mut members = Vec::new();
-    let mut push = |members: &mut Vec<usize>, i: usize| {
+    let push = |members: &mut Vec<usize>, i: usize| {
         if !members.contains(&i) {
             members.push(i);
         }

@@ -588,16 +588,18 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
     if ctx.diags.len() > before {
         return (None, None);
     }
-    let p = Protocol {
-        phi_init: phi_init?,
-        minimizer: minimizer?,
-        lbfgs_memory: lbfgs_memory?,
-        preconditioning: preconditioning?,
-        tolerances: Tolerances { gradient: gradient?, stress: stress?, energy: energy? },
-        max_iterations: max_iterations?,
-        trace_every: trace_every?,
-    };
-    (Some(p), threads)
+    let p = (|| {
+        Some(Protocol {
+            phi_init: phi_init?,
+            minimizer: minimizer?,
+            lbfgs_memory: lbfgs_memory?,
+            preconditioning: preconditioning?,
+            tolerances: Tolerances { gradient: gradient?, stress: stress?, energy: energy? },
+            max_iterations: max_iterations?,
+            trace_every: trace_every?,
+        })
+    })();
+    (p, threads)
 }
 
 fn resolve_analysis(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, AnalysisSpec>]) -> (Option<Analysis>, Option<AnalyzeAt>) {

@@ -11,6 +11,7 @@
 
 use std::path::{Path, PathBuf};
 
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -422,11 +423,114 @@ fn axis_range(axis: &Axis, vals: &[f64]) -> (f64, f64) {
     (lo - 0.05 * span, hi + 0.05 * span)
 }
 
-/// Tick label of plot coordinate `v` (10^v on a log axis).
-pub fn tick_label(v: f64, scale: Scale) -> String {
+/// A linear plot-coordinate axis whose tick positions we choose ourselves (plotters' own
+/// choice gives half-decades on log axes and too few decimals).
+#[derive(Debug, Clone)]
+struct TickAxis {
+    lo: f64,
+    hi: f64,
+    bold: Vec<f64>,
+    light: Vec<f64>,
+}
+
+impl Ranged for TickAxis {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let f = (v - self.lo) / (self.hi - self.lo);
+        let px = limit.0 as f64 + f * (limit.1 - limit.0) as f64;
+        // Far outside points are clamped so the i32 conversion stays defined.
+        px.clamp(-1e6, 1e6).round() as i32
+    }
+    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            self.light.clone()
+        } else {
+            self.bold.clone()
+        }
+    }
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+/// Tick positions (bold, light) in plot coordinates and the bold step of a linear axis.
+/// Linear: steps of 1, 2 or 5 × 10^k, about six ticks, light ticks at half steps. Log: the
+/// powers of ten in range (thinned to at most 8), light ticks at 2..9 × 10^k; when fewer than
+/// two powers of ten fall in range, 1, 2, 5 × 10^k instead.
+pub fn ticks(r: (f64, f64), scale: Scale) -> (Vec<f64>, Vec<f64>, f64) {
+    let (lo, hi) = r;
+    if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+        return (vec![], vec![], 1.0);
+    }
+    let nice = |lo: f64, hi: f64| {
+        let raw = (hi - lo) / 5.0;
+        let mag = 10f64.powf(raw.log10().floor());
+        let f = raw / mag;
+        let step = mag * if f < 1.5 { 1.0 } else if f < 3.0 { 2.0 } else if f < 7.0 { 5.0 } else { 10.0 };
+        let at = |k: f64| if (k * step).abs() < 1e-9 * step { 0.0 } else { k * step };
+        let bold: Vec<f64> = ((lo / step).ceil() as i64..=(hi / step).floor() as i64).map(|k| at(k as f64)).collect();
+        let half = step / 2.0;
+        let light: Vec<f64> = ((lo / half).ceil() as i64..=(hi / half).floor() as i64)
+            .filter(|k| k % 2 != 0)
+            .map(|k| k as f64 * half)
+            .collect();
+        (bold, light, step)
+    };
     match scale {
-        Scale::Linear => fmt_num(v),
+        Scale::Linear => nice(lo, hi),
+        Scale::Log => {
+            let (k0, k1) = (lo.ceil() as i64, hi.floor() as i64);
+            let inside = |v: &f64| *v >= lo && *v <= hi;
+            if k1 - k0 >= 1 {
+                let every = ((k1 - k0 + 1) as usize).div_ceil(8).max(1) as i64;
+                let bold = (k0..=k1).filter(|k| (k - k0) % every == 0).map(|k| k as f64).collect();
+                let light = (lo.floor() as i64..=k1)
+                    .flat_map(|k| (2..10).map(move |m| k as f64 + (m as f64).log10()))
+                    .filter(inside)
+                    .collect();
+                (bold, light, 1.0)
+            } else {
+                let bold: Vec<f64> = (lo.floor() as i64..=hi.ceil() as i64)
+                    .flat_map(|k| [1.0f64, 2.0, 5.0].map(|m| k as f64 + m.log10()))
+                    .filter(inside)
+                    .collect();
+                if bold.len() >= 2 {
+                    (bold, vec![], 1.0)
+                } else {
+                    // Less than a factor 2.5 in range: linear ticks of the values, mapped back.
+                    let (b, l, _) = nice(10f64.powf(lo), 10f64.powf(hi));
+                    let f = |v: Vec<f64>| v.into_iter().filter(|x| *x > 0.0).map(f64::log10).collect();
+                    (f(b), f(l), 1.0)
+                }
+            }
+        }
+    }
+}
+
+/// Tick label of plot coordinate `v`: 10^v on a log axis (compact); on a linear axis with
+/// as many decimals as the tick step `step` needs, scientific when the axis magnitude `mag`
+/// (largest |end|) is ≥ 1e5 or < 1e-3.
+pub fn tick_label(v: f64, scale: Scale, step: f64, mag: f64) -> String {
+    match scale {
         Scale::Log => fmt_num(10f64.powf(v)),
+        Scale::Linear => {
+            if !v.is_finite() || !step.is_finite() || step <= 0.0 {
+                return fmt_num(v);
+            }
+            if v.abs() < 1e-6 * step {
+                return "0".into();
+            }
+            let sd = step.log10().floor() as i32;
+            if mag >= 1e5 || mag < 1e-3 {
+                let e = v.abs().log10().floor() as i32;
+                let dec = (e - sd).max(0) as usize;
+                format!("{:.dec$}e{e}", v / 10f64.powi(e))
+            } else {
+                let dec = (-sd).max(0) as usize;
+                format!("{v:.dec$}")
+            }
+        }
     }
 }
 
@@ -544,39 +648,38 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
     let xr = axis_range(&panel.x, &xs);
     let yr = axis_range(&panel.y, &ys);
 
+    let (x_ticks, x_light, x_step) = ticks(xr, panel.x.scale);
+    let (y_ticks, y_light, y_step) = ticks(yr, panel.y.scale);
     let mut chart = ChartBuilder::on(area)
         .caption(panel.title.clone(), (FONT, 17))
         .margin(12)
         .margin_right(24)
         .x_label_area_size(48)
         .y_label_area_size(72)
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .build_cartesian_2d(
+            TickAxis { lo: xr.0, hi: xr.1, bold: x_ticks, light: x_light },
+            TickAxis { lo: yr.0, hi: yr.1, bold: y_ticks, light: y_light },
+        )
         .map_err(|e| derr(&e))?;
     let mut x_desc = panel.x.description();
     if dropped > 0 {
         let why = if panel.x.scale == Scale::Log || panel.y.scale == Scale::Log { "non-finite or ≤ 0 on a log axis" } else { "non-finite" };
         x_desc.push_str(&format!("   ({dropped} points {why}, not shown)"));
     }
-    let xs_scale = panel.x.scale;
-    let ys_scale = panel.y.scale;
-    let x_fmt = move |v: &f64| tick_label(*v, xs_scale);
-    let y_fmt = move |v: &f64| tick_label(*v, ys_scale);
-    let n_ticks = |r: (f64, f64), s: Scale| match s {
-        // On a log axis ask for about one label per decade so they land on powers of ten.
-        Scale::Log => ((r.1 - r.0).ceil() as usize + 1).clamp(2, 8),
-        Scale::Linear => 6,
-    };
+    let (xs_scale, ys_scale) = (panel.x.scale, panel.y.scale);
+    let x_mag = xr.0.abs().max(xr.1.abs());
+    let y_mag = yr.0.abs().max(yr.1.abs());
+    let x_fmt = move |v: &f64| tick_label(*v, xs_scale, x_step, x_mag);
+    let y_fmt = move |v: &f64| tick_label(*v, ys_scale, y_step, y_mag);
     chart
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(panel.y.description())
-        .x_labels(n_ticks(xr, xs_scale))
-        .y_labels(n_ticks(yr, ys_scale))
         .x_label_formatter(&x_fmt)
         .y_label_formatter(&y_fmt)
         .label_style((FONT, 13))
         .axis_desc_style((FONT, 15))
-        .light_line_style(RGBColor(240, 240, 240))
+        .light_line_style(RGBColor(242, 242, 242))
         .bold_line_style(RGBColor(215, 215, 215))
         .draw()
         .map_err(|e| derr(&e))?;
@@ -691,14 +794,14 @@ fn draw_thumbnails(area: &Area, fig: &Figure, rows: usize, label_h: u32, legend_
         legend
             .draw(&Text::new(fig.thumbnail_legend_title.clone(), (x, y), text_style(14, Pos::new(HPos::Left, VPos::Center))))
             .map_err(|e| derr(&e))?;
-        x += 14 + 8 * fig.thumbnail_legend_title.chars().count() as i32;
+        x += 16 + 7 * fig.thumbnail_legend_title.chars().count() as i32;
         for (c, label) in &fig.thumbnail_palette {
             legend.draw(&Rectangle::new([(x, y - 7), (x + 14, y + 7)], c.filled())).map_err(|e| derr(&e))?;
             legend.draw(&Rectangle::new([(x, y - 7), (x + 14, y + 7)], BLACK.stroke_width(1))).map_err(|e| derr(&e))?;
             legend
                 .draw(&Text::new(label.clone(), (x + 20, y), text_style(13, Pos::new(HPos::Left, VPos::Center))))
                 .map_err(|e| derr(&e))?;
-            x += 34 + 8 * label.chars().count() as i32;
+            x += 34 + 7 * label.chars().count() as i32;
             if x > w as i32 - 40 {
                 break;
             }
@@ -720,8 +823,32 @@ mod tests {
         assert_eq!(fmt_num(0.0), "0");
         assert_eq!(fmt_num(-0.00001), "-1e-5");
         assert_eq!(fmt_num(2.0e6), "2e6");
-        assert_eq!(tick_label(-4.0, Scale::Log), "1e-4");
-        assert_eq!(tick_label(2.0, Scale::Log), "100");
+        assert_eq!(tick_label(-4.0, Scale::Log, 1.0, 4.0), "1e-4");
+        assert_eq!(tick_label(2.0, Scale::Log, 1.0, 2.0), "100");
+        assert_eq!(tick_label(0.6245, Scale::Linear, 0.0005, 0.63), "0.6245");
+        assert_eq!(tick_label(0.62, Scale::Linear, 0.0005, 0.63), "0.6200");
+        assert_eq!(tick_label(2e-5, Scale::Linear, 1e-5, 4e-5), "2e-5");
+        assert_eq!(tick_label(2.5e-5, Scale::Linear, 5e-6, 4e-5), "2.5e-5");
+        assert_eq!(tick_label(1e-20, Scale::Linear, 0.1, 1.0), "0");
+    }
+
+    #[test]
+    fn tick_positions() {
+        let (b, _, step) = ticks((0.0, 1.0), Scale::Linear);
+        assert_eq!(step, 0.2);
+        assert_eq!(b.len(), 6);
+        assert_eq!(b[0], 0.0);
+        // Log over decades: powers of ten only.
+        let (b, l, _) = ticks((-7.2, -2.8), Scale::Log);
+        assert_eq!(b, vec![-7.0, -6.0, -5.0, -4.0, -3.0]);
+        assert!(l.iter().all(|v| *v > -7.2 && *v < -2.8) && !l.is_empty());
+        // Log within one decade: 1, 2, 5 multiples.
+        let (b, _, _) = ticks((2.3, 3.2), Scale::Log);
+        assert_eq!(b.len(), 3);
+        // Log within a factor 2: linear ticks mapped back.
+        let (b, _, _) = ticks((0.0, 0.2), Scale::Log);
+        assert!(b.len() >= 2);
+        assert!(ticks((1.0, 1.0), Scale::Linear).0.is_empty());
     }
 
     #[test]

@@ -528,6 +528,279 @@ pub fn fig_method_failure(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, Fig
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         frac.series.push(Series::line_markers(name, pts).colour(Colour::Palette(i)));
     }
-    frac.legend = LegendPos::LowerLeft;
     write_figure(&Figure::new("_method_failure", "Where the minimizers fail", vec![it, frac], 2), dir)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::tests::cube;
+
+    fn read(p: &Path) -> String {
+        std::fs::read_to_string(p).unwrap()
+    }
+    fn circles(s: &str) -> usize {
+        s.matches("<circle").count()
+    }
+    fn pt(x: f64, y: f64) -> XyPoint {
+        XyPoint::new(x, y)
+    }
+    fn groups() -> Vec<Group> {
+        vec![
+            Group { label: "N = 100".into(), points: vec![XyPoint { x: 0.62, y: 0.07, x_err: Some(0.002), y_err: None }, pt(0.63, 0.06)] },
+            Group { label: "N = 400".into(), points: vec![pt(0.625, 0.065), pt(0.628, 0.062), pt(0.63, 0.061)] },
+        ]
+    }
+    fn scene(colours: &[usize]) -> Scene {
+        let grains = colours.iter().enumerate().map(|(i, &c)| cube([1.2 * i as f64, 0.5, 0.5], c)).collect();
+        Scene { grains, lattice: Some([[4.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.2, 0.0, 2.0]]), origin: [-0.5, -0.5, -0.5] }
+    }
+
+    #[test]
+    fn fig1c_three_panels() {
+        let dir = tempfile::tempdir().unwrap();
+        let n = 50;
+        let it: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
+        let d = TraceData {
+            n: 1600,
+            p_ext: 1e-4,
+            phi: it.iter().map(|i| 0.6 * (1.0 - (-i / 100.0).exp())).collect(),
+            p_ratio: it.iter().map(|i| 1.0 + 100.0 * (-i / 50.0).exp()).collect(),
+            enthalpy: it.iter().map(|i| 0.1 * (-i / 80.0).exp()).collect(),
+            iteration: it,
+        };
+        let p = fig1c(dir.path(), &d).unwrap();
+        assert_eq!(p, dir.path().join("fig1c.svg"));
+        let s = read(&p);
+        for t in ["Fig. 1c", "1600 grains", "1e-4 Y", "packing fraction", "φ", "p_int / p_ext", "H [Y V_p]", "iteration"] {
+            assert!(s.contains(t), "{t}");
+        }
+        assert_eq!(circles(&s), 0, "lines only");
+        let bad = TraceData { phi: vec![1.0], ..d };
+        assert!(matches!(fig1c(dir.path(), &bad), Err(FigureError::LengthMismatch { .. })));
+    }
+
+    #[test]
+    fn fig2a_curves_with_t_in_legend() {
+        let dir = tempfile::tempdir().unwrap();
+        let r: Vec<f64> = (0..40).map(|i| 0.1 * i as f64).collect();
+        let c = vec![
+            RdfCurve { label: "variable cell".into(), g: r.iter().map(|x| if *x < 1.0 { 0.0 } else { 1.0 + (-(x - 1.0)).exp() }).collect(), r_over_rmin: r.clone(), t_order: Some(0.0641) },
+            RdfCurve { label: "fixed cell".into(), g: vec![1.0; 40], r_over_rmin: r, t_order: None },
+        ];
+        let s = read(&fig2a(dir.path(), &c).unwrap());
+        assert!(s.contains("variable cell (T = 0.064)") && s.contains("fixed cell") && s.contains("r / R_min") && s.contains("g(r)"));
+    }
+
+    #[test]
+    fn fig2b_scatter_with_thumbnails() {
+        let dir = tempfile::tempdir().unwrap();
+        let bins = ClusterBins::default();
+        let d = ScatterData {
+            groups: groups(),
+            thumbnails: vec![
+                Thumbnail { label: "N = 100, seed 1".into(), scene: scene(&[bins.index(1), bins.index(3), bins.index(30)]) },
+                Thumbnail { label: "N = 400, seed 2".into(), scene: scene(&[0]) },
+            ],
+            ..Default::default()
+        };
+        let s = read(&fig2b(dir.path(), &d, &bins).unwrap());
+        assert_eq!(circles(&s), 5 + 2, "5 points and 2 legend markers");
+        for t in ["Fig. 2b", "φ_J", "N = 100", "N = 400", "N = 100, seed 1", "face-face cluster size", "3–4", "≥ 20"] {
+            assert!(s.contains(t), "{t}");
+        }
+        // 4 cubes x 3 visible faces, each a filled polygon.
+        assert_eq!(s.matches("<polygon").count(), 12);
+    }
+
+    #[test]
+    fn fig3a_references_and_fig3b_log_axis() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = ScatterData {
+            groups: groups(),
+            references: vec![RefPoint { label: "MRJ (Jiao, Torquato)".into(), x: 0.1, y: 2.21 }],
+            ..Default::default()
+        };
+        let s = read(&fig3a(dir.path(), &d).unwrap());
+        assert!(s.contains("MRJ (Jiao, Torquato)") && s.contains("Z_ff"));
+        assert_eq!(circles(&s), 5 + 1 + 2);
+        let d = ScatterData {
+            groups: vec![
+                Group { label: "variable".into(), points: vec![pt(0.0, 0.06), pt(1e-9, 0.06)] },
+                Group { label: "fixed".into(), points: vec![pt(1e-5, 0.08), pt(3e-5, 0.09)] },
+            ],
+            ..Default::default()
+        };
+        let s = read(&fig3b(dir.path(), &d).unwrap());
+        assert!(s.contains("τ_max [Y]"));
+        assert!(s.contains("1 points non-finite or ≤ 0 on a log axis"), "τ_max = 0 is dropped and said");
+        assert_eq!(circles(&s), 3 + 2);
+    }
+
+    fn history(label: &str, yield_index: Option<usize>) -> ShearHistory {
+        let t: Vec<f64> = (0..60).map(|i| i as f64 / 10.0).collect();
+        ShearHistory {
+            label: label.into(),
+            dtau_over_p: t.iter().map(|t| 5e-4 * t.sin()).collect(),
+            eps_xy: t.iter().map(|t| 1e-5 * t.sin()).collect(),
+            eps_v: t.iter().map(|t| -1e-6 * t.cos()).collect(),
+            t,
+            yield_index,
+        }
+    }
+
+    #[test]
+    fn fig4_shear_histories() {
+        let dir = tempfile::tempdir().unwrap();
+        let hs = vec![history("variable cell", None), history("fixed cell", Some(12))];
+        let s = read(&fig4a(dir.path(), &hs).unwrap());
+        for t in ["pseudo-time t", "Δτ_xy / p_ext", "ε_xy", "ε_V", "variable cell", "yield (fixed cell)"] {
+            assert!(s.contains(t), "{t}");
+        }
+        let s = read(&fig4b(dir.path(), &hs).unwrap());
+        assert!(s.contains("Lissajous") && s.contains("yield (fixed cell)"));
+        assert_eq!(circles(&s), 1, "the yield marker");
+        let mut bad = history("x", None);
+        bad.eps_v.pop();
+        assert!(matches!(fig4a(dir.path(), &[bad]), Err(FigureError::LengthMismatch { .. })));
+    }
+
+    #[test]
+    fn fig5_cubes() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = ScatterData {
+            groups: vec![Group { label: "N = 1600".into(), points: vec![pt(0.78, 0.2), pt(0.8, 0.05), pt(0.79, 0.22)] }],
+            hlines: vec![("random orientations".into(), 0.03)],
+            thumbnails: vec![Thumbnail { label: "seed 3".into(), scene: scene(&[1, 2]) }],
+            ..Default::default()
+        };
+        let s = read(&fig5a(dir.path(), &d, &ClusterBins::default()).unwrap());
+        assert!(s.contains("S_2") && s.contains("random orientations") && s.contains("seed 3"));
+        assert_eq!(circles(&s), 3 + 1);
+        let d = ScatterData { groups: vec![Group { label: "N = 1600".into(), points: vec![pt(0.2, 2.0), pt(0.05, 1.0), pt(0.22, 2.1)] }], ..Default::default() };
+        let s = read(&fig5b(dir.path(), &d, 0.1).unwrap());
+        assert!(s.contains("detail: S_2 ≤ 0.1"));
+        assert_eq!(circles(&s), (3 + 1) + (1 + 1));
+    }
+
+    #[test]
+    fn fig6_ramp_up_and_down() {
+        let dir = tempfile::tempdir().unwrap();
+        let tau: Vec<f64> = (0..=10).chain((0..10).rev()).map(|i| 0.0035 * i as f64).collect();
+        let n = tau.len();
+        let d = RampData { n: 1600, eps_v: vec![1e-4; n], z_ff: (0..n).map(|i| 2.0 + 0.01 * i as f64).collect(), s2: vec![0.2; n], tau_over_p: tau };
+        let s = read(&fig6(dir.path(), &d).unwrap());
+        assert!(s.contains("loading") && s.contains("unloading") && s.contains("τ_xy / p_ext") && s.contains("1600 cubes"));
+        // 11 loading + 10 unloading points (the turning point is in both) per panel, plus 2
+        // legend markers per panel.
+        assert_eq!(circles(&s), 3 * (11 + 11 + 2));
+    }
+
+    #[test]
+    fn fig7a_shapes() {
+        let dir = tempfile::tempdir().unwrap();
+        let c = cube([0.0; 3], 0);
+        let mut vertices = Vec::new();
+        let mut faces = Vec::new();
+        for f in &c.faces {
+            faces.push((vertices.len()..vertices.len() + f.len()).collect());
+            vertices.extend(f.iter().copied());
+        }
+        let shapes = vec![
+            ShapeView { s: 1.0, vertices: vertices.clone(), faces: faces.clone(), face_class: vec![0; 6] },
+            ShapeView { s: 0.5, vertices: vertices.clone(), faces: faces.clone(), face_class: vec![0, 1, 0, 1, 0, 1] },
+        ];
+        let s = read(&fig7a(dir.path(), &shapes).unwrap());
+        assert!(s.contains("s = 1.00") && s.contains("s = 0.50") && s.contains("{100} faces") && s.contains("{111} faces"));
+        assert_eq!(s.matches("<polygon").count(), 6);
+        let bad = vec![ShapeView { s: 0.0, vertices, faces: vec![vec![0, 1, 99]], face_class: vec![0] }];
+        assert!(matches!(fig7a(dir.path(), &bad), Err(FigureError::BadPolygon { .. })));
+        let s = read(&fig7a(dir.path(), &[]).unwrap());
+        assert!(s.contains("no data"));
+    }
+
+    #[test]
+    fn fig7b_8b_8c_mean_lines() {
+        let dir = tempfile::tempdir().unwrap();
+        let seeds = vec![
+            Group { label: "seed 1".into(), points: vec![pt(0.0, 0.60), pt(0.5, 0.66), pt(1.0, 0.7)] },
+            Group { label: "seed 2".into(), points: vec![pt(0.0, 0.62), pt(0.5, 0.68), pt(1.0, f64::NAN)] },
+        ];
+        assert_eq!(mean_by_x(&seeds), vec![(0.0, 0.61), (0.5, 0.67), (1.0, 0.7)]);
+        let d = ScatterData { groups: seeds, ..Default::default() };
+        let s = read(&fig7b(dir.path(), &d).unwrap());
+        assert!(s.contains("mean over realizations") && s.contains("seed 2") && s.contains("1 points non-finite"));
+        assert_eq!(circles(&s), 5 + 2);
+        let s = read(&fig8b(dir.path(), &d, &ClusterBins::default()).unwrap());
+        assert!(s.contains("Z_ff"));
+        let s = read(&fig8c(dir.path(), &d, &d).unwrap());
+        assert!(s.contains("l_e / l_f") && s.contains("S_2"));
+        assert_eq!(circles(&s), 2 * (5 + 2));
+    }
+
+    #[test]
+    fn fig8a_pdfs() {
+        let dir = tempfile::tempdir().unwrap();
+        let x: Vec<f64> = (0..50).map(|i| i as f64 * 0.2).collect();
+        let curves = vec![Curve { label: "s = 0.25".into(), y: x.iter().map(|t| (-t).exp()).collect(), x: x.clone() }];
+        let s = read(&fig8a(dir.path(), &curves).unwrap());
+        assert!(s.contains("θ_ff [deg]") && s.contains("PDF [1/deg]") && s.contains("s = 0.25"));
+        let bad = vec![Curve { label: "b".into(), x, y: vec![] }];
+        assert!(fig8a(dir.path(), &bad).is_err());
+    }
+
+    #[test]
+    fn method_charts() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = |m: &str, p: f64, it: u64, ok: bool, e: Option<f64>| MethodRun { method: m.into(), p_ext: p, iterations: it, cpu_s: it as f64 * 0.01, converged: ok, phi_j_error: e };
+        let runs = vec![
+            run("lbfgs", 1e-4, 500, true, Some(1e-4)),
+            run("lbfgs", 1e-6, 900, true, Some(2e-5)),
+            run("fire", 1e-4, 3000, true, Some(3e-4)),
+            run("fire", 1e-6, 10000, false, None),
+            run("cg", 1e-6, 8000, false, Some(1e-2)),
+        ];
+        let s = read(&fig_speed_accuracy(dir.path(), &runs).unwrap());
+        assert!(dir.path().join("fig_speed_accuracy.svg").exists());
+        assert!(s.contains("CPU time [s]") && s.contains("lbfgs") && s.contains("fire") && s.contains("cg"));
+        // Points with an error: 4 (3 filled in 3 labelled series + 1 hollow); legend: 3.
+        assert_eq!(circles(&s), 4 + 3);
+        let s = read(&fig_method_failure(dir.path(), &runs).unwrap());
+        assert!(s.contains("p_ext [Y]") && s.contains("converged fraction"));
+        // Left: 5 points + 3 legend; right: 5 (method, p_ext) fractions + 3 legend.
+        assert_eq!(circles(&s), 5 + 3 + 5 + 3);
+    }
+
+    #[test]
+    fn empty_inputs_say_no_data() {
+        let dir = tempfile::tempdir().unwrap();
+        let empty = ScatterData::default();
+        for p in [
+            fig2b(dir.path(), &empty, &ClusterBins::default()).unwrap(),
+            fig3a(dir.path(), &empty).unwrap(),
+            fig3b(dir.path(), &empty).unwrap(),
+            fig5a(dir.path(), &empty, &ClusterBins::default()).unwrap(),
+            fig7b(dir.path(), &empty).unwrap(),
+            fig2a(dir.path(), &[]).unwrap(),
+            fig4a(dir.path(), &[]).unwrap(),
+            fig4b(dir.path(), &[]).unwrap(),
+            fig8a(dir.path(), &[]).unwrap(),
+            fig_speed_accuracy(dir.path(), &[]).unwrap(),
+            fig_method_failure(dir.path(), &[]).unwrap(),
+            fig1c(dir.path(), &TraceData { n: 0, p_ext: f64::NAN, iteration: vec![], phi: vec![], p_ratio: vec![], enthalpy: vec![] }).unwrap(),
+            fig6(dir.path(), &RampData { n: 0, tau_over_p: vec![f64::NAN], eps_v: vec![f64::NAN], z_ff: vec![1.0], s2: vec![1.0] }).unwrap(),
+        ] {
+            assert!(read(&p).contains("no data"), "{}", p.display());
+        }
+        let nan = ScatterData { groups: vec![Group { label: "nan".into(), points: vec![pt(f64::NAN, f64::NAN)] }], ..Default::default() };
+        assert!(read(&fig3a(dir.path(), &nan).unwrap()).contains("no data"));
+    }
+
+    #[test]
+    fn cluster_bins() {
+        let b = ClusterBins::default();
+        assert_eq!([1, 2, 3, 4, 5, 9, 10, 19, 20, 1600].map(|s| b.index(s)), [0, 1, 2, 2, 3, 3, 4, 4, 5, 5]);
+        let labels: Vec<String> = b.palette().into_iter().map(|(_, l)| l).collect();
+        assert_eq!(labels, ["1", "2", "3–4", "5–9", "10–19", "≥ 20"]);
+    }
 }

@@ -250,7 +250,7 @@ pub fn faces_from_indices(vertices: &[[f64; 3]], faces: &[Vec<usize>], figure: &
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// Unit cube centred at c, faces wound inconsistently on purpose.

@@ -12,6 +12,10 @@
 //!   to re-base variables), three minimizers behind one [`minimize::Minimizer`] trait
 //!   (preconditioned L-BFGS with a strong-Wolfe line search, FIRE 2.0, Polak–Ribière+
 //!   nonlinear CG), the convergence [`minimize::Criterion`] and the run [`minimize::Report`].
+//! - [`rotation`]: rotation vectors about reference orientations and the left Jacobian of SO(3).
+//! - [`enthalpy`]: the generalized enthalpy `H = U + p_ext V + ½ tr(Σ g)` of a packing with its
+//!   exact gradient in fractional coordinates, rotation vectors and the metric, as an objective.
+//! - [`protocol`]: jam, pressure ladder with the φ_J fit, oscillatory and ramped shear.
 //!
 //! Example: minimize the Rosenbrock function with L-BFGS.
 //! ```
@@ -33,4 +37,12 @@
 //! assert!((x[0] - 1.0).abs() < 1e-6 && (x[1] - 1.0).abs() < 1e-6);
 //! ```
 
+pub mod enthalpy;
+mod error;
 pub mod minimize;
+pub mod protocol;
+pub mod rotation;
+
+pub use enthalpy::{Enthalpy, EnthalpyConfig, EnthalpyStats, ExternalStress};
+pub use error::SimError;
+pub use packing::CellMode;

@@ -30,61 +30,78 @@ struct NearPair {
     b_sign: f64,
 }
 
-/// Capacity of the near-parallel pair list: each face of A has at most one nearly parallel
-/// face of B per orientation once the tilt threshold is below the smallest angle between two
-/// faces of B, so 2 · MAX_FACES suffices.
-const MAX_NEAR: usize = 2 * MAX_FACES;
-
-fn too_big(p: &Polyhedron) -> Option<GeomError> {
-    if p.planes.len() > MAX_FACES
-        || p.vertices.len() > MAX_VERTS
-        || p.faces.iter().any(|f| f.len() > MAX_POLY - MAX_FACES)
-    {
-        Some(GeomError::UnsupportedPair(
-            format!("polyhedron with {} faces, {} vertices", p.planes.len(), p.vertices.len()),
-            format!("the kernel's limit of {MAX_FACES} faces, {MAX_VERTS} vertices"),
-        ))
-    } else {
-        None
-    }
+fn too_big(pa: &Polyhedron, pb: &Polyhedron) -> GeomError {
+    let desc = |p: &Polyhedron| {
+        let fmax = p.faces.iter().map(Vec::len).max().unwrap_or(0);
+        format!("polyhedron ({} faces, {} vertices, up to {fmax} per face)", p.planes.len(), p.vertices.len())
+    };
+    GeomError::UnsupportedPair(
+        desc(pa),
+        format!(
+            "{} (kernel limits: {MAX_FACES} faces, {MAX_VERTS} vertices, {} per face)",
+            desc(pb),
+            MAX_POLY - MAX_FACES
+        ),
+    )
 }
 
 /// Whether a face plane of either grain strictly separates them. `rot` maps B's body frame to
-/// A's, `t` is B's centroid in A's frame. Only planes with the other grain's centroid outside
-/// can separate (the centroid lies in the grain).
+/// A's, `t` is B's centroid in A's frame, (`nb`, `db`) are B's planes in A's frame. Only planes
+/// with the other grain's centroid outside can separate (the centroid lies in the grain); the
+/// plane with that centroid farthest outside is tried first, as it separates most often.
 #[inline]
-fn separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3) -> bool {
-    for p in &pa.planes {
+fn separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, nb: &[V3], db: &[f64]) -> bool {
+    // s_i = n_i·t - d_i: B's centroid outside A's plane i when > 0.
+    let (mut ia, mut sa) = (usize::MAX, 0.0);
+    for (i, p) in pa.planes.iter().enumerate() {
         let s = p.n.dot(t) - p.d;
-        if s > 0.0 {
-            if s >= pb.circumradius {
-                return true;
-            }
-            // min over B's vertices of n·(R v + t) - d = s + min (Rᵀ n)·v.
-            let m = rot.tr_mul(&p.n);
-            let mut lo = f64::INFINITY;
-            for v in &pb.vertices {
-                lo = lo.min(m.dot(v));
-            }
-            if s + lo > 0.0 {
-                return true;
-            }
+        if s > sa {
+            sa = s;
+            ia = i;
         }
     }
-    for p in &pb.planes {
-        let n = rot * p.n;
-        let d = p.d + n.dot(t);
-        if d < 0.0 {
-            if -d >= pa.circumradius {
-                return true;
-            }
-            let mut lo = f64::INFINITY;
-            for v in &pa.vertices {
-                lo = lo.min(n.dot(v));
-            }
-            if lo - d > 0.0 {
-                return true;
-            }
+    // -d'_j: A's centroid (the origin) outside B's plane j when > 0.
+    let (mut jb, mut sb) = (usize::MAX, 0.0);
+    for (j, &d) in db.iter().enumerate() {
+        if -d > sb {
+            sb = -d;
+            jb = j;
+        }
+    }
+    if sa >= pb.circumradius || sb >= pa.circumradius {
+        return true;
+    }
+    // min over B's vertices of n_i·(R v + t) - d_i = s_i + min (Rᵀ n_i)·v.
+    let a_sep = |i: usize, s: f64| {
+        let m = rot.tr_mul(&pa.planes[i].n);
+        let mut lo = f64::INFINITY;
+        for v in &pb.vertices {
+            lo = lo.min(m.dot(v));
+        }
+        s + lo > 0.0
+    };
+    let b_sep = |j: usize| {
+        let mut lo = f64::INFINITY;
+        for v in &pa.vertices {
+            lo = lo.min(nb[j].dot(v));
+        }
+        lo > db[j]
+    };
+    if ia != usize::MAX && a_sep(ia, sa) {
+        return true;
+    }
+    if jb != usize::MAX && b_sep(jb) {
+        return true;
+    }
+    for (i, p) in pa.planes.iter().enumerate() {
+        let s = p.n.dot(t) - p.d;
+        if s > 0.0 && i != ia && a_sep(i, s) {
+            return true;
+        }
+    }
+    for j in 0..db.len() {
+        if db[j] < 0.0 && j != jb && b_sep(j) {
+            return true;
         }
     }
     false
@@ -95,7 +112,7 @@ fn separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3) -> bo
 /// computed by a formula symmetric in its end points, so an edge shared by two faces is cut at
 /// the same point from both sides.
 #[inline]
-fn clip(src: &[V3], n: &V3, d: f64, dst: &mut [V3; MAX_POLY]) -> usize {
+fn clip<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> usize {
     let m = src.len();
     let mut out = 0;
     let mut prev = src[m - 1];
@@ -120,7 +137,7 @@ fn clip(src: &[V3], n: &V3, d: f64, dst: &mut [V3; MAX_POLY]) -> usize {
 }
 
 /// Running sums over the pieces of ∂I, in A's body frame.
-struct Acc {
+struct Acc<const NF: usize> {
     /// Reference point o of the volume sum (first vertex of the first piece).
     o: Option<V3>,
     /// 3 V = Σ_f A_f n_f · (p_f - o).
@@ -134,12 +151,12 @@ struct Acc {
     /// Σ_{f on B} A_f n_f (closure: equals -s_a up to rounding).
     s_b: V3,
     /// Area of each face's piece.
-    area_a: [f64; MAX_FACES],
-    area_b: [f64; MAX_FACES],
+    area_a: [f64; NF],
+    area_b: [f64; NF],
     total_area: f64,
 }
 
-impl Acc {
+impl<const NF: usize> Acc<NF> {
     /// Add the piece `poly` (convex, counter-clockwise about its unit normal `n`).
     /// Returns its area A_f and first moment A_f c_f (about the origin).
     #[inline]
@@ -166,7 +183,8 @@ impl Acc {
     }
 }
 
-/// The polyhedral kernel; see [`super::overlap`].
+/// The polyhedral kernel; see [`super::overlap`]. Dispatches on the shapes' sizes so that
+/// small shapes get small stack buffers (zeroing them is a real part of the cost).
 pub(super) fn poly_poly(
     pa: &Polyhedron,
     posa: &Pose,
@@ -179,16 +197,21 @@ pub(super) fn poly_poly(
     if !(d_lab.norm_squared() < rsum * rsum) {
         return Ok(None);
     }
-    if let Some(e) = too_big(pa).or_else(|| too_big(pb)) {
-        return Err(e);
-    }
+    let nf = pa.planes.len().max(pb.planes.len());
+    let nv = pa.vertices.len().max(pb.vertices.len());
     let qa_inv = posa.q.inverse();
     let rot: Matrix3<f64> = (qa_inv * posb.q).to_rotation_matrix().into_inner();
     let t: V3 = qa_inv * d_lab;
-    if separated(pa, pb, &rot, &t) {
-        return Ok(None);
-    }
-    Ok(clip_all(pa, pb, &rot, &t, tol).map(|(r, _)| {
+    let r = if nf <= 8 && nv <= 8 {
+        kernel::<8, 8, 16, 16>(pa, pb, &rot, &t, tol)
+    } else if nf <= 16 && nv <= 24 {
+        kernel::<16, 24, 32, 32>(pa, pb, &rot, &t, tol)
+    } else if nf <= MAX_FACES && nv <= MAX_VERTS {
+        kernel::<MAX_FACES, MAX_VERTS, MAX_POLY, { 2 * MAX_FACES }>(pa, pb, &rot, &t, tol)
+    } else {
+        return Err(too_big(pa, pb));
+    };
+    Ok(r?.map(|(r, _)| {
         let q = &posa.q;
         Overlap {
             volume: r.volume,
@@ -201,38 +224,46 @@ pub(super) fn poly_poly(
     }))
 }
 
-/// The clipping stage in A's body frame: the overlap with vectors in A's frame, and Σ_{f on B}
-/// A_f n_f (for closure checks). `None` when I is empty or of zero volume.
-pub(super) fn clip_all(
+/// Separation tests and clipping in A's body frame, with buffers for at most NF faces, NV
+/// vertices per grain, NP vertices per clipped polygon and NN = 2 NF nearly parallel face pairs. `rot` maps B's body frame to A's,
+/// `t` is B's centroid in A's frame. Returns the overlap with vectors in A's frame and
+/// Σ_{f on B} A_f n_f (closure checks); `None` when I is empty or of zero volume.
+pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN: usize>(
     pa: &Polyhedron,
     pb: &Polyhedron,
     rot: &Matrix3<f64>,
     t: &V3,
     tol: &OverlapTol,
-) -> Option<(Overlap, V3)> {
+) -> Result<Option<(Overlap, V3)>, GeomError> {
     let nfa = pa.planes.len();
     let nfb = pb.planes.len();
     let scale = pa.circumradius.max(pb.circumradius);
 
-    // B's planes and vertices in A's frame.
-    let mut nb = [V3::zeros(); MAX_FACES];
-    let mut db = [0.0; MAX_FACES];
+    // B's planes in A's frame.
+    let mut nb = [V3::zeros(); NF];
+    let mut db = [0.0; NF];
     for (j, p) in pb.planes.iter().enumerate() {
         nb[j] = rot * p.n;
         db[j] = p.d + nb[j].dot(t);
     }
-    let mut vb = [V3::zeros(); MAX_VERTS];
+    if separated(pa, pb, rot, t, &nb[..nfb], &db[..nfb]) {
+        return Ok(None);
+    }
+    let mut vb = [V3::zeros(); NV];
     for (k, v) in pb.vertices.iter().enumerate() {
         vb[k] = rot * v + t;
     }
     let vb = &vb[..pb.vertices.len()];
 
     // Nearly parallel and coincident face pairs.
-    let mut near = [NearPair { i: 0, j: 0, q_n: V3::zeros(), q_d: 0.0, b_sign: 1.0 }; MAX_NEAR];
+    // Each face of A has at most one nearly parallel face of B per orientation once the tilt
+    // threshold is below the smallest angle between two faces of B, so NN = 2 NF entries
+    // suffice; on overflow (a finer shape) the remaining pairs are clipped independently.
+    let mut near = [NearPair { i: 0, j: 0, q_n: V3::zeros(), q_d: 0.0, b_sign: 1.0 }; NN];
     let mut n_near = 0;
-    let mut near_a = [0u32; MAX_FACES]; // bits j: B planes handled by Q for A's face i
-    let mut near_b = [0u32; MAX_FACES]; // bits i: A planes handled by Q for B's face j
-    let mut skip_a = [0u32; MAX_FACES]; // bits j: coincident, A's face i is not cut by Q
+    let mut near_a = [0u32; NF]; // bits j: B planes handled by Q for A's face i
+    let mut near_b = [0u32; NF]; // bits i: A planes handled by Q for B's face j
+    let mut skip_a = [0u32; NF]; // bits j: coincident, A's face i is not cut by Q
     let mut drop_b = 0u32; // B faces coincident with a face of A (same side): dropped
     {
         let np2 = tol.near_parallel * tol.near_parallel;
@@ -255,13 +286,13 @@ pub(super) fn clip_all(
                 } else if dd_opp.abs() <= reach && sn.norm_squared() < np2 {
                     if sn.norm_squared() <= cn2 && dd_opp.abs() <= cd {
                         // Face-to-face touching: I lies in a slab of width <= coplanar · L.
-                        return None;
+                        return Ok(None);
                     }
                     (sn, dd_opp, 1.0)
                 } else {
                     continue;
                 };
-                if n_near < MAX_NEAR {
+                if n_near < near.len() {
                     near[n_near] = NearPair { i: i as u8, j: j as u8, q_n, q_d, b_sign };
                     n_near += 1;
                     near_a[i] |= 1 << j;
@@ -274,7 +305,7 @@ pub(super) fn clip_all(
 
     // Outside masks: bit j of out_a[v] when A's vertex v is strictly outside B's plane j, bit i
     // of out_b[k] when B's vertex k is strictly outside A's plane i.
-    let mut out_a = [0u32; MAX_VERTS];
+    let mut out_a = [0u32; NV];
     for (v, x) in pa.vertices.iter().enumerate() {
         let mut m = 0u32;
         for j in 0..nfb {
@@ -284,7 +315,7 @@ pub(super) fn clip_all(
         }
         out_a[v] = m;
     }
-    let mut out_b = [0u32; MAX_VERTS];
+    let mut out_b = [0u32; NV];
     for (k, x) in vb.iter().enumerate() {
         let mut m = 0u32;
         for (i, p) in pa.planes.iter().enumerate() {
@@ -302,16 +333,19 @@ pub(super) fn clip_all(
         tau_a: V3::zeros(),
         tau_b0: V3::zeros(),
         s_b: V3::zeros(),
-        area_a: [0.0; MAX_FACES],
-        area_b: [0.0; MAX_FACES],
+        area_a: [0.0; NF],
+        area_b: [0.0; NF],
         total_area: 0.0,
     };
-    let mut buf1 = [V3::zeros(); MAX_POLY];
-    let mut buf2 = [V3::zeros(); MAX_POLY];
+    let mut buf1 = [V3::zeros(); NP];
+    let mut buf2 = [V3::zeros(); NP];
 
     // Faces of A clipped by B.
     for i in 0..nfa {
         let face = &pa.faces[i];
+        if face.len() + nfb > NP {
+            return Err(too_big(pa, pb));
+        }
         let (mut any, mut all) = (0u32, u32::MAX);
         for &v in face {
             any |= out_a[v];
@@ -364,6 +398,9 @@ pub(super) fn clip_all(
             continue;
         }
         let face = &pb.faces[j];
+        if face.len() + nfa > NP {
+            return Err(too_big(pa, pb));
+        }
         let (mut any, mut all) = (0u32, u32::MAX);
         for &v in face {
             any |= out_b[v];
@@ -410,7 +447,7 @@ pub(super) fn clip_all(
 
     let volume = acc.vol3 / 3.0;
     if !(volume > 0.0) {
-        return None;
+        return Ok(None);
     }
     let thr = tol.face_area * acc.total_area;
     let mut faces_a = 0u64;
@@ -427,7 +464,7 @@ pub(super) fn clip_all(
     }
     // Lever arms from B's centroid t: Σ A_f (c_f - t) × n_f = Σ (A_f c_f) × n_f - t × Σ A_f n_f.
     let dv_dtheta_b = acc.tau_b0 - t.cross(&acc.s_b);
-    Some((
+    Ok(Some((
         Overlap {
             volume,
             dv_dr_a: acc.s_a,
@@ -437,5 +474,5 @@ pub(super) fn clip_all(
             faces_b,
         },
         acc.s_b,
-    ))
+    )))
 }

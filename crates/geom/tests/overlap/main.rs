@@ -2,4 +2,7 @@
 //! Monte Carlo, symmetries and invariances, robustness, and a cross-check against parry.
 
 mod common;
+mod closed_forms;
 mod fd;
+mod properties;
+mod timing;

@@ -1,0 +1,551 @@
+//! The executor: runs a plan's needed tasks on a rayon pool of `-j` threads, in dependency
+//! order, using and filling the cache.
+//!
+//! - A task starts when its inputs are done and enough of the `-j` cores are free for its
+//!   thread demand ([`TaskRunner::thread_demand`], capped at `-j`); tasks run on the pool, so
+//!   rayon parallelism inside a task shares the same `-j` threads and nothing oversubscribes.
+//! - A task's key is computed when its inputs are done (it contains their output hashes); if
+//!   the entry exists the task is a hit and does not run.
+//! - A failing (or panicking) task does not stop the others: its dependents are skipped, and
+//!   the [`Summary`] lists each failure with its error.
+//! - Outputs are whatever the runner writes, so they are the same whatever `-j` is as long as
+//!   the runner is deterministic; the executor adds nothing order-dependent.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::fmt::Write as _;
+use std::io::IsTerminal;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::cache::{Cache, KeyIngredients, Manifest, SlotRecord};
+use crate::error::{Error, Result};
+use crate::explain::{fingerprints, ingredients};
+use crate::plan::Plan;
+use crate::task::{InputArtifact, RunContext, TaskKind, TaskRunner};
+
+/// When to draw progress bars.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ProgressMode {
+    /// Only when stderr is a terminal.
+    #[default]
+    Auto,
+    /// Always (on stderr).
+    Always,
+    /// Never.
+    Never,
+}
+
+/// Options of [`execute`].
+#[derive(Debug, Clone)]
+pub struct ExecOptions {
+    /// Cores to use (`-j`); 0 means all available.
+    pub jobs: usize,
+    /// Targets (figure ids, study names, `tables`, task names); empty: everything.
+    pub targets: Vec<String>,
+    /// Progress display.
+    pub progress: ProgressMode,
+    /// Copy figure and table outputs into the report directory.
+    pub publish: bool,
+    /// Use this cache directory instead of the plan's.
+    pub cache_dir: Option<PathBuf>,
+    /// Use this report directory instead of the plan's.
+    pub reports_dir: Option<PathBuf>,
+}
+
+impl Default for ExecOptions {
+    fn default() -> Self {
+        ExecOptions { jobs: 0, targets: Vec::new(), progress: ProgressMode::Auto, publish: true, cache_dir: None, reports_dir: None }
+    }
+}
+
+/// What happened to one task.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// Its entry existed.
+    Cached,
+    /// Another run on the same cache completed it while this one waited for its lock.
+    CachedByOther,
+    /// It ran, taking this many seconds of wall time.
+    Ran {
+        /// Wall time, seconds.
+        seconds: f64,
+    },
+    /// It failed with this error.
+    Failed {
+        /// The error and its causes.
+        error: String,
+    },
+    /// An upstream task failed.
+    Skipped {
+        /// The failed upstream task.
+        failed: String,
+    },
+    /// Not needed by the targets.
+    NotNeeded,
+}
+
+/// One task's result.
+#[derive(Debug, Clone)]
+pub struct TaskResult {
+    /// Task name.
+    pub name: String,
+    /// Kind.
+    pub kind: TaskKind,
+    /// Outcome.
+    pub outcome: Outcome,
+    /// Its cache key, when its inputs were available.
+    pub key: Option<String>,
+    /// Its output hash, when it completed.
+    pub output_hash: Option<String>,
+}
+
+/// The result of a run, one entry per task in plan order.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// Per task, in plan order (task index).
+    pub tasks: Vec<TaskResult>,
+    /// Wall time of the run, seconds.
+    pub seconds: f64,
+}
+
+impl Summary {
+    /// Names of the tasks that ran, in plan order.
+    pub fn executed(&self) -> Vec<&str> {
+        self.tasks.iter().filter(|t| matches!(t.outcome, Outcome::Ran { .. })).map(|t| t.name.as_str()).collect()
+    }
+
+    /// Failed tasks with their errors.
+    pub fn failures(&self) -> Vec<(&str, &str)> {
+        self.tasks
+            .iter()
+            .filter_map(|t| match &t.outcome {
+                Outcome::Failed { error } => Some((t.name.as_str(), error.as_str())),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The result of task `name`.
+    pub fn get(&self, name: &str) -> Option<&TaskResult> {
+        self.tasks.iter().find(|t| t.name == name)
+    }
+
+    /// 0 when every needed task completed, 1 otherwise.
+    pub fn exit_code(&self) -> i32 {
+        if self.tasks.iter().any(|t| matches!(t.outcome, Outcome::Failed { .. } | Outcome::Skipped { .. })) {
+            1
+        } else {
+            0
+        }
+    }
+
+    /// Totals, then each failure with its error and the number of tasks it skipped.
+    pub fn render(&self) -> String {
+        let mut ran = 0;
+        let mut cached = 0;
+        let mut other = 0;
+        let mut failed = 0;
+        let mut skipped: BTreeMap<&str, usize> = BTreeMap::new();
+        let mut cpu = 0.0;
+        for t in &self.tasks {
+            match &t.outcome {
+                Outcome::Ran { seconds } => {
+                    ran += 1;
+                    cpu += seconds;
+                }
+                Outcome::Cached => cached += 1,
+                Outcome::CachedByOther => other += 1,
+                Outcome::Failed { .. } => failed += 1,
+                Outcome::Skipped { failed } => *skipped.entry(failed.as_str()).or_insert(0) += 1,
+                Outcome::NotNeeded => {}
+            }
+        }
+        let mut s = format!(
+            "{ran} ran ({cpu:.1} s of task time), {cached} cached, {other} completed by another run, {failed} failed, {} skipped; {:.1} s wall\n",
+            skipped.values().sum::<usize>(),
+            self.seconds
+        );
+        for (name, err) in self.failures() {
+            let _ = writeln!(s, "FAILED {name}: {err}");
+            if let Some(k) = skipped.get(name) {
+                let _ = writeln!(s, "       {k} dependent task(s) skipped");
+            }
+        }
+        s
+    }
+}
+
+enum Msg {
+    Done { task: usize, key: String, result: Done },
+}
+
+enum Done {
+    Ran(Manifest, f64),
+    ByOther(Manifest),
+    Failed(String),
+}
+
+fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut s = e.to_string();
+    let mut cur = e.source();
+    while let Some(c) = cur {
+        let m = c.to_string();
+        if !s.contains(&m) {
+            let _ = write!(s, ": {m}");
+        }
+        cur = c.source();
+    }
+    s
+}
+
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "(non-string panic payload)".into()
+    }
+}
+
+fn run_one(cache: &Cache, plan: &Plan, runner: &dyn TaskRunner, i: usize, ing: &KeyIngredients, inputs: &[InputArtifact], threads: usize) -> Done {
+    let key = ing.key();
+    let lock = match cache.lock_task(&key) {
+        Ok(l) => l,
+        Err(e) => return Done::Failed(format!("cannot lock the cache entry: {e}")),
+    };
+    if let Some(m) = cache.lookup(&key) {
+        return Done::ByOther(m);
+    }
+    let staging = match cache.stage(&key, &lock) {
+        Ok(s) => s,
+        Err(e) => return Done::Failed(format!("cannot stage the cache entry: {e}")),
+    };
+    let task = &plan.tasks()[i];
+    let t0 = Instant::now();
+    let r = catch_unwind(AssertUnwindSafe(|| runner.run(task, inputs, &staging.out_dir(), &RunContext { threads })));
+    let secs = t0.elapsed().as_secs_f64();
+    match r {
+        Ok(Ok(())) => match cache.commit(staging, ing, secs) {
+            Ok(m) => Done::Ran(m, secs),
+            Err(e) => Done::Failed(format!("storing outputs: {e}")),
+        },
+        Ok(Err(e)) => {
+            cache.abandon(staging);
+            Done::Failed(error_chain(e.as_ref()))
+        }
+        Err(p) => {
+            cache.abandon(staging);
+            Done::Failed(format!("panicked: {}", panic_message(p.as_ref())))
+        }
+    }
+}
+
+/// Copy a completed task's outputs to `dir` (each file through a temp file and a rename).
+fn publish(cache: &Cache, key: &str, m: &Manifest, dir: &Path) -> Result<()> {
+    for f in &m.files {
+        let src = cache.entry_dir(key).join("out").join(&f.path);
+        let dst = dir.join(&f.path);
+        if let Some(p) = dst.parent() {
+            std::fs::create_dir_all(p).map_err(|e| Error::io(p, e))?;
+        }
+        let bytes = std::fs::read(&src).map_err(|e| Error::io(&src, e))?;
+        crate::cache::write_atomic(&dst, &bytes)?;
+    }
+    Ok(())
+}
+
+struct Ui {
+    mp: Option<MultiProgress>,
+    main: ProgressBar,
+    bars: HashMap<usize, ProgressBar>,
+    expected: Vec<Option<f64>>,
+    jobs: usize,
+}
+
+impl Ui {
+    fn new(mode: ProgressMode, total: u64, expected: Vec<Option<f64>>, jobs: usize) -> Ui {
+        let on = match mode {
+            ProgressMode::Auto => std::io::stderr().is_terminal(),
+            ProgressMode::Always => true,
+            ProgressMode::Never => false,
+        };
+        if !on {
+            return Ui { mp: None, main: ProgressBar::hidden(), bars: HashMap::new(), expected, jobs };
+        }
+        let mp = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
+        let main = mp.add(ProgressBar::new(total));
+        main.set_style(ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} {msg}").expect("valid template").progress_chars("=> "));
+        Ui { mp: Some(mp), main, bars: HashMap::new(), expected, jobs }
+    }
+
+    fn start(&mut self, i: usize, name: &str) {
+        if let Some(mp) = &self.mp {
+            let b = mp.add(ProgressBar::new_spinner());
+            b.set_style(ProgressStyle::with_template("  {spinner} {elapsed:>4} {msg}").expect("valid template"));
+            b.set_message(name.to_string());
+            b.enable_steady_tick(Duration::from_millis(250));
+            self.bars.insert(i, b);
+        }
+    }
+
+    fn finish(&mut self, i: usize) {
+        if let Some(b) = self.bars.remove(&i) {
+            b.finish_and_clear();
+            if let Some(mp) = &self.mp {
+                mp.remove(&b);
+            }
+        }
+    }
+
+    /// Update the totals line; the ETA is the expected work left over the cores, with each
+    /// task's time taken from its slot's last run (the mean of its kind when it never ran).
+    fn update(&self, done: u64, running: &HashMap<usize, Instant>, pending: usize, failed: usize, left: &[usize]) {
+        if self.mp.is_none() {
+            return;
+        }
+        self.main.set_position(done);
+        let mut work = 0.0;
+        let mut unknown = 0;
+        for &i in left {
+            match self.expected[i] {
+                Some(e) => work += running.get(&i).map_or(e, |t0| (e - t0.elapsed().as_secs_f64()).max(0.0)),
+                None => unknown += 1,
+            }
+        }
+        let eta = work / self.jobs as f64;
+        let eta = if unknown > 0 && work == 0.0 {
+            "ETA ?".to_string()
+        } else {
+            let plus = if unknown > 0 { format!(" + {unknown} never timed") } else { String::new() };
+            format!("ETA {}{plus}", fmt_secs(eta))
+        };
+        self.main.set_message(format!("done · {} running · {pending} pending · {failed} failed · {eta}", running.len()));
+    }
+
+    fn close(&mut self) {
+        for (_, b) in self.bars.drain() {
+            b.finish_and_clear();
+        }
+        self.main.finish_and_clear();
+    }
+}
+
+fn fmt_secs(s: f64) -> String {
+    let s = s.round() as u64;
+    if s >= 3600 {
+        format!("{}h{:02}m", s / 3600, (s % 3600) / 60)
+    } else if s >= 60 {
+        format!("{}m{:02}s", s / 60, s % 60)
+    } else {
+        format!("{s}s")
+    }
+}
+
+/// Run the tasks `opts.targets` need (all when empty). Errors only for an unusable cache or
+/// an unknown target; task failures are in the [`Summary`].
+pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Result<Summary> {
+    let t_start = Instant::now();
+    let cache = Cache::open(opts.cache_dir.clone().unwrap_or_else(|| plan.cache_dir.clone()))?;
+    let reports = opts.reports_dir.clone().unwrap_or_else(|| plan.reports_dir.clone());
+    let _run = cache.run_lock()?;
+    let need = plan.needed(&opts.targets)?;
+    let jobs = if opts.jobs == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { opts.jobs };
+    let fps = fingerprints(runner);
+    let n = plan.tasks().len();
+    let rank: Vec<usize> = {
+        let mut r = vec![0; n];
+        for (k, &i) in plan.order().iter().enumerate() {
+            r[i] = k;
+        }
+        r
+    };
+    let mut remaining: Vec<usize> = (0..n).map(|i| plan.deps(i).len()).collect();
+    let mut done: Vec<Option<(String, Manifest)>> = vec![None; n];
+    let mut outcome: Vec<Option<Outcome>> = (0..n).map(|i| if need[i] { None } else { Some(Outcome::NotNeeded) }).collect();
+    let mut keys: Vec<Option<String>> = vec![None; n];
+    let mut ready: BTreeSet<(usize, usize)> = (0..n).filter(|&i| need[i] && remaining[i] == 0).map(|i| (rank[i], i)).collect();
+
+    // Expected durations for the ETA.
+    let mut expected: Vec<Option<f64>> = plan.tasks().iter().map(|t| cache.slot(&t.name).map(|r| r.seconds)).collect();
+    let mut by_kind: BTreeMap<TaskKind, (f64, usize)> = BTreeMap::new();
+    for (t, e) in plan.tasks().iter().zip(&expected) {
+        if let Some(e) = e {
+            let k = by_kind.entry(t.kind).or_insert((0.0, 0));
+            k.0 += e;
+            k.1 += 1;
+        }
+    }
+    for (t, e) in plan.tasks().iter().zip(expected.iter_mut()) {
+        if e.is_none() {
+            *e = by_kind.get(&t.kind).map(|(s, c)| s / *c as f64);
+        }
+    }
+    let total = need.iter().filter(|&&x| x).count();
+    let mut ui = Ui::new(opts.progress, total as u64, expected, jobs);
+
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .thread_name(|i| format!("jamflow-task-{i}"))
+        .build()
+        .map_err(|e| Error::io(cache.root(), std::io::Error::other(e)))?;
+    let (tx, rx) = mpsc::channel::<Msg>();
+    let mut running: HashMap<usize, Instant> = HashMap::new();
+    let mut demand_of: HashMap<usize, usize> = HashMap::new();
+    let mut free = jobs;
+    let mut finished = 0u64;
+    let mut failed = 0usize;
+
+    // Record a completion and release dependents.
+    let complete = |i: usize,
+                    key: String,
+                    m: Manifest,
+                    oc: Outcome,
+                    done: &mut Vec<Option<(String, Manifest)>>,
+                    outcome: &mut Vec<Option<Outcome>>,
+                    remaining: &mut Vec<usize>,
+                    ready: &mut BTreeSet<(usize, usize)>,
+                    ing: &KeyIngredients| {
+        let t = &plan.tasks()[i];
+        let mut oc = oc;
+        let rec = SlotRecord { ingredients: ing.clone(), key: key.clone(), output_hash: m.output_hash.clone(), seconds: m.seconds };
+        // The slot record only explains misses and times runs; failing to write it loses no result.
+        let _ = cache.record_slot(&rec);
+        if let (true, Some(sub)) = (opts.publish, &t.publish) {
+            if let Err(e) = publish(&cache, &key, &m, &reports.join(sub)) {
+                oc = Outcome::Failed { error: format!("publishing to {}: {e}", reports.join(sub).display()) };
+            }
+        }
+        let ok = !matches!(oc, Outcome::Failed { .. });
+        outcome[i] = Some(oc);
+        done[i] = Some((key, m));
+        if ok {
+            for &j in plan.dependents(i) {
+                if need[j] {
+                    remaining[j] -= plan.deps(j).iter().filter(|&&d| d == i).count();
+                    if remaining[j] == 0 {
+                        ready.insert((rank[j], j));
+                    }
+                }
+            }
+        }
+        ok
+    };
+    let skip_downstream = |i: usize, outcome: &mut Vec<Option<Outcome>>| -> usize {
+        let mut stack: Vec<usize> = plan.dependents(i).to_vec();
+        let mut k = 0;
+        while let Some(j) = stack.pop() {
+            if need[j] && outcome[j].is_none() {
+                outcome[j] = Some(Outcome::Skipped { failed: plan.tasks()[i].name.clone() });
+                k += 1;
+                stack.extend(plan.dependents(j).iter().copied());
+            }
+        }
+        k
+    };
+
+    pool.in_place_scope(|scope| loop {
+        let mut deferred = Vec::new();
+        while let Some((r, i)) = ready.pop_first() {
+            let hashes: Vec<String> = plan.deps(i).iter().map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone()).collect();
+            let ing = ingredients(plan, i, &fps[&plan.tasks()[i].kind], &hashes);
+            let key = ing.key();
+            keys[i] = Some(key.clone());
+            if let Some(m) = cache.lookup(&key) {
+                let ok = complete(i, key, m, Outcome::Cached, &mut done, &mut outcome, &mut remaining, &mut ready, &ing);
+                finished += 1;
+                if !ok {
+                    failed += 1;
+                    finished += skip_downstream(i, &mut outcome) as u64;
+                }
+                continue;
+            }
+            let demand = runner.thread_demand(&plan.tasks()[i]).clamp(1, jobs);
+            if demand > free {
+                deferred.push((r, i));
+                continue;
+            }
+            free -= demand;
+            demand_of.insert(i, demand);
+            running.insert(i, Instant::now());
+            ui.start(i, &plan.tasks()[i].name);
+            let inputs: Vec<InputArtifact> = plan
+                .deps(i)
+                .iter()
+                .map(|&d| {
+                    let (k, m) = done[d].as_ref().expect("inputs are done");
+                    let t = &plan.tasks()[d];
+                    InputArtifact {
+                        name: t.name.clone(),
+                        kind: t.kind,
+                        params: t.params.clone(),
+                        dir: cache.entry_dir(k).join("out"),
+                        output_hash: m.output_hash.clone(),
+                        files: m.files.iter().map(|f| f.path.clone()).collect(),
+                    }
+                })
+                .collect();
+            let tx = tx.clone();
+            let cache = &cache;
+            scope.spawn(move |_| {
+                let result = run_one(cache, plan, runner, i, &ing, &inputs, demand);
+                let _ = tx.send(Msg::Done { task: i, key, result });
+            });
+        }
+        ready.extend(deferred);
+        let left: Vec<usize> = (0..n).filter(|&i| need[i] && outcome[i].is_none()).collect();
+        ui.update(finished, &running, left.len() - running.len(), failed, &left);
+        if running.is_empty() {
+            debug_assert!(ready.is_empty(), "a ready task always fits when nothing runs");
+            break;
+        }
+        match rx.recv_timeout(Duration::from_millis(250)) {
+            Ok(Msg::Done { task: i, key, result }) => {
+                running.remove(&i);
+                free += demand_of.remove(&i).unwrap_or(1);
+                ui.finish(i);
+                finished += 1;
+                let hashes: Vec<String> = plan.deps(i).iter().map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone()).collect();
+                let ing = ingredients(plan, i, &fps[&plan.tasks()[i].kind], &hashes);
+                let ok = match result {
+                    Done::Ran(m, secs) => complete(i, key, m, Outcome::Ran { seconds: secs }, &mut done, &mut outcome, &mut remaining, &mut ready, &ing),
+                    Done::ByOther(m) => complete(i, key, m, Outcome::CachedByOther, &mut done, &mut outcome, &mut remaining, &mut ready, &ing),
+                    Done::Failed(error) => {
+                        outcome[i] = Some(Outcome::Failed { error });
+                        false
+                    }
+                };
+                if !ok {
+                    failed += 1;
+                    finished += skip_downstream(i, &mut outcome) as u64;
+                    if let Some(mp) = &ui.mp {
+                        if let Some(Outcome::Failed { error }) = &outcome[i] {
+                            let _ = mp.println(format!("FAILED {}: {error}", plan.tasks()[i].name));
+                        }
+                    }
+                }
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        }
+    });
+    ui.close();
+
+    let tasks = plan
+        .tasks()
+        .iter()
+        .enumerate()
+        .map(|(i, t)| TaskResult {
+            name: t.name.clone(),
+            kind: t.kind,
+            outcome: outcome[i].clone().unwrap_or(Outcome::NotNeeded),
+            key: keys[i].clone(),
+            output_hash: done[i].as_ref().map(|(_, m)| m.output_hash.clone()),
+        })
+        .collect();
+    Ok(Summary { tasks, seconds: t_start.elapsed().as_secs_f64() })
+}

@@ -1,0 +1,38 @@
+# Test pipeline: a tiny stand-in study (two tetrahedron realizations down a two-step ladder)
+# and a tiny shear study that shares one of its jams.
+version: 1
+cache_dir: cache
+reports_dir: reports
+default_profile: small
+studies:
+  - studies/tiny.yaml
+  - studies/tiny-shear.yaml
+figures:
+  phi: "phi_J per realization"
+  order: "T against phi_J"
+  shear: "strain under oscillatory shear"
+defaults:
+  ladder: {p_jam: 1.0e-4, steps: [5.0e-5, 2.0e-5], fit_points: 2}
+  protocol:
+    phi_init: 0.001
+    minimizer: lbfgs
+    lbfgs_memory: 8
+    preconditioning: true
+    tolerances: {gradient: 1.0e-10, stress: 1.0e-6, energy: 1.0e-14}
+    max_iterations: 1000
+    threads: 1
+    trace_every: 0
+  analysis:
+    at: jammed
+    theta_ff_deg: 1.0
+    rdf_bins: 50
+    rdf_r_max: 4.0
+    kde_bandwidth_deg: 0.5
+    random_baseline: false
+profiles:
+  small:
+    description: the test scale
+  big:
+    description: one more seed
+    studies:
+      tiny: {seeds: [1, 2, 3]}

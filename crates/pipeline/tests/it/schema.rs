@@ -1,0 +1,80 @@
+//! Schema stage: bad files give located errors (golden messages beside each file), the
+//! repository's own pipeline validates in every profile.
+
+use std::path::Path;
+
+use pipeline::{Error, TaskKind};
+
+use crate::support::*;
+
+/// Diagnostics of loading `bad/NAME.yaml`, with paths shown relative to `tests/data/bad`.
+/// `pipeline-*.yaml` files are pipelines; the others are studies loaded by the test pipeline.
+fn diagnostics(file: &Path) -> String {
+    let name = file.file_name().unwrap().to_str().unwrap();
+    let bad_dir = file.parent().unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let pipeline_path = if name.starts_with("pipeline-") {
+        file.to_path_buf()
+    } else {
+        let good = std::fs::read_to_string(data_dir().join("good/pipeline.yaml")).unwrap();
+        let text = good.replace(
+            "studies:\n  - studies/tiny.yaml\n  - studies/tiny-shear.yaml\n",
+            &format!("studies:\n  - {}\n", file.display()),
+        );
+        let p = tmp.path().join("pipeline.yaml");
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    match pipeline::load(&pipeline_path, None) {
+        Ok(_) => panic!("{name} loaded without error"),
+        Err(Error::Invalid(d)) => {
+            let mut s = String::new();
+            for x in &d.0 {
+                let shown = x.file.strip_prefix(bad_dir).map(|p| p.to_path_buf()).unwrap_or_else(|_| x.file.clone());
+                s.push_str(&format!("{}:{}:{}: {}\n", shown.display(), x.line, x.column, x.message));
+            }
+            s
+        }
+        Err(e) => panic!("{name}: unexpected error {e}"),
+    }
+}
+
+#[test]
+fn bad_files_report_every_problem_with_file_line_and_column() {
+    let dir = data_dir().join("bad");
+    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "yaml")).collect();
+    files.sort();
+    assert!(files.len() >= 6);
+    let mut failures = Vec::new();
+    for f in files {
+        let got = diagnostics(&f);
+        let expected_path = f.with_extension("expected");
+        let want = std::fs::read_to_string(&expected_path).unwrap_or_default();
+        if got != want {
+            failures.push(format!("== {}\n-- expected:\n{want}-- got:\n{got}", f.display()));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn the_repository_pipeline_validates_in_every_profile() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../pipeline.yaml");
+    let plans = pipeline::cli::load_all(&root).unwrap_or_else(|e| panic!("{e}"));
+    let names: Vec<&str> = plans.iter().map(|p| p.profile.as_str()).collect();
+    assert_eq!(names, vec!["quick", "paper"]);
+    for p in &plans {
+        for id in p.figures.keys() {
+            let i = p.targets()[id];
+            assert!(!p.deps(i).is_empty(), "profile {}: figure {id} has no input", p.profile);
+        }
+    }
+    let (quick, paper) = (&plans[0], &plans[1]);
+    assert!(quick.tasks().len() < paper.tasks().len());
+    // Paper: tetrahedra N = 100, 400, 1600 x 4 seeds x {variable, fixed} jams, each with a phi_J.
+    let tet_phij = paper.tasks().iter().filter(|t| t.kind == TaskKind::PhiJ && t.studies.contains(&"tetrahedra".to_string())).count();
+    assert_eq!(tet_phij, 3 * 4 * 2);
+    // The shear study's N = 100 jams are the tetrahedra study's (same computation, one task).
+    let shared = paper.tasks().iter().filter(|t| t.kind == TaskKind::Jam && t.studies.len() > 1).count();
+    assert!(shared >= 2, "{shared}");
+}

@@ -1,0 +1,48 @@
+//! Jam one packing and print the report: `cargo run --release -p sim --example jam_probe --
+//! SHAPE N METHOD MODE [P_EXT] [SEED] [CELL_WEIGHT]` (SHAPE tetrahedron|cube|sphere|cuboct,
+//! METHOD lbfgs|lbfgs-nopre|fire|cg, MODE variable|fixed).
+
+use geom::ShapeKind;
+use packing::CellMode;
+use sim::minimize::{Criterion, Method};
+use sim::protocol::{jam, JamSpec, RelaxOptions};
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let shape = match a.get(1).map(String::as_str).unwrap_or("tetrahedron") {
+        "cube" => ShapeKind::Cube,
+        "sphere" => ShapeKind::Sphere,
+        "cuboct" => ShapeKind::Octahedral { s: 0.5 },
+        _ => ShapeKind::Tetrahedron,
+    };
+    let n: usize = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(50);
+    let method = Method::from_name(a.get(3).map(String::as_str).unwrap_or("lbfgs")).expect("method");
+    let mode = CellMode::from_name(a.get(4).map(String::as_str).unwrap_or("variable")).expect("mode");
+    let p_ext: f64 = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(1e-4);
+    let seed: u64 = a.get(6).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let w: f64 = a.get(7).and_then(|s| s.parse().ok()).unwrap_or(1.0);
+    let spec = JamSpec { shape, n, seed, p_ext, mode, ..JamSpec::default() };
+    let mut opts = RelaxOptions { method, criterion: Criterion { max_iterations: 20_000, ..Criterion::default() }, trace_every: 100, ..RelaxOptions::default() };
+    opts.enthalpy.cell_weight = w;
+    let mut mon = |p: &sim::minimize::Progress| {
+        if p.iteration % 500 == 0 {
+            eprintln!("it {} ev {} H {:.6e} {:?}", p.iteration, p.evaluations, p.value, p.residuals);
+        }
+        true
+    };
+    let r = jam(&spec, &opts, Some(&mut mon)).expect("jam");
+    let rep = &r.report;
+    println!(
+        "{:?} N={n} {} {:?}: status {} it {} ev {} restarts {} rebases {} wall {:.2}s cpu {:?}",
+        shape, rep.method, mode, rep.status.as_str(), rep.iterations, rep.evaluations, rep.restarts, rep.rebases, rep.wall_seconds, rep.cpu_seconds
+    );
+    println!("  residuals {:?}", rep.residuals);
+    let s = &r.summary;
+    println!("  phi {:.5} p_int/p_ext {:.6} Z {:.3} <delta> {:.4e} tau_max/p {:.3e} H {:.6e} U {:.3e} builds {}", s.phi, s.p_int / s.p_ext, s.z, s.mean_depth, s.tau_max / s.p_ext, s.enthalpy, s.energy, r.stats.list_builds);
+    println!("  metric eigenvalues {:?} widths {:?}", r.packing.cell.metric_eigenvalues().as_slice(), r.packing.cell.perpendicular_widths().as_slice());
+    if let Some(t) = &rep.trace {
+        for row in t.rows.iter().step_by((t.rows.len() / 10).max(1)) {
+            println!("  trace it {} {:?}", row.iteration, row.observables);
+        }
+    }
+}

@@ -1,0 +1,585 @@
+//! The generalized enthalpy of a periodic packing as an [`Objective`] (DESIGN §3, paper Sec. II).
+//!
+//! ```text
+//!   H(s, θ, g) = U(s, θ, g) + p_ext sqrt(det g) + ½ tr(Σ g),     Σ = V_0 h_0⁻¹ τ_ext h_0⁻ᵀ
+//! ```
+//!
+//! - `s_i` fractional coordinates (lab centroid `r_i = h~ s_i`, `h~ = g^(1/2)` symmetric);
+//! - `θ_i` lab-frame rotation vectors about reference orientations, `q_i = exp(θ_i) q_ref,i`
+//!   ([`crate::rotation`]); absent for spheres;
+//! - `g` the metric: its six independent entries (Voigt order 00, 11, 22, 12, 02, 01) in
+//!   [`CellMode::Variable`], or one scale `c` with `g = c ĝ` (`ĝ` the starting metric normalised
+//!   to unit determinant; `c = L²` for a cubic cell) in [`CellMode::FixedShape`];
+//! - `p_ext` the external pressure and `τ_ext` the deviatoric external stress (Cartesian, unit
+//!   Y, compression positive), `h_0` the reference cell matrix of a shear protocol and
+//!   `V_0 = det h_0`.
+//!
+//! Exact gradient (each piece is checked against finite differences in the tests):
+//! - `∂H/∂s_i = -h~ᵀ F_i`, `F_i` the net contact force (lab frame);
+//! - `∂H/∂θ_i = -J_l(θ_i)ᵀ T_i`, `T_i` the net lab-frame torque, `J_l` the left Jacobian;
+//! - through the cell: every contact's separation is `d = h~ Δs` (Δs the image-resolved
+//!   fractional separation), so `∂U/∂h~ = Σ_c F_{a<-b} ⊗ Δs = -V σ_int h~⁻ᵀ` with the full
+//!   (not symmetrised) `σ_int = (1/V) Σ_c F_{a<-b} ⊗ (r_a - r_b)`. The chain rule through
+//!   `h~ = g^(1/2)` is the adjoint of the Sylvester derivative (`cell::Cell::grad_g_from_grad_h`);
+//!   adding `p_ext ∂V/∂g = ½ p_ext V g⁻¹` and `½ Σ` gives the symmetric `G = ∂H/∂g`, and the
+//!   independent entries get `G_ii` and `G_ij + G_ji`; in fixed-shape mode `∂H/∂c = tr(G ĝ)`.
+//!
+//! Stationarity. At torque balance (σ_int symmetric) `∂H/∂g = 0` is exactly
+//! `σ_int = σ_eff := p_ext I + h~ Σ h~ / V = p_ext I + (V_0/V) F τ_ext Fᵀ`, `F = h~ h_0⁻¹`.
+//! So the applied deviatoric stress is `τ_ext` exactly at `h~ = h_0`; at strain ε it is
+//! `(V_0/V) F τ_ext Fᵀ`, which departs from `τ_ext` by `O(|ε| |τ_ext|)` (a second-order effect
+//! for shear stresses of order 1e-2 p_ext and strains of order 1e-3). The residuals compare
+//! `σ_int` with this `σ_eff`, the stress the enthalpy actually targets; for hydrostatic jamming
+//! (`τ_ext = 0`) `σ_eff = p_ext I` exactly. In fixed-shape mode only the pressure balances:
+//! `p_int = p_ext + tr(h~ Σ h~)/(3V)`.
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+use cell::{independent_gradient, matrix_from_sym6, sym6_from_matrix, Cell, NeighborList};
+use packing::{CellMode, Evaluation, Packing};
+
+use crate::minimize::{Objective, Residuals};
+use crate::rotation::{compose, left_jacobian};
+use crate::SimError;
+
+/// The external state of stress (Cartesian, unit Y, compression positive).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExternalStress {
+    /// External pressure `p_ext` (Y), finite and > 0.
+    pub p_ext: f64,
+    /// Deviatoric external stress `τ_ext` (Y): symmetric and traceless.
+    pub tau: Matrix3<f64>,
+    /// Reference cell matrix `h_0` (columns lattice vectors, V_p^(1/3)); `τ_ext` is applied
+    /// exactly when `h~ = h_0`.
+    pub h0: Matrix3<f64>,
+}
+
+impl ExternalStress {
+    /// Hydrostatic stress `p_ext I` (`τ_ext = 0`; `h_0` then does not matter: identity).
+    pub fn hydrostatic(p_ext: f64) -> Self {
+        ExternalStress { p_ext, tau: Matrix3::zeros(), h0: Matrix3::identity() }
+    }
+
+    /// `Σ = V_0 h_0⁻¹ τ_ext h_0⁻ᵀ` (lattice frame, unit Y V_p^(1/3)); `None` if `h_0` is singular.
+    pub fn sigma_lattice(&self) -> Option<Matrix3<f64>> {
+        let inv = self.h0.try_inverse()?;
+        Some(inv * self.tau * inv.transpose() * self.h0.determinant())
+    }
+
+    /// The nominal external stress `σ_ext = p_ext I + τ_ext` (Y).
+    pub fn nominal(&self) -> Matrix3<f64> {
+        Matrix3::from_diagonal_element(self.p_ext) + self.tau
+    }
+
+    fn validate(&self) -> Result<(), SimError> {
+        if !(self.p_ext.is_finite() && self.p_ext > 0.0) {
+            return Err(SimError::InvalidInput(format!("p_ext = {} must be finite and > 0", self.p_ext)));
+        }
+        if self.tau.iter().any(|v| !v.is_finite()) || self.h0.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::InvalidInput("τ_ext and h_0 must be finite".into()));
+        }
+        let scale = self.tau.amax().max(self.p_ext);
+        if (self.tau - self.tau.transpose()).amax() > 1e-12 * scale {
+            return Err(SimError::InvalidInput("τ_ext must be symmetric".into()));
+        }
+        if self.tau.trace().abs() > 1e-12 * scale {
+            return Err(SimError::InvalidInput(format!("τ_ext must be traceless (trace {})", self.tau.trace())));
+        }
+        if !(self.h0.determinant() > 0.0) {
+            return Err(SimError::InvalidInput("h_0 must have a positive determinant".into()));
+        }
+        Ok(())
+    }
+}
+
+/// Settings of the enthalpy objective (lengths in V_p^(1/3), angles in rad).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnthalpyConfig {
+    /// Which cell degrees of freedom vary. Default variable.
+    pub mode: CellMode,
+    /// Neighbour-list skin as a multiple of the circumradius `R_c` (interaction cutoff `2 R_c`).
+    /// Default 0.4: rebuilt after about 15 % of isotropic shrinking or 0.2 R_c of relative motion.
+    pub skin_factor: f64,
+    /// Rotation vectors longer than this (rad) are absorbed into the reference orientation
+    /// after an accepted step. Default 1.0 (J_l stays well conditioned, far from 2π).
+    pub rebase_angle: f64,
+    /// Largest grain displacement of one trial step, Cartesian, V_p^(1/3). Default 0.2.
+    pub max_displacement: f64,
+    /// Largest grain rotation of one trial step (rad). Default 0.3.
+    pub max_rotation: f64,
+    /// Largest strain increment `|δε|_F`, `δε = ½ h~⁻¹ δg h~⁻¹`, of one trial step. Default 0.05.
+    pub max_strain: f64,
+    /// Multiplier of the cell block of the preconditioner (see [`Enthalpy`]'s preconditioner).
+    /// Default 1.
+    pub cell_weight: f64,
+}
+
+impl Default for EnthalpyConfig {
+    fn default() -> Self {
+        EnthalpyConfig {
+            mode: CellMode::Variable,
+            skin_factor: 0.4,
+            rebase_angle: 1.0,
+            max_displacement: 0.2,
+            max_rotation: 0.3,
+            max_strain: 0.05,
+            cell_weight: 1.0,
+        }
+    }
+}
+
+/// Counters of an [`Enthalpy`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EnthalpyStats {
+    /// Evaluations of H and its gradient.
+    pub evaluations: u64,
+    /// Neighbour-list builds.
+    pub list_builds: u64,
+    /// Grains re-based.
+    pub grains_rebased: u64,
+}
+
+struct Cache {
+    x: Vec<f64>,
+    eval: Evaluation,
+    enthalpy: f64,
+    cell: Cell,
+}
+
+/// The generalized enthalpy of a packing under an [`ExternalStress`] (module doc).
+pub struct Enthalpy {
+    packing: Packing,
+    q_ref: Vec<UnitQuaternion<f64>>,
+    rotations: bool,
+    stress: ExternalStress,
+    sigma: Matrix3<f64>,
+    g_hat: Matrix3<f64>,
+    config: EnthalpyConfig,
+    nl: Option<NeighborList>,
+    cutoff: f64,
+    skin: f64,
+    rho2: f64,
+    cache: Option<Cache>,
+    last_error: Option<SimError>,
+    stats: EnthalpyStats,
+}
+
+/// Mean squared distance from the centroid over the body, `(1/V) ∫ |x|² dV` (V_p^(2/3)), by a
+/// fan of tetrahedra from the centroid: for a tetrahedron (0, a, b, c),
+/// `∫ |x|² = V_t (|a|² + |b|² + |c|² + |a + b + c|²) / 20`.
+fn gyration_radius2(shape: &geom::Shape) -> f64 {
+    let (v, f) = (shape.vertices(), shape.faces());
+    if f.is_empty() {
+        let r = shape.circumradius();
+        return 0.6 * r * r;
+    }
+    let (mut vol, mut m2) = (0.0, 0.0);
+    for face in f {
+        let a = v[face[0]];
+        for k in 1..face.len() - 1 {
+            let (b, c) = (v[face[k]], v[face[k + 1]]);
+            let vt = a.dot(&b.cross(&c)) / 6.0;
+            vol += vt;
+            m2 += vt * (a.norm_squared() + b.norm_squared() + c.norm_squared() + (a + b + c).norm_squared()) / 20.0;
+        }
+    }
+    m2 / vol
+}
+
+impl Enthalpy {
+    /// The enthalpy of `packing` (its current state is the starting point, `θ = 0`) under
+    /// `stress`, with `config`.
+    pub fn new(packing: Packing, stress: ExternalStress, config: EnthalpyConfig) -> Result<Enthalpy, SimError> {
+        packing.validate()?;
+        stress.validate()?;
+        for (name, v) in [
+            ("skin_factor", config.skin_factor),
+            ("rebase_angle", config.rebase_angle),
+            ("max_displacement", config.max_displacement),
+            ("max_rotation", config.max_rotation),
+            ("max_strain", config.max_strain),
+            ("cell_weight", config.cell_weight),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(SimError::InvalidInput(format!("{name} = {v} must be finite and > 0")));
+            }
+        }
+        let sigma = stress.sigma_lattice().ok_or_else(|| SimError::InvalidInput("h_0 is singular".into()))?;
+        let g = *packing.cell.metric();
+        let g_hat = g / g.determinant().cbrt();
+        let rotations = packing.shape.polyhedron().is_some();
+        let rc = packing.shape.circumradius();
+        let rho2 = gyration_radius2(&packing.shape);
+        Ok(Enthalpy {
+            q_ref: packing.q.clone(),
+            packing,
+            rotations,
+            stress,
+            sigma,
+            g_hat,
+            config,
+            nl: None,
+            cutoff: 2.0 * rc,
+            skin: config.skin_factor * rc,
+            rho2,
+            cache: None,
+            last_error: None,
+            stats: EnthalpyStats::default(),
+        })
+    }
+
+    /// Number of grains N.
+    pub fn n(&self) -> usize {
+        self.packing.n()
+    }
+
+    fn off_theta(&self) -> usize {
+        3 * self.n()
+    }
+
+    fn off_cell(&self) -> usize {
+        3 * self.n() + if self.rotations { 3 * self.n() } else { 0 }
+    }
+
+    /// Whether orientations are variables (false for spheres).
+    pub fn has_rotations(&self) -> bool {
+        self.rotations
+    }
+
+    /// The cell mode.
+    pub fn mode(&self) -> CellMode {
+        self.config.mode
+    }
+
+    /// The external stress.
+    pub fn stress(&self) -> &ExternalStress {
+        &self.stress
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> EnthalpyStats {
+        self.stats
+    }
+
+    /// The error behind the last non-finite evaluation (a metric that is not positive
+    /// definite, a failed pair search or kernel call), if any.
+    pub fn last_error(&self) -> Option<&SimError> {
+        self.last_error.as_ref()
+    }
+
+    /// Variables of the current state: `s`, `θ = 0`, and the cell entries.
+    pub fn initial_x(&self) -> Vec<f64> {
+        let mut x = vec![0.0; self.dim()];
+        for (i, s) in self.packing.s.iter().enumerate() {
+            x[3 * i..3 * i + 3].copy_from_slice(s.as_slice());
+        }
+        let g = *self.packing.cell.metric();
+        let oc = self.off_cell();
+        match self.config.mode {
+            CellMode::Variable => x[oc..oc + 6].copy_from_slice(&sym6_from_matrix(&g)),
+            CellMode::FixedShape => x[oc] = g.determinant().cbrt(),
+        }
+        x
+    }
+
+    /// The metric `g(x)` (V_p^(2/3)).
+    pub fn metric(&self, x: &[f64]) -> Matrix3<f64> {
+        let oc = self.off_cell();
+        match self.config.mode {
+            CellMode::Variable => {
+                let mut v = [0.0; 6];
+                v.copy_from_slice(&x[oc..oc + 6]);
+                matrix_from_sym6(&v)
+            }
+            CellMode::FixedShape => self.g_hat * x[oc],
+        }
+    }
+
+    fn orientation(&self, x: &[f64], i: usize) -> UnitQuaternion<f64> {
+        if self.rotations {
+            let o = self.off_theta() + 3 * i;
+            compose(&Vector3::new(x[o], x[o + 1], x[o + 2]), &self.q_ref[i])
+        } else {
+            self.q_ref[i]
+        }
+    }
+
+    /// The packing at state `x` (metadata kept). Errors if `g(x)` is not a valid metric.
+    pub fn packing_at(&self, x: &[f64]) -> Result<Packing, SimError> {
+        let mut p = self.packing.clone();
+        p.cell = Cell::from_metric(self.metric(x))?;
+        for i in 0..self.n() {
+            p.s[i] = Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+            p.q[i] = self.orientation(x, i);
+        }
+        Ok(p)
+    }
+
+    /// The evaluation (contacts, forces, torques, stress) at the point last evaluated, if it was
+    /// finite.
+    pub fn evaluation(&self) -> Option<&Evaluation> {
+        self.cache.as_ref().map(|c| &c.eval)
+    }
+
+    /// The cell at the point last evaluated.
+    pub fn cell(&self) -> Option<&Cell> {
+        self.cache.as_ref().map(|c| &c.cell)
+    }
+
+    /// The effective external stress the enthalpy balances at cell `cell`:
+    /// `σ_eff = p_ext I + h~ Σ h~ / V` (Cartesian, Y; module doc).
+    pub fn effective_stress(&self, cell: &Cell) -> Matrix3<f64> {
+        let h = cell.h();
+        Matrix3::from_diagonal_element(self.stress.p_ext) + h * self.sigma * h / cell.volume()
+    }
+
+    fn fail(&mut self, e: SimError, grad: &mut [f64]) -> f64 {
+        self.last_error = Some(e);
+        self.cache = None;
+        grad.iter_mut().for_each(|g| *g = f64::NAN);
+        f64::INFINITY
+    }
+
+    fn ensure_cache(&mut self, x: &[f64]) {
+        if self.cache.as_ref().map_or(true, |c| c.x.as_slice() != x) {
+            let mut g = vec![0.0; x.len()];
+            self.eval(x, &mut g);
+        }
+    }
+}
+
+impl Objective for Enthalpy {
+    fn dim(&self) -> usize {
+        self.off_cell() + if self.config.mode == CellMode::Variable { 6 } else { 1 }
+    }
+
+    fn eval(&mut self, x: &[f64], grad: &mut [f64]) -> f64 {
+        self.stats.evaluations += 1;
+        let n = self.n();
+        let cell = match Cell::from_metric(self.metric(x)) {
+            Ok(c) => c,
+            Err(e) => return self.fail(e.into(), grad),
+        };
+        for i in 0..n {
+            self.packing.s[i] = Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+            self.packing.q[i] = self.orientation(x, i);
+        }
+        if self.packing.s.iter().any(|s| !s.iter().all(|v| v.is_finite())) {
+            return self.fail(SimError::InvalidInput("non-finite fractional coordinate".into()), grad);
+        }
+        self.packing.cell = cell.clone();
+        let rebuilt = match &mut self.nl {
+            Some(nl) => nl.update(&cell, &self.packing.s).map(|b| b as u64),
+            None => NeighborList::build(&cell, &self.packing.s, self.cutoff, self.skin).map(|nl| {
+                self.nl = Some(nl);
+                1
+            }),
+        };
+        match rebuilt {
+            Ok(b) => self.stats.list_builds += b,
+            Err(e) => {
+                self.nl = None;
+                return self.fail(e.into(), grad);
+            }
+        }
+        let ev = match packing::evaluate_pairs(&self.packing, self.nl.as_ref().expect("built above").pairs()) {
+            Ok(ev) => ev,
+            Err(e) => return self.fail(e.into(), grad),
+        };
+        let v = cell.volume();
+        let g = cell.metric();
+        let p = self.stress.p_ext;
+        let h_val = ev.energy + p * v + 0.5 * self.sigma.component_mul(g).sum();
+
+        let h = cell.h();
+        for i in 0..n {
+            let gs = -(h.transpose() * ev.forces[i]);
+            grad[3 * i..3 * i + 3].copy_from_slice(gs.as_slice());
+        }
+        if self.rotations {
+            let ot = self.off_theta();
+            for i in 0..n {
+                let o = ot + 3 * i;
+                let theta = Vector3::new(x[o], x[o + 1], x[o + 2]);
+                let gt = -(left_jacobian(&theta).transpose() * ev.torques[i]);
+                grad[o..o + 3].copy_from_slice(gt.as_slice());
+            }
+        }
+        // ∂U/∂h~ = -V σ_int h~⁻ᵀ (full σ_int), then through g^(1/2).
+        let grad_h = -(ev.stress * v) * cell.h_inv().transpose();
+        let gg = cell.grad_g_from_grad_h(&grad_h) + cell.metric_inverse() * (0.5 * p * v) + self.sigma * 0.5;
+        let oc = self.off_cell();
+        match self.config.mode {
+            CellMode::Variable => grad[oc..oc + 6].copy_from_slice(&independent_gradient(&gg)),
+            CellMode::FixedShape => grad[oc] = gg.component_mul(&self.g_hat).sum(),
+        }
+        self.last_error = None;
+        self.cache = Some(Cache { x: x.to_vec(), eval: ev, enthalpy: h_val, cell });
+        h_val
+    }
+
+    /// Diagonal preconditioner (inverse curvature estimates, up to a common stiffness):
+    /// - `s`: `(g⁻¹)_aa` (the translational Hessian is `h~ K h~ ≈ κ g`);
+    /// - `θ`: `1 / R_g²`, `R_g` the grain's radius of gyration;
+    /// - cell: a homogeneous strain `ε` shifts every contact by about `ε d` (d = V_p^(1/3)), so
+    ///   `∂²H/∂c² ≈ N κ d² / (8 L⁴)` for the isotropic scale (`L² = V^(2/3)`), and the single
+    ///   entries, which strain fewer contacts, are stiffer by 1/5 (diagonal) and 4/15
+    ///   (off-diagonal, two entries move) of that; all times `cell_weight`.
+    fn preconditioner(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
+        let g = self.metric(x);
+        let ginv = match g.try_inverse() {
+            Some(m) => m,
+            None => return false,
+        };
+        let n = self.n();
+        for i in 0..n {
+            for a in 0..3 {
+                diag[3 * i + a] = ginv[(a, a)];
+            }
+        }
+        if self.rotations {
+            let ot = self.off_theta();
+            diag[ot..ot + 3 * n].iter_mut().for_each(|d| *d = 1.0 / self.rho2);
+        }
+        let l4 = g.determinant().abs().cbrt().powi(2);
+        let iso = self.config.cell_weight * 8.0 * l4 / n as f64;
+        let oc = self.off_cell();
+        match self.config.mode {
+            CellMode::Variable => {
+                for k in 0..3 {
+                    diag[oc + k] = iso * 5.0;
+                    diag[oc + 3 + k] = iso * 15.0 / 4.0;
+                }
+            }
+            CellMode::FixedShape => diag[oc] = iso / self.g_hat.norm_squared() * 3.0,
+        }
+        true
+    }
+
+    fn max_step(&mut self, x: &[f64], d: &[f64]) -> f64 {
+        let g = self.metric(x);
+        let cell = match Cell::from_metric(g) {
+            Ok(c) => c,
+            Err(_) => return 0.0,
+        };
+        let n = self.n();
+        let h = cell.h();
+        let mut alpha = f64::INFINITY;
+        let mut cap = |amount: f64, limit: f64| {
+            if amount > 0.0 {
+                alpha = alpha.min(limit / amount);
+            }
+        };
+        let mut disp = 0.0f64;
+        for i in 0..n {
+            disp = disp.max((h * Vector3::new(d[3 * i], d[3 * i + 1], d[3 * i + 2])).norm());
+        }
+        cap(disp, self.config.max_displacement);
+        if self.rotations {
+            let ot = self.off_theta();
+            let mut rot = 0.0f64;
+            for i in 0..n {
+                let o = ot + 3 * i;
+                rot = rot.max(Vector3::new(d[o], d[o + 1], d[o + 2]).norm());
+            }
+            cap(rot, self.config.max_rotation);
+        }
+        let oc = self.off_cell();
+        let dg = match self.config.mode {
+            CellMode::Variable => {
+                let mut v = [0.0; 6];
+                v.copy_from_slice(&d[oc..oc + 6]);
+                matrix_from_sym6(&v)
+            }
+            CellMode::FixedShape => self.g_hat * d[oc],
+        };
+        let de = cell.h_inv() * dg * cell.h_inv() * 0.5;
+        cap(de.norm(), self.config.max_strain);
+        alpha
+    }
+
+    fn rebase(&mut self, x: &mut [f64], grad: &mut [f64], tangents: &mut [&mut [f64]]) -> bool {
+        if !self.rotations {
+            return false;
+        }
+        let ot = self.off_theta();
+        let cached = self.cache.as_ref().is_some_and(|c| c.x.as_slice() == &x[..]);
+        let mut any = false;
+        for i in 0..self.n() {
+            let o = ot + 3 * i;
+            let theta = Vector3::new(x[o], x[o + 1], x[o + 2]);
+            if theta.norm() <= self.config.rebase_angle {
+                continue;
+            }
+            any = true;
+            self.stats.grains_rebased += 1;
+            let j = left_jacobian(&theta);
+            self.q_ref[i] = compose(&theta, &self.q_ref[i]);
+            // New gradient at θ = 0 (J_l = I): -T_i, i.e. J_l⁻ᵀ times the old one.
+            let gnew = if cached {
+                -self.cache.as_ref().expect("checked").eval.torques[i]
+            } else {
+                let gold = Vector3::new(grad[o], grad[o + 1], grad[o + 2]);
+                j.transpose().try_inverse().map_or(gold, |m| m * gold)
+            };
+            grad[o..o + 3].copy_from_slice(gnew.as_slice());
+            for t in tangents.iter_mut() {
+                let tv = j * Vector3::new(t[o], t[o + 1], t[o + 2]);
+                t[o..o + 3].copy_from_slice(tv.as_slice());
+            }
+            x[o..o + 3].iter_mut().for_each(|v| *v = 0.0);
+        }
+        if any {
+            if let Some(c) = self.cache.as_mut().filter(|_| cached) {
+                c.x.copy_from_slice(x);
+            } else {
+                self.cache = None;
+            }
+        }
+        any
+    }
+
+    /// Force and torque residuals `max_i |F_i| / (p_ext d²)`, `max_i |T_i| / (p_ext d³)`;
+    /// pressure `|p_int - tr(σ_eff)/3| / p_ext`; in variable mode the stress residual
+    /// `max_ij |sym(σ_int) - σ_eff|_ij / p_ext` (σ_eff: [`Enthalpy::effective_stress`]).
+    fn residuals(&mut self, x: &[f64], _grad: &[f64]) -> Residuals {
+        self.ensure_cache(x);
+        let Some(c) = self.cache.as_ref() else {
+            return Residuals { force: Some(f64::NAN), ..Residuals::default() };
+        };
+        let p = self.stress.p_ext;
+        let d = self.packing.vp.cbrt();
+        let fmax = c.eval.forces.iter().map(|f| f.norm()).fold(0.0, f64::max);
+        let tmax = c.eval.torques.iter().map(|t| t.norm()).fold(0.0, f64::max);
+        let eff = self.effective_stress(&c.cell);
+        Residuals {
+            gradient: None,
+            force: Some(fmax / (p * d * d)),
+            torque: self.rotations.then(|| tmax / (p * d * d * d)),
+            pressure: Some((c.eval.p_int - eff.trace() / 3.0).abs() / p),
+            stress: (self.config.mode == CellMode::Variable).then(|| (c.eval.stress_sym - eff).amax() / p),
+        }
+    }
+
+    fn observable_names(&self) -> Vec<String> {
+        ["phi", "p_int/p_ext", "H", "U", "Z", "V"].iter().map(|s| s.to_string()).collect()
+    }
+
+    fn observe(&mut self, x: &[f64], out: &mut Vec<f64>) {
+        self.ensure_cache(x);
+        match self.cache.as_ref() {
+            Some(c) => {
+                let v = c.cell.volume();
+                out.extend_from_slice(&[
+                    self.packing.n() as f64 * self.packing.vp / v,
+                    c.eval.p_int / self.stress.p_ext,
+                    c.enthalpy,
+                    c.eval.energy,
+                    c.eval.z,
+                    v,
+                ]);
+            }
+            None => out.extend(std::iter::repeat(f64::NAN).take(6)),
+        }
+    }
+}
