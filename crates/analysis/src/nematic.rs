@@ -30,6 +30,8 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::{Mutex, OnceLock};
 
 use crate::error::{AnalysisError, Result};
 
@@ -267,11 +269,28 @@ pub fn random_baseline(n: usize, settings: &NematicSettings) -> Result<NematicBa
     })
 }
 
+/// [`random_baseline`], memoised for the life of the process: the baseline is a pure function
+/// of N and the settings, and a study analyses many packings of the same N, so each baseline is
+/// computed once (the first call pays for it, about half the cost of a full analysis at
+/// N = 1600).
+pub fn random_baseline_cached(n: usize, settings: &NematicSettings) -> Result<NematicBaseline> {
+    type Key = (usize, usize, usize, usize, u64);
+    static CACHE: OnceLock<Mutex<BTreeMap<Key, NematicBaseline>>> = OnceLock::new();
+    let key = (n, settings.max_iter, settings.starts, settings.baseline_draws, settings.baseline_seed);
+    let cache = CACHE.get_or_init(|| Mutex::new(BTreeMap::new()));
+    if let Some(b) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        return Ok(b.clone());
+    }
+    let b = random_baseline(n, settings)?;
+    cache.lock().unwrap_or_else(|e| e.into_inner()).insert(key, b.clone());
+    Ok(b)
+}
+
 /// Nematic order of grains with orientations `q` and body-frame {100} axes `axes`, with the
-/// random baseline when `settings.baseline_draws > 0`.
+/// random baseline ([`random_baseline_cached`]) when `settings.baseline_draws > 0`.
 pub fn nematic(q: &[UnitQuaternion<f64>], axes: &[Vector3<f64>; 3], settings: &NematicSettings) -> Result<Nematic> {
     let order = nematic_order(&lab_axes(q, axes), settings)?;
-    let baseline = if settings.baseline_draws > 0 { Some(random_baseline(q.len(), settings)?) } else { None };
+    let baseline = if settings.baseline_draws > 0 { Some(random_baseline_cached(q.len(), settings)?) } else { None };
     Ok(Nematic { order, baseline })
 }
 
@@ -338,8 +357,10 @@ mod tests {
             let o = nematic_order(&lab_axes(&uniform_rotations(n, seed), &E), &set).unwrap();
             assert!((o.s2 - b.s2_mean).abs() < 4.0 * b.s2_std, "{} vs {} ± {}", o.s2, b.s2_mean, b.s2_std);
         }
-        // deterministic
+        // deterministic, and the memo returns the same
         assert_eq!(random_baseline(n, &set).unwrap(), b);
+        assert_eq!(random_baseline_cached(n, &set).unwrap(), b);
+        assert_eq!(random_baseline_cached(n, &set).unwrap(), b);
     }
 
     #[test]

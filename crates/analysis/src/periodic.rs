@@ -75,13 +75,26 @@ pub fn for_each_pair_within<F: FnMut(usize, usize, [i32; 3], f64)>(
             }
         }
     }
+    // When the cutoff is below half of every width, only the wrapped image (n = the wrap) can
+    // be within reach, so one distance per pair suffices (the common case).
+    let single = reach.iter().all(|&r| r < 0.5);
     for i in 0..s.len() {
         let si = s[i];
         for (j, sj) in s.iter().enumerate().skip(i + 1) {
             let raw = sj - si;
-            // Wrap into [-1/2, 1/2) and remember the wrap so the reported shift is the true image.
+            // Wrap into [-1/2, 1/2] and remember the wrap so the reported shift is the true image.
             let w = raw.map(|x| x.round());
             let d = raw - w;
+            if single {
+                if d[0].abs() > reach[0] || d[1].abs() > reach[1] || d[2].abs() > reach[2] {
+                    continue;
+                }
+                let r2 = (h * d).norm_squared();
+                if r2 < rc2 {
+                    f(i, j, [-(w[0] as i32), -(w[1] as i32), -(w[2] as i32)], r2);
+                }
+                continue;
+            }
             let lo = [
                 (-reach[0] - d[0]).ceil() as i32,
                 (-reach[1] - d[1]).ceil() as i32,
@@ -166,6 +179,25 @@ mod tests {
         got.sort();
         assert_eq!(got, brute(&cell, &s, rc));
         assert!(got.iter().any(|p| p.0 == p.1), "thin cell: own images within reach");
+    }
+
+    #[test]
+    fn enumeration_matches_brute_force_in_a_wide_cell() {
+        // cutoff below half of every width: the one-image path
+        let h = Matrix3::new(5.0, 0.7, -0.3, 0.0, 4.6, 0.5, 0.0, 0.0, 5.2);
+        let cell = CellGeom::new(h).unwrap();
+        let s: Vec<Vector3<f64>> = (0..40)
+            .map(|k| {
+                let t = k as f64;
+                Vector3::new((0.37 * t).fract() - 0.5, (0.71 * t + 0.1).fract() * 3.0, (0.13 * t + 0.55).fract())
+            })
+            .collect();
+        let rc = 2.1;
+        let mut got = Vec::new();
+        for_each_pair_within(&cell, &s, rc, |i, j, n, _| got.push((i, j, n)));
+        got.sort();
+        assert_eq!(got, brute(&cell, &s, rc));
+        assert!(got.len() > 20);
     }
 
     #[test]

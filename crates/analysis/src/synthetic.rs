@@ -16,7 +16,8 @@ use crate::contacts::{Contact, GrainGeometry};
 use crate::periodic::{for_each_pair_within, CellGeom};
 use crate::{Settings, Snapshot};
 
-/// A synthetic snapshot of about `n` cubes (rounded up to a cube number m^3), from `seed`.
+/// A synthetic snapshot of `n` cubes from `seed`: the first n sites of an m^3 lattice,
+/// m = ceil(n^(1/3)) (the remaining sites stay empty).
 pub fn cube_snapshot(n: usize, seed: u64) -> (GrainGeometry, Snapshot) {
     let geometry = GrainGeometry::cube_for_tests();
     let m = (n as f64).cbrt().ceil().max(1.0) as usize;
@@ -39,6 +40,8 @@ pub fn cube_snapshot(n: usize, seed: u64) -> (GrainGeometry, Snapshot) {
             }
         }
     }
+    s.truncate(n);
+    q.truncate(n);
     let h = Matrix3::identity() * l;
     let cell = CellGeom::new(h).expect("positive cell");
     let mut contacts = Vec::new();
@@ -69,9 +72,10 @@ pub fn cube_snapshot(n: usize, seed: u64) -> (GrainGeometry, Snapshot) {
     (geometry, snap)
 }
 
-/// Time one full analysis (default settings, random baseline included) of the synthetic
-/// packing of `n` cubes; returns the wall time in seconds and the analysis. The snapshot is
-/// built before the clock starts.
+/// Time one full analysis (default settings) of the synthetic packing of `n` cubes; returns
+/// the wall time in seconds and the analysis. The snapshot is built before the clock starts.
+/// The first call for a given `n` includes computing the random S2 baseline; later calls
+/// find it memoised ([`crate::nematic::random_baseline_cached`]).
 pub fn bench_analysis(n: usize, seed: u64) -> (f64, crate::Result<crate::Analysis>) {
     let (geometry, snap) = cube_snapshot(n, seed);
     let t0 = std::time::Instant::now();

@@ -10,11 +10,15 @@ use std::hint::black_box;
 fn bench(c: &mut Criterion) {
     for &(n, phi) in &[(1600usize, 0.6f64), (1600, 0.001), (6400, 0.6)] {
         let w = random_workload(n, phi, 0.7, 2.5, 1);
-        c.bench_function(&format!("pairs_within N={n} phi={phi}"), |b| b.iter(|| black_box(run_pair_search(black_box(&w)))));
+        c.bench_function(&format!("pairs_within N={n} phi={phi}"), |b| {
+            b.iter(|| black_box(run_pair_search(black_box(&w))))
+        });
     }
     let w = random_workload(1600, 0.6, 0.7, 2.0, 1);
     let nl = NeighborList::build(&w.cell, &w.frac, 2.0, 0.5).unwrap();
-    c.bench_function("needs_rebuild N=1600", |b| b.iter(|| black_box(nl.needs_rebuild(&w.cell, &w.frac))));
+    c.bench_function("needs_rebuild N=1600", |b| {
+        b.iter(|| black_box(nl.needs_rebuild(&w.cell, &w.frac)))
+    });
 }
 
 criterion_group! {

@@ -56,8 +56,12 @@ pub fn random_workload(n: usize, phi: f64, tilt: f64, cutoff: f64, seed: u64) ->
 
 /// One cell-list search of the workload; returns the number of pairs and the search statistics.
 pub fn run_pair_search(w: &PairWorkload) -> (usize, PairSearchStats) {
-    let (pairs, stats) =
-        pairs_within_with(&w.cell, &w.frac, &PairCutoff::Uniform(w.cutoff), &PairSearchConfig::default())
-            .expect("benchmark workload is valid");
+    let (pairs, stats) = pairs_within_with(
+        &w.cell,
+        &w.frac,
+        &PairCutoff::Uniform(w.cutoff),
+        &PairSearchConfig::default(),
+    )
+    .expect("benchmark workload is valid");
     (pairs.len(), stats)
 }

@@ -26,7 +26,10 @@ pub struct CellTolerances {
 
 impl Default for CellTolerances {
     fn default() -> Self {
-        CellTolerances { symmetry_rel: 1e-10, min_eigenvalue_ratio: 1e-14 }
+        CellTolerances {
+            symmetry_rel: 1e-10,
+            min_eigenvalue_ratio: 1e-14,
+        }
     }
 }
 
@@ -70,7 +73,13 @@ pub fn matrix_from_sym6(v: &[f64; 6]) -> Matrix3<f64> {
 /// g_ij and g_ji are treated as independent-but-equal): dF/dg_ii = G_ii and, because moving
 /// the independent entry g_ij (i != j) moves g_ji with it, dF/dg_ij = G_ij + G_ji.
 pub fn independent_gradient(grad_g: &Matrix3<f64>) -> [f64; 6] {
-    SYM6_INDEX.map(|(i, j)| if i == j { grad_g[(i, i)] } else { grad_g[(i, j)] + grad_g[(j, i)] })
+    SYM6_INDEX.map(|(i, j)| {
+        if i == j {
+            grad_g[(i, i)]
+        } else {
+            grad_g[(i, j)] + grad_g[(j, i)]
+        }
+    })
 }
 
 fn check_finite(m: &Matrix3<f64>, what: &'static str) -> Result<(), CellError> {
@@ -78,7 +87,12 @@ fn check_finite(m: &Matrix3<f64>, what: &'static str) -> Result<(), CellError> {
         for col in 0..3 {
             let value = m[(row, col)];
             if !value.is_finite() {
-                return Err(CellError::NonFiniteMatrix { what, row, col, value });
+                return Err(CellError::NonFiniteMatrix {
+                    what,
+                    row,
+                    col,
+                    value,
+                });
             }
         }
     }
@@ -99,7 +113,11 @@ impl Cell {
         let asym = (g - g.transpose()).amax();
         if asym > tol.symmetry_rel * scale {
             return Err(CellError::NotSymmetric {
-                asymmetry: if scale > 0.0 { asym / scale } else { f64::INFINITY },
+                asymmetry: if scale > 0.0 {
+                    asym / scale
+                } else {
+                    f64::INFINITY
+                },
                 tolerance: tol.symmetry_rel,
             });
         }
@@ -107,18 +125,32 @@ impl Cell {
         let eigen = sym_eigen(&g);
         let (lmin, lmax) = (eigen.values[0], eigen.values[2]);
         if !(lmin > 0.0) {
-            return Err(CellError::NotPositiveDefinite { min_eigenvalue: lmin, max_eigenvalue: lmax });
+            return Err(CellError::NotPositiveDefinite {
+                min_eigenvalue: lmin,
+                max_eigenvalue: lmax,
+            });
         }
         let ratio = lmin / lmax;
         if ratio < tol.min_eigenvalue_ratio {
-            return Err(CellError::IllConditioned { ratio, tolerance: tol.min_eigenvalue_ratio });
+            return Err(CellError::IllConditioned {
+                ratio,
+                tolerance: tol.min_eigenvalue_ratio,
+            });
         }
         let sqrt_l = eigen.values.map(f64::sqrt);
         let h = from_eigen(&eigen.vectors, &sqrt_l);
         let h_inv = from_eigen(&eigen.vectors, &sqrt_l.map(|x| 1.0 / x));
         let g_inv = from_eigen(&eigen.vectors, &eigen.values.map(|x| 1.0 / x));
         let volume = sqrt_l[0] * sqrt_l[1] * sqrt_l[2];
-        Ok(Cell { g, h, h_inv, g_inv, volume, eigen, sqrt_l })
+        Ok(Cell {
+            g,
+            h,
+            h_inv,
+            g_inv,
+            volume,
+            eigen,
+            sqrt_l,
+        })
     }
 
     /// Cubic cell of edge `l` (V_p^(1/3)): g = l^2 I, h~ = l I.
@@ -132,7 +164,11 @@ impl Cell {
     /// Cubic cell of edge `l` (V_p^(1/3)), or an error if `l` is not finite and positive.
     pub fn try_cubic(l: f64) -> Result<Cell, CellError> {
         if !(l.is_finite() && l > 0.0) {
-            return Err(CellError::InvalidLength { what: "cubic cell edge", value: l, requirement: "> 0" });
+            return Err(CellError::InvalidLength {
+                what: "cubic cell edge",
+                value: l,
+                requirement: "> 0",
+            });
         }
         Self::from_metric(Matrix3::from_diagonal_element(l * l))
     }
@@ -149,7 +185,9 @@ impl Cell {
 
     /// [`Cell::from_lattice_vectors`], also returning the rotation R with h~ = R h (maps
     /// Cartesian vectors and orientations from the frame of `h` to the frame of h~).
-    pub fn from_lattice_vectors_with_rotation(h: Matrix3<f64>) -> Result<(Cell, Matrix3<f64>), CellError> {
+    pub fn from_lattice_vectors_with_rotation(
+        h: Matrix3<f64>,
+    ) -> Result<(Cell, Matrix3<f64>), CellError> {
         check_finite(&h, "lattice vectors")?;
         let det = h.determinant();
         if !(det > 0.0) {
@@ -230,7 +268,9 @@ impl Cell {
     /// h~ relative to h0 does not enter. Returns a matrix of NaN if h0 is singular.
     pub fn strain(&self, h0: &Matrix3<f64>) -> Matrix3<f64> {
         match h0.try_inverse() {
-            Some(h0_inv) => sym_part(&((h0_inv.transpose() * self.g * h0_inv - Matrix3::identity()) * 0.5)),
+            Some(h0_inv) => {
+                sym_part(&((h0_inv.transpose() * self.g * h0_inv - Matrix3::identity()) * 0.5))
+            }
             None => Matrix3::from_element(f64::NAN),
         }
     }
@@ -315,9 +355,17 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         for k in 0..100 {
             let cell = Cell::from_metric(random_metric(&mut rng, k)).unwrap();
-            let s = Vector3::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0));
+            let s = Vector3::new(
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-3.0..3.0),
+            );
             let back = cell.to_fractional(&cell.to_cartesian(&s));
-            assert!((back - s).norm() < 1e-12 * (1.0 + s.norm()), "{:e}", (back - s).norm());
+            assert!(
+                (back - s).norm() < 1e-12 * (1.0 + s.norm()),
+                "{:e}",
+                (back - s).norm()
+            );
         }
     }
 
@@ -330,7 +378,11 @@ mod tests {
             let h = cell.h();
             assert_eq!(*h, h.transpose(), "h~ must be exactly symmetric");
             // rounding of a 3x3 product: a few ulps of ||g||
-            assert!((h * h - g).norm() < 1e-14 * g.norm(), "{:e}", (h * h - g).norm() / g.norm());
+            assert!(
+                (h * h - g).norm() < 1e-14 * g.norm(),
+                "{:e}",
+                (h * h - g).norm() / g.norm()
+            );
             assert!((h * cell.h_inv() - Matrix3::identity()).norm() < 1e-12);
             assert!((cell.volume() - g.determinant().sqrt()).abs() < 1e-12 * cell.volume());
             // h~ positive definite: its eigenvalues are sqrt(l) > 0
@@ -353,22 +405,40 @@ mod tests {
             assert!((cell.volume() - h.determinant()).abs() < 1e-12 * cell.volume());
         }
         let left = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
-        assert!(matches!(Cell::from_lattice_vectors(left), Err(CellError::NotRightHanded { .. })));
+        assert!(matches!(
+            Cell::from_lattice_vectors(left),
+            Err(CellError::NotRightHanded { .. })
+        ));
     }
 
     #[test]
     fn invalid_metrics_are_typed_errors() {
         let mut g = Matrix3::identity();
         g[(0, 1)] = 0.1;
-        assert!(matches!(Cell::from_metric(g), Err(CellError::NotSymmetric { .. })));
+        assert!(matches!(
+            Cell::from_metric(g),
+            Err(CellError::NotSymmetric { .. })
+        ));
         let g = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
-        assert!(matches!(Cell::from_metric(g), Err(CellError::NotPositiveDefinite { .. })));
+        assert!(matches!(
+            Cell::from_metric(g),
+            Err(CellError::NotPositiveDefinite { .. })
+        ));
         let g = Matrix3::from_diagonal(&Vector3::new(1.0, 1e-20, 1.0));
-        assert!(matches!(Cell::from_metric(g), Err(CellError::IllConditioned { .. })));
+        assert!(matches!(
+            Cell::from_metric(g),
+            Err(CellError::IllConditioned { .. })
+        ));
         let mut g = Matrix3::identity();
         g[(2, 2)] = f64::NAN;
-        assert!(matches!(Cell::from_metric(g), Err(CellError::NonFiniteMatrix { row: 2, col: 2, .. })));
-        assert!(matches!(Cell::from_metric(Matrix3::zeros()), Err(CellError::NotPositiveDefinite { .. })));
+        assert!(matches!(
+            Cell::from_metric(g),
+            Err(CellError::NonFiniteMatrix { row: 2, col: 2, .. })
+        ));
+        assert!(matches!(
+            Cell::from_metric(Matrix3::zeros()),
+            Err(CellError::NotPositiveDefinite { .. })
+        ));
         assert!(Cell::try_cubic(-1.0).is_err());
         assert!(Cell::try_cubic(f64::INFINITY).is_err());
     }
@@ -379,7 +449,9 @@ mod tests {
         // heights: w_a = area / |b| = 1 / sqrt(1 + t^2), w_b = 1, w_c = 2.
         let t = 1.5;
         let h = Matrix3::new(1.0, t, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 2.0);
-        let w = Cell::from_lattice_vectors(h).unwrap().perpendicular_widths();
+        let w = Cell::from_lattice_vectors(h)
+            .unwrap()
+            .perpendicular_widths();
         assert!((w - Vector3::new(1.0 / (1.0f64 + t * t).sqrt(), 1.0, 2.0)).norm() < 1e-14);
     }
 
@@ -430,13 +502,20 @@ mod tests {
                 e[(j, i)] = 1.0;
                 let fd = (f(&(g + e * eps)) - f(&(g - e * eps))) / (2.0 * eps);
                 let tol = 1e-7 * (1.0 + grad.norm());
-                assert!((fd - ind[idx]).abs() < tol, "case {k} entry {i}{j}: fd {fd} vs {}", ind[idx]);
+                assert!(
+                    (fd - ind[idx]).abs() < tol,
+                    "case {k} entry {i}{j}: fd {fd} vs {}",
+                    ind[idx]
+                );
             }
             // adjointness on symmetric directions, exact to rounding
             let dg = sym_part(&random_matrix(&mut rng));
             let lhs = a.dot(&cell.dh_dg(&dg));
             let rhs = grad.dot(&dg);
-            assert!((lhs - rhs).abs() < 1e-13 * (1.0 + lhs.abs()), "{lhs} vs {rhs}");
+            assert!(
+                (lhs - rhs).abs() < 1e-13 * (1.0 + lhs.abs()),
+                "{lhs} vs {rhs}"
+            );
         }
     }
 
@@ -454,7 +533,11 @@ mod tests {
                 e[(j, i)] = 1.0;
                 let v = |gg: Matrix3<f64>| Cell::from_metric(gg).unwrap().volume();
                 let fd = (v(g + e * eps) - v(g - e * eps)) / (2.0 * eps);
-                assert!((fd - ind[idx]).abs() < 1e-7 * (1.0 + fd.abs()), "{fd} vs {}", ind[idx]);
+                assert!(
+                    (fd - ind[idx]).abs() < 1e-7 * (1.0 + fd.abs()),
+                    "{fd} vs {}",
+                    ind[idx]
+                );
             }
         }
     }
@@ -471,13 +554,27 @@ mod tests {
         let f = Matrix3::new(1.0, gamma, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
         let sheared = Cell::from_lattice_vectors(f).unwrap();
         let eps = sheared.strain(&Matrix3::identity());
-        let expect = Matrix3::new(0.0, gamma / 2.0, 0.0, gamma / 2.0, gamma * gamma / 2.0, 0.0, 0.0, 0.0, 0.0);
+        let expect = Matrix3::new(
+            0.0,
+            gamma / 2.0,
+            0.0,
+            gamma / 2.0,
+            gamma * gamma / 2.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        );
         assert!((eps - expect).norm() < 1e-15, "{eps}");
         assert!(sheared.volumetric_strain(&Matrix3::identity()).abs() < 1e-15);
         // isotropic compression by 1/2 of a cube of edge 2: eps = (1/4 - 1)/2 I, eps_V = -7/8
         let eps = Cell::cubic(1.0).strain(&Matrix3::from_diagonal_element(2.0));
         assert!((eps - Matrix3::from_diagonal_element(-0.375)).norm() < 1e-15);
-        assert!((Cell::cubic(1.0).volumetric_strain(&Matrix3::from_diagonal_element(2.0)) + 0.875).abs() < 1e-15);
+        assert!(
+            (Cell::cubic(1.0).volumetric_strain(&Matrix3::from_diagonal_element(2.0)) + 0.875)
+                .abs()
+                < 1e-15
+        );
         assert!(Cell::cubic(1.0).strain(&Matrix3::zeros())[(0, 0)].is_nan());
     }
 

@@ -29,6 +29,9 @@
 //! }
 //! ```
 
+// NaN must fail the input checks, so `!(x > 0.0)` is deliberate throughout.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod bench_support;
 mod cell;
 mod error;
@@ -36,12 +39,14 @@ mod linalg;
 pub mod neighbor;
 mod pairs;
 
-pub use cell::{independent_gradient, matrix_from_sym6, sym6_from_matrix, Cell, CellTolerances, SYM6_INDEX};
+pub use cell::{
+    independent_gradient, matrix_from_sym6, sym6_from_matrix, Cell, CellTolerances, SYM6_INDEX,
+};
 pub use error::CellError;
 pub use linalg::{min_singular_value, spectral_norm, sym_eigen, SymEigen};
 pub use neighbor::{NeighborList, NeighborListConfig};
 pub use pairs::{
-    brute_force, is_lexicographically_positive, pairs_brute_force, pairs_brute_force_radii, pairs_within,
-    pairs_within_radii, pairs_within_with, try_pairs_within, ImagePair, PairCutoff, PairSearchConfig,
-    PairSearchStats,
+    brute_force, is_lexicographically_positive, pairs_brute_force, pairs_brute_force_radii,
+    pairs_within, pairs_within_radii, pairs_within_with, try_pairs_within, ImagePair, PairCutoff,
+    PairSearchConfig, PairSearchStats,
 };

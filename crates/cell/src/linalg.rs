@@ -1,6 +1,8 @@
 //! Small dense kernels on 3x3 symmetric matrices, hand-written so that they are exact to
 //! rounding, deterministic and free of iteration caps that give up silently.
 
+#![allow(clippy::needless_range_loop)] // index arithmetic (p, q, r) reads better than iterators here
+
 use nalgebra::{Matrix3, Vector3};
 
 /// Eigen-decomposition of a symmetric 3x3 matrix: `a = q diag(values) q^T`, `q` orthogonal
@@ -69,7 +71,11 @@ pub fn sym_eigen(a: &Matrix3<f64>) -> SymEigen {
     }
     let mut order = [0usize, 1, 2];
     order.sort_by(|&x, &y| m[x][x].total_cmp(&m[y][y]));
-    let values = Vector3::new(m[order[0]][order[0]], m[order[1]][order[1]], m[order[2]][order[2]]);
+    let values = Vector3::new(
+        m[order[0]][order[0]],
+        m[order[1]][order[1]],
+        m[order[2]][order[2]],
+    );
     let vectors = Matrix3::from_fn(|i, k| v[i][order[k]]);
     SymEigen { values, vectors }
 }
@@ -121,7 +127,11 @@ mod tests {
         let e = sym_eigen(&a);
         let back = from_eigen(&e.vectors, &e.values);
         let scale = a.norm();
-        assert!((back - a).norm() <= 1e-14 * scale, "reconstruction {:e}", (back - a).norm());
+        assert!(
+            (back - a).norm() <= 1e-14 * scale,
+            "reconstruction {:e}",
+            (back - a).norm()
+        );
         let ortho = e.vectors.transpose() * e.vectors - Matrix3::identity();
         assert!(ortho.norm() < 1e-14, "orthogonality {:e}", ortho.norm());
         assert!(e.values[0] <= e.values[1] && e.values[1] <= e.values[2]);
@@ -131,7 +141,9 @@ mod tests {
     fn jacobi_reconstructs_known_and_degenerate_matrices() {
         check(Matrix3::identity());
         check(Matrix3::new(2.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 5.0));
-        check(Matrix3::new(1.0, 1e-12, 0.0, 1e-12, 1.0, 1e-13, 0.0, 1e-13, 1.0));
+        check(Matrix3::new(
+            1.0, 1e-12, 0.0, 1e-12, 1.0, 1e-13, 0.0, 1e-13, 1.0,
+        ));
         check(Matrix3::new(1e6, 3.0, -2.0, 3.0, 1e-6, 0.5, -2.0, 0.5, 7.0));
         // known eigenvalues: [[2,1],[1,2]] has 1 and 3
         let e = sym_eigen(&Matrix3::new(2.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 5.0));

@@ -26,13 +26,31 @@
 //! (F is arbitrary), and for a grain's own images (u_j - u_i = 0). Wrapping coordinates by an
 //! integer after a build shows up as a displacement of at least a cell width, which forces a
 //! rebuild, so it cannot invalidate the stored shifts silently.
+//!
+//! ```
+//! use cell::{Cell, NeighborList};
+//! use nalgebra::Vector3;
+//! let mut cell = Cell::cubic(6.0);
+//! let mut frac = vec![Vector3::new(0.1, 0.1, 0.1), Vector3::new(0.45, 0.1, 0.1)];
+//! // interaction cutoff 2.5 (2 x circumradius), skin 0.5
+//! let mut list = NeighborList::build(&cell, &frac, 2.5, 0.5).unwrap();
+//! // ... the minimizer moves grains and deforms the cell ...
+//! frac[1].x -= 0.01;
+//! cell = Cell::cubic(5.9);
+//! let rebuilt = list.update(&cell, &frac).unwrap();
+//! assert!(!rebuilt); // 0.06 of shift and ~1.7% of contraction fit in the skin
+//! let close: Vec<_> = list.pairs_in_range(&cell, &frac).collect();
+//! assert_eq!(close.len(), 1); // (0, 1, [0, 0, 0]) at 0.34 x 5.9 = 2.006 < 2.5
+//! ```
 
 use nalgebra::{Matrix3, Vector3};
 
 use crate::cell::Cell;
 use crate::error::CellError;
 use crate::linalg::min_singular_value;
-use crate::pairs::{norm2, pairs_within_with, rows, separation_arr, ImagePair, PairCutoff, PairSearchConfig};
+use crate::pairs::{
+    norm2, pairs_within_with, rows, separation_arr, ImagePair, PairCutoff, PairSearchConfig,
+};
 
 /// Tolerances of the neighbour list.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,7 +65,10 @@ pub struct NeighborListConfig {
 
 impl Default for NeighborListConfig {
     fn default() -> Self {
-        NeighborListConfig { rounding_margin: 1e-8, search: PairSearchConfig::default() }
+        NeighborListConfig {
+            rounding_margin: 1e-8,
+            search: PairSearchConfig::default(),
+        }
     }
 }
 
@@ -68,14 +89,33 @@ pub struct NeighborList {
 impl NeighborList {
     /// List of every image pair with |r_ij| < cutoff + skin (V_p^(1/3)); the interaction
     /// cutoff c = `cutoff` (e.g. 2 x circumradius) and the skin (>= 0) are both Cartesian lengths.
-    pub fn build(cell: &Cell, frac: &[Vector3<f64>], cutoff: f64, skin: f64) -> Result<NeighborList, CellError> {
-        Self::build_with(cell, frac, PairCutoff::Uniform(cutoff), skin, NeighborListConfig::default())
+    pub fn build(
+        cell: &Cell,
+        frac: &[Vector3<f64>],
+        cutoff: f64,
+        skin: f64,
+    ) -> Result<NeighborList, CellError> {
+        Self::build_with(
+            cell,
+            frac,
+            PairCutoff::Uniform(cutoff),
+            skin,
+            NeighborListConfig::default(),
+        )
     }
 
-    /// Per-pair cutoffs c_ij = radii[i] + radii[j] (V_p^(1/3), e.g. circumradii), listed up to
+    /// Per-pair cutoffs c_ij = radii_i + radii_j (V_p^(1/3), e.g. circumradii), listed up to
     /// c_ij + skin.
-    pub fn build_radii(cell: &Cell, frac: &[Vector3<f64>], radii: &[f64], skin: f64) -> Result<NeighborList, CellError> {
-        let rule = PairCutoff::Radii { radii: radii.to_vec(), extra: 0.0 };
+    pub fn build_radii(
+        cell: &Cell,
+        frac: &[Vector3<f64>],
+        radii: &[f64],
+        skin: f64,
+    ) -> Result<NeighborList, CellError> {
+        let rule = PairCutoff::Radii {
+            radii: radii.to_vec(),
+            extra: 0.0,
+        };
         Self::build_with(cell, frac, rule, skin, NeighborListConfig::default())
     }
 
@@ -88,7 +128,11 @@ impl NeighborList {
         config: NeighborListConfig,
     ) -> Result<NeighborList, CellError> {
         if !(skin.is_finite() && skin >= 0.0) {
-            return Err(CellError::InvalidLength { what: "neighbour-list skin", value: skin, requirement: ">= 0" });
+            return Err(CellError::InvalidLength {
+                what: "neighbour-list skin",
+                value: skin,
+                requirement: ">= 0",
+            });
         }
         let (cmax, cmin) = rule.range(frac.len());
         let mut list = NeighborList {
@@ -108,7 +152,12 @@ impl NeighborList {
 
     /// Rebuilds from the given state, which becomes the new reference.
     pub fn rebuild(&mut self, cell: &Cell, frac: &[Vector3<f64>]) -> Result<(), CellError> {
-        let (pairs, _) = pairs_within_with(cell, frac, &self.rule.widened(self.skin), &self.config.search)?;
+        let (pairs, _) = pairs_within_with(
+            cell,
+            frac,
+            &self.rule.widened(self.skin),
+            &self.config.search,
+        )?;
         let (cmax, cmin) = self.rule.range(frac.len());
         self.cmax = cmax;
         self.cmin = cmin;
@@ -146,7 +195,12 @@ impl NeighborList {
         let h = rows(cell);
         self.pairs.iter().filter_map(move |p| {
             let c = self.rule.cutoff(p.i as usize, p.j as usize);
-            let r = separation_arr(&h, &frac[p.i as usize].into(), &frac[p.j as usize].into(), p.shift);
+            let r = separation_arr(
+                &h,
+                &frac[p.i as usize].into(),
+                &frac[p.j as usize].into(),
+                p.shift,
+            );
             (norm2(&r) < c * c).then_some((*p, Vector3::from(r)))
         })
     }

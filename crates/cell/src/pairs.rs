@@ -57,7 +57,11 @@ pub(crate) fn frac_sep(si: &Vector3<f64>, sj: &Vector3<f64>, shift: [i32; 3]) ->
 
 #[inline(always)]
 fn frac_sep_arr(si: &[f64; 3], sj: &[f64; 3], shift: [i32; 3]) -> [f64; 3] {
-    [(sj[0] - si[0]) + shift[0] as f64, (sj[1] - si[1]) + shift[1] as f64, (sj[2] - si[2]) + shift[2] as f64]
+    [
+        (sj[0] - si[0]) + shift[0] as f64,
+        (sj[1] - si[1]) + shift[1] as f64,
+        (sj[2] - si[2]) + shift[2] as f64,
+    ]
 }
 
 /// Row-major copy of h~ for the kernels below.
@@ -101,7 +105,7 @@ pub enum PairCutoff {
     /// The same cutoff c for every pair (V_p^(1/3)), e.g. twice the circumradius of a
     /// monodisperse packing.
     Uniform(f64),
-    /// Per-grain radii (V_p^(1/3), e.g. circumradii): c_ij = (radii[i] + radii[j]) + extra,
+    /// Per-grain radii (V_p^(1/3), e.g. circumradii): c_ij = (radii_i + radii_j) + extra,
     /// evaluated in exactly this order. `extra` >= 0 is a common margin (a Verlet skin).
     Radii {
         /// One radius per grain.
@@ -129,7 +133,11 @@ impl PairCutoff {
         match self {
             PairCutoff::Uniform(c) => (*c, *c),
             PairCutoff::Radii { radii, extra } => {
-                let rmax = radii.iter().take(n).copied().fold(f64::NEG_INFINITY, f64::max);
+                let rmax = radii
+                    .iter()
+                    .take(n)
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max);
                 let rmin = radii.iter().take(n).copied().fold(f64::INFINITY, f64::min);
                 ((rmax + rmax) + extra, (rmin + rmin) + extra)
             }
@@ -140,7 +148,10 @@ impl PairCutoff {
     pub fn widened(&self, skin: f64) -> PairCutoff {
         match self {
             PairCutoff::Uniform(c) => PairCutoff::Uniform(c + skin),
-            PairCutoff::Radii { radii, extra } => PairCutoff::Radii { radii: radii.clone(), extra: extra + skin },
+            PairCutoff::Radii { radii, extra } => PairCutoff::Radii {
+                radii: radii.clone(),
+                extra: extra + skin,
+            },
         }
     }
 
@@ -149,14 +160,22 @@ impl PairCutoff {
             if ok && value.is_finite() {
                 Ok(())
             } else {
-                Err(CellError::InvalidLength { what, value, requirement })
+                Err(CellError::InvalidLength {
+                    what,
+                    value,
+                    requirement,
+                })
             }
         };
         match self {
             PairCutoff::Uniform(c) => len("pair cutoff", *c, ">= 0", *c >= 0.0),
             PairCutoff::Radii { radii, extra } => {
                 if radii.len() != n {
-                    return Err(CellError::LengthMismatch { what: "radii", got: radii.len(), expected: n });
+                    return Err(CellError::LengthMismatch {
+                        what: "radii",
+                        got: radii.len(),
+                        expected: n,
+                    });
                 }
                 len("cutoff margin", *extra, ">= 0", *extra >= 0.0)?;
                 for &r in radii {
@@ -189,7 +208,12 @@ pub struct PairSearchConfig {
 
 impl Default for PairSearchConfig {
     fn default() -> Self {
-        PairSearchConfig { reach_margin: 1e-8, max_bins_per_grain: 4.0, max_abs_fractional: 1e6, max_images_per_grain: 1e6 }
+        PairSearchConfig {
+            reach_margin: 1e-8,
+            max_bins_per_grain: 4.0,
+            max_abs_fractional: 1e6,
+            max_images_per_grain: 1e6,
+        }
     }
 }
 
@@ -209,7 +233,11 @@ fn validate_frac(frac: &[Vector3<f64>], limit: f64) -> Result<(), CellError> {
     for (index, s) in frac.iter().enumerate() {
         for &value in s.iter() {
             if !(value.is_finite() && value.abs() <= limit) {
-                return Err(CellError::InvalidCoordinate { index, value, limit });
+                return Err(CellError::InvalidCoordinate {
+                    index,
+                    value,
+                    limit,
+                });
             }
         }
     }
@@ -226,9 +254,21 @@ pub fn pairs_brute_force(cell: &Cell, frac: &[Vector3<f64>], cutoff: f64) -> Vec
     brute_force(cell, frac, &PairCutoff::Uniform(cutoff))
 }
 
-/// [`pairs_brute_force`] with per-grain radii: |r_ij| < (radii[i] + radii[j]) + extra.
-pub fn pairs_brute_force_radii(cell: &Cell, frac: &[Vector3<f64>], radii: &[f64], extra: f64) -> Vec<ImagePair> {
-    brute_force(cell, frac, &PairCutoff::Radii { radii: radii.to_vec(), extra })
+/// [`pairs_brute_force`] with per-grain radii: |r_ij| < (radii_i + radii_j) + extra.
+pub fn pairs_brute_force_radii(
+    cell: &Cell,
+    frac: &[Vector3<f64>],
+    radii: &[f64],
+    extra: f64,
+) -> Vec<ImagePair> {
+    brute_force(
+        cell,
+        frac,
+        &PairCutoff::Radii {
+            radii: radii.to_vec(),
+            extra,
+        },
+    )
 }
 
 /// Brute force over a general cutoff rule.
@@ -255,7 +295,11 @@ pub fn brute_force(cell: &Cell, frac: &[Vector3<f64>], rule: &PairCutoff) -> Vec
                             continue;
                         }
                         if norm2(&separation_arr(&h, &sa[i], &sa[j], shift)) < c2 {
-                            out.push(ImagePair { i: i as u32, j: j as u32, shift });
+                            out.push(ImagePair {
+                                i: i as u32,
+                                j: j as u32,
+                                shift,
+                            });
                         }
                     }
                 }
@@ -281,15 +325,38 @@ pub fn pairs_within(cell: &Cell, frac: &[Vector3<f64>], cutoff: f64) -> Vec<Imag
 }
 
 /// [`pairs_within`] returning invalid input as an error.
-pub fn try_pairs_within(cell: &Cell, frac: &[Vector3<f64>], cutoff: f64) -> Result<Vec<ImagePair>, CellError> {
-    pairs_within_with(cell, frac, &PairCutoff::Uniform(cutoff), &PairSearchConfig::default()).map(|(p, _)| p)
+pub fn try_pairs_within(
+    cell: &Cell,
+    frac: &[Vector3<f64>],
+    cutoff: f64,
+) -> Result<Vec<ImagePair>, CellError> {
+    pairs_within_with(
+        cell,
+        frac,
+        &PairCutoff::Uniform(cutoff),
+        &PairSearchConfig::default(),
+    )
+    .map(|(p, _)| p)
 }
 
-/// Per-pair cutoffs from per-grain radii: all image pairs with |r_ij| < (radii[i] +
-/// radii[j]) + extra (V_p^(1/3)). Bins are sized for the largest pair cutoff.
-pub fn pairs_within_radii(cell: &Cell, frac: &[Vector3<f64>], radii: &[f64], extra: f64) -> Result<Vec<ImagePair>, CellError> {
-    pairs_within_with(cell, frac, &PairCutoff::Radii { radii: radii.to_vec(), extra }, &PairSearchConfig::default())
-        .map(|(p, _)| p)
+/// Per-pair cutoffs from per-grain radii: all image pairs with |r_ij| < (radii_i +
+/// radii_j) + extra (V_p^(1/3)). Bins are sized for the largest pair cutoff.
+pub fn pairs_within_radii(
+    cell: &Cell,
+    frac: &[Vector3<f64>],
+    radii: &[f64],
+    extra: f64,
+) -> Result<Vec<ImagePair>, CellError> {
+    pairs_within_with(
+        cell,
+        frac,
+        &PairCutoff::Radii {
+            radii: radii.to_vec(),
+            extra,
+        },
+        &PairSearchConfig::default(),
+    )
+    .map(|(p, _)| p)
 }
 
 /// The cell-list search with an explicit cutoff rule and configuration, also returning what
@@ -304,7 +371,8 @@ pub fn pairs_within_radii(cell: &Cell, frac: &[Vector3<f64>], radii: &[f64], ext
 /// so different offsets give different images and nothing is counted twice, even with fewer
 /// than 3 bins along an axis (where neighbouring offsets land in the same stored bin with
 /// different shifts). Within a bin grains are stored by ascending index, so only j >= i is
-/// visited. Cost: O(N) for a fixed density and cutoff, O(N) memory.
+/// visited (a per-bin cursor that only moves forward finds the first). Cost: O(N) time for a
+/// fixed density and cutoff, O(N) memory.
 pub fn pairs_within_with(
     cell: &Cell,
     frac: &[Vector3<f64>],
@@ -315,7 +383,11 @@ pub fn pairs_within_with(
     rule.validate(n)?;
     validate_frac(frac, config.max_abs_fractional)?;
     if n > u32::MAX as usize {
-        return Err(CellError::LengthMismatch { what: "grains (u32 indices)", got: n, expected: u32::MAX as usize });
+        return Err(CellError::LengthMismatch {
+            what: "grains (u32 indices)",
+            got: n,
+            expected: u32::MAX as usize,
+        });
     }
     let (cmax, _) = rule.range(n);
     if n == 0 || !(cmax > 0.0) {
@@ -323,7 +395,14 @@ pub fn pairs_within_with(
     }
     let grid = Grid::new(cell, n, cmax, config)?;
     let (out, candidates) = grid.search(cell, frac, rule);
-    Ok((out, PairSearchStats { bins: grid.n, reach: grid.reach, candidates }))
+    Ok((
+        out,
+        PairSearchStats {
+            bins: grid.n,
+            reach: grid.reach,
+            candidates,
+        },
+    ))
 }
 
 /// Bin layout for one search.
@@ -333,11 +412,17 @@ struct Grid {
 }
 
 impl Grid {
-    fn new(cell: &Cell, grains: usize, cmax: f64, config: &PairSearchConfig) -> Result<Grid, CellError> {
+    fn new(
+        cell: &Cell,
+        grains: usize,
+        cmax: f64,
+        config: &PairSearchConfig,
+    ) -> Result<Grid, CellError> {
         let w = cell.perpendicular_widths();
         let cb = cmax * (1.0 + config.reach_margin);
         // bins along k: floor(w_k / cb), clamped before the cast so it cannot overflow
-        let mut n: [usize; 3] = std::array::from_fn(|k| (w[k] / cb).floor().clamp(1.0, 1e6) as usize);
+        let mut n: [usize; 3] =
+            std::array::from_fn(|k| (w[k] / cb).floor().clamp(1.0, 1e6) as usize);
         let cap = (config.max_bins_per_grain * grains as f64).ceil().max(1.0);
         let total = |n: &[usize; 3]| n.iter().map(|&x| x as f64).product::<f64>();
         if total(&n) > cap {
@@ -348,10 +433,15 @@ impl Grid {
                 n[k] = (n[k] - n[k] / 8).saturating_sub(1).max(1);
             }
         }
-        let reach: [i64; 3] = std::array::from_fn(|k| ((cb * n[k] as f64 / w[k]).ceil() as i64).max(1));
+        let reach: [i64; 3] =
+            std::array::from_fn(|k| ((cb * n[k] as f64 / w[k]).ceil() as i64).max(1));
         let images: f64 = reach.iter().map(|&r| (2 * r + 1) as f64).product();
         if !(images <= config.max_images_per_grain) {
-            return Err(CellError::TooManyImages { cutoff: cmax, images, limit: config.max_images_per_grain });
+            return Err(CellError::TooManyImages {
+                cutoff: cmax,
+                images,
+                limit: config.max_images_per_grain,
+            });
         }
         Ok(Grid { n, reach })
     }
@@ -359,7 +449,12 @@ impl Grid {
     /// Every candidate (i, j >= i, shift) the bins cannot exclude (i == j only with a
     /// lexicographically positive shift) is tested with |r_ij|^2 < c_ij^2; returns the pairs
     /// sorted by (i, j, shift) and the number of candidates.
-    fn search(&self, cell: &Cell, frac: &[Vector3<f64>], rule: &PairCutoff) -> (Vec<ImagePair>, u64) {
+    fn search(
+        &self,
+        cell: &Cell,
+        frac: &[Vector3<f64>],
+        rule: &PairCutoff,
+    ) -> (Vec<ImagePair>, u64) {
         let h = rows(cell);
         let nk = [self.n[0] as i32, self.n[1] as i32, self.n[2] as i32];
         let nbins = self.n[0] * self.n[1] * self.n[2];
@@ -398,9 +493,12 @@ impl Grid {
         // to keep integer division out of the loop.
         let table: [Vec<(i32, i32)>; 3] = std::array::from_fn(|k| {
             let r = self.reach[k] as i32;
-            (-r..nk[k] + r).map(|u| (u.rem_euclid(nk[k]), u.div_euclid(nk[k]))).collect()
+            (-r..nk[k] + r)
+                .map(|u| (u.rem_euclid(nk[k]), u.div_euclid(nk[k])))
+                .collect()
         });
         let reach = self.reach.map(|r| r as i32);
+        let mut cursor: Vec<usize> = start[..nbins].to_vec();
         let mut out: Vec<ImagePair> = Vec::new();
         let mut candidates = 0u64;
         for i in 0..frac.len() {
@@ -416,12 +514,19 @@ impl Grid {
                     for o2 in 0..=2 * reach[2] {
                         let (c2, m2) = table[2][(bi[2] + o2) as usize];
                         let bin = (row + c2) as usize;
-                        let slice = &sorted[start[bin]..start[bin + 1]];
-                        let first = slice.partition_point(|e| (e.0 as usize) < i);
+                        // grains of a bin are stored by ascending index and i only grows,
+                        // so the first j >= i moves forward monotonically: amortized O(1)
+                        let end = start[bin + 1];
+                        let mut first = cursor[bin];
+                        while first < end && (sorted[first].0 as usize) < i {
+                            first += 1;
+                        }
+                        cursor[bin] = first;
+                        let slice = &sorted[first..end];
                         // image of j in unwrapped bin u: (s_j - floor(s_j)) + m relative to
                         // s_i - floor(s_i), i.e. shift = m - floor(s_j) + floor(s_i)
                         let base = [m0 + ki[0], m1 + ki[1], m2 + ki[2]];
-                        for &(j, sj, kj) in &slice[first..] {
+                        for &(j, sj, kj) in slice {
                             let shift = [base[0] - kj[0], base[1] - kj[1], base[2] - kj[2]];
                             if j as usize == i && !is_lexicographically_positive(shift) {
                                 continue;
@@ -429,7 +534,11 @@ impl Grid {
                             candidates += 1;
                             let c = rule.cutoff(i, j as usize);
                             if norm2(&separation_arr(&h, &si, &sj, shift)) < c * c {
-                                out.push(ImagePair { i: i as u32, j, shift });
+                                out.push(ImagePair {
+                                    i: i as u32,
+                                    j,
+                                    shift,
+                                });
                             }
                         }
                     }
@@ -452,7 +561,11 @@ mod tests {
 
     fn both(cell: &Cell, frac: &[Vector3<f64>], c: f64) -> Vec<ImagePair> {
         let bf = pairs_brute_force(cell, frac, c);
-        assert_eq!(bf, pairs_within(cell, frac, c), "cell list differs from brute force");
+        assert_eq!(
+            bf,
+            pairs_within(cell, frac, c),
+            "cell list differs from brute force"
+        );
         bf
     }
 
@@ -463,7 +576,9 @@ mod tests {
         // {n, -n} once -> 9
         let p = both(&cell, &one_grain(), 1.5);
         assert_eq!(p.len(), 9);
-        assert!(p.iter().all(|q| q.i == 0 && q.j == 0 && is_lexicographically_positive(q.shift)));
+        assert!(p
+            .iter()
+            .all(|q| q.i == 0 && q.j == 0 && is_lexicographically_positive(q.shift)));
         // strict inequality: images at exactly distance 1 are not within cutoff 1
         assert_eq!(both(&cell, &one_grain(), 1.0).len(), 0);
         assert_eq!(both(&cell, &one_grain(), 1.01).len(), 3);
@@ -479,7 +594,10 @@ mod tests {
         let cell = Cell::from_lattice_vectors(h).unwrap();
         let p = both(&cell, &one_grain(), 1.5);
         assert_eq!(p.len(), 9);
-        let mut d: Vec<f64> = p.iter().map(|q| q.separation(&cell, &one_grain()).norm()).collect();
+        let mut d: Vec<f64> = p
+            .iter()
+            .map(|q| q.separation(&cell, &one_grain()).norm())
+            .collect();
         d.sort_by(f64::total_cmp);
         for (k, x) in d.iter().enumerate() {
             let expect = if k < 3 { 1.0 } else { 2f64.sqrt() };
@@ -504,7 +622,8 @@ mod tests {
     #[test]
     fn thin_cell_grain_overlaps_its_own_images() {
         // 10 x 10 x 0.4: own images at 0.4 and 0.8 along z are within 1.0
-        let cell = Cell::from_metric(Matrix3::from_diagonal(&Vector3::new(100.0, 100.0, 0.16))).unwrap();
+        let cell =
+            Cell::from_metric(Matrix3::from_diagonal(&Vector3::new(100.0, 100.0, 0.16))).unwrap();
         let p = both(&cell, &one_grain(), 1.0);
         let shifts: Vec<[i32; 3]> = p.iter().map(|q| q.shift).collect();
         assert_eq!(shifts, vec![[0, 0, 1], [0, 0, 2]]);
@@ -513,14 +632,31 @@ mod tests {
     #[test]
     fn invalid_input_is_an_error() {
         let cell = Cell::cubic(1.0);
-        assert!(matches!(try_pairs_within(&cell, &one_grain(), -1.0), Err(CellError::InvalidLength { .. })));
-        assert!(matches!(try_pairs_within(&cell, &one_grain(), f64::NAN), Err(CellError::InvalidLength { .. })));
+        assert!(matches!(
+            try_pairs_within(&cell, &one_grain(), -1.0),
+            Err(CellError::InvalidLength { .. })
+        ));
+        assert!(matches!(
+            try_pairs_within(&cell, &one_grain(), f64::NAN),
+            Err(CellError::InvalidLength { .. })
+        ));
         let bad = vec![Vector3::new(0.0, f64::NAN, 0.0)];
-        assert!(matches!(try_pairs_within(&cell, &bad, 1.0), Err(CellError::InvalidCoordinate { index: 0, .. })));
-        assert!(matches!(try_pairs_within(&cell, &one_grain(), 1e4), Err(CellError::TooManyImages { .. })));
-        assert!(matches!(pairs_within_radii(&cell, &one_grain(), &[1.0, 2.0], 0.0), Err(CellError::LengthMismatch { .. })));
+        assert!(matches!(
+            try_pairs_within(&cell, &bad, 1.0),
+            Err(CellError::InvalidCoordinate { index: 0, .. })
+        ));
+        assert!(matches!(
+            try_pairs_within(&cell, &one_grain(), 1e4),
+            Err(CellError::TooManyImages { .. })
+        ));
+        assert!(matches!(
+            pairs_within_radii(&cell, &one_grain(), &[1.0, 2.0], 0.0),
+            Err(CellError::LengthMismatch { .. })
+        ));
         assert!(try_pairs_within(&cell, &[], 1.0).unwrap().is_empty());
-        assert!(try_pairs_within(&cell, &one_grain(), 0.0).unwrap().is_empty());
+        assert!(try_pairs_within(&cell, &one_grain(), 0.0)
+            .unwrap()
+            .is_empty());
     }
 
     #[test]

@@ -1,8 +1,8 @@
 //! Integration tests of the pair search and the neighbour list against brute force.
 
 use cell::{
-    brute_force, pairs_brute_force, pairs_within, pairs_within_with, Cell, ImagePair, NeighborList, PairCutoff,
-    PairSearchConfig,
+    brute_force, pairs_brute_force, pairs_within, pairs_within_with, Cell, ImagePair, NeighborList,
+    PairCutoff, PairSearchConfig,
 };
 use nalgebra::{Matrix3, Vector3};
 use rand::{RngExt, SeedableRng};
@@ -20,19 +20,37 @@ fn random_lattice(rng: &mut ChaCha8Rng, scale: f64) -> Matrix3<f64> {
     let tmax = 60f64.to_radians().tan();
     let t: [f64; 3] = std::array::from_fn(|_| rng.random_range(-tmax..tmax));
     let mut h = Matrix3::new(
-        lens[0], t[0] * lens[1], t[1] * lens[2],
-        0.0, lens[1], t[2] * lens[2],
-        0.0, 0.0, lens[2],
+        lens[0],
+        t[0] * lens[1],
+        t[1] * lens[2],
+        0.0,
+        lens[1],
+        t[2] * lens[2],
+        0.0,
+        0.0,
+        lens[2],
     );
     if rng.random_range(0.0..1.0) < 0.25 {
-        let u = Matrix3::new(1.0, rng.random_range(-3..=3) as f64, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+        let u = Matrix3::new(
+            1.0,
+            rng.random_range(-3..=3) as f64,
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        );
         h *= u;
     }
     h
 }
 
 fn random_frac(rng: &mut ChaCha8Rng, n: usize, spread: f64) -> Vec<Vector3<f64>> {
-    (0..n).map(|_| Vector3::from_fn(|_, _| rng.random_range(-spread..spread))).collect()
+    (0..n)
+        .map(|_| Vector3::from_fn(|_, _| rng.random_range(-spread..spread)))
+        .collect()
 }
 
 /// Brute-force cost estimate: N^2 / 2 pairs times the image box per pair.
@@ -49,7 +67,9 @@ fn cell_list_equals_brute_force_on_random_cells() {
     let mut total_pairs = 0usize;
     let mut self_image_pairs = 0usize;
     while cases < 240 {
-        let n = (rng.random_range(0.0f64..1.0).powi(2) * 300.0).ceil().max(1.0) as usize;
+        let n = (rng.random_range(0.0f64..1.0).powi(2) * 300.0)
+            .ceil()
+            .max(1.0) as usize;
         let scale = rng.random_range(1.0..6.0);
         let cell = Cell::from_lattice_vectors(random_lattice(&mut rng, scale)).unwrap();
         let spacing = (cell.volume() / n as f64).cbrt();
@@ -65,7 +85,12 @@ fn cell_list_equals_brute_force_on_random_cells() {
         let frac = random_frac(&mut rng, n, 3.0);
         let bf = pairs_brute_force(&cell, &frac, c);
         let cl = pairs_within(&cell, &frac, c);
-        assert_eq!(cl, bf, "case {cases}: n {n}, c {c}, widths {:?}", cell.perpendicular_widths());
+        assert_eq!(
+            cl,
+            bf,
+            "case {cases}: n {n}, c {c}, widths {:?}",
+            cell.perpendicular_widths()
+        );
         // every reported pair really is within the cutoff
         for p in &bf {
             assert!(p.separation(&cell, &frac).norm() < c);
@@ -92,7 +117,10 @@ fn per_pair_radii_cutoffs_equal_brute_force() {
         let radii: Vec<f64> = (0..n).map(|_| rng.random_range(0.1..1.0)).collect();
         let extra = rng.random_range(0.0..0.3);
         let frac = random_frac(&mut rng, n, 2.0);
-        let rule = PairCutoff::Radii { radii: radii.clone(), extra };
+        let rule = PairCutoff::Radii {
+            radii: radii.clone(),
+            extra,
+        };
         let (cl, _) = pairs_within_with(&cell, &frac, &rule, &PairSearchConfig::default()).unwrap();
         let bf = brute_force(&cell, &frac, &rule);
         assert_eq!(cl, bf, "case {case}");
@@ -104,8 +132,15 @@ fn per_pair_radii_cutoffs_equal_brute_force() {
 }
 
 /// Sorted separations per (i, j): independent of the basis chosen for the lattice.
-fn distance_signature(cell: &Cell, frac: &[Vector3<f64>], pairs: &[ImagePair]) -> Vec<(u32, u32, f64)> {
-    let mut v: Vec<(u32, u32, f64)> = pairs.iter().map(|p| (p.i, p.j, p.separation(cell, frac).norm())).collect();
+fn distance_signature(
+    cell: &Cell,
+    frac: &[Vector3<f64>],
+    pairs: &[ImagePair],
+) -> Vec<(u32, u32, f64)> {
+    let mut v: Vec<(u32, u32, f64)> = pairs
+        .iter()
+        .map(|p| (p.i, p.j, p.separation(cell, frac).norm()))
+        .collect();
     v.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)).then(a.2.total_cmp(&b.2)));
     v
 }
@@ -117,7 +152,12 @@ fn same_lattice_in_a_sheared_basis_gives_the_same_pairs() {
     let mut rng = ChaCha8Rng::seed_from_u64(22);
     for case in 0..30 {
         let h = random_lattice(&mut rng, 3.0);
-        let k = rng.random_range(2..=6) as f64 * if rng.random_range(0.0..1.0) < 0.5 { 1.0 } else { -1.0 };
+        let k = rng.random_range(2..=6) as f64
+            * if rng.random_range(0.0..1.0) < 0.5 {
+                1.0
+            } else {
+                -1.0
+            };
         let u = Matrix3::new(1.0, k, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 1.0);
         let u_inv = u.try_inverse().unwrap();
         let a = Cell::from_lattice_vectors(h).unwrap();
@@ -129,7 +169,10 @@ fn same_lattice_in_a_sheared_basis_gives_the_same_pairs() {
         let pa = pairs_within(&a, &frac_a, c);
         let pb = pairs_within(&b, &frac_b, c);
         assert_eq!(pb, pairs_brute_force(&b, &frac_b, c));
-        let (sa, sb) = (distance_signature(&a, &frac_a, &pa), distance_signature(&b, &frac_b, &pb));
+        let (sa, sb) = (
+            distance_signature(&a, &frac_a, &pa),
+            distance_signature(&b, &frac_b, &pb),
+        );
         assert_eq!(sa.len(), sb.len(), "case {case}");
         for (x, y) in sa.iter().zip(&sb) {
             assert_eq!((x.0, x.1), (y.0, y.1));
@@ -149,10 +192,16 @@ fn cell_list_work_is_linear_in_n() {
     };
     let dense_small = per_grain(400, 0.6);
     let dense_large = per_grain(12800, 0.6);
-    assert!(dense_large < 1.6 * dense_small, "{dense_small} -> {dense_large}");
+    assert!(
+        dense_large < 1.6 * dense_small,
+        "{dense_small} -> {dense_large}"
+    );
     let dilute_small = per_grain(400, 0.001);
     let dilute_large = per_grain(12800, 0.001);
-    assert!(dilute_large < 1.6 * dilute_small.max(1.0), "{dilute_small} -> {dilute_large}");
+    assert!(
+        dilute_large < 1.6 * dilute_small.max(1.0),
+        "{dilute_small} -> {dilute_large}"
+    );
 }
 
 mod neighbor_list {
@@ -200,7 +249,11 @@ mod neighbor_list {
             if !nl.update(&cell, &frac).unwrap() {
                 kept += 1;
             }
-            assert_eq!(in_range(&nl, &cell, &frac), pairs_brute_force(&cell, &frac, p.cutoff), "step {step}");
+            assert_eq!(
+                in_range(&nl, &cell, &frac),
+                pairs_brute_force(&cell, &frac, p.cutoff),
+                "step {step}"
+            );
         }
         (nl.builds(), kept, p.n as f64 / cell.volume())
     }
@@ -212,19 +265,36 @@ mod neighbor_list {
         let steps = 400;
         let contraction = (0.6f64 / 0.001).powf(-1.0 / 3.0 / steps as f64);
         let (builds, kept, phi) = walk(Walk {
-            seed: 30, n: 64, cutoff: 2.5, skin: 0.5, phi0: 0.001, steps,
-            step_len: 0.02, cell_rate: 0.003, contraction,
+            seed: 30,
+            n: 64,
+            cutoff: 2.5,
+            skin: 0.5,
+            phi0: 0.001,
+            steps,
+            step_len: 0.02,
+            cell_rate: 0.003,
+            contraction,
         });
         assert!(phi > 0.3, "final phi {phi}");
-        assert!(kept > steps / 2, "list reused in only {kept} steps ({builds} builds): test exercises little");
+        assert!(
+            kept > steps / 2,
+            "list reused in only {kept} steps ({builds} builds): test exercises little"
+        );
         assert!(builds > 5, "{builds}");
     }
 
     #[test]
     fn never_misses_a_pair_under_larger_moves_and_expansion() {
         let (builds, kept, _) = walk(Walk {
-            seed: 31, n: 120, cutoff: 1.0, skin: 0.3, phi0: 0.2, steps: 200,
-            step_len: 0.04, cell_rate: 0.01, contraction: 1.003,
+            seed: 31,
+            n: 120,
+            cutoff: 1.0,
+            skin: 0.3,
+            phi0: 0.2,
+            steps: 200,
+            step_len: 0.04,
+            cell_rate: 0.01,
+            contraction: 1.003,
         });
         assert!(kept > 50 && builds > 10, "kept {kept}, builds {builds}");
     }
@@ -244,7 +314,10 @@ mod neighbor_list {
         }
         // worst case drift 500 * 1.7e-4 * 2 = 0.17 < skin 0.3: no rebuild at all
         assert_eq!(nl.builds(), 1);
-        assert_eq!(in_range(&nl, &cell, &frac), pairs_brute_force(&cell, &frac, 1.0));
+        assert_eq!(
+            in_range(&nl, &cell, &frac),
+            pairs_brute_force(&cell, &frac, 1.0)
+        );
     }
 
     #[test]
@@ -253,7 +326,10 @@ mod neighbor_list {
         // must never come within the cutoff unnoticed
         let (c, skin) = (1.0, 0.2);
         let cell = Cell::cubic(10.0);
-        let mut frac = vec![Vector3::new(0.1, 0.5, 0.5), Vector3::new(0.1 + (c + skin + 1e-9) / 10.0, 0.5, 0.5)];
+        let mut frac = vec![
+            Vector3::new(0.1, 0.5, 0.5),
+            Vector3::new(0.1 + (c + skin + 1e-9) / 10.0, 0.5, 0.5),
+        ];
         let nl = NeighborList::build(&cell, &frac, c, skin).unwrap();
         assert!(nl.pairs().is_empty());
         let mut flagged = false;
@@ -315,7 +391,11 @@ mod neighbor_list {
             cell = Cell::from_lattice_vectors(h).unwrap();
             nl.update(&cell, &frac).unwrap();
             let got: Vec<ImagePair> = nl.pairs_in_range(&cell, &frac).map(|(p, _)| p).collect();
-            assert_eq!(got, cell::pairs_brute_force_radii(&cell, &frac, &radii, 0.0), "step {step}");
+            assert_eq!(
+                got,
+                cell::pairs_brute_force_radii(&cell, &frac, &radii, 0.0),
+                "step {step}"
+            );
         }
         assert!(nl.builds() < 100);
     }

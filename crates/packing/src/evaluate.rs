@@ -128,39 +128,29 @@ pub fn evaluate_pairs(p: &Packing, pairs: &[ImagePair]) -> Result<Evaluation, Pa
     let cutoff = 2.0 * p.shape.circumradius();
     let cutoff2 = cutoff * cutoff;
 
-    // Parallel phase: one kernel call per pair, no allocation per pair.
-    let per_pair: Vec<Result<Option<Contact>, geom::GeomError>> = pairs
+    // Parallel phase: one kernel call per pair, no allocation per pair. Only contacts and
+    // errors are kept; rayon's `collect` keeps them in pair order whatever the thread count.
+    let found: Vec<Result<Contact, PackingError>> = pairs
         .par_iter()
-        .map(|pr| {
+        .filter_map(|pr| {
             let (i, j) = (pr.i as usize, pr.j as usize);
             // Same rounding as `ImagePair::separation`: h~ ((s_j - s_i) + n).
             let d = h * pr.fractional_separation(&p.s);
             if d.norm_squared() >= cutoff2 {
-                return Ok(None);
+                return None;
             }
             let pa = Pose::new(r[i], p.q[i]);
             let pb = Pose::new(r[i] + d, p.q[j]);
-            Ok(geom::overlap(&p.shape, &pa, &p.shape, &pb)?.map(|overlap| Contact {
-                i,
-                j,
-                shift: pr.shift,
-                branch: -d,
-                overlap,
-            }))
+            match geom::overlap(&p.shape, &pa, &p.shape, &pb) {
+                Ok(None) => None,
+                Ok(Some(overlap)) => Some(Ok(Contact { i, j, shift: pr.shift, branch: -d, overlap })),
+                Err(source) => Some(Err(PackingError::Kernel { i, j, shift: pr.shift, source })),
+            }
         })
         .collect();
 
-    // Serial phase, in pair order.
-    let mut contacts = Vec::new();
-    for (pr, res) in pairs.iter().zip(per_pair) {
-        match res {
-            Ok(Some(c)) => contacts.push(c),
-            Ok(None) => {}
-            Err(source) => {
-                return Err(PackingError::Kernel { i: pr.i as usize, j: pr.j as usize, shift: pr.shift, source })
-            }
-        }
-    }
+    // Serial phase, in pair order: the first error in pair order wins.
+    let contacts = found.into_iter().collect::<Result<Vec<Contact>, PackingError>>()?;
     Ok(accumulate(p, contacts))
 }
 

@@ -180,7 +180,7 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
         let path = root.join(rel);
         match Source::read(&path) {
             Ok(src) => sources.push(src),
-            Err(e) => ctx.push(psrc.at(&at, format!("cannot read study file `{}`: {e}", path.display()))),
+            Err(e) => ctx.push(psrc.at(&at, format!("cannot read study file `{rel}` (relative to pipeline.yaml): {e}"))),
         }
     }
     let mut specs = Vec::new();
@@ -331,6 +331,9 @@ fn resolve_study(
     let by_size = pick(std::slice::from_ref(&ov_layer), "seeds_by_size", |o| o.seeds_by_size.clone())
         .or_else(|| pick(std::slice::from_ref(&study_layer), "seeds_by_size", |s| s.seeds_by_size.clone()));
     let mut realizations = Vec::new();
+    if seeds.is_none() && by_size.is_none() {
+        ctx.missing(src, "seeds", "");
+    }
     match &sizes {
         None => ctx.missing(src, "sizes", ""),
         Some((sz, at)) => {
@@ -352,8 +355,8 @@ fn resolve_study(
                     (Some(list), _) => realizations.push((n, list.clone())),
                     (None, Some((list, _))) => realizations.push((n, list.clone())),
                     (None, None) => {
-                        ctx.missing(src, "seeds", "");
-                        break;
+                        // Only some sizes have per-size seeds.
+                        ctx.push(src.at_key(&r.key("seeds_by_size"), format!("N = {n} has no seeds: expected `seeds` or an entry for {n} in `seeds_by_size`")));
                     }
                 }
             }

@@ -361,11 +361,19 @@ impl Source {
 /// serde_yaml's message without its trailing " at line L column C", split into the path
 /// prefix it carries (when it does) and the message proper.
 fn split_serde_message(e: &serde_yaml::Error) -> (Option<YamlPath>, String) {
+    // The position is reported separately; drop every " at line L column C" from the text.
     let mut s = e.to_string();
-    if let Some(i) = s.rfind(" at line ") {
-        if s[i + 9..].split(" column ").all(|t| !t.is_empty() && t.chars().all(|c| c.is_ascii_digit())) {
-            s.truncate(i);
+    while let Some(i) = s.find(" at line ") {
+        let rest = &s[i + 9..];
+        let digits = |t: &str| t.chars().take_while(|c| c.is_ascii_digit()).count();
+        let l = digits(rest);
+        let Some(after) = rest[l..].strip_prefix(" column ") else { break };
+        let c = digits(after);
+        if l == 0 || c == 0 {
+            break;
         }
+        let end = i + 9 + l + 8 + c;
+        s.replace_range(i..end, "");
     }
     if let Some(i) = s.find(": ") {
         let head = &s[..i];
@@ -432,8 +440,15 @@ pub fn parse_file<T: DeserializeOwned>(src: &Source) -> Result<T, Vec<Diagnostic
                 out.push(first_diag.clone());
                 first_used = true;
             } else {
-                let (path, _) = split_serde_message(&e);
+                let (path, msg) = split_serde_message(&e);
                 let mut d = diag_of(&e, Some(""));
+                let unknown = msg.strip_prefix("unknown field `").and_then(|r| r.split('`').next());
+                if let (Some(p), Some(field)) = (&path, unknown) {
+                    if !p.0.is_empty() {
+                        // Point at the unknown key itself rather than at its enclosing mapping.
+                        d = src.at_key(&p.key(field), d.message);
+                    }
+                }
                 if path.as_ref().map_or(true, |p| p.0.is_empty()) {
                     // An unknown top-level key: serde names no path, point at the key.
                     d = src.at_key(&YamlPath::root().key(&key), d.message);

@@ -458,7 +458,7 @@ protocol: {minimizer: lbfgs, tolerances: {gradient: 1e-9}}
         assert_eq!(at("shapes[1].s[1]"), (7, 12));
         assert_eq!(at("ladder.p_jam"), (9, 10));
         assert_eq!(at("ladder.steps[1]"), (12, 5));
-        assert_eq!(at("protocol.tolerances.gradient"), (13, 52));
+        assert_eq!(at("protocol.tolerances.gradient"), (13, 53));
         assert_eq!(at("quoted key"), (14, 15));
     }
 

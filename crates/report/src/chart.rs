@@ -557,36 +557,31 @@ pub fn fmt_num(v: f64) -> String {
     }
 }
 
-fn legend_position(panel: &Panel, prepared: &[Prepared], xr: (f64, f64), yr: (f64, f64)) -> SeriesLabelPosition {
-    let pick = |p: LegendPos| match p {
-        LegendPos::UpperLeft => SeriesLabelPosition::UpperLeft,
-        LegendPos::LowerLeft => SeriesLabelPosition::LowerLeft,
-        LegendPos::LowerRight => SeriesLabelPosition::LowerRight,
-        _ => SeriesLabelPosition::UpperRight,
-    };
-    if panel.legend != LegendPos::Auto {
-        return pick(panel.legend);
-    }
-    // Count points in each corner region (outer 45 % of each axis); the emptiest corner wins,
-    // ties in the order UR, UL, LR, LL.
-    let order = [LegendPos::UpperRight, LegendPos::UpperLeft, LegendPos::LowerRight, LegendPos::LowerLeft];
+/// Number of points in each corner band (order: upper right, upper left, lower right, lower
+/// left); `band` = (width, height) of the legend box as fractions of the plot.
+fn corner_counts(prepared: &[Prepared], xr: (f64, f64), yr: (f64, f64), band: (f64, f64)) -> [usize; 4] {
     let mut counts = [0usize; 4];
-    for p in prepared {
-        for &(x, y, _, _) in &p.pts {
-            let fx = (x - xr.0) / (xr.1 - xr.0);
-            let fy = (y - yr.0) / (yr.1 - yr.0);
-            let right = fx > 0.55;
-            let left = fx < 0.45;
-            let up = fy > 0.55;
-            let low = fy < 0.45;
-            if up && right { counts[0] += 1 }
-            if up && left { counts[1] += 1 }
-            if low && right { counts[2] += 1 }
-            if low && left { counts[3] += 1 }
-        }
+    for &(x, y, _, _) in prepared.iter().flat_map(|p| &p.pts) {
+        let fx = (x - xr.0) / (xr.1 - xr.0);
+        let fy = (y - yr.0) / (yr.1 - yr.0);
+        let (right, left) = (fx > 1.0 - band.0, fx < band.0);
+        let (up, low) = (fy > 1.0 - band.1, fy < band.1);
+        counts[0] += usize::from(up && right);
+        counts[1] += usize::from(up && left);
+        counts[2] += usize::from(low && right);
+        counts[3] += usize::from(low && left);
     }
-    let best = (0..4).min_by_key(|&i| (counts[i], i)).unwrap_or(0);
-    pick(order[best])
+    counts
+}
+
+/// The corner of index `i` in the order of [`corner_counts`].
+fn corner(i: usize) -> SeriesLabelPosition {
+    match i {
+        1 => SeriesLabelPosition::UpperLeft,
+        2 => SeriesLabelPosition::LowerRight,
+        3 => SeriesLabelPosition::LowerLeft,
+        _ => SeriesLabelPosition::UpperRight,
+    }
 }
 
 /// Draw one panel into `area`.
@@ -646,7 +641,32 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         }
     }
     let xr = axis_range(&panel.x, &xs);
-    let yr = axis_range(&panel.y, &ys);
+    let mut yr = axis_range(&panel.y, &ys);
+    let n_entries = panel.series.iter().filter(|s| s.label.is_some()).count()
+        + panel.hlines.iter().filter(|(l, _)| !l.is_empty()).count();
+    // Legend box as a fraction of the plot: about 20 px per entry in height, 7 px per
+    // character plus the sample in width (the plot is the panel less the label areas).
+    let (w_px, h_px) = area.dim_in_pixel();
+    let max_chars = panel.series.iter().filter_map(|s| s.label.as_ref()).chain(panel.hlines.iter().map(|(l, _)| l)).map(|l| l.chars().count()).max().unwrap_or(0);
+    let band = (
+        ((7 * max_chars + 70) as f64 / (w_px as f64 - 110.0).max(1.0)).min(0.9),
+        ((20 * n_entries + 20) as f64 / (h_px as f64 - 110.0).max(1.0)).min(0.9),
+    );
+    let counts = corner_counts(&prepared, xr, yr, band);
+    let mut legend_pos = match panel.legend {
+        LegendPos::UpperLeft => SeriesLabelPosition::UpperLeft,
+        LegendPos::LowerLeft => SeriesLabelPosition::LowerLeft,
+        LegendPos::LowerRight => SeriesLabelPosition::LowerRight,
+        LegendPos::UpperRight => SeriesLabelPosition::UpperRight,
+        // The emptiest corner, ties in the order UR, UL, LR, LL.
+        LegendPos::Auto => corner((0..4).min_by_key(|&i| (counts[i], i)).unwrap_or(0)),
+    };
+    if panel.legend == LegendPos::Auto && n_entries > 0 && panel.y.range.is_none() && counts.iter().all(|&c| c > 0) {
+        // Every corner holds data: raise the top of the axis so the legend sits above it.
+        let span = yr.1 - yr.0;
+        yr.1 += span * band.1 / (1.0 - band.1);
+        legend_pos = SeriesLabelPosition::UpperRight;
+    }
 
     let (x_ticks, x_light, x_step) = ticks(xr, panel.x.scale);
     let (y_ticks, y_light, y_step) = ticks(yr, panel.y.scale);
@@ -763,7 +783,7 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
     if any_label {
         chart
             .configure_series_labels()
-            .position(legend_position(panel, &prepared, xr, yr))
+            .position(legend_pos)
             .margin(8)
             .label_font((FONT, 13))
             .background_style(WHITE.mix(0.85))

@@ -27,6 +27,7 @@ pub mod chart;
 pub mod error;
 pub mod figures;
 pub mod scene;
+pub mod summary;
 pub mod release;
 pub mod table;
 pub mod tables;

@@ -97,10 +97,17 @@ pub fn write_data_dictionary(dir: &Path) -> Result<PathBuf, TableError> {
 }
 
 /// Write each table as `<dir>/<name>.csv` and `.parquet`, plus `<dir>/README.md`
-/// (`reports/data/` of the release). Returns every path written, README last.
+/// (`reports/data/` of the release). If `packings` is given and `summary` is not, the summary
+/// ([`crate::summary::summarize_packings`]) is derived and written too. Returns every path
+/// written, README last.
 pub fn write_release(dir: &Path, tables: &[Table]) -> Result<Vec<PathBuf>, TableError> {
     let mut out = Vec::new();
-    for t in tables {
+    let has = |name: &str| tables.iter().any(|t| t.spec().name == name);
+    let derived = match tables.iter().find(|t| t.spec().name == "packings") {
+        Some(p) if !has("summary") => Some(crate::summary::summarize_packings(p)?),
+        _ => None,
+    };
+    for t in tables.iter().chain(derived.as_ref()) {
         out.push(t.write_csv(dir, CsvFormat::default())?);
         out.push(t.write_parquet(dir)?);
     }
@@ -218,13 +225,13 @@ mod tests {
         reversed.reverse();
         write_release(a.path(), &[Table::from_rows(&rows)]).unwrap();
         write_release(b.path(), &[Table::from_rows(&reversed)]).unwrap();
-        for f in ["packings.csv", "packings.parquet", "README.md"] {
+        for f in ["packings.csv", "packings.parquet", "summary.csv", "summary.parquet", "README.md"] {
             let x = std::fs::read(a.path().join(f)).unwrap();
             let y = std::fs::read(b.path().join(f)).unwrap();
             assert_eq!(x, y, "{f} differs between runs with the rows in another order");
         }
         let back = read_release(a.path()).unwrap();
-        assert_eq!(back.len(), 1);
+        assert_eq!(back.len(), 2, "packings and the derived summary");
         assert_eq!(back[0], Table::from_rows(&rows).sorted());
         let csv = std::fs::read_to_string(a.path().join("packings.csv")).unwrap();
         assert!(csv.lines().nth(1).unwrap().starts_with("tet,tetrahedron,,100,1,variable,1.000000000e-4,6.300000000e-1,"));
@@ -237,7 +244,7 @@ mod tests {
         write_release(src.path(), &[t.clone()]).unwrap();
         let dst = tempfile::tempdir().unwrap();
         let paths = export_from_release(src.path(), dst.path(), "csv".parse().unwrap()).unwrap();
-        assert_eq!(paths.len(), 2);
+        assert_eq!(paths.len(), 3, "packings.csv, summary.csv, README.md");
         assert!(dst.path().join("packings.csv").exists());
         assert!(!dst.path().join("packings.parquet").exists());
         let dst2 = tempfile::tempdir().unwrap();

@@ -597,6 +597,12 @@ impl Table {
             message: e.to_string(),
         };
         let df = ParquetReader::new(file).finish().map_err(pe)?;
+        Table::from_dataframe(spec, &df)
+    }
+
+    /// A table from a polars `DataFrame` whose columns are exactly the spec's (any order),
+    /// with the declared types.
+    pub fn from_dataframe(spec: &'static TableSpec, df: &DataFrame) -> Result<Table, TableError> {
         for name in df.get_column_names() {
             if spec.index_of(name.as_str()).is_none() {
                 return Err(TableError::UnknownColumn {

@@ -197,8 +197,8 @@ crate::declare_table! {
 }
 
 /// Every table of the data release, in the order of the data dictionary.
-pub fn all_specs() -> [&'static TableSpec; 8] {
-    static ALL: [TableSpec; 8] = [
+pub fn all_specs() -> [&'static TableSpec; 9] {
+    static ALL: [TableSpec; 9] = [
         PackingRow::SPEC,
         LadderRow::SPEC,
         ShearRow::SPEC,
@@ -207,8 +207,9 @@ pub fn all_specs() -> [&'static TableSpec; 8] {
         ClusterRow::SPEC,
         TraceRow::SPEC,
         MethodRow::SPEC,
+        crate::summary::SummaryRow::SPEC,
     ];
-    [&ALL[0], &ALL[1], &ALL[2], &ALL[3], &ALL[4], &ALL[5], &ALL[6], &ALL[7]]
+    std::array::from_fn(|i| &ALL[i])
 }
 
 /// The spec of the table named `name`, if it is one of [`all_specs`].

@@ -21,8 +21,9 @@ fn main() {
     let p_ext: f64 = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(1e-4);
     let seed: u64 = a.get(6).and_then(|s| s.parse().ok()).unwrap_or(1);
     let w: f64 = a.get(7).and_then(|s| s.parse().ok()).unwrap_or(1.0);
-    let spec = JamSpec { shape, n, seed, p_ext, mode, ..JamSpec::default() };
-    let mut opts = RelaxOptions { method, criterion: Criterion { max_iterations: 20_000, ..Criterion::default() }, trace_every: 100, ..RelaxOptions::default() };
+    let pre: f64 = std::env::var("PRE").ok().and_then(|v| v.parse().ok()).unwrap_or(0.1);
+    let spec = JamSpec { shape, n, seed, p_ext, mode, precompress: pre, ..JamSpec::default() };
+    let mut opts = RelaxOptions { method, criterion: Criterion { max_iterations: std::env::var("MAXIT").ok().and_then(|v| v.parse().ok()).unwrap_or(20_000), ..Criterion::default() }, trace_every: 100, ..RelaxOptions::default() };
     opts.enthalpy.cell_weight = w;
     let mut mon = |p: &sim::minimize::Progress| {
         if p.iteration % 500 == 0 {
@@ -30,7 +31,11 @@ fn main() {
         }
         true
     };
-    let r = jam(&spec, &opts, Some(&mut mon)).expect("jam");
+    let j = jam(&spec, &opts, Some(&mut mon)).expect("jam");
+    if let Some(p) = &j.precompression {
+        println!("  precompression: {} it {} ev {} wall {:.2}s", p.status.as_str(), p.iterations, p.evaluations, p.wall_seconds);
+    }
+    let r = j.relaxed;
     let rep = &r.report;
     println!(
         "{:?} N={n} {} {:?}: status {} it {} ev {} restarts {} rebases {} wall {:.2}s cpu {:?}",

@@ -421,10 +421,11 @@ impl Objective for Enthalpy {
     /// Diagonal preconditioner (inverse curvature estimates, up to a common stiffness):
     /// - `s`: `(g⁻¹)_aa` (the translational Hessian is `h~ K h~ ≈ κ g`);
     /// - `θ`: `1 / R_g²`, `R_g` the grain's radius of gyration;
-    /// - cell: a homogeneous strain `ε` shifts every contact by about `ε d` (d = V_p^(1/3)), so
-    ///   `∂²H/∂c² ≈ N κ d² / (8 L⁴)` for the isotropic scale (`L² = V^(2/3)`), and the single
-    ///   entries, which strain fewer contacts, are stiffer by 1/5 (diagonal) and 4/15
-    ///   (off-diagonal, two entries move) of that; all times `cell_weight`.
+    /// - cell: a homogeneous strain `ε = ½ h~⁻¹ δg h~⁻¹` shifts every contact by about `ε d`
+    ///   (d = V_p^(1/3)), so `∂²H/∂c² ≈ N κ d² / (8 c²)` for the isotropic scale `g = c ĝ`; the
+    ///   single entries, which strain contacts less (orientation averages ⟨n_x⁴⟩ = 1/5,
+    ///   ⟨4 n_x² n_y²⟩ = 4/15), are softer: `P_ii = 5 (8/N) g_ii²`,
+    ///   `P_ij = (15/4) (8/N) (g_ii g_jj + g_ij²)`; all times `cell_weight`.
     fn preconditioner(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
         let g = self.metric(x);
         let ginv = match g.try_inverse() {
@@ -441,17 +442,26 @@ impl Objective for Enthalpy {
             let ot = self.off_theta();
             diag[ot..ot + 3 * n].iter_mut().for_each(|d| *d = 1.0 / self.rho2);
         }
-        let l4 = g.determinant().abs().cbrt().powi(2);
-        let iso = self.config.cell_weight * 8.0 * l4 / n as f64;
+        // Scaled by g's own entries (the diagonal of δG -> g δG g), so a pressure-only gradient
+        // ½ p V g⁻¹ shrinks every direction at the same relative rate: a diagonal preconditioner
+        // with one common scale would shrink short directions faster and flatten the cell while
+        // no contact resists its shape (a zero mode of H in the dilute stage).
+        let iso = self.config.cell_weight * 8.0 / n as f64;
         let oc = self.off_cell();
         match self.config.mode {
             CellMode::Variable => {
-                for k in 0..3 {
-                    diag[oc + k] = iso * 5.0;
-                    diag[oc + 3 + k] = iso * 15.0 / 4.0;
+                for (k, &(i, j)) in cell::SYM6_INDEX.iter().enumerate() {
+                    diag[oc + k] = if i == j {
+                        iso * 5.0 * g[(i, i)] * g[(i, i)]
+                    } else {
+                        iso * 15.0 / 4.0 * (g[(i, i)] * g[(j, j)] + g[(i, j)] * g[(i, j)])
+                    };
                 }
             }
-            CellMode::FixedShape => diag[oc] = iso / self.g_hat.norm_squared() * 3.0,
+            CellMode::FixedShape => {
+                let c = x[oc];
+                diag[oc] = iso * c * c * 3.0 / self.g_hat.norm_squared();
+            }
         }
         true
     }

@@ -476,3 +476,84 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
         acc.s_b,
     )))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Plane;
+    use nalgebra::{Rotation3, UnitQuaternion};
+
+    fn cube() -> Polyhedron {
+        let mut pl = Vec::new();
+        for i in 0..3 {
+            for s in [-1.0, 1.0] {
+                let mut n = V3::zeros();
+                n[i] = s;
+                pl.push(Plane { n, d: 0.5 });
+            }
+        }
+        Polyhedron::from_planes(&pl).unwrap()
+    }
+
+    fn tetra() -> Polyhedron {
+        let pl: Vec<Plane> = [[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]]
+            .iter()
+            .map(|n| Plane { n: V3::from(*n), d: 0.6 })
+            .collect();
+        Polyhedron::from_planes(&pl).unwrap()
+    }
+
+    /// Deterministic pseudo-random numbers in [-1, 1) (a 64-bit LCG).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    /// ∂I is closed: Σ_{f on A} A_f n_f + Σ_{f on B} A_f n_f = 0 to rounding, including when
+    /// faces are nearly parallel (the shared split plane) or coincident (one piece kept).
+    #[test]
+    fn pieces_close_up() {
+        let mut g = Lcg(7);
+        let shapes = [cube(), tetra()];
+        let tol = OverlapTol::default();
+        let mut seen = 0;
+        for k in 0..4000 {
+            let (pa, pb) = (&shapes[k % 2], &shapes[(k / 2) % 2]);
+            let axis = V3::new(g.next(), g.next(), g.next());
+            // A quarter of the cases: rotation snapped to identity, tilted by 10^-(0..15).
+            let rot = if k % 4 == 0 {
+                let tilt = 10f64.powf(-7.5 * (g.next() + 1.0));
+                Rotation3::from_scaled_axis(axis.normalize() * tilt)
+            } else {
+                Rotation3::from_scaled_axis(axis * 3.0)
+            };
+            let t = V3::new(g.next(), g.next(), g.next()) * 0.8;
+            let Ok(Some((o, s_b))) = kernel::<8, 8, 16, 16>(pa, pb, rot.matrix(), &t, &tol) else {
+                continue;
+            };
+            seen += 1;
+            assert!((o.dv_dr_a + s_b).norm() <= 1e-13, "k = {k}: S_A {:?} S_B {:?}", o.dv_dr_a, s_b);
+        }
+        assert!(seen > 1000);
+    }
+
+    #[test]
+    fn too_many_faces_is_an_error_not_a_panic() {
+        // A 40-gonal prism: 42 faces.
+        let mut pl: Vec<Plane> = (0..40)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 40.0;
+                Plane { n: V3::new(a.cos(), a.sin(), 0.0), d: 1.0 }
+            })
+            .collect();
+        pl.push(Plane { n: V3::z(), d: 1.0 });
+        pl.push(Plane { n: -V3::z(), d: 1.0 });
+        let prism = Polyhedron::from_planes(&pl).unwrap();
+        let p = Pose::new(V3::zeros(), UnitQuaternion::identity());
+        let r = poly_poly(&prism, &p, &cube(), &p, &OverlapTol::default());
+        assert!(matches!(r, Err(GeomError::UnsupportedPair(..))));
+    }
+}

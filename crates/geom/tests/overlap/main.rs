@@ -4,5 +4,7 @@
 mod common;
 mod closed_forms;
 mod fd;
+mod parry_check;
 mod properties;
+mod robustness;
 mod timing;

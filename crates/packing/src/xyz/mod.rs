@@ -184,7 +184,8 @@ mod tests {
     #[test]
     fn malformed_files_name_the_line_and_what_was_expected() {
         let good = to_xyz(&sample()).unwrap();
-        let cases: Vec<(String, usize, fn(&XyzErrorKind) -> bool)> = vec![
+        type Case = (String, usize, fn(&XyzErrorKind) -> bool);
+        let cases: Vec<Case> = vec![
             (String::new(), 1, |k| matches!(k, XyzErrorKind::UnexpectedEof { .. })),
             (edit(&good, 1, |_| "seven".into()), 1, |k| matches!(k, XyzErrorKind::BadCount { .. })),
             (edit(&good, 1, |_| "8".into()), 10, |k| matches!(k, XyzErrorKind::CountMismatch { declared: 8, found: 7 })),
@@ -259,8 +260,8 @@ mod tests {
         let p = sample();
         let text = edit(&to_xyz(&p).unwrap(), 3, |l| {
             let mut t: Vec<String> = l.split_whitespace().map(String::from).collect();
-            for c in 4..8 {
-                t[c] = format!("{:.7}", t[c].parse::<f64>().unwrap() * (1.0 + 2e-6));
+            for c in &mut t[4..8] {
+                *c = format!("{:.7}", c.parse::<f64>().unwrap() * (1.0 + 2e-6));
             }
             t.join(" ")
         });

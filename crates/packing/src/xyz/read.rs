@@ -260,7 +260,7 @@ struct Layout {
 
 fn parse_properties(v: &str) -> Result<Layout, String> {
     let parts: Vec<&str> = v.split(':').collect();
-    if parts.len() % 3 != 0 || parts.is_empty() {
+    if !parts.len().is_multiple_of(3) || parts.is_empty() {
         return Err(format!("expected name:type:count triples, found {v:?}"));
     }
     let mut props = Vec::new();
@@ -378,7 +378,7 @@ pub fn from_xyz_with(text: &str, tol: &ReadTolerances) -> Result<Packing, XyzErr
             let h = cell.h();
             let scale = h.abs().max();
             let difference = (h_file - h).abs().max() / scale;
-            if !(difference <= tol.lattice_metric) {
+            if difference.is_nan() || difference > tol.lattice_metric {
                 return Err(e2(XyzErrorKind::LatticeMetricMismatch { difference, tolerance: tol.lattice_metric }));
             }
             (cell, None)
@@ -488,7 +488,7 @@ pub fn from_xyz_with(text: &str, tol: &ReadTolerances) -> Result<Packing, XyzErr
             Some(f) => {
                 let si = v3(f);
                 let distance = (cell.to_cartesian(&si) - r).norm();
-                if !(distance <= tol.pos_frac) {
+                if distance.is_nan() || distance > tol.pos_frac {
                     return Err(err(ln, XyzErrorKind::PosFracMismatch { distance, tolerance: tol.pos_frac }));
                 }
                 si

@@ -211,6 +211,9 @@ fn golden_task_list_of_the_sample_study() {
     let s = Scratch::new();
     let got = s.plan(None).listing();
     let path = data_dir().join("good/expected-tasks.txt");
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::write(&path, &got).unwrap();
+    }
     let want = std::fs::read_to_string(&path).unwrap_or_default();
     assert_eq!(got, want, "task list changed; new listing:\n{got}");
 }

@@ -17,10 +17,9 @@ fn diagnostics(file: &Path) -> String {
         file.to_path_buf()
     } else {
         let good = std::fs::read_to_string(data_dir().join("good/pipeline.yaml")).unwrap();
-        let text = good.replace(
-            "studies:\n  - studies/tiny.yaml\n  - studies/tiny-shear.yaml\n",
-            &format!("studies:\n  - {}\n", file.display()),
-        );
+        let text = good
+            .replace("studies:\n  - studies/tiny.yaml\n  - studies/tiny-shear.yaml\n", &format!("studies:\n  - {}\n", file.display()))
+            .replace("    studies:\n      tiny: {seeds: [1, 2, 3]}\n", "");
         let p = tmp.path().join("pipeline.yaml");
         std::fs::write(&p, text).unwrap();
         p

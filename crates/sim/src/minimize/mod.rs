@@ -242,7 +242,7 @@ pub struct Trace {
 
 /// What a monitor sees after each iteration.
 #[derive(Clone, Copy, Debug)]
-pub struct Progress {
+pub struct Progress<'a> {
     /// Iterations so far.
     pub iteration: usize,
     /// Evaluations so far.
@@ -251,11 +251,14 @@ pub struct Progress {
     pub value: f64,
     /// Current residuals.
     pub residuals: Residuals,
+    /// The objective's observables ([`Objective::observable_names`] order; for the enthalpy
+    /// φ first).
+    pub observables: &'a [f64],
 }
 
 /// A callback run after every iteration; returning `false` stops the run
 /// ([`Status::Interrupted`]).
-pub type Monitor<'a> = &'a mut dyn FnMut(&Progress) -> bool;
+pub type Monitor<'a> = &'a mut dyn FnMut(&Progress<'_>) -> bool;
 
 /// The record of one minimization.
 #[derive(Clone, Debug, PartialEq)]
@@ -435,16 +438,19 @@ impl<'m, 'o> Driver<'m, 'o> {
     pub fn observe(&mut self, obj: &mut dyn Objective, x: &[f64], g: &[f64], f: f64) -> (Residuals, bool) {
         debug_assert_eq!(self.last_eval.as_slice(), x, "residuals must be asked at the last evaluated point");
         let r = obj.residuals(x, g);
+        let tracing = self.trace.is_some() && self.iterations % self.trace_every == 0;
+        if tracing || self.monitor.is_some() {
+            self.obs.clear();
+            obj.observe(x, &mut self.obs);
+        }
         if let Some(t) = &mut self.trace {
-            if self.iterations % self.trace_every == 0 {
-                self.obs.clear();
-                obj.observe(x, &mut self.obs);
+            if tracing {
                 t.rows.push(TraceRow { iteration: self.iterations, evaluations: self.evaluations, value: f, residuals: r, observables: self.obs.clone() });
             }
         }
         let mut stop = false;
         if let Some(m) = &mut self.monitor {
-            stop = !m(&Progress { iteration: self.iterations, evaluations: self.evaluations, value: f, residuals: r });
+            stop = !m(&Progress { iteration: self.iterations, evaluations: self.evaluations, value: f, residuals: r, observables: &self.obs });
         }
         (r, stop)
     }

@@ -7,6 +7,14 @@
 //! Randomness: a ChaCha8 stream seeded with `seed`; uniforms are built from the top 53 bits of
 //! each `u64`, so the state depends only on the seed and on this documented order of draws:
 //! for each grain, three coordinates, then three uniforms for its orientation (Shoemake).
+//!
+//! Positions are drawn by random sequential addition: a position whose bounding sphere
+//! (circumradius) overlaps an earlier grain's (minimum image in the cubic cell) is drawn again.
+//! Why: at φ_0 = 0.001 a few random pairs of N = 1600 would otherwise start deeply overlapped;
+//! in a nearly empty cell their large forces act on the cell shape, which nothing else yet
+//! resists, and the first quasi-Newton steps then flatten the cell (observed: an eigenvalue
+//! spread of g of 5x within 20 iterations, N = 200 spheres). Rejections are rare (probability
+//! about 8 N φ_0 R_c³ / V_p per grain), so the state is still uniformly random in practice.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -35,11 +43,17 @@ pub struct JamSpec {
     pub mode: CellMode,
     /// Initial packing fraction φ_0 (dimensionless, in (0, 0.5)). Default 0.001.
     pub phi0: f64,
+    /// Variable cell only: compress first with the cell's shape fixed until
+    /// `p_int ≥ precompress · p_ext` (dimensionless, in [0, 1); 0 disables). Default 0.1.
+    /// Why: while contacts are sparse nothing resists the cell's shape (a zero mode of H) and
+    /// the quasi-Newton steps drift it far from cubic (observed: N = 200 spheres ended with
+    /// g's eigenvalues spread 300x and perpendicular widths of 2 grain sizes).
+    pub precompress: f64,
 }
 
 impl Default for JamSpec {
     fn default() -> Self {
-        JamSpec { shape: ShapeKind::Tetrahedron, n: 100, seed: 1, p_ext: 1e-4, mode: CellMode::Variable, phi0: 1e-3 }
+        JamSpec { shape: ShapeKind::Tetrahedron, n: 100, seed: 1, p_ext: 1e-4, mode: CellMode::Variable, phi0: 1e-3, precompress: 0.1 }
     }
 }
 
@@ -71,10 +85,31 @@ pub fn initial_state(spec: &JamSpec) -> Result<Packing, SimError> {
     let l = (spec.n as f64 * shape.volume() / spec.phi0).cbrt();
     let cell = Cell::try_cubic(l)?;
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-    let mut s = Vec::with_capacity(spec.n);
+    let mut s: Vec<Vector3<f64>> = Vec::with_capacity(spec.n);
     let mut q = Vec::with_capacity(spec.n);
+    // Fractional exclusion diameter: two bounding spheres, relative to the cell edge.
+    let excl = 2.0 * shape.circumradius() / l;
+    if excl >= 0.25 {
+        return Err(SimError::InvalidInput(format!("N = {} is too small for a dilute cell at φ_0 = {}", spec.n, spec.phi0)));
+    }
+    let max_draws = 1000 * spec.n;
+    let mut draws = 0usize;
     for _ in 0..spec.n {
-        s.push(Vector3::new(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng)));
+        let si = loop {
+            draws += 1;
+            if draws > max_draws {
+                return Err(SimError::InvalidInput(format!("φ_0 = {} too dense for random sequential addition", spec.phi0)));
+            }
+            let c = Vector3::new(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
+            let clear = s.iter().all(|o| {
+                let d = (c - o).map(|v| v - v.round());
+                d.norm_squared() >= excl * excl
+            });
+            if clear {
+                break c;
+            }
+        };
+        s.push(si);
         let (u1, u2, u3) = (uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
         q.push(random_rotation(u1, u2, u3));
     }
@@ -85,12 +120,38 @@ pub fn initial_state(spec: &JamSpec) -> Result<Packing, SimError> {
     Ok(p)
 }
 
+/// The outcome of [`jam`]: the final relaxation and, when the variable cell was precompressed,
+/// the report of that fixed-shape stage.
+#[derive(Clone, Debug)]
+pub struct Jammed {
+    /// The final relaxation (the jammed packing, its report and summary).
+    pub relaxed: Relaxed,
+    /// The fixed-shape precompression stage's report, if there was one.
+    pub precompression: Option<crate::minimize::Report>,
+}
+
 /// Jam `spec` (module doc); `opts.enthalpy.mode` is overridden by `spec.mode`.
-pub fn jam(spec: &JamSpec, opts: &RelaxOptions, monitor: Option<Monitor<'_>>) -> Result<Relaxed, SimError> {
-    let p = initial_state(spec)?;
+pub fn jam(spec: &JamSpec, opts: &RelaxOptions, mut monitor: Option<Monitor<'_>>) -> Result<Jammed, SimError> {
+    if !(0.0..1.0).contains(&spec.precompress) {
+        return Err(SimError::InvalidInput(format!("precompress = {} must be in [0, 1)", spec.precompress)));
+    }
+    let mut p = initial_state(spec)?;
+    let stress = ExternalStress::hydrostatic(spec.p_ext);
+    let mut precompression = None;
+    if spec.mode == CellMode::Variable && spec.precompress > 0.0 {
+        let mut o = opts.clone();
+        o.enthalpy.mode = CellMode::FixedShape;
+        o.criterion.force = f64::INFINITY;
+        o.criterion.torque = f64::INFINITY;
+        o.criterion.pressure = 1.0 - spec.precompress;
+        let r = relax(p, stress.clone(), &o, super::reborrow(&mut monitor))?;
+        p = r.packing;
+        precompression = Some(r.report);
+    }
     let mut o = opts.clone();
     o.enthalpy.mode = spec.mode;
-    relax(p, ExternalStress::hydrostatic(spec.p_ext), &o, monitor)
+    let relaxed = relax(p, stress, &o, monitor)?;
+    Ok(Jammed { relaxed, precompression })
 }
 
 #[cfg(test)]
@@ -108,6 +169,8 @@ mod tests {
         let c = initial_state(&JamSpec { seed: 2, ..spec.clone() }).unwrap();
         assert_ne!(a.s, c.s);
         assert!(a.s.iter().all(|s| s.iter().all(|v| (0.0..1.0).contains(v))));
+        let ev = packing::evaluate(&a).unwrap();
+        assert_eq!(ev.n_contacts, 0, "random sequential addition leaves no overlap");
         let g = a.cell.metric();
         assert!((g - nalgebra::Matrix3::from_diagonal_element(g[(0, 0)])).amax() == 0.0);
     }

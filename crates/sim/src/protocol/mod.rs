@@ -16,7 +16,7 @@ use packing::Packing;
 use crate::minimize::{Criterion, Lbfgs, Method, Minimizer, Monitor, Objective, Report, RunOptions};
 use crate::{Enthalpy, EnthalpyConfig, EnthalpyStats, ExternalStress, SimError};
 
-pub use jam::{initial_state, jam, JamSpec};
+pub use jam::{initial_state, jam, JamSpec, Jammed};
 pub use ladder::{fit_phi_j, ladder, Ladder, LadderStep, PhiJFit};
 pub use shear::{shear, Schedule, ShearHistory, ShearStep};
 

@@ -1,0 +1,2 @@
+# A study with nothing but a name.
+name: lonely

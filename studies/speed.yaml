@@ -1,0 +1,12 @@
+name: speed
+description: "Speed against accuracy: phi_J and its error against CPU time over minimizers, tolerances and ladder lengths"
+shapes:
+  - kind: tetrahedron
+sizes: [100, 400]
+seeds: [1, 2]
+cells: [variable]
+sweep:
+  minimizer: [lbfgs, fire, cg]
+  gradient_tolerance: [1.0e-6, 1.0e-8, 1.0e-10]
+  ladder_length: [2, 4, 6]     # the first k steps of the ladder
+figures: [speed, failure]
