@@ -56,7 +56,8 @@ fn main() {
     let (mut t_kernel, mut t_eval) = (f64::INFINITY, f64::INFINITY);
     let (mut hits, mut ev) = (0, None);
     for _ in 0..25 {
-        let (t, h) = if std::env::var("KERNEL_IN_POOL").is_ok() { best_of(|| pool.install(kernel), 1) } else { best_of(kernel, 1) };
+        // In the pool too: a pool's worker thread and the main thread see different loads.
+        let (t, h) = best_of(|| pool.install(kernel), 1);
         t_kernel = t_kernel.min(t);
         hits = h;
         let (t, e) = best_of(eval, 1);
