@@ -52,9 +52,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         show(&pb, pr);
         true
     };
-    let mut k = 0usize;
     let ladder = sim::protocol::ladder(p, &args.pressures, args.fit_points, &opts, Some(&mut mon), |step| {
-        k += 1;
         pb.println(format!(
             "p_ext {:.3e}: {} in {} it, φ {:.5}, ⟨δ⟩ {:.4e}, Z {:.3}",
             step.p_ext,
@@ -67,11 +65,10 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     })
     .context("running the ladder")?;
     pb.finish_and_clear();
-    let _ = k;
     std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
-    // Re-run-free file output: the ladder keeps only the final packing, so rungs are the
-    // summaries; the final packing is written as the last step.
-    write_packing(&args.output.join(format!("step_{}.xyz", ladder.steps.len() - 1)), &ladder.packing)?;
+    for (k, step) in ladder.steps.iter().enumerate() {
+        write_packing(&args.output.join(format!("step_{k}.xyz")), &step.packing)?;
+    }
     let steps: Vec<_> = ladder
         .steps
         .iter()

@@ -12,7 +12,7 @@
 //! | θ_ff, Z_ff, Z, rattlers | [`contacts`] | min angle between n_f and -n_f' over bounding faces |
 //! | PDF of θ_ff | [`kde`] | reflection KDE on [0, θ_max], Silverman bandwidth |
 //! | face-face clusters, percolation | [`clusters`] | components, lattice winding rank |
-//! | S2, S2', random baseline | [`nematic`] | {100} axes sorted among three directors |
+//! | S2, S2', S2_literal, random baseline | [`nematic`] | {100} axes sorted among three directors |
 //! | σ_int summary, ε, ε_V, G, loop area | [`mechanics`] | compression positive, Lagrangian ε |
 //!
 //! Units (the project's contract): Y = 1, V_p = 1, lengths in V_p^(1/3), stresses in Y

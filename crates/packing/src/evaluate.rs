@@ -115,13 +115,16 @@ pub fn evaluate(p: &Packing) -> Result<Evaluation, PackingError> {
 
 /// Evaluate the packing over a given pair list (e.g. an engine's neighbour list, which may
 /// hold pairs beyond contact range: those are skipped). Each unordered image pair must appear
-/// at most once, or its contact is counted twice. A pair whose index is out of range is an
-/// error.
+/// at most once, or its contact is counted twice. A pair whose index is out of range, or a
+/// grain paired with itself without a lattice shift, is an error.
 pub fn evaluate_pairs(p: &Packing, pairs: &[ImagePair]) -> Result<Evaluation, PackingError> {
     p.validate()?;
     let n = p.n();
     if let Some(bad) = pairs.iter().find(|pr| pr.i as usize >= n || pr.j as usize >= n) {
         return Err(PackingError::PairIndex { i: bad.i as usize, j: bad.j as usize, n });
+    }
+    if let Some(bad) = pairs.iter().find(|pr| pr.i == pr.j && pr.shift == [0, 0, 0]) {
+        return Err(PackingError::SelfPair { i: bad.i as usize });
     }
     let h = p.cell.h();
     let r: Vec<Vector3<f64>> = p.s.iter().map(|s| h * s).collect();
@@ -411,5 +414,7 @@ mod tests {
         assert!((a.energy - b.energy).abs() <= 1e-14 * a.energy);
         let bad = [ImagePair { i: 0, j: 12, shift: [0, 0, 0] }];
         assert!(matches!(evaluate_pairs(&p, &bad), Err(PackingError::PairIndex { .. })));
+        let itself = [ImagePair { i: 3, j: 3, shift: [0, 0, 0] }];
+        assert!(matches!(evaluate_pairs(&p, &itself), Err(PackingError::SelfPair { i: 3 })));
     }
 }

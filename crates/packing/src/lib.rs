@@ -72,6 +72,12 @@ pub enum PackingError {
         /// Number of grains.
         n: usize,
     },
+    /// A pair of a given pair list is a grain with itself at zero lattice shift.
+    #[error("pair ({i}, {i}) with zero shift: a grain does not overlap itself")]
+    SelfPair {
+        /// The grain.
+        i: usize,
+    },
     /// The pair search failed (e.g. a cell far too small for the cutoff).
     #[error("pair search: {0}")]
     Cell(cell::CellError),

@@ -208,15 +208,22 @@ fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T> {
     r.map_err(|e| Error::io(path, e))
 }
 
-/// Write `bytes` to `path` through a temporary file in the same directory and a rename.
+/// Write `bytes` to `path` through a temporary file in the same directory and a rename
+/// (synced, so the rename never exposes an empty file after a crash).
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, bytes, true)
+}
+
+fn write_atomic_with(path: &Path, bytes: &[u8], sync: bool) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let n = STAGING_COUNTER.fetch_add(1, Ordering::Relaxed);
     let tmp = dir.join(format!(".{}.{}.{n}.tmp", path.file_name().and_then(|s| s.to_str()).unwrap_or("f"), std::process::id()));
     {
         let mut f = io(&tmp, File::create(&tmp))?;
         io(&tmp, f.write_all(bytes))?;
-        io(&tmp, f.sync_all())?;
+        if sync {
+            io(&tmp, f.sync_all())?;
+        }
     }
     io(path, fs::rename(&tmp, path))
 }
@@ -393,9 +400,13 @@ impl Cache {
         (r.ingredients.name == name).then_some(r)
     }
 
-    /// Record a completion (run or hit) in its slot.
+    /// Record a completion (run or hit) in its slot. Not synced: a slot record only explains
+    /// misses and estimates times, and a lost one costs nothing but a less precise `plan`.
     pub fn record_slot(&self, rec: &SlotRecord) -> Result<()> {
-        write_atomic(&self.slot_path(&rec.ingredients.name), &pretty(rec))
+        if self.slot(&rec.ingredients.name).is_some_and(|old| old == *rec) {
+            return Ok(());
+        }
+        write_atomic_with(&self.slot_path(&rec.ingredients.name), &pretty(rec), false)
     }
 
     /// Keys of all complete entries.
@@ -559,7 +570,7 @@ mod tests {
         let rep = cache.verify().unwrap();
         assert_eq!(rep.damaged.len(), 1);
         assert!(rep.damaged[0].1.contains("sub/x.txt"), "{:?}", rep.damaged);
-        cache.remove_entries(&[key.clone()]).unwrap();
+        cache.remove_entries(std::slice::from_ref(&key)).unwrap();
         assert!(cache.lookup(&key).is_none());
     }
 

@@ -341,10 +341,7 @@ impl Plan {
             let label = t.name.replace('\\', "\\\\").replace('"', "\\\"");
             let _ = writeln!(s, "  n{i} [label=\"{label}\", fillcolor=\"{color}\"];");
         }
-        for i in 0..self.tasks().len() {
-            if !need[i] {
-                continue;
-            }
+        for (i, _) in need.iter().enumerate().filter(|(_, &n)| n) {
             for &d in self.deps(i) {
                 let _ = writeln!(s, "  n{d} -> n{i};");
             }

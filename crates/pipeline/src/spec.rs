@@ -449,7 +449,7 @@ pub fn parse_file<T: DeserializeOwned>(src: &Source) -> Result<T, Vec<Diagnostic
                         d = src.at_key(&p.key(field), d.message);
                     }
                 }
-                if path.as_ref().map_or(true, |p| p.0.is_empty()) {
+                if path.as_ref().is_none_or(|p| p.0.is_empty()) {
                     // An unknown top-level key: serde names no path, point at the key.
                     d = src.at_key(&YamlPath::root().key(&key), d.message);
                 }

@@ -15,9 +15,10 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-/// Below this angle (rad) the Jacobian's coefficients use their Taylor series (the closed forms
-/// lose digits to cancellation; the series error there is ~t⁴/720 < 1e-17).
-const SERIES_BELOW: f64 = 1e-4;
+/// Below this angle (rad) the Jacobian's coefficients use their Taylor series to t⁴ (the closed
+/// forms lose ~ε/t² relative digits to cancellation; the truncated series' error, ~t⁶/40320,
+/// is below 3e-17 there).
+const SERIES_BELOW: f64 = 1e-2;
 
 /// `[v]×`, the matrix of `w -> v × w`.
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
@@ -34,15 +35,22 @@ pub fn compose(theta: &Vector3<f64>, q_ref: &UnitQuaternion<f64>) -> UnitQuatern
     exp(theta) * q_ref
 }
 
+/// `((1 - cos t)/t², (t - sin t)/t³)` by their Taylor series to t⁴.
+fn coefficients_series(t: f64) -> (f64, f64) {
+    let t2 = t * t;
+    (0.5 - t2 / 24.0 + t2 * t2 / 720.0, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0)
+}
+
+/// `((1 - cos t)/t², (t - sin t)/t³)` in closed form.
+fn coefficients_closed(t: f64) -> (f64, f64) {
+    let t2 = t * t;
+    ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
+}
+
 /// Left Jacobian `J_l(θ)` of SO(3) (module doc): `δω = J_l(θ) δθ`.
 pub fn left_jacobian(theta: &Vector3<f64>) -> Matrix3<f64> {
-    let t2 = theta.norm_squared();
-    let t = t2.sqrt();
-    let (a, b) = if t < SERIES_BELOW {
-        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
-    } else {
-        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
-    };
+    let t = theta.norm();
+    let (a, b) = if t < SERIES_BELOW { coefficients_series(t) } else { coefficients_closed(t) };
     let k = skew(theta);
     Matrix3::identity() + k * a + k * k * b
 }
@@ -84,10 +92,11 @@ mod tests {
 
     #[test]
     fn series_and_closed_form_agree_at_the_switch() {
-        let dir = Vector3::new(0.6, -0.8, 0.0);
-        let below = left_jacobian(&(dir * (SERIES_BELOW * 0.999_999)));
-        let above = left_jacobian(&(dir * (SERIES_BELOW * 1.000_001)));
-        assert!((below - above).amax() < 1e-12);
+        // Same angle, both branches: series truncation ~t⁶/40320 and closed-form cancellation
+        // ~ε/t² ≈ 2e-12 relative at t = 1e-2.
+        let (a1, b1) = coefficients_series(SERIES_BELOW);
+        let (a2, b2) = coefficients_closed(SERIES_BELOW);
+        assert!((a1 - a2).abs() < 1e-11 && (b1 - b2).abs() < 1e-10, "{a1} {a2} {b1} {b2}");
     }
 
     #[test]

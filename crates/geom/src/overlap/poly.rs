@@ -45,12 +45,13 @@ fn too_big(pa: &Polyhedron, pb: &Polyhedron) -> GeomError {
     )
 }
 
-/// Whether a face plane of either grain strictly separates them. `rot` maps B's body frame to
-/// A's, `t` is B's centroid in A's frame, (`nb`, `db`) are B's planes in A's frame. Only planes
-/// with the other grain's centroid outside can separate (the centroid lies in the grain); the
-/// plane with that centroid farthest outside is tried first, as it separates most often.
+/// Quick separation test with the two most promising face planes: the plane of A with B's
+/// centroid farthest outside, and the plane of B with A's centroid farthest outside (only a
+/// plane with the other grain's centroid outside can separate, the centroid lying in the
+/// grain). `rot` maps B's body frame to A's, `t` is B's centroid in A's frame, (`nb`, `db`) are
+/// B's planes in A's frame. The remaining face planes are tested later from the vertex masks.
 #[inline]
-fn separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, nb: &[V3], db: &[f64]) -> bool {
+fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, nb: &[V3], db: &[f64]) -> bool {
     // s_i = n_i·t - d_i: B's centroid outside A's plane i when > 0.
     let (mut ia, mut sa) = (usize::MAX, 0.0);
     for (i, p) in pa.planes.iter().enumerate() {
@@ -71,36 +72,23 @@ fn separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, nb: &
     if sa >= pb.circumradius || sb >= pa.circumradius {
         return true;
     }
-    // min over B's vertices of n_i·(R v + t) - d_i = s_i + min (Rᵀ n_i)·v.
-    let a_sep = |i: usize, s: f64| {
-        let m = rot.tr_mul(&pa.planes[i].n);
+    if ia != usize::MAX {
+        // min over B's vertices of n_i·(R v + t) - d_i = s_i + min (Rᵀ n_i)·v.
+        let m = rot.tr_mul(&pa.planes[ia].n);
         let mut lo = f64::INFINITY;
         for v in &pb.vertices {
             lo = lo.min(m.dot(v));
         }
-        s + lo > 0.0
-    };
-    let b_sep = |j: usize| {
-        let mut lo = f64::INFINITY;
-        for v in &pa.vertices {
-            lo = lo.min(nb[j].dot(v));
-        }
-        lo > db[j]
-    };
-    if ia != usize::MAX && a_sep(ia, sa) {
-        return true;
-    }
-    if jb != usize::MAX && b_sep(jb) {
-        return true;
-    }
-    for (i, p) in pa.planes.iter().enumerate() {
-        let s = p.n.dot(t) - p.d;
-        if s > 0.0 && i != ia && a_sep(i, s) {
+        if sa + lo > 0.0 {
             return true;
         }
     }
-    for j in 0..db.len() {
-        if db[j] < 0.0 && j != jb && b_sep(j) {
+    if jb != usize::MAX {
+        let mut lo = f64::INFINITY;
+        for v in &pa.vertices {
+            lo = lo.min(nb[jb].dot(v));
+        }
+        if lo > db[jb] {
             return true;
         }
     }
@@ -111,14 +99,24 @@ fn separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, nb: &
 /// count. A vertex with n·x - d = 0 counts as inside. The crossing point of an edge is
 /// computed by a formula symmetric in its end points, so an edge shared by two faces is cut at
 /// the same point from both sides.
+/// Returns `None` when no vertex is outside (`src` is unchanged and `dst` untouched).
 #[inline]
-fn clip<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> usize {
+fn clip<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> Option<usize> {
     let m = src.len();
+    let mut dist = [0.0; NP];
+    let mut outside = false;
+    for (k, x) in src.iter().enumerate() {
+        dist[k] = n.dot(x) - d;
+        outside |= dist[k] > 0.0;
+    }
+    if !outside {
+        return None;
+    }
     let mut out = 0;
     let mut prev = src[m - 1];
-    let mut dprev = n.dot(&prev) - d;
-    for &cur in src {
-        let dcur = n.dot(&cur) - d;
+    let mut dprev = dist[m - 1];
+    for (k, &cur) in src.iter().enumerate() {
+        let dcur = dist[k];
         if dcur <= 0.0 {
             if dprev > 0.0 {
                 dst[out] = (prev * dcur - cur * dprev) / (dcur - dprev);
@@ -133,7 +131,7 @@ fn clip<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> usiz
         prev = cur;
         dprev = dcur;
     }
-    out
+    Some(out)
 }
 
 /// Running sums over the pieces of ∂I, in A's body frame.
@@ -246,7 +244,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
         nb[j] = rot * p.n;
         db[j] = p.d + nb[j].dot(t);
     }
-    if separated(pa, pb, rot, t, &nb[..nfb], &db[..nfb]) {
+    if quick_separated(pa, pb, rot, t, &nb[..nfb], &db[..nfb]) {
         return Ok(None);
     }
     let mut vb = [V3::zeros(); NV];
@@ -254,6 +252,23 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
         vb[k] = rot * v + t;
     }
     let vb = &vb[..pb.vertices.len()];
+
+    // Active planes: those that can cut the other grain at all, i.e. meet its bounding sphere
+    // (a plane with the other grain strictly inside its half-space neither cuts the other's
+    // faces nor carries a piece of ∂I). act_b: B's planes j with d'_j < R_A; act_a: A's planes
+    // i with d_i - n_i·t < R_B.
+    let mut act_a = 0u32;
+    for (i, p) in pa.planes.iter().enumerate() {
+        if p.d - p.n.dot(t) < pb.circumradius {
+            act_a |= 1 << i;
+        }
+    }
+    let mut act_b = 0u32;
+    for j in 0..nfb {
+        if db[j] < pa.circumradius {
+            act_b |= 1 << j;
+        }
+    }
 
     // Nearly parallel and coincident face pairs.
     // Each face of A has at most one nearly parallel face of B per orientation once the tilt
@@ -270,20 +285,27 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
         let reach = 3.0 * tol.near_parallel * scale + tol.coplanar * scale;
         let cn2 = tol.coplanar * tol.coplanar;
         let cd = tol.coplanar * scale;
-        for (i, p) in pa.planes.iter().enumerate() {
-            for j in 0..nfb {
+        let mut ai = act_a;
+        while ai != 0 {
+            let i = ai.trailing_zeros() as usize;
+            ai &= ai - 1;
+            let p = &pa.planes[i];
+            let mut bj = act_b;
+            while bj != 0 {
+                let j = bj.trailing_zeros() as usize;
+                bj &= bj - 1;
                 // The split line can meet face i (|x| <= R_A) or face j (|x| <= |t| + R_B
                 // <= R_A + 2 R_B) only if |Δd| <= |Δn| (R_A + 2 R_B) < 3 tilt L.
                 let (dd_same, dd_opp) = (db[j] - p.d, db[j] + p.d);
-                let dn = nb[j] - p.n;
-                let sn = nb[j] + p.n;
-                let (q_n, q_d, b_sign) = if dd_same.abs() <= reach && dn.norm_squared() < np2 {
+                let (q_n, q_d, b_sign) = if dd_same.abs() <= reach && (nb[j] - p.n).norm_squared() < np2 {
+                    let dn = nb[j] - p.n;
                     if dn.norm_squared() <= cn2 && dd_same.abs() <= cd {
                         skip_a[i] |= 1 << j;
                         drop_b |= 1 << j;
                     }
                     (dn, dd_same, -1.0)
-                } else if dd_opp.abs() <= reach && sn.norm_squared() < np2 {
+                } else if dd_opp.abs() <= reach && (nb[j] + p.n).norm_squared() < np2 {
+                    let sn = nb[j] + p.n;
                     if sn.norm_squared() <= cn2 && dd_opp.abs() <= cd {
                         // Face-to-face touching: I lies in a slab of width <= coplanar · L.
                         return Ok(None);
@@ -303,27 +325,42 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
     }
     let near = &near[..n_near];
 
-    // Outside masks: bit j of out_a[v] when A's vertex v is strictly outside B's plane j, bit i
-    // of out_b[k] when B's vertex k is strictly outside A's plane i.
+    // Outside masks: bit j of out_a[v] when A's vertex v is strictly outside B's (active)
+    // plane j, bit i of out_b[k] when B's vertex k is strictly outside A's (active) plane i.
+    // A plane with every vertex of the other grain outside separates the grains.
     let mut out_a = [0u32; NV];
+    let mut all_a = act_b;
     for (v, x) in pa.vertices.iter().enumerate() {
         let mut m = 0u32;
-        for j in 0..nfb {
+        let mut bits = act_b;
+        while bits != 0 {
+            let j = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
             if nb[j].dot(x) > db[j] {
                 m |= 1 << j;
             }
         }
         out_a[v] = m;
+        all_a &= m;
     }
     let mut out_b = [0u32; NV];
+    let mut all_b = act_a;
     for (k, x) in vb.iter().enumerate() {
         let mut m = 0u32;
-        for (i, p) in pa.planes.iter().enumerate() {
+        let mut bits = act_a;
+        while bits != 0 {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let p = &pa.planes[i];
             if p.n.dot(x) > p.d {
                 m |= 1 << i;
             }
         }
         out_b[k] = m;
+        all_b &= m;
+    }
+    if all_a != 0 || all_b != 0 {
+        return Ok(None);
     }
 
     let mut acc = Acc {
@@ -342,6 +379,9 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
 
     // Faces of A clipped by B.
     for i in 0..nfa {
+        if act_a & (1 << i) == 0 {
+            continue; // B lies strictly inside plane i: face i cannot bound I.
+        }
         let face = &pa.faces[i];
         if face.len() + nfb > NP {
             return Err(too_big(pa, pb));
@@ -372,7 +412,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
             while bits != 0 && m >= 3 {
                 let j = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                m = if nq & (1 << j) != 0 {
+                let r = if nq & (1 << j) != 0 {
                     match near.iter().find(|p| p.i as usize == i && p.j as usize == j) {
                         Some(pr) => clip(&src[..m], &pr.q_n, pr.q_d, dst),
                         None => clip(&src[..m], &nb[j], db[j], dst),
@@ -380,7 +420,10 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
                 } else {
                     clip(&src[..m], &nb[j], db[j], dst)
                 };
-                std::mem::swap(&mut src, &mut dst);
+                if let Some(k) = r {
+                    m = k;
+                    std::mem::swap(&mut src, &mut dst);
+                }
             }
             if m < 3 {
                 continue;
@@ -394,7 +437,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
 
     // Faces of B clipped by A.
     for j in 0..nfb {
-        if drop_b & (1 << j) != 0 {
+        if (drop_b | !act_b) & (1 << j) != 0 {
             continue;
         }
         let face = &pb.faces[j];
@@ -424,7 +467,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
             while bits != 0 && m >= 3 {
                 let i = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                m = if nq & (1 << i) != 0 {
+                let r = if nq & (1 << i) != 0 {
                     match near.iter().find(|p| p.i as usize == i && p.j as usize == j) {
                         Some(pr) => clip(&src[..m], &(pr.b_sign * pr.q_n), pr.b_sign * pr.q_d, dst),
                         None => clip(&src[..m], &pa.planes[i].n, pa.planes[i].d, dst),
@@ -433,7 +476,10 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
                     let p = &pa.planes[i];
                     clip(&src[..m], &p.n, p.d, dst)
                 };
-                std::mem::swap(&mut src, &mut dst);
+                if let Some(k) = r {
+                    m = k;
+                    std::mem::swap(&mut src, &mut dst);
+                }
             }
             if m < 3 {
                 continue;

@@ -153,7 +153,9 @@ fn thread_demand_keeps_the_cores_within_jobs() {
     let plan = s.plan(None);
     assert!(plan.tasks().iter().filter(|t| t.kind == TaskKind::Jam).all(|t| t.threads == 2));
     let r = StandIn { sleep_ms: 15, ..Default::default() };
-    execute(&plan, &r, &opts(2)).unwrap();
+    // Progress on (drawn only to a terminal): exercises the progress bookkeeping too.
+    let o = pipeline::ExecOptions { progress: pipeline::ProgressMode::Always, ..opts(2) };
+    execute(&plan, &r, &o).unwrap();
     assert_eq!(r.peak.load(std::sync::atomic::Ordering::SeqCst), 2);
     // And with demand 1 two tasks do run at once (so the bound above is not vacuous).
     let s = Scratch::new();

@@ -24,6 +24,8 @@ pub struct LadderStep {
     pub summary: Summary,
     /// The minimizer's report.
     pub report: Report,
+    /// The relaxed packing of this rung.
+    pub packing: Packing,
 }
 
 /// Least-squares fit φ = φ_J + b ⟨δ⟩.
@@ -113,8 +115,8 @@ pub fn ladder(
     let mut steps = Vec::with_capacity(pressures.len());
     for &p in pressures {
         let r = relax(current, ExternalStress::hydrostatic(p), opts, reborrow(&mut monitor))?;
-        current = r.packing;
-        let step = LadderStep { p_ext: p, summary: r.summary, report: r.report };
+        current = r.packing.clone();
+        let step = LadderStep { p_ext: p, summary: r.summary, report: r.report, packing: r.packing };
         on_step(&step);
         steps.push(step);
     }
