@@ -23,7 +23,7 @@ fn main() {
     let profile = args.next();
     let mut out = std::io::stdout();
     let code = pipeline::cli::check(&path, &mut out)
-        .and_then(|_| pipeline::cli::plan(&path, profile.as_deref(), &[], &PlanOnly, false, &mut std::io::sink()))
+        .and_then(|_| pipeline::cli::plan(&path, profile.as_deref(), &[], &PlanOnly, false, &mut std::io::stdout()))
         .unwrap_or_else(|e| {
             eprintln!("{e}");
             if e.is_bad_input() {

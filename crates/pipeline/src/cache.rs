@@ -497,6 +497,18 @@ impl Cache {
             }
             rep.removed.push(key);
         }
+        // Lock files of keys not kept: safe to delete only because no run holds the cache (a
+        // process waiting on an unlinked lock file would no longer exclude a new one).
+        if !dry_run {
+            if let Ok(rd) = fs::read_dir(self.root.join("locks")) {
+                for e in rd.flatten() {
+                    let name = e.file_name().to_string_lossy().into_owned();
+                    if name.strip_suffix(".lock").is_some_and(|k| !keep.contains(k)) {
+                        let _ = fs::remove_file(e.path());
+                    }
+                }
+            }
+        }
         let tmp = self.root.join("tmp");
         if let Ok(rd) = fs::read_dir(&tmp) {
             for e in rd.flatten() {
@@ -594,6 +606,8 @@ mod tests {
         }
         let rep = cache.gc(&keep, false).unwrap();
         assert_eq!((rep.kept, rep.removed.clone()), (1, vec![keys[1].clone()]));
+        assert!(tmp.path().join("locks").join(format!("{}.lock", keys[0])).exists());
+        assert!(!tmp.path().join("locks").join(format!("{}.lock", keys[1])).exists());
         assert!(cache.lookup(&keys[0]).is_some() && cache.lookup(&keys[1]).is_none());
     }
 }

@@ -18,9 +18,11 @@ use crate::task::{TaskKind, TaskRunner};
 pub enum State {
     /// Its entry exists: it will not run.
     Cached,
-    /// Its key is known and not cached: it will run.
+    /// It will run: its key is known and not cached, or its own parameters, code or schema
+    /// changed (or it is new).
     Run,
-    /// Its key depends on outputs not yet computed.
+    /// Nothing of its own changed but its key depends on upstream outputs not yet computed:
+    /// it runs only if they change.
     Waits,
     /// Not needed by the targets asked for.
     NotNeeded,
@@ -65,7 +67,8 @@ pub enum Reason {
     /// The same ingredients completed before but the entry is gone (gc, a damaged entry
     /// removed by verify, another cache directory).
     EntryMissing,
-    /// Upstream tasks will run first; listed by name.
+    /// Nothing of its own changed, but upstream tasks (listed) will run first: it runs only if
+    /// their outputs change (early cutoff).
     UpstreamRuns(Vec<String>),
 }
 
@@ -87,7 +90,7 @@ impl Reason {
             Reason::UpstreamRuns(names) => {
                 let shown: Vec<&str> = names.iter().take(2).map(String::as_str).collect();
                 let more = if names.len() > 2 { format!(" and {} more", names.len() - 2) } else { String::new() };
-                format!("waits on {}{more} (cached after all if their outputs come out unchanged)", shown.join(", "))
+                format!("upstream reruns: {}{more}; runs only if that output changes", shown.join(", "))
             }
         }
     }
@@ -302,11 +305,16 @@ impl Plan {
                 None => {
                     let ing = ingredients(self, i, fp, &[]);
                     let mut why: Vec<Reason> = reasons(slot.as_ref().map(|s| &s.ingredients), &ing, false);
-                    why.retain(|r| *r != Reason::New || slot.is_none());
-                    let up: Vec<String> =
-                        self.deps(i).iter().filter(|&&d| outputs[d].is_none()).map(|&d| self.tasks()[d].name.clone()).collect();
-                    why.push(Reason::UpstreamRuns(up));
-                    (State::Waits, None, why)
+                    // With a change of its own it runs (its key cannot be the last one); without,
+                    // it waits to see whether its inputs' outputs change.
+                    let st = if why.is_empty() { State::Waits } else { State::Run };
+                    if why.is_empty() {
+                        // Nothing of its own changed: it reruns only if an upstream output does.
+                        let up: Vec<String> =
+                            self.deps(i).iter().filter(|&&d| outputs[d].is_none()).map(|&d| self.tasks()[d].name.clone()).collect();
+                        why.push(Reason::UpstreamRuns(up));
+                    }
+                    (st, None, why)
                 }
             };
             state[i] = st;

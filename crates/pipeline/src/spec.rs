@@ -167,7 +167,9 @@ pub enum ShapeKind {
 pub enum CellMode {
     /// All six entries of the metric tensor g vary.
     Variable,
-    /// g = L^2 I: only the volume varies (the paper's fixed cubic cell).
+    /// g = L^2 I: only the volume varies (the paper's fixed cubic cell). Also spelled
+    /// `fixed-shape` (DESIGN §3).
+    #[serde(alias = "fixed-shape")]
     Fixed,
 }
 

@@ -16,18 +16,62 @@ pub const MAX_POLY: usize = 48;
 
 type V3 = Vector3<f64>;
 
-/// How a nearly parallel face pair (face i of A, face j of B) is split.
+/// How a face plane i of A and a face plane j of B (in A's frame) relate; see the module doc
+/// of [`super`]. Evaluated by the same expressions for A's face i and for B's face j, so both
+/// sides take bit-identical decisions and split along the same plane Q.
 #[derive(Clone, Copy)]
-struct NearPair {
-    /// Face of A.
-    i: u8,
-    /// Face of B.
-    j: u8,
-    /// Shared splitting plane Q: q_n · x - q_d (A's frame). A's face keeps Q ≤ 0; B's face keeps
-    /// `b_sign` · Q ≤ 0.
-    q_n: V3,
-    q_d: f64,
-    b_sign: f64,
+enum PairKind {
+    /// Not nearly parallel, or too far apart for their crossing line to meet either face.
+    Far,
+    /// Nearly parallel: split by Q(x) = q_n · x - q_d. A's face keeps Q <= 0; B's face keeps
+    /// Q >= 0 when `same` (same outward normal), Q <= 0 otherwise.
+    Near { q_n: V3, q_d: f64, same: bool },
+    /// Coincident, same outward normal: the common piece is A's (B's face is dropped).
+    CoplanarSame,
+    /// Coincident, opposite normals: the grains touch face to face, V = 0.
+    CoplanarOpp,
+}
+
+/// Thresholds of [`pair_kind`], from [`OverlapTol`] and the pair's length scale L.
+#[derive(Clone, Copy)]
+struct PairTol {
+    /// |Δd| bound for a crossing line to meet the faces: 3 near_parallel L (+ coplanar L).
+    reach: f64,
+    /// near_parallel², compared with |n_j ∓ n_i|².
+    np2: f64,
+    /// coplanar², compared with |n_j ∓ n_i|².
+    cn2: f64,
+    /// coplanar L, compared with |d_j ∓ d_i|.
+    cd: f64,
+}
+
+#[inline(always)]
+fn pair_kind(ni: &V3, di: f64, nj: &V3, dj: f64, pt: &PairTol) -> PairKind {
+    // The split line can meet face i (|x| <= R_A) or face j (|x| <= |t| + R_B <= R_A + 2 R_B)
+    // only if |Δd| <= |Δn| (R_A + 2 R_B) < 3 tilt L.
+    let dd_same = dj - di;
+    if dd_same.abs() <= pt.reach {
+        let dn = nj - ni;
+        let n2 = dn.norm_squared();
+        if n2 < pt.np2 {
+            if n2 <= pt.cn2 && dd_same.abs() <= pt.cd {
+                return PairKind::CoplanarSame;
+            }
+            return PairKind::Near { q_n: dn, q_d: dd_same, same: true };
+        }
+    }
+    let dd_opp = dj + di;
+    if dd_opp.abs() <= pt.reach {
+        let sn = nj + ni;
+        let n2 = sn.norm_squared();
+        if n2 < pt.np2 {
+            if n2 <= pt.cn2 && dd_opp.abs() <= pt.cd {
+                return PairKind::CoplanarOpp;
+            }
+            return PairKind::Near { q_n: sn, q_d: dd_opp, same: false };
+        }
+    }
+    PairKind::Far
 }
 
 fn too_big(pa: &Polyhedron, pb: &Polyhedron) -> GeomError {
@@ -119,13 +163,13 @@ fn clip<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> Opti
         let dcur = dist[k];
         if dcur <= 0.0 {
             if dprev > 0.0 {
-                dst[out] = (prev * dcur - cur * dprev) / (dcur - dprev);
+                dst[out] = (prev * dcur - cur * dprev) * (1.0 / (dcur - dprev));
                 out += 1;
             }
             dst[out] = cur;
             out += 1;
         } else if dprev <= 0.0 {
-            dst[out] = (prev * dcur - cur * dprev) / (dcur - dprev);
+            dst[out] = (prev * dcur - cur * dprev) * (1.0 / (dcur - dprev));
             out += 1;
         }
         prev = cur;
@@ -137,7 +181,9 @@ fn clip<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> Opti
 /// Running sums over the pieces of ∂I, in A's body frame.
 struct Acc<const NF: usize> {
     /// Reference point o of the volume sum (first vertex of the first piece).
-    o: Option<V3>,
+    o: V3,
+    /// Whether o is set.
+    started: bool,
     /// 3 V = Σ_f A_f n_f · (p_f - o).
     vol3: f64,
     /// Σ_{f on A} A_f n_f.
@@ -174,8 +220,11 @@ impl<const NF: usize> Acc<NF> {
         let area = 0.5 * a2;
         // First moment: Σ_tri area_tri (p0 + p_k + p_k+1)/3 = A p0 + Σ (t2/2)(e1 + e2)/3.
         let moment = area * p0 + m6 / 6.0;
-        let o = *self.o.get_or_insert(p0);
-        self.vol3 += area * n.dot(&(p0 - o));
+        if !self.started {
+            self.o = p0;
+            self.started = true;
+        }
+        self.vol3 += area * n.dot(&(p0 - self.o));
         self.total_area += area;
         (area, moment)
     }
@@ -201,11 +250,11 @@ pub(super) fn poly_poly(
     let rot: Matrix3<f64> = (qa_inv * posb.q).to_rotation_matrix().into_inner();
     let t: V3 = qa_inv * d_lab;
     let r = if nf <= 8 && nv <= 8 {
-        kernel::<8, 8, 16, 16>(pa, pb, &rot, &t, tol)
+        kernel::<8, 8, 16>(pa, pb, &rot, &t, tol)
     } else if nf <= 16 && nv <= 24 {
-        kernel::<16, 24, 32, 32>(pa, pb, &rot, &t, tol)
+        kernel::<16, 24, 32>(pa, pb, &rot, &t, tol)
     } else if nf <= MAX_FACES && nv <= MAX_VERTS {
-        kernel::<MAX_FACES, MAX_VERTS, MAX_POLY, { 2 * MAX_FACES }>(pa, pb, &rot, &t, tol)
+        kernel::<MAX_FACES, MAX_VERTS, MAX_POLY>(pa, pb, &rot, &t, tol)
     } else {
         return Err(too_big(pa, pb));
     };
@@ -223,10 +272,10 @@ pub(super) fn poly_poly(
 }
 
 /// Separation tests and clipping in A's body frame, with buffers for at most NF faces, NV
-/// vertices per grain, NP vertices per clipped polygon and NN = 2 NF nearly parallel face pairs. `rot` maps B's body frame to A's,
+/// vertices per grain and NP vertices per clipped polygon. `rot` maps B's body frame to A's,
 /// `t` is B's centroid in A's frame. Returns the overlap with vectors in A's frame and
 /// Σ_{f on B} A_f n_f (closure checks); `None` when I is empty or of zero volume.
-pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN: usize>(
+pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     pa: &Polyhedron,
     pb: &Polyhedron,
     rot: &Matrix3<f64>,
@@ -247,11 +296,6 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
     if quick_separated(pa, pb, rot, t, &nb[..nfb], &db[..nfb]) {
         return Ok(None);
     }
-    let mut vb = [V3::zeros(); NV];
-    for (k, v) in pb.vertices.iter().enumerate() {
-        vb[k] = rot * v + t;
-    }
-    let vb = &vb[..pb.vertices.len()];
 
     // Active planes: those that can cut the other grain at all, i.e. meet its bounding sphere
     // (a plane with the other grain strictly inside its half-space neither cuts the other's
@@ -259,71 +303,18 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
     // i with d_i - n_i·t < R_B.
     let mut act_a = 0u32;
     for (i, p) in pa.planes.iter().enumerate() {
-        if p.d - p.n.dot(t) < pb.circumradius {
-            act_a |= 1 << i;
-        }
+        act_a |= ((p.d - p.n.dot(t) < pb.circumradius) as u32) << i;
     }
     let mut act_b = 0u32;
     for j in 0..nfb {
-        if db[j] < pa.circumradius {
-            act_b |= 1 << j;
-        }
+        act_b |= ((db[j] < pa.circumradius) as u32) << j;
     }
 
-    // Nearly parallel and coincident face pairs.
-    // Each face of A has at most one nearly parallel face of B per orientation once the tilt
-    // threshold is below the smallest angle between two faces of B, so NN = 2 NF entries
-    // suffice; on overflow (a finer shape) the remaining pairs are clipped independently.
-    let mut near = [NearPair { i: 0, j: 0, q_n: V3::zeros(), q_d: 0.0, b_sign: 1.0 }; NN];
-    let mut n_near = 0;
-    let mut near_a = [0u32; NF]; // bits j: B planes handled by Q for A's face i
-    let mut near_b = [0u32; NF]; // bits i: A planes handled by Q for B's face j
-    let mut skip_a = [0u32; NF]; // bits j: coincident, A's face i is not cut by Q
-    let mut drop_b = 0u32; // B faces coincident with a face of A (same side): dropped
-    {
-        let np2 = tol.near_parallel * tol.near_parallel;
-        let reach = 3.0 * tol.near_parallel * scale + tol.coplanar * scale;
-        let cn2 = tol.coplanar * tol.coplanar;
-        let cd = tol.coplanar * scale;
-        let mut ai = act_a;
-        while ai != 0 {
-            let i = ai.trailing_zeros() as usize;
-            ai &= ai - 1;
-            let p = &pa.planes[i];
-            let mut bj = act_b;
-            while bj != 0 {
-                let j = bj.trailing_zeros() as usize;
-                bj &= bj - 1;
-                // The split line can meet face i (|x| <= R_A) or face j (|x| <= |t| + R_B
-                // <= R_A + 2 R_B) only if |Δd| <= |Δn| (R_A + 2 R_B) < 3 tilt L.
-                let (dd_same, dd_opp) = (db[j] - p.d, db[j] + p.d);
-                let (q_n, q_d, b_sign) = if dd_same.abs() <= reach && (nb[j] - p.n).norm_squared() < np2 {
-                    let dn = nb[j] - p.n;
-                    if dn.norm_squared() <= cn2 && dd_same.abs() <= cd {
-                        skip_a[i] |= 1 << j;
-                        drop_b |= 1 << j;
-                    }
-                    (dn, dd_same, -1.0)
-                } else if dd_opp.abs() <= reach && (nb[j] + p.n).norm_squared() < np2 {
-                    let sn = nb[j] + p.n;
-                    if sn.norm_squared() <= cn2 && dd_opp.abs() <= cd {
-                        // Face-to-face touching: I lies in a slab of width <= coplanar · L.
-                        return Ok(None);
-                    }
-                    (sn, dd_opp, 1.0)
-                } else {
-                    continue;
-                };
-                if n_near < near.len() {
-                    near[n_near] = NearPair { i: i as u8, j: j as u8, q_n, q_d, b_sign };
-                    n_near += 1;
-                    near_a[i] |= 1 << j;
-                    near_b[j] |= 1 << i;
-                }
-            }
-        }
+    let mut vb = [V3::zeros(); NV];
+    for (k, v) in pb.vertices.iter().enumerate() {
+        vb[k] = rot * v + t;
     }
-    let near = &near[..n_near];
+    let vb = &vb[..pb.vertices.len()];
 
     // Outside masks: bit j of out_a[v] when A's vertex v is strictly outside B's (active)
     // plane j, bit i of out_b[k] when B's vertex k is strictly outside A's (active) plane i.
@@ -332,39 +323,35 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
     let mut all_a = act_b;
     for (v, x) in pa.vertices.iter().enumerate() {
         let mut m = 0u32;
-        let mut bits = act_b;
-        while bits != 0 {
-            let j = bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            if nb[j].dot(x) > db[j] {
-                m |= 1 << j;
-            }
+        for j in 0..nfb {
+            m |= ((nb[j].dot(x) > db[j]) as u32) << j;
         }
-        out_a[v] = m;
+        out_a[v] = m & act_b;
         all_a &= m;
     }
     let mut out_b = [0u32; NV];
     let mut all_b = act_a;
     for (k, x) in vb.iter().enumerate() {
         let mut m = 0u32;
-        let mut bits = act_a;
-        while bits != 0 {
-            let i = bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            let p = &pa.planes[i];
-            if p.n.dot(x) > p.d {
-                m |= 1 << i;
-            }
+        for (i, p) in pa.planes.iter().enumerate() {
+            m |= ((p.n.dot(x) > p.d) as u32) << i;
         }
-        out_b[k] = m;
+        out_b[k] = m & act_a;
         all_b &= m;
     }
     if all_a != 0 || all_b != 0 {
         return Ok(None);
     }
 
+    let pt = PairTol {
+        reach: (3.0 * tol.near_parallel + tol.coplanar) * scale,
+        np2: tol.near_parallel * tol.near_parallel,
+        cn2: tol.coplanar * tol.coplanar,
+        cd: tol.coplanar * scale,
+    };
     let mut acc = Acc {
-        o: None,
+        o: V3::zeros(),
+        started: false,
         vol3: 0.0,
         s_a: V3::zeros(),
         tau_a: V3::zeros(),
@@ -378,10 +365,10 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
     let mut buf2 = [V3::zeros(); NP];
 
     // Faces of A clipped by B.
-    for i in 0..nfa {
-        if act_a & (1 << i) == 0 {
-            continue; // B lies strictly inside plane i: face i cannot bound I.
-        }
+    let mut fa = act_a;
+    'faces_a: while fa != 0 {
+        let i = fa.trailing_zeros() as usize;
+        fa &= fa - 1;
         let face = &pa.faces[i];
         if face.len() + nfb > NP {
             return Err(too_big(pa, pb));
@@ -391,55 +378,51 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
             any |= out_a[v];
             all &= out_a[v];
         }
-        let nq = near_a[i];
-        if all & !nq != 0 {
-            continue;
+        let (ni, di) = (&pa.planes[i].n, pa.planes[i].d);
+        // Entirely outside a plane of B: no piece, unless that plane is nearly parallel (then
+        // the shared split plane Q decides, as it does for B's face).
+        let mut ab = all;
+        while ab != 0 {
+            let j = ab.trailing_zeros() as usize;
+            ab &= ab - 1;
+            if let PairKind::Far = pair_kind(ni, di, &nb[j], db[j], &pt) {
+                continue 'faces_a;
+            }
         }
-        let cut = (any & !nq) | (nq & !skip_a[i]);
-        let n = &pa.planes[i].n;
-        let (area, moment) = if cut == 0 {
-            for (k, &v) in face.iter().enumerate() {
-                buf1[k] = pa.vertices[v];
-            }
-            acc.piece(&buf1[..face.len()], n)
-        } else {
-            for (k, &v) in face.iter().enumerate() {
-                buf1[k] = pa.vertices[v];
-            }
-            let (mut src, mut dst) = (&mut buf1, &mut buf2);
-            let mut m = face.len();
-            let mut bits = cut;
-            while bits != 0 && m >= 3 {
-                let j = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                let r = if nq & (1 << j) != 0 {
-                    match near.iter().find(|p| p.i as usize == i && p.j as usize == j) {
-                        Some(pr) => clip(&src[..m], &pr.q_n, pr.q_d, dst),
-                        None => clip(&src[..m], &nb[j], db[j], dst),
-                    }
-                } else {
-                    clip(&src[..m], &nb[j], db[j], dst)
-                };
-                if let Some(k) = r {
-                    m = k;
-                    std::mem::swap(&mut src, &mut dst);
+        for (k, &v) in face.iter().enumerate() {
+            buf1[k] = pa.vertices[v];
+        }
+        let (mut src, mut dst) = (&mut buf1, &mut buf2);
+        let mut m = face.len();
+        let mut bits = act_b;
+        while bits != 0 {
+            let j = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let r = match pair_kind(ni, di, &nb[j], db[j], &pt) {
+                PairKind::Far if any & (1 << j) != 0 => clip(&src[..m], &nb[j], db[j], dst),
+                PairKind::Far | PairKind::CoplanarSame => None,
+                PairKind::Near { q_n, q_d, .. } => clip(&src[..m], &q_n, q_d, dst),
+                PairKind::CoplanarOpp => return Ok(None),
+            };
+            if let Some(k) = r {
+                m = k;
+                std::mem::swap(&mut src, &mut dst);
+                if m < 3 {
+                    continue 'faces_a;
                 }
             }
-            if m < 3 {
-                continue;
-            }
-            acc.piece(&src[..m], n)
-        };
+        }
+        let (area, moment) = acc.piece(&src[..m], ni);
         acc.area_a[i] = area;
-        acc.s_a += area * n;
-        acc.tau_a += moment.cross(n);
+        acc.s_a += area * ni;
+        acc.tau_a += moment.cross(ni);
     }
 
     // Faces of B clipped by A.
-    for j in 0..nfb {
-        if (drop_b | !act_b) & (1 << j) != 0 {
-            continue;
-        }
+    let mut fb = act_b;
+    'faces_b: while fb != 0 {
+        let j = fb.trailing_zeros() as usize;
+        fb &= fb - 1;
         let face = &pb.faces[j];
         if face.len() + nfa > NP {
             return Err(too_big(pa, pb));
@@ -449,46 +432,46 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
             any |= out_b[v];
             all &= out_b[v];
         }
-        let nq = near_b[j];
-        if all & !nq != 0 {
-            continue;
+        let (nj, dj) = (&nb[j], db[j]);
+        let mut ab = all;
+        while ab != 0 {
+            let i = ab.trailing_zeros() as usize;
+            ab &= ab - 1;
+            if let PairKind::Far = pair_kind(&pa.planes[i].n, pa.planes[i].d, nj, dj, &pt) {
+                continue 'faces_b;
+            }
         }
-        let cut = (any & !nq) | nq;
-        let n = nb[j];
         for (k, &v) in face.iter().enumerate() {
             buf1[k] = vb[v];
         }
-        let (area, moment) = if cut == 0 {
-            acc.piece(&buf1[..face.len()], &n)
-        } else {
-            let (mut src, mut dst) = (&mut buf1, &mut buf2);
-            let mut m = face.len();
-            let mut bits = cut;
-            while bits != 0 && m >= 3 {
-                let i = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                let r = if nq & (1 << i) != 0 {
-                    match near.iter().find(|p| p.i as usize == i && p.j as usize == j) {
-                        Some(pr) => clip(&src[..m], &(pr.b_sign * pr.q_n), pr.b_sign * pr.q_d, dst),
-                        None => clip(&src[..m], &pa.planes[i].n, pa.planes[i].d, dst),
-                    }
-                } else {
-                    let p = &pa.planes[i];
-                    clip(&src[..m], &p.n, p.d, dst)
-                };
-                if let Some(k) = r {
-                    m = k;
-                    std::mem::swap(&mut src, &mut dst);
+        let (mut src, mut dst) = (&mut buf1, &mut buf2);
+        let mut m = face.len();
+        let mut bits = act_a;
+        while bits != 0 {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let p = &pa.planes[i];
+            let r = match pair_kind(&p.n, p.d, nj, dj, &pt) {
+                PairKind::Far if any & (1 << i) != 0 => clip(&src[..m], &p.n, p.d, dst),
+                PairKind::Far => None,
+                // B keeps Q >= 0 (same orientation): clip by -Q, the exact negation.
+                PairKind::Near { q_n, q_d, same: true } => clip(&src[..m], &(-q_n), -q_d, dst),
+                PairKind::Near { q_n, q_d, same: false } => clip(&src[..m], &q_n, q_d, dst),
+                PairKind::CoplanarSame => continue 'faces_b,
+                PairKind::CoplanarOpp => return Ok(None),
+            };
+            if let Some(k) = r {
+                m = k;
+                std::mem::swap(&mut src, &mut dst);
+                if m < 3 {
+                    continue 'faces_b;
                 }
             }
-            if m < 3 {
-                continue;
-            }
-            acc.piece(&src[..m], &n)
-        };
+        }
+        let (area, moment) = acc.piece(&src[..m], nj);
         acc.area_b[j] = area;
-        acc.s_b += area * n;
-        acc.tau_b0 += moment.cross(&n);
+        acc.s_b += area * nj;
+        acc.tau_b0 += moment.cross(nj);
     }
 
     let volume = acc.vol3 / 3.0;
@@ -498,27 +481,16 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const NN
     let thr = tol.face_area * acc.total_area;
     let mut faces_a = 0u64;
     for i in 0..nfa {
-        if acc.area_a[i] > thr {
-            faces_a |= 1 << i;
-        }
+        faces_a |= ((acc.area_a[i] > thr) as u64) << i;
     }
     let mut faces_b = 0u64;
     for j in 0..nfb {
-        if acc.area_b[j] > thr {
-            faces_b |= 1 << j;
-        }
+        faces_b |= ((acc.area_b[j] > thr) as u64) << j;
     }
     // Lever arms from B's centroid t: Σ A_f (c_f - t) × n_f = Σ (A_f c_f) × n_f - t × Σ A_f n_f.
     let dv_dtheta_b = acc.tau_b0 - t.cross(&acc.s_b);
     Ok(Some((
-        Overlap {
-            volume,
-            dv_dr_a: acc.s_a,
-            dv_dtheta_a: acc.tau_a,
-            dv_dtheta_b,
-            faces_a,
-            faces_b,
-        },
+        Overlap { volume, dv_dr_a: acc.s_a, dv_dtheta_a: acc.tau_a, dv_dtheta_b, faces_a, faces_b },
         acc.s_b,
     )))
 }
@@ -577,7 +549,7 @@ mod tests {
                 Rotation3::from_scaled_axis(axis * 3.0)
             };
             let t = V3::new(g.next(), g.next(), g.next()) * 0.8;
-            let Ok(Some((o, s_b))) = kernel::<8, 8, 16, 16>(pa, pb, rot.matrix(), &t, &tol) else {
+            let Ok(Some((o, s_b))) = kernel::<8, 8, 16>(pa, pb, rot.matrix(), &t, &tol) else {
                 continue;
             };
             seen += 1;

@@ -42,7 +42,10 @@ fn changing_one_ladder_pressure_reruns_exactly_the_affected_tasks() {
     assert_eq!(relax2.state, State::Run);
     let why = relax2.reasons.iter().map(|r| r.render()).collect::<Vec<_>>().join(" | ");
     assert_eq!(why, "parameters changed: p_ext: 0.00002 -> 0.00001", "{}", e.render(true));
-    assert_eq!(e.state_of(&format!("phi_j/{SEED1}")), Some(State::Waits));
+    let phij = e.items.iter().find(|t| t.name == format!("phi_j/{SEED1}")).unwrap();
+    assert_eq!(phij.state, State::Run);
+    assert_eq!(phij.reasons[0].render(), "parameters changed: pressures[2]: 0.00002 -> 0.00001");
+    assert_eq!(e.state_of("aggregate/tiny"), Some(State::Waits));
     assert_eq!(e.state_of(&format!("relax/{SEED1}/step1")), Some(State::Cached));
 
     let sum = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
