@@ -140,27 +140,19 @@ fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3,
 }
 
 /// Clip the convex polygon `src` by the half-space n·x - d ≤ 0 into `dst`; returns the vertex
-/// count. A vertex with n·x - d = 0 counts as inside. The crossing point of an edge is
-/// computed by a formula symmetric in its end points, so an edge shared by two faces is cut at
-/// the same point from both sides.
-/// Returns `None` when no vertex is outside (`src` is unchanged and `dst` untouched).
+/// count, or `None` when no vertex is outside (`src` is then the result; `dst` holds a copy).
+/// A vertex with n·x - d = 0 counts as inside. The crossing point of an edge is computed by a
+/// formula symmetric in its end points, so an edge shared by two faces is cut at the same
+/// point from both sides.
 #[inline]
 fn clip<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> Option<usize> {
     let m = src.len();
-    let mut dist = [0.0; NP];
-    let mut outside = false;
-    for (k, x) in src.iter().enumerate() {
-        dist[k] = n.dot(x) - d;
-        outside |= dist[k] > 0.0;
-    }
-    if !outside {
-        return None;
-    }
     let mut out = 0;
+    let mut outside = false;
     let mut prev = src[m - 1];
-    let mut dprev = dist[m - 1];
-    for (k, &cur) in src.iter().enumerate() {
-        let dcur = dist[k];
+    let mut dprev = n.dot(&prev) - d;
+    for &cur in src {
+        let dcur = n.dot(&cur) - d;
         if dcur <= 0.0 {
             if dprev > 0.0 {
                 dst[out] = (prev * dcur - cur * dprev) * (1.0 / (dcur - dprev));
@@ -168,14 +160,21 @@ fn clip<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> Opti
             }
             dst[out] = cur;
             out += 1;
-        } else if dprev <= 0.0 {
-            dst[out] = (prev * dcur - cur * dprev) * (1.0 / (dcur - dprev));
-            out += 1;
+        } else {
+            outside = true;
+            if dprev <= 0.0 {
+                dst[out] = (prev * dcur - cur * dprev) * (1.0 / (dcur - dprev));
+                out += 1;
+            }
         }
         prev = cur;
         dprev = dcur;
     }
-    Some(out)
+    if outside {
+        Some(out)
+    } else {
+        None
+    }
 }
 
 /// Running sums over the pieces of ∂I, in A's body frame.
