@@ -315,39 +315,82 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     }
     let vb = &vb[..pb.vertices.len()];
 
-    // Outside masks: bit j of out_a[v] when A's vertex v is strictly outside B's (active)
-    // plane j, bit i of out_b[k] when B's vertex k is strictly outside A's (active) plane i.
-    // A plane with every vertex of the other grain outside separates the grains.
+    // Vertex masks against the other grain's (sphere-active) planes, with the coplanarity
+    // tolerance cd = coplanar · L: bit j of out_a[v] when A's vertex v is strictly outside B's
+    // plane j (d > 0), bit j of on_a[v] when it is outside or within cd of it (d > -cd);
+    // likewise out_b / on_b for B's vertices and A's planes. A plane with every vertex of the
+    // other grain strictly outside separates the grains; a plane with none outside or on it
+    // neither cuts the other grain nor carries a piece of ∂I.
+    let cd = tol.coplanar * scale;
     let mut out_a = [0u32; NV];
-    let mut all_a = act_b;
+    let (mut all_a, mut cut_b) = (act_b, 0u32);
     for (v, x) in pa.vertices.iter().enumerate() {
-        let mut m = 0u32;
+        let (mut m, mut o) = (0u32, 0u32);
         for j in 0..nfb {
-            m |= ((nb[j].dot(x) > db[j]) as u32) << j;
+            let dist = nb[j].dot(x) - db[j];
+            m |= ((dist > 0.0) as u32) << j;
+            o |= ((dist > -cd) as u32) << j;
         }
         out_a[v] = m & act_b;
         all_a &= m;
+        cut_b |= o;
     }
     let mut out_b = [0u32; NV];
-    let mut all_b = act_a;
+    let (mut all_b, mut cut_a) = (act_a, 0u32);
     for (k, x) in vb.iter().enumerate() {
-        let mut m = 0u32;
+        let (mut m, mut o) = (0u32, 0u32);
         for (i, p) in pa.planes.iter().enumerate() {
-            m |= ((p.n.dot(x) > p.d) as u32) << i;
+            let dist = p.n.dot(x) - p.d;
+            m |= ((dist > 0.0) as u32) << i;
+            o |= ((dist > -cd) as u32) << i;
         }
         out_b[k] = m & act_a;
         all_b &= m;
+        cut_a |= o;
     }
     if all_a != 0 || all_b != 0 {
         return Ok(None);
     }
+    // Planes that meet the other grain: only their faces can bound I.
+    let (act_a, act_b) = (act_a & cut_a, act_b & cut_b);
 
+    // Nearly parallel and coincident pairs among the planes that meet the other grain, as
+    // bit masks per face of A over B's planes (the split planes Q are recomputed where used,
+    // by the same expressions on both sides).
     let pt = PairTol {
         reach: (3.0 * tol.near_parallel + tol.coplanar) * scale,
         np2: tol.near_parallel * tol.near_parallel,
         cn2: tol.coplanar * tol.coplanar,
-        cd: tol.coplanar * scale,
+        cd,
     };
+    let mut near_a = [0u32; NF]; // bits j: split face i of A by Q_ij instead of plane j
+    let mut cop_a = [0u32; NF]; // bits j: coincident (same side): face i of A not cut by j
+    let mut near_b = [0u32; NF]; // bits i: split face j of B by Q_ij
+    let mut drop_b = 0u32; // faces of B coincident with a face of A (same side): dropped
+    let mut ai = act_a;
+    while ai != 0 {
+        let i = ai.trailing_zeros() as usize;
+        ai &= ai - 1;
+        let p = &pa.planes[i];
+        let mut bj = act_b;
+        while bj != 0 {
+            let j = bj.trailing_zeros() as usize;
+            bj &= bj - 1;
+            match pair_kind(&p.n, p.d, &nb[j], db[j], &pt) {
+                PairKind::Far => {}
+                PairKind::Near { .. } => {
+                    near_a[i] |= 1 << j;
+                    near_b[j] |= 1 << i;
+                }
+                PairKind::CoplanarSame => {
+                    cop_a[i] |= 1 << j;
+                    drop_b |= 1 << j;
+                }
+                PairKind::CoplanarOpp => return Ok(None),
+            }
+        }
+    }
+
     let mut acc = Acc {
         o: V3::zeros(),
         started: false,
@@ -377,31 +420,26 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
             any |= out_a[v];
             all &= out_a[v];
         }
-        let (ni, di) = (&pa.planes[i].n, pa.planes[i].d);
-        // Entirely outside a plane of B: no piece, unless that plane is nearly parallel (then
-        // the shared split plane Q decides, as it does for B's face).
-        let mut ab = all;
-        while ab != 0 {
-            let j = ab.trailing_zeros() as usize;
-            ab &= ab - 1;
-            if let PairKind::Far = pair_kind(ni, di, &nb[j], db[j], &pt) {
-                continue 'faces_a;
-            }
+        // Entirely outside a plane of B: no piece (a nearly parallel plane is left to Q, as
+        // it is for B's face; a coincident one keeps the face).
+        let (nq, cq) = (near_a[i], cop_a[i]);
+        if all & !(nq | cq) != 0 {
+            continue;
         }
+        let (ni, di) = (&pa.planes[i].n, pa.planes[i].d);
         for (k, &v) in face.iter().enumerate() {
             buf1[k] = pa.vertices[v];
         }
         let (mut src, mut dst) = (&mut buf1, &mut buf2);
         let mut m = face.len();
-        let mut bits = act_b;
+        let mut bits = (any & !cq) | nq;
         while bits != 0 {
             let j = bits.trailing_zeros() as usize;
             bits &= bits - 1;
-            let r = match pair_kind(ni, di, &nb[j], db[j], &pt) {
-                PairKind::Far if any & (1 << j) != 0 => clip(&src[..m], &nb[j], db[j], dst),
-                PairKind::Far | PairKind::CoplanarSame => None,
-                PairKind::Near { q_n, q_d, .. } => clip(&src[..m], &q_n, q_d, dst),
-                PairKind::CoplanarOpp => return Ok(None),
+            let r = if nq & (1 << j) != 0 {
+                clip(&src[..m], &(nb[j] - ni), db[j] - di, dst)
+            } else {
+                clip(&src[..m], &nb[j], db[j], dst)
             };
             if let Some(k) = r {
                 m = k;
@@ -418,7 +456,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     }
 
     // Faces of B clipped by A.
-    let mut fb = act_b;
+    let mut fb = act_b & !drop_b;
     'faces_b: while fb != 0 {
         let j = fb.trailing_zeros() as usize;
         fb &= fb - 1;
@@ -431,33 +469,32 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
             any |= out_b[v];
             all &= out_b[v];
         }
-        let (nj, dj) = (&nb[j], db[j]);
-        let mut ab = all;
-        while ab != 0 {
-            let i = ab.trailing_zeros() as usize;
-            ab &= ab - 1;
-            if let PairKind::Far = pair_kind(&pa.planes[i].n, pa.planes[i].d, nj, dj, &pt) {
-                continue 'faces_b;
-            }
+        let nq = near_b[j];
+        if all & !nq != 0 {
+            continue;
         }
+        let (nj, dj) = (&nb[j], db[j]);
         for (k, &v) in face.iter().enumerate() {
             buf1[k] = vb[v];
         }
         let (mut src, mut dst) = (&mut buf1, &mut buf2);
         let mut m = face.len();
-        let mut bits = act_a;
+        let mut bits = any | nq;
         while bits != 0 {
             let i = bits.trailing_zeros() as usize;
             bits &= bits - 1;
             let p = &pa.planes[i];
-            let r = match pair_kind(&p.n, p.d, nj, dj, &pt) {
-                PairKind::Far if any & (1 << i) != 0 => clip(&src[..m], &p.n, p.d, dst),
-                PairKind::Far => None,
-                // B keeps Q >= 0 (same orientation): clip by -Q, the exact negation.
-                PairKind::Near { q_n, q_d, same: true } => clip(&src[..m], &(-q_n), -q_d, dst),
-                PairKind::Near { q_n, q_d, same: false } => clip(&src[..m], &q_n, q_d, dst),
-                PairKind::CoplanarSame => continue 'faces_b,
-                PairKind::CoplanarOpp => return Ok(None),
+            let r = if nq & (1 << i) != 0 {
+                // Q = (n_j ∓ n_i)·x - (d_j ∓ d_i), as for A's face i. B keeps Q >= 0 when the
+                // normals agree (clip by -Q, its exact negation), Q <= 0 when they are opposite.
+                let dd_same = dj - p.d;
+                if dd_same.abs() <= pt.reach && (nj - p.n).norm_squared() < pt.np2 {
+                    clip(&src[..m], &(-(nj - p.n)), -dd_same, dst)
+                } else {
+                    clip(&src[..m], &(nj + p.n), dj + p.d, dst)
+                }
+            } else {
+                clip(&src[..m], &p.n, p.d, dst)
             };
             if let Some(k) = r {
                 m = k;
