@@ -6,6 +6,7 @@
 use clap::{Parser, Subcommand};
 
 mod cmd;
+mod tasks;
 
 #[derive(Parser)]
 #[command(name = "jamflow", version, about = "Stress-controlled jamming of soft polyhedral grains: studies, analysis, figures")]
@@ -28,6 +29,18 @@ enum Command {
     Shear(cmd::shear::Args),
     /// Benchmarks of the kernels (overlap, evaluation, jam).
     Bench(cmd::bench::Args),
+    /// Run the studies of pipeline.yaml (quick profile by default) into reports/, from the cache where possible.
+    Run(cmd::run::Args),
+    /// List every task of the plan, cached or to run, and why it would run.
+    Plan(cmd::plan::Args),
+    /// Validate pipeline.yaml and the studies in every profile without running.
+    Check(cmd::check::Args),
+    /// Write the task DAG as Graphviz (--dot).
+    Dag(cmd::dag::Args),
+    /// Verify or garbage-collect the content-hash cache.
+    Cache(cmd::cache::Args),
+    /// Export the data release (reports/data) as CSV or Parquet into a directory.
+    Export(cmd::export::Args),
 }
 
 fn main() {
@@ -39,6 +52,12 @@ fn main() {
         Command::Ladder(a) => cmd::ladder::run(a),
         Command::Shear(a) => cmd::shear::run(a),
         Command::Bench(a) => cmd::bench::run(a),
+        Command::Run(a) => cmd::run::run(a),
+        Command::Plan(a) => cmd::plan::run(a),
+        Command::Check(a) => cmd::check::run(a),
+        Command::Dag(a) => cmd::dag::run(a),
+        Command::Cache(a) => cmd::cache::run(a),
+        Command::Export(a) => cmd::export::run(a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -7,6 +7,12 @@ pub mod jam;
 pub mod ladder;
 pub mod shear;
 pub mod bench;
+pub mod run;
+pub mod plan;
+pub mod check;
+pub mod dag;
+pub mod cache;
+pub mod export;
 
 /// Exit code for an error that reached `main`: 2 when it is bad input ([`BadInput`] anywhere
 /// in the chain), 1 otherwise.

@@ -112,6 +112,14 @@ pub struct EnthalpyConfig {
     /// Multiplier of the cell block of the preconditioner (see [`Enthalpy`]'s preconditioner).
     /// Default 1.
     pub cell_weight: f64,
+    /// Refresh the Gauss–Newton part of the preconditioner every this many calls (0: the
+    /// purely geometric preconditioner; see [`Enthalpy`]'s preconditioner). Default 1 (its
+    /// cost, O(N_c), is small beside an evaluation).
+    pub gauss_newton_every: usize,
+    /// Floor of the Gauss–Newton stiffness of each variable, as a fraction of the mean contact
+    /// stiffness spread geometrically (dimensionless): keeps rattlers and barely touching grains
+    /// from taking steps far beyond everyone else's. Default 0.05.
+    pub gauss_newton_floor: f64,
 }
 
 impl Default for EnthalpyConfig {
@@ -124,6 +132,8 @@ impl Default for EnthalpyConfig {
             max_rotation: 0.3,
             max_strain: 0.05,
             cell_weight: 1.0,
+            gauss_newton_every: 1,
+            gauss_newton_floor: 0.05,
         }
     }
 }
@@ -162,6 +172,10 @@ pub struct Enthalpy {
     cache: Option<Cache>,
     last_error: Option<SimError>,
     stats: EnthalpyStats,
+    /// Gauss–Newton stiffness of each variable at its last refresh (empty: none yet).
+    gn_stiffness: Vec<f64>,
+    /// Preconditioner calls since the last Gauss–Newton refresh.
+    gn_age: usize,
 }
 
 /// Mean squared distance from the centroid over the body, `(1/V) ∫ |x|² dV` (V_p^(2/3)), by a
@@ -199,6 +213,7 @@ impl Enthalpy {
             ("max_rotation", config.max_rotation),
             ("max_strain", config.max_strain),
             ("cell_weight", config.cell_weight),
+            ("gauss_newton_floor", config.gauss_newton_floor),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(SimError::InvalidInput(format!("{name} = {v} must be finite and > 0")));
@@ -225,6 +240,8 @@ impl Enthalpy {
             cache: None,
             last_error: None,
             stats: EnthalpyStats::default(),
+            gn_stiffness: Vec::new(),
+            gn_age: 0,
         })
     }
 
@@ -346,6 +363,131 @@ impl Enthalpy {
             self.eval(x, &mut g);
         }
     }
+
+    /// The geometric preconditioner (inverse curvature estimates, up to a common stiffness):
+    /// - `s`: `(g⁻¹)_aa` (the translational Hessian is `h~ K h~ ≈ κ g`);
+    /// - `θ`: `1 / R_g²`, `R_g` the grain's radius of gyration;
+    /// - cell: a homogeneous strain `ε = ½ h~⁻¹ δg h~⁻¹` shifts every contact by about `ε d`
+    ///   (d = V_p^(1/3)), so `∂²H/∂c² ≈ N κ d² / (8 c²)` for the isotropic scale `g = c ĝ`; the
+    ///   single entries, which strain contacts less (orientation averages ⟨n_x⁴⟩ = 1/5,
+    ///   ⟨4 n_x² n_y²⟩ = 4/15), are softer: `P_ii = 5 (8/N) g_ii²`,
+    ///   `P_ij = (15/4) (8/N) (g_ii g_jj + g_ij²)`; all times `cell_weight`.
+    fn geometric_preconditioner(&self, x: &[f64], diag: &mut [f64]) -> bool {
+        let g = self.metric(x);
+        let ginv = match g.try_inverse() {
+            Some(m) => m,
+            None => return false,
+        };
+        let n = self.n();
+        for i in 0..n {
+            for a in 0..3 {
+                diag[3 * i + a] = ginv[(a, a)];
+            }
+        }
+        if self.rotations {
+            let ot = self.off_theta();
+            diag[ot..ot + 3 * n].iter_mut().for_each(|d| *d = 1.0 / self.rho2);
+        }
+        // Scaled by g's own entries (the diagonal of δG -> g δG g), so a pressure-only gradient
+        // ½ p V g⁻¹ shrinks every direction at the same relative rate: a diagonal preconditioner
+        // with one common scale would shrink short directions faster and flatten the cell while
+        // no contact resists its shape (a zero mode of H in the dilute stage).
+        let iso = self.config.cell_weight * 8.0 / n as f64;
+        let oc = self.off_cell();
+        match self.config.mode {
+            CellMode::Variable => {
+                for (k, &(i, j)) in cell::SYM6_INDEX.iter().enumerate() {
+                    diag[oc + k] = if i == j {
+                        iso * 5.0 * g[(i, i)] * g[(i, i)]
+                    } else {
+                        iso * 15.0 / 4.0 * (g[(i, i)] * g[(j, j)] + g[(i, j)] * g[(i, j)])
+                    };
+                }
+            }
+            CellMode::FixedShape => {
+                let c = x[oc];
+                diag[oc] = iso * c * c * 3.0 / self.g_hat.norm_squared();
+            }
+        }
+        true
+    }
+
+    /// Gauss–Newton stiffness `K_k = Σ_c (Y / 2V_p) (∂V_c/∂x_k)²` of every variable at the
+    /// cached evaluation of `x` (see the preconditioner); `None` without a cached evaluation at
+    /// `x` or without contacts.
+    fn gauss_newton_stiffness(&self, x: &[f64]) -> Option<Vec<f64>> {
+        let c = self.cache.as_ref().filter(|c| c.x.as_slice() == x)?;
+        if c.eval.contacts.is_empty() {
+            return None;
+        }
+        let n = self.n();
+        let mut k = vec![0.0; self.dim()];
+        let w = 0.5 * self.packing.y / self.packing.vp;
+        let h = c.cell.h();
+        let h_inv = c.cell.h_inv();
+        // The cell variables' derivative is linear in ∂V/∂h~: its matrix, one column per entry.
+        let ncell = if self.config.mode == CellMode::Variable { 6 } else { 1 };
+        let mut lin = [[0.0; 9]; 6];
+        for m in 0..9 {
+            let mut e = Matrix3::zeros();
+            e[(m / 3, m % 3)] = 1.0;
+            let gg = c.cell.grad_g_from_grad_h(&e);
+            match self.config.mode {
+                CellMode::Variable => {
+                    for (r, v) in independent_gradient(&gg).iter().enumerate() {
+                        lin[r][m] = *v;
+                    }
+                }
+                CellMode::FixedShape => lin[0][m] = gg.component_mul(&self.g_hat).sum(),
+            }
+        }
+        let jac: Vec<Matrix3<f64>> = if self.rotations {
+            let ot = self.off_theta();
+            (0..n).map(|i| left_jacobian(&Vector3::new(x[ot + 3 * i], x[ot + 3 * i + 1], x[ot + 3 * i + 2])).transpose()).collect()
+        } else {
+            Vec::new()
+        };
+        let (ot, oc) = (self.off_theta(), self.off_cell());
+        for ct in &c.eval.contacts {
+            let (a, b) = (ct.i, ct.j);
+            let s_area = ct.overlap.dv_dr_a;
+            if a != b {
+                let ds = h.transpose() * s_area;
+                for m in 0..3 {
+                    let v = w * ds[m] * ds[m];
+                    k[3 * a + m] += v;
+                    k[3 * b + m] += v;
+                }
+            }
+            if self.rotations {
+                if a != b {
+                    let (ta, tb) = (jac[a] * ct.overlap.dv_dtheta_a, jac[b] * ct.overlap.dv_dtheta_b);
+                    for m in 0..3 {
+                        k[ot + 3 * a + m] += w * ta[m] * ta[m];
+                        k[ot + 3 * b + m] += w * tb[m] * tb[m];
+                    }
+                } else {
+                    let t = jac[a] * (ct.overlap.dv_dtheta_a + ct.overlap.dv_dtheta_b);
+                    for m in 0..3 {
+                        k[ot + 3 * a + m] += w * t[m] * t[m];
+                    }
+                }
+            }
+            // ∂V/∂h~ = -S ⊗ Δs, Δs = h~⁻¹ d = -h~⁻¹ branch.
+            let dsf = -(h_inv * ct.branch);
+            let mut gh = [0.0; 9];
+            for r in 0..3 {
+                for q in 0..3 {
+                    gh[3 * r + q] = -s_area[r] * dsf[q];
+                }
+            }
+            for r in 0..ncell {
+                let v: f64 = lin[r].iter().zip(&gh).map(|(l, g)| l * g).sum();
+                k[oc + r] += w * v * v;
+            }
+        }
+        Some(k)
+    }
 }
 
 impl Objective for Enthalpy {
@@ -418,50 +560,53 @@ impl Objective for Enthalpy {
         h_val
     }
 
-    /// Diagonal preconditioner (inverse curvature estimates, up to a common stiffness):
-    /// - `s`: `(g⁻¹)_aa` (the translational Hessian is `h~ K h~ ≈ κ g`);
-    /// - `θ`: `1 / R_g²`, `R_g` the grain's radius of gyration;
-    /// - cell: a homogeneous strain `ε = ½ h~⁻¹ δg h~⁻¹` shifts every contact by about `ε d`
-    ///   (d = V_p^(1/3)), so `∂²H/∂c² ≈ N κ d² / (8 c²)` for the isotropic scale `g = c ĝ`; the
-    ///   single entries, which strain contacts less (orientation averages ⟨n_x⁴⟩ = 1/5,
-    ///   ⟨4 n_x² n_y²⟩ = 4/15), are softer: `P_ii = 5 (8/N) g_ii²`,
-    ///   `P_ij = (15/4) (8/N) (g_ii g_jj + g_ij²)`; all times `cell_weight`.
+    /// Diagonal preconditioner `P_k ≈ 1 / (∂²H/∂x_k²)`.
+    ///
+    /// With `gauss_newton_every = 0`, or before any contact exists, the geometric estimate of
+    /// [`Enthalpy::geometric_preconditioner`]. Otherwise the diagonal of the Gauss–Newton
+    /// Hessian of the contact energy, `K_k = Σ_c (Y / 2V_p) (∂V_c/∂x_k)²` (from
+    /// `E_c = Y V_c² / 4V_p`, dropping the `V_c ∂²V_c` term), with
+    /// - `∂V_c/∂s_a = hᵀ S_c`, `∂V_c/∂s_b = -hᵀ S_c` (`S_c = ∂V_c/∂r_a` the area vector);
+    /// - `∂V_c/∂θ_a = J_l(θ_a)ᵀ ∂V_c/∂ω_a`, likewise b (both for a contact with an own image);
+    /// - `∂V_c/∂g` the chain rule of `∂V_c/∂h~ = -S_c ⊗ Δs_c` through `h~ = g^(1/2)`
+    ///   (`Δs_c` the image-resolved fractional separation), in the cell variables;
+    ///
+    /// plus a floor `f κ̄ / P_geo,k` (`f` = `gauss_newton_floor`, `P_geo` the geometric estimate,
+    /// `κ̄ = mean_k K_k P_geo,k` over translations, the mean contact stiffness in the geometric
+    /// metric): `P_k = 1 / (K_k + f κ̄ / P_geo,k)`. Why: contact stiffnesses of polyhedra span
+    /// orders of magnitude (a vertex-face contact has `V ~ δ³`, a face-face one `V ~ δ`), which
+    /// a geometric estimate cannot see. The stiffness is refreshed every `gauss_newton_every`
+    /// calls (the floor and the geometric part every call).
     fn preconditioner(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
-        let g = self.metric(x);
-        let ginv = match g.try_inverse() {
-            Some(m) => m,
-            None => return false,
-        };
-        let n = self.n();
-        for i in 0..n {
-            for a in 0..3 {
-                diag[3 * i + a] = ginv[(a, a)];
-            }
+        if !self.geometric_preconditioner(x, diag) {
+            return false;
         }
-        if self.rotations {
-            let ot = self.off_theta();
-            diag[ot..ot + 3 * n].iter_mut().for_each(|d| *d = 1.0 / self.rho2);
+        let every = self.config.gauss_newton_every;
+        if every == 0 {
+            return true;
         }
-        // Scaled by g's own entries (the diagonal of δG -> g δG g), so a pressure-only gradient
-        // ½ p V g⁻¹ shrinks every direction at the same relative rate: a diagonal preconditioner
-        // with one common scale would shrink short directions faster and flatten the cell while
-        // no contact resists its shape (a zero mode of H in the dilute stage).
-        let iso = self.config.cell_weight * 8.0 / n as f64;
-        let oc = self.off_cell();
-        match self.config.mode {
-            CellMode::Variable => {
-                for (k, &(i, j)) in cell::SYM6_INDEX.iter().enumerate() {
-                    diag[oc + k] = if i == j {
-                        iso * 5.0 * g[(i, i)] * g[(i, i)]
-                    } else {
-                        iso * 15.0 / 4.0 * (g[(i, i)] * g[(j, j)] + g[(i, j)] * g[(i, j)])
-                    };
+        let dim = self.dim();
+        if self.gn_stiffness.len() != dim || self.gn_age + 1 >= every {
+            self.ensure_cache(x);
+            match self.gauss_newton_stiffness(x) {
+                Some(k) => self.gn_stiffness = k,
+                None => {
+                    self.gn_stiffness.clear();
+                    return true;
                 }
             }
-            CellMode::FixedShape => {
-                let c = x[oc];
-                diag[oc] = iso * c * c * 3.0 / self.g_hat.norm_squared();
-            }
+            self.gn_age = 0;
+        } else {
+            self.gn_age += 1;
+        }
+        let n3 = 3 * self.n();
+        let kbar = self.gn_stiffness[..n3].iter().zip(&diag[..n3]).map(|(k, p)| k * p).sum::<f64>() / n3 as f64;
+        if !(kbar > 0.0 && kbar.is_finite()) {
+            return true;
+        }
+        let floor = self.config.gauss_newton_floor * kbar;
+        for (d, k) in diag.iter_mut().zip(&self.gn_stiffness) {
+            *d = 1.0 / (k + floor / *d);
         }
         true
     }

@@ -37,6 +37,7 @@
 //! assert!((x[0] - 1.0).abs() < 1e-6 && (x[1] - 1.0).abs() < 1e-6);
 //! ```
 
+pub mod compare;
 pub mod enthalpy;
 mod error;
 pub mod minimize;

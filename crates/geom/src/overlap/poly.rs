@@ -23,9 +23,12 @@ type V3 = Vector3<f64>;
 enum PairKind {
     /// Not nearly parallel, or too far apart for their crossing line to meet either face.
     Far,
-    /// Nearly parallel: split by Q(x) = q_n · x - q_d. A's face keeps Q <= 0; B's face keeps
-    /// Q >= 0 when `same` (same outward normal), Q <= 0 otherwise.
-    Near { q_n: V3, q_d: f64, same: bool },
+    /// Nearly parallel, same outward normal: split by Q(x) = (n_j - n_i)·x - (d_j - d_i);
+    /// A's face keeps Q <= 0, B's face Q >= 0.
+    NearSame,
+    /// Nearly parallel, opposite normals: split by Q(x) = (n_j + n_i)·x - (d_j + d_i); both
+    /// faces keep Q <= 0.
+    NearOpp,
     /// Coincident, same outward normal: the common piece is A's (B's face is dropped).
     CoplanarSame,
     /// Coincident, opposite normals: the grains touch face to face, V = 0.
@@ -57,7 +60,7 @@ fn pair_kind(ni: &V3, di: f64, nj: &V3, dj: f64, pt: &PairTol) -> PairKind {
             if n2 <= pt.cn2 && dd_same.abs() <= pt.cd {
                 return PairKind::CoplanarSame;
             }
-            return PairKind::Near { q_n: dn, q_d: dd_same, same: true };
+            return PairKind::NearSame;
         }
     }
     let dd_opp = dj + di;
@@ -68,7 +71,7 @@ fn pair_kind(ni: &V3, di: f64, nj: &V3, dj: f64, pt: &PairTol) -> PairKind {
             if n2 <= pt.cn2 && dd_opp.abs() <= pt.cd {
                 return PairKind::CoplanarOpp;
             }
-            return PairKind::Near { q_n: sn, q_d: dd_opp, same: false };
+            return PairKind::NearOpp;
         }
     }
     PairKind::Far
@@ -92,10 +95,11 @@ fn too_big(pa: &Polyhedron, pb: &Polyhedron) -> GeomError {
 /// Quick separation test with the two most promising face planes: the plane of A with B's
 /// centroid farthest outside, and the plane of B with A's centroid farthest outside (only a
 /// plane with the other grain's centroid outside can separate, the centroid lying in the
-/// grain). `rot` maps B's body frame to A's, `t` is B's centroid in A's frame, (`nb`, `db`) are
-/// B's planes in A's frame. The remaining face planes are tested later from the vertex masks.
+/// grain). `rot` maps B's body frame to A's, `t` is B's centroid in A's frame, `db` are B's
+/// plane offsets in A's frame. The remaining face planes are tested later from the vertex
+/// masks.
 #[inline]
-fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, nb: &[V3], db: &[f64]) -> bool {
+fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, db: &[f64]) -> bool {
     // s_i = n_i·t - d_i: B's centroid outside A's plane i when > 0.
     let (mut ia, mut sa) = (usize::MAX, 0.0);
     for (i, p) in pa.planes.iter().enumerate() {
@@ -118,22 +122,56 @@ fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3,
     }
     if ia != usize::MAX {
         // min over B's vertices of n_i·(R v + t) - d_i = s_i + min (Rᵀ n_i)·v.
-        let m = rot.tr_mul(&pa.planes[ia].n);
-        let mut lo = f64::INFINITY;
-        for v in &pb.vertices {
-            lo = lo.min(m.dot(v));
-        }
-        if sa + lo > 0.0 {
+        let n = &pa.planes[ia].n;
+        let m = V3::new(rot.column(0).dot(n), rot.column(1).dot(n), rot.column(2).dot(n));
+        if pb.vertices.iter().all(|v| sa + m.dot(v) > 0.0) {
             return true;
         }
     }
     if jb != usize::MAX {
-        let mut lo = f64::INFINITY;
-        for v in &pa.vertices {
-            lo = lo.min(nb[jb].dot(v));
-        }
-        if lo > db[jb] {
+        let n = rot * pb.planes[jb].n;
+        if pa.vertices.iter().all(|v| n.dot(v) > db[jb]) {
             return true;
+        }
+    }
+    false
+}
+
+/// Largest number of edge pairs for which [`edge_separated`] is tried (tetrahedron 36, cube
+/// and octahedron 144); larger shapes go straight to clipping.
+const MAX_SAT_EDGE_PAIRS: usize = 150;
+
+/// Whether a plane through an edge of A and parallel to an edge of B separates the grains
+/// (the edge-edge axes of the separating-axis test). Only edge pairs that form a face of the
+/// Minkowski difference are tried: the arcs (n_a1, n_a2) of A's edge and (-n_b1, -n_b2) of B's
+/// edge must cross on the Gauss sphere; the support points along the axis m = e_a × e_b are
+/// then the edges themselves, so the gap is m·(p_b - p_a) with m oriented outward from A.
+/// `nb` are B's normals and `vb` its vertices in A's frame.
+#[inline]
+fn edge_separated(pa: &Polyhedron, pb: &Polyhedron, nb: &[V3], vb: &[V3]) -> bool {
+    for (ea, fa) in pa.edges.iter().zip(&pa.faces_of_edge) {
+        let (a, b) = (&pa.planes[fa[0]].n, &pa.planes[fa[1]].n);
+        let bxa = b.cross(a);
+        let p_a = &pa.vertices[ea[0]];
+        for (eb, fb) in pb.edges.iter().zip(&pb.faces_of_edge) {
+            let (c, d) = (-nb[fb[0]], -nb[fb[1]]);
+            let (cba, dba) = (c.dot(&bxa), d.dot(&bxa));
+            if cba * dba >= 0.0 {
+                continue;
+            }
+            let dxc = d.cross(&c);
+            let (adc, bdc) = (a.dot(&dxc), b.dot(&dxc));
+            if adc * bdc >= 0.0 || cba * bdc <= 0.0 {
+                continue;
+            }
+            let mut m = bxa.cross(&dxc);
+            let s = m.dot(p_a);
+            if s < 0.0 {
+                m = -m;
+            }
+            if m.dot(&(vb[eb[0]] - p_a)) > 0.0 {
+                return true;
+            }
         }
     }
     false
@@ -144,7 +182,7 @@ fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3,
 /// A vertex with n·x - d = 0 counts as inside. The crossing point of an edge is computed by a
 /// formula symmetric in its end points, so an edge shared by two faces is cut at the same
 /// point from both sides.
-#[inline]
+#[inline(always)]
 fn clip<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> Option<usize> {
     let m = src.len();
     let mut out = 0;
@@ -202,7 +240,7 @@ struct Acc<const NF: usize> {
 impl<const NF: usize> Acc<NF> {
     /// Add the piece `poly` (convex, counter-clockwise about its unit normal `n`).
     /// Returns its area A_f and first moment A_f c_f (about the origin).
-    #[inline]
+    #[inline(always)]
     fn piece(&mut self, poly: &[V3], n: &V3) -> (f64, V3) {
         let p0 = poly[0];
         let mut a2 = 0.0;
@@ -285,15 +323,19 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     let nfb = pb.planes.len();
     let scale = pa.circumradius.max(pb.circumradius);
 
-    // B's planes in A's frame.
-    let mut nb = [V3::zeros(); NF];
+    // B's plane offsets in A's frame, d'_j = d_j + (R n_j)·t = d_j + n_j·(Rᵀ t): the quick
+    // test needs only these, and the rotated normals only when it fails.
+    let u = V3::new(rot.column(0).dot(t), rot.column(1).dot(t), rot.column(2).dot(t));
     let mut db = [0.0; NF];
     for (j, p) in pb.planes.iter().enumerate() {
-        nb[j] = rot * p.n;
-        db[j] = p.d + nb[j].dot(t);
+        db[j] = p.d + p.n.dot(&u);
     }
-    if quick_separated(pa, pb, rot, t, &nb[..nfb], &db[..nfb]) {
+    if quick_separated(pa, pb, rot, t, &db[..nfb]) {
         return Ok(None);
+    }
+    let mut nb = [V3::zeros(); NF];
+    for (j, p) in pb.planes.iter().enumerate() {
+        nb[j] = rot * p.n;
     }
 
     // Active planes: those that can cut the other grain at all, i.e. meet its bounding sphere
@@ -333,7 +375,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
         }
         out_a[v] = m & act_b;
         all_a &= m;
-        cut_b |= o;
+        cut_b |= o & act_b;
     }
     let mut out_b = [0u32; NV];
     let (mut all_b, mut cut_a) = (act_a, 0u32);
@@ -346,13 +388,23 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
         }
         out_b[k] = m & act_a;
         all_b &= m;
-        cut_a |= o;
+        cut_a |= o & act_a;
     }
     if all_a != 0 || all_b != 0 {
         return Ok(None);
     }
+    // No face plane separates them. If no vertex of either lies inside the other, they either
+    // cross edge through edge or are separated by an edge-edge plane: test those axes (small
+    // shapes only, where it is much cheaper than clipping to an empty result).
+    if pa.edges.len() * pb.edges.len() <= MAX_SAT_EDGE_PAIRS
+        && out_a[..pa.vertices.len()].iter().all(|&m| m != 0)
+        && out_b[..pb.vertices.len()].iter().all(|&m| m != 0)
+        && edge_separated(pa, pb, &nb, vb)
+    {
+        return Ok(None);
+    }
     // Planes that meet the other grain: only their faces can bound I.
-    let (act_a, act_b) = (act_a & cut_a, act_b & cut_b);
+    let (act_a, act_b) = (cut_a, cut_b);
 
     // Nearly parallel and coincident pairs among the planes that meet the other grain, as
     // bit masks per face of A over B's planes (the split planes Q are recomputed where used,
@@ -363,9 +415,11 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
         cn2: tol.coplanar * tol.coplanar,
         cd,
     };
-    let mut near_a = [0u32; NF]; // bits j: split face i of A by Q_ij instead of plane j
+    let mut same_a = [0u32; NF]; // bits j: split face i of A by Q_ij (same normals)
+    let mut opp_a = [0u32; NF]; // bits j: split face i of A by Q_ij (opposite normals)
     let mut cop_a = [0u32; NF]; // bits j: coincident (same side): face i of A not cut by j
-    let mut near_b = [0u32; NF]; // bits i: split face j of B by Q_ij
+    let mut same_b = [0u32; NF]; // bits i: split face j of B by -Q_ij
+    let mut opp_b = [0u32; NF]; // bits i: split face j of B by Q_ij
     let mut drop_b = 0u32; // faces of B coincident with a face of A (same side): dropped
     let mut ai = act_a;
     while ai != 0 {
@@ -378,9 +432,13 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
             bj &= bj - 1;
             match pair_kind(&p.n, p.d, &nb[j], db[j], &pt) {
                 PairKind::Far => {}
-                PairKind::Near { .. } => {
-                    near_a[i] |= 1 << j;
-                    near_b[j] |= 1 << i;
+                PairKind::NearSame => {
+                    same_a[i] |= 1 << j;
+                    same_b[j] |= 1 << i;
+                }
+                PairKind::NearOpp => {
+                    opp_a[i] |= 1 << j;
+                    opp_b[j] |= 1 << i;
                 }
                 PairKind::CoplanarSame => {
                     cop_a[i] |= 1 << j;
@@ -422,7 +480,8 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
         }
         // Entirely outside a plane of B: no piece (a nearly parallel plane is left to Q, as
         // it is for B's face; a coincident one keeps the face).
-        let (nq, cq) = (near_a[i], cop_a[i]);
+        let (sq, oq, cq) = (same_a[i], opp_a[i], cop_a[i]);
+        let nq = sq | oq;
         if all & !(nq | cq) != 0 {
             continue;
         }
@@ -436,8 +495,10 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
         while bits != 0 {
             let j = bits.trailing_zeros() as usize;
             bits &= bits - 1;
-            let r = if nq & (1 << j) != 0 {
+            let r = if sq & (1 << j) != 0 {
                 clip(&src[..m], &(nb[j] - ni), db[j] - di, dst)
+            } else if oq & (1 << j) != 0 {
+                clip(&src[..m], &(nb[j] + ni), db[j] + di, dst)
             } else {
                 clip(&src[..m], &nb[j], db[j], dst)
             };
@@ -469,7 +530,8 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
             any |= out_b[v];
             all &= out_b[v];
         }
-        let nq = near_b[j];
+        let (sq, oq) = (same_b[j], opp_b[j]);
+        let nq = sq | oq;
         if all & !nq != 0 {
             continue;
         }
@@ -484,15 +546,12 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
             let i = bits.trailing_zeros() as usize;
             bits &= bits - 1;
             let p = &pa.planes[i];
-            let r = if nq & (1 << i) != 0 {
-                // Q = (n_j ∓ n_i)·x - (d_j ∓ d_i), as for A's face i. B keeps Q >= 0 when the
-                // normals agree (clip by -Q, its exact negation), Q <= 0 when they are opposite.
-                let dd_same = dj - p.d;
-                if dd_same.abs() <= pt.reach && (nj - p.n).norm_squared() < pt.np2 {
-                    clip(&src[..m], &(-(nj - p.n)), -dd_same, dst)
-                } else {
-                    clip(&src[..m], &(nj + p.n), dj + p.d, dst)
-                }
+            // Q = (n_j ∓ n_i)·x - (d_j ∓ d_i), computed as for A's face i. B keeps Q >= 0 when
+            // the normals agree (clip by -Q, its exact negation), Q <= 0 when they are opposite.
+            let r = if sq & (1 << i) != 0 {
+                clip(&src[..m], &(-(nj - p.n)), -(dj - p.d), dst)
+            } else if oq & (1 << i) != 0 {
+                clip(&src[..m], &(nj + p.n), dj + p.d, dst)
             } else {
                 clip(&src[..m], &p.n, p.d, dst)
             };

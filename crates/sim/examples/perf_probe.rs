@@ -1,0 +1,143 @@
+//! Engine performance probe: jam one packing and report iterations, evaluations, wall and CPU
+//! time and the final observables on one line; optionally time one evaluation of the jammed
+//! state with 1 and 2 threads.
+//!
+//! `cargo run --release -p sim --example perf_probe -- SHAPE N SEED [P_EXT] [MAXIT]`
+//! (SHAPE tetrahedron|cube|sphere|cuboct). Environment: `EVAL=1` also times evaluations of the
+//! jammed packing (best of `EVAL_RUNS`, default 20, per thread count); `MEM=m` L-BFGS memory;
+//! `PRE_GN=0|1` Gauss–Newton preconditioner off/on (default: the engine's default);
+//! `THREADS=t` runs the jam in a pool of t threads.
+
+use std::time::Instant;
+
+use geom::ShapeKind;
+use sim::minimize::{Criterion, Lbfgs, Method};
+use sim::protocol::{jam, JamSpec, RelaxOptions};
+
+fn env<T: std::str::FromStr>(k: &str) -> Option<T> {
+    std::env::var(k).ok().and_then(|v| v.parse().ok())
+}
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let shape = match a.get(1).map(String::as_str).unwrap_or("tetrahedron") {
+        "cube" => ShapeKind::Cube,
+        "sphere" => ShapeKind::Sphere,
+        "cuboct" => ShapeKind::Octahedral { s: 0.5 },
+        _ => ShapeKind::Tetrahedron,
+    };
+    let n: usize = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(100);
+    let seed: u64 = a.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let p_ext: f64 = a.get(4).and_then(|s| s.parse().ok()).unwrap_or(1e-4);
+    let maxit: usize = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(100_000);
+    let mut lb = Lbfgs::default();
+    if let Some(m) = env("MEM") {
+        lb.memory = m;
+    }
+    let mut opts = RelaxOptions {
+        method: Method::Lbfgs(lb),
+        criterion: Criterion { max_iterations: maxit, ..Criterion::default() },
+        ..RelaxOptions::default()
+    };
+    if let Some(v) = env::<u8>("PRE_GN") {
+        opts.enthalpy.gauss_newton_every = if v == 0 { 0 } else { opts.enthalpy.gauss_newton_every.max(1) };
+    }
+    if let Some(k) = env::<usize>("GN_EVERY") {
+        opts.enthalpy.gauss_newton_every = k;
+    }
+    let spec = JamSpec { shape, n, seed, p_ext, ..JamSpec::default() };
+    let threads: usize = env("THREADS").unwrap_or(0);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let t0 = Instant::now();
+    let cpu0 = sim::minimize::cpu_seconds();
+    let j = pool.install(|| jam(&spec, &opts, None)).expect("jam");
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = match (cpu0, sim::minimize::cpu_seconds()) {
+        (Some(a), Some(b)) => b - a,
+        _ => f64::NAN,
+    };
+    let pre = j.precompression.as_ref().map_or(0, |r| r.iterations);
+    let r = &j.relaxed;
+    let rep = &r.report;
+    let s = &r.summary;
+    let res = rep.residuals;
+    println!(
+        "{shape:?} N={n} seed={seed} p={p_ext:e} status={} it={} pre_it={pre} ev={} builds={} wall={wall:.2} cpu={cpu:.2} ms/ev={:.3} phi={:.5} Z={:.3} p/p={:.6} F={:.2e} T={:.2e} P={:.2e} S={:.2e}",
+        rep.status.as_str(),
+        rep.iterations,
+        rep.evaluations,
+        r.stats.list_builds,
+        1e3 * cpu / r.stats.evaluations as f64,
+        s.phi,
+        s.z,
+        s.p_int / s.p_ext,
+        res.force.unwrap_or(f64::NAN),
+        res.torque.unwrap_or(f64::NAN),
+        res.pressure.unwrap_or(f64::NAN),
+        res.stress.unwrap_or(f64::NAN),
+    );
+    if env::<u8>("EVAL").unwrap_or(0) == 1 {
+        let p = &r.packing;
+        let rc = p.shape.circumradius();
+        let nl = cell::NeighborList::build(&p.cell, &p.s, 2.0 * rc, opts.enthalpy.skin_factor * rc).unwrap();
+        let pairs = nl.pairs();
+        let within = nl.pairs_in_range(&p.cell, &p.s).count();
+        let runs: usize = env("EVAL_RUNS").unwrap_or(20);
+        let mut best = [f64::INFINITY; 2];
+        let pools: Vec<_> = (1..=2).map(|t| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap()).collect();
+        let mut nc = 0;
+        for _ in 0..runs {
+            for (k, pl) in pools.iter().enumerate() {
+                let t = Instant::now();
+                let ev = pl.install(|| packing::evaluate_pairs(p, pairs).unwrap());
+                best[k] = best[k].min(t.elapsed().as_secs_f64());
+                nc = ev.n_contacts;
+            }
+        }
+        // Kernel time of the pairs within 2 R_c, split by outcome (1 thread, best of runs).
+        let h = p.cell.h();
+        let close: Vec<_> = nl.pairs_in_range(&p.cell, &p.s).collect();
+        let pose = |i: usize, r: nalgebra::Vector3<f64>| geom::Pose::new(r, p.q[i]);
+        let hit: Vec<bool> = close
+            .iter()
+            .map(|(pr, d)| {
+                let ra = h * p.s[pr.i as usize];
+                geom::overlap(&p.shape, &pose(pr.i as usize, ra), &p.shape, &pose(pr.j as usize, ra + d)).unwrap().is_some()
+            })
+            .collect();
+        let mut tk = [f64::INFINITY; 2];
+        for _ in 0..runs {
+            for want in [false, true] {
+                let t = Instant::now();
+                let mut c = 0usize;
+                for ((pr, d), &hh) in close.iter().zip(&hit) {
+                    if hh == want {
+                        let ra = h * p.s[pr.i as usize];
+                        let o = geom::overlap(&p.shape, &pose(pr.i as usize, ra), &p.shape, &pose(pr.j as usize, ra + d)).unwrap();
+                        c += std::hint::black_box(o).is_some() as usize;
+                    }
+                }
+                std::hint::black_box(c);
+                tk[want as usize] = tk[want as usize].min(t.elapsed().as_secs_f64());
+            }
+        }
+        let nh = hit.iter().filter(|&&b| b).count();
+        println!(
+            "  kernel: rejected {} pairs {:.3}ms ({:.0} ns/pair), overlapping {} pairs {:.3}ms ({:.0} ns/pair)",
+            close.len() - nh,
+            tk[0] * 1e3,
+            tk[0] * 1e9 / (close.len() - nh).max(1) as f64,
+            nh,
+            tk[1] * 1e3,
+            tk[1] * 1e9 / nh.max(1) as f64
+        );
+        println!(
+            "  eval: listed={} within_2Rc={within} contacts={nc} 1T={:.3}ms 2T={:.3}ms speedup={:.2} ns/listed(1T)={:.0}",
+            pairs.len(),
+            best[0] * 1e3,
+            best[1] * 1e3,
+            best[0] / best[1],
+            best[0] * 1e9 / pairs.len() as f64
+        );
+    }
+}

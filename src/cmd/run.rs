@@ -1,0 +1,73 @@
+//! `jamflow run [--profile P] [-j N] [--target NAME]... [--dry-run]`: run the pipeline of
+//! `pipeline.yaml` (the quick profile by default) with the real task runner, filling the cache
+//! and publishing figures to `reports/figures/` and tables to `reports/data/`.
+//!
+//! Exit codes: 0 every needed task succeeded (or was cached), 1 some task failed (the summary
+//! lists each failure; independent tasks still ran), 2 bad input (the YAML, an unknown
+//! target). An interrupted run resumes from the cache: rerun the same command.
+
+use std::path::{Path, PathBuf};
+
+use super::BadInput;
+
+/// Where the pipeline is.
+#[derive(clap::Args, Clone)]
+pub struct PipelineArg {
+    /// The pipeline file (its directory is the root of the cache and report paths).
+    #[arg(long, default_value = "pipeline.yaml")]
+    pub pipeline: PathBuf,
+}
+
+impl PipelineArg {
+    /// The pipeline path, checked to exist (a missing file is bad input).
+    pub fn path(&self) -> anyhow::Result<&Path> {
+        if !self.pipeline.is_file() {
+            return Err(anyhow::Error::new(BadInput(format!("{}: no such pipeline file", self.pipeline.display()))));
+        }
+        Ok(&self.pipeline)
+    }
+}
+
+/// A pipeline error as an `anyhow` error, marked [`BadInput`] when it is (exit code 2).
+pub fn pipeline_error(e: pipeline::Error) -> anyhow::Error {
+    if e.is_bad_input() {
+        anyhow::Error::new(BadInput(e.to_string()))
+    } else {
+        anyhow::Error::new(e)
+    }
+}
+
+/// Arguments of `jamflow run`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub pipeline: PipelineArg,
+    /// Profile of pipeline.yaml (default: its `default_profile`, `quick`).
+    #[arg(long)]
+    pub profile: Option<String>,
+    /// Cores to use (0: all).
+    #[arg(short = 'j', long = "jobs", default_value_t = 0)]
+    pub jobs: usize,
+    /// Run only what this figure id, study, `tables` or task name needs (repeatable).
+    #[arg(long = "target")]
+    pub targets: Vec<String>,
+    /// List what would run and why, without running.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// No progress display.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Run the command.
+pub fn run(a: Args) -> anyhow::Result<i32> {
+    let path = a.pipeline.path()?;
+    let opts = pipeline::ExecOptions {
+        jobs: a.jobs,
+        targets: a.targets.clone(),
+        progress: if a.quiet { pipeline::ProgressMode::Never } else { pipeline::ProgressMode::Auto },
+        ..Default::default()
+    };
+    let mut out = std::io::stdout();
+    pipeline::cli::run(path, a.profile.as_deref(), &crate::tasks::Runner, &opts, a.dry_run, &mut out).map_err(pipeline_error)
+}

@@ -1,0 +1,170 @@
+//! The analysis task kinds: `analyze` (structure of one packing) and `analyze_shear`
+//! (observables along a shear history: G, loop areas, yield).
+//!
+//! Outputs: `analysis.json` (the `analysis::Analysis` of the packing, its documented serde
+//! form) and `shear_analysis.json` (`"jamflow.shear_analysis/1"`, below). Units: Y = 1,
+//! V_p = 1; strains dimensionless (tensor components, ε_xy = γ_xy / 2), stresses in Y.
+
+use std::path::Path;
+
+use anyhow::{anyhow, Context, Result};
+use nalgebra::Matrix3;
+use serde_json::{json, Value};
+
+use pipeline::study::{Analysis as AnalysisSpec, ShearSchedule};
+use pipeline::task::AnalyzeShearParams;
+use pipeline::{InputArtifact, TaskSpec};
+
+use super::util::{read_json, read_packing, write_json};
+
+/// The analysis crate's settings from a study's analysis block: the face-face threshold
+/// θ_ff (degrees), g(r) on `rdf_bins` bins over [0, rdf_r_max] R_min with T integrated over
+/// [1, rdf_r_max] R_min, a fixed KDE bandwidth (degrees), and the random-orientation S2
+/// baseline on or off.
+pub fn settings(a: &AnalysisSpec) -> analysis::Settings {
+    let mut s = analysis::Settings::default();
+    s.contacts.face_face_deg = a.theta_ff_deg;
+    s.rdf.r_max = a.rdf_r_max;
+    s.rdf.bin_width = a.rdf_r_max / a.rdf_bins.max(1) as f64;
+    s.rdf.t_range = [1.0, a.rdf_r_max];
+    s.theta_pdf.bandwidth = analysis::kde::Bandwidth::Fixed(a.kde_bandwidth_deg);
+    if !a.random_baseline {
+        s.nematic.baseline_draws = 0;
+    }
+    s
+}
+
+/// `analyze`: every observable of the input packing.
+pub fn analyze(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()> {
+    let p: pipeline::task::AnalyzeParams = task.params_as()?;
+    let input = inputs.first().ok_or_else(|| anyhow!("analyze needs a packing as input"))?;
+    let packing = read_packing(&input.file("packing.xyz"))?;
+    let a = analysis::adapt::analyze_packing(&packing, None, &settings(&p.analysis)).context("analysing")?;
+    write_json(&out.join("analysis.json"), &serde_json::to_value(&a)?)
+}
+
+/// How the shear observables are read off a history (all dimensionless).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShearReading {
+    /// G is the slope dΔτ_xy/dε_xy over the first `modulus_fraction` of the loading branch
+    /// (at least its first two samples). Default 0.25: the nearly linear start.
+    pub modulus_fraction: f64,
+    /// Yield: the first loading step whose incremental modulus ΔΔτ_xy/Δε_xy falls below
+    /// `yield_fraction` G. Default 0.5.
+    pub yield_fraction: f64,
+}
+
+impl Default for ShearReading {
+    fn default() -> Self {
+        ShearReading { modulus_fraction: 0.25, yield_fraction: 0.5 }
+    }
+}
+
+/// Number of samples (from t = 0) of the loading branch: a quarter period (Δτ rising to its
+/// amplitude) of an oscillatory schedule, the way up of a ramp.
+fn loading_len(s: &ShearSchedule) -> usize {
+    match *s {
+        ShearSchedule::Oscillatory { steps_per_period, .. } => steps_per_period as usize / 4 + 1,
+        ShearSchedule::Ramp { steps, .. } => steps as usize + 1,
+    }
+}
+
+/// Samples per closed loop (one period) of an oscillatory schedule, `None` for a ramp.
+fn loop_len(s: &ShearSchedule) -> Option<usize> {
+    match *s {
+        ShearSchedule::Oscillatory { steps_per_period, .. } => Some(steps_per_period as usize),
+        ShearSchedule::Ramp { .. } => None,
+    }
+}
+
+/// `analyze_shear`: per step the strain, measured σ_int,xy, φ, Z, Z_ff and S2 (analysis of the
+/// step's packing with the jammed cell as reference); G, yield and, for oscillatory
+/// schedules, the hysteresis W = ∮ Δτ_xy dε_xy of each full cycle (t = 1 .. n, n+1 .. 2n, …).
+/// Inputs: the jammed packing, then every segment in order.
+pub fn analyze_shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()> {
+    let p: AnalyzeShearParams = task.params_as()?;
+    let settings = settings(&p.analysis);
+    let reading = ShearReading::default();
+    let mut rows = Vec::new();
+    let (mut eps_xy, mut dtau) = (Vec::new(), Vec::new());
+    for seg in inputs.iter().skip(1) {
+        let sh = read_json(&seg.file("shear.json"))?;
+        let h0 = parse_mat(&sh["h0"]).ok_or_else(|| anyhow!("{}: no h0", seg.name))?;
+        for st in sh["steps"].as_array().cloned().unwrap_or_default() {
+            let t = st["t"].as_u64().unwrap_or(0);
+            let packing = read_packing(&seg.file(&format!("step_{t}.xyz")))?;
+            let a = analysis::adapt::analyze_packing(&packing, Some(h0), &settings).with_context(|| format!("analysing shear step {t}"))?;
+            let e = st["strain"][0][1].as_f64().unwrap_or(f64::NAN);
+            let d = st["dtau_xy"].as_f64().unwrap_or(f64::NAN);
+            eps_xy.push(e);
+            dtau.push(d);
+            rows.push(json!({
+                "t": t,
+                "pseudo_time": st["pseudo_time"],
+                "dtau_xy": d,
+                "tau_xy": st["tau_xy"],
+                "eps_xy": e,
+                "eps_v": st["eps_v"],
+                "sigma_int_xy": a.stress.as_ref().map(|s| s.symmetric[0][1]),
+                "phi": a.phi,
+                "z": a.contacts.z,
+                "z_ff": a.contacts.z_ff,
+                "s2": a.nematic.as_ref().map(|n| n.order.s2),
+                "iterations": st["report"]["iterations"],
+                "status": st["report"]["status"],
+            }));
+        }
+    }
+    let nload = loading_len(&p.schedule).min(eps_xy.len());
+    let nfit = ((reading.modulus_fraction * nload as f64).ceil() as usize).max(2).min(nload);
+    let g = analysis::mechanics::shear_modulus(&eps_xy, &dtau, 0..nfit).ok();
+    let yield_index = g.as_ref().and_then(|g| {
+        (1..nload).find(|&k| {
+            let de = eps_xy[k] - eps_xy[k - 1];
+            let local = (dtau[k] - dtau[k - 1]) / de;
+            de != 0.0 && local < reading.yield_fraction * g.slope
+        })
+    });
+    let loops = match loop_len(&p.schedule) {
+        Some(n) if eps_xy.len() > n => analysis::mechanics::loop_areas(&eps_xy[1..], &dtau[1..], n).unwrap_or_default(),
+        _ => Vec::new(),
+    };
+    let v = json!({
+        "schema": "jamflow.shear_analysis/1",
+        "schedule": p.schedule.name(),
+        "p_ext": p.p_ext,
+        "steps": rows,
+        "modulus": g,
+        "modulus_samples": nfit,
+        "yield_index": yield_index,
+        "yield_dtau_over_p": yield_index.map(|k| dtau[k] / p.p_ext),
+        "loops": loops,
+    });
+    write_json(&out.join("shear_analysis.json"), &v)
+}
+
+fn parse_mat(v: &Value) -> Option<Matrix3<f64>> {
+    let mut m = Matrix3::zeros();
+    for r in 0..3 {
+        for c in 0..3 {
+            m[(r, c)] = v.get(r)?.get(c)?.as_f64()?;
+        }
+    }
+    Some(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn study_settings_map_onto_the_analysis() {
+        let a = AnalysisSpec { theta_ff_deg: 2.0, rdf_bins: 200, rdf_r_max: 4.0, kde_bandwidth_deg: 0.5, random_baseline: false };
+        let s = settings(&a);
+        assert_eq!(s.contacts.face_face_deg, 2.0);
+        assert!((s.rdf.bin_width - 0.02).abs() < 1e-15);
+        assert_eq!(s.rdf.t_range, [1.0, 4.0]);
+        assert_eq!(s.nematic.baseline_draws, 0);
+        assert_eq!(s.theta_pdf.bandwidth, analysis::kde::Bandwidth::Fixed(0.5));
+    }
+}

@@ -1,0 +1,390 @@
+//! The `figure` task kind: one SVG per figure id of `pipeline.yaml` (DESIGN §6), drawn by the
+//! `report` crate from the tables of the aggregates that feed it. Output: the figure's
+//! `fig<id>.svg` (published to `reports/figures/`).
+//!
+//! Selection rules (documented here because the tables hold more than a figure shows): a
+//! packing is "analysed" when its `t_order` is not null; scatter figures use analysed packings
+//! at their ladder's first pressure (the jammed state, DESIGN §6); curves (RDF, trace) use the
+//! smallest seed of each N and cell. The `spheres` validation figure is drawn here on the
+//! report crate's chart API (`fig_spheres.svg`: φ_J and Z against N with the random close
+//! packing and isostatic references), as the report crate has no function for it.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::{anyhow, bail, Result};
+use serde_json::Value;
+
+use pipeline::task::FigureParams;
+use pipeline::{InputArtifact, TaskSpec};
+use report::chart::{write_figure, Axis, Colour, Figure, Panel, Series, Thumbnail};
+use report::figures::{self as fig, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve, ScatterData, ShapeView, ShearHistory, TraceData, XyPoint};
+use report::scene::{Scene, SceneGrain};
+use report::tables::{MethodRow, PackingRow, RdfRow, ShearRow, ThetaFfRow, TraceRow};
+use report::{Table, Value as Cell};
+
+use super::util::{load_table, read_json};
+
+/// Row access by column name.
+struct Rows(Table);
+
+impl Rows {
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn get(&self, c: &str, i: usize) -> Cell {
+        self.0.column(c).map_or(Cell::Null, |col| col.get(i))
+    }
+    fn of(&self, c: &str, i: usize) -> Option<f64> {
+        match self.get(c, i) {
+            Cell::F64(v) => Some(v),
+            Cell::U64(v) => Some(v as f64),
+            Cell::I64(v) => Some(v as f64),
+            _ => None,
+        }
+    }
+    fn f(&self, c: &str, i: usize) -> f64 {
+        self.of(c, i).unwrap_or(f64::NAN)
+    }
+    fn s(&self, c: &str, i: usize) -> String {
+        match self.get(c, i) {
+            Cell::Str(s) => s,
+            _ => String::new(),
+        }
+    }
+    fn u(&self, c: &str, i: usize) -> u64 {
+        match self.get(c, i) {
+            Cell::U64(v) => v,
+            _ => 0,
+        }
+    }
+    fn b(&self, c: &str, i: usize) -> bool {
+        matches!(self.get(c, i), Cell::Bool(true))
+    }
+}
+
+fn pt(x: f64, y: f64) -> XyPoint {
+    XyPoint { x, y, x_err: None, y_err: None }
+}
+
+/// Analysed packings at their first (jamming) pressure: the largest p_ext of each realization.
+fn jammed(p: &Rows) -> Vec<usize> {
+    let mut top: BTreeMap<(String, String, String, u64, u64, String), (f64, usize)> = BTreeMap::new();
+    for i in 0..p.len() {
+        if p.of("t_order", i).is_none() {
+            continue;
+        }
+        let k = (p.s("study", i), p.s("shape", i), format!("{:?}", p.of("s", i)), p.u("n", i), p.u("seed", i), p.s("cell", i));
+        let e = top.entry(k).or_insert((f64::NEG_INFINITY, i));
+        if p.f("p_ext", i) > e.0 {
+            *e = (p.f("p_ext", i), i);
+        }
+    }
+    let mut v: Vec<usize> = top.into_values().map(|(_, i)| i).collect();
+    v.sort();
+    v
+}
+
+/// Groups of (x, y, x_err) points keyed by a label.
+fn groups(p: &Rows, rows: &[usize], label: impl Fn(usize) -> String, xy: impl Fn(usize) -> (f64, f64, Option<f64>)) -> Vec<Group> {
+    let mut m: BTreeMap<String, Vec<XyPoint>> = BTreeMap::new();
+    for &i in rows {
+        let (x, y, xe) = xy(i);
+        m.entry(label(i)).or_default().push(XyPoint { x, y, x_err: xe, y_err: None });
+    }
+    let _ = p;
+    m.into_iter().map(|(label, points)| Group { label, points }).collect()
+}
+
+/// Cluster-coloured thumbnails from the aggregates' `thumbnails.json` (at most `max`, those
+/// passing `keep`). Spheres have no faces and are left out.
+fn thumbnails(inputs: &[InputArtifact], bins: &ClusterBins, max: usize, keep: impl Fn(&Value) -> bool) -> Result<Vec<Thumbnail>> {
+    let mut out = Vec::new();
+    for i in inputs {
+        let path = i.file("thumbnails.json");
+        if !path.exists() {
+            continue;
+        }
+        for t in read_json(&path)?.as_array().cloned().unwrap_or_default() {
+            if out.len() >= max || !keep(&t) {
+                continue;
+            }
+            let shape: pipeline::study::Shape = serde_json::from_value(t["shape"].clone())?;
+            let geo = geom::Shape::new(super::util::shape_kind(&shape)).map_err(|e| anyhow!("{e}"))?;
+            if geo.faces().is_empty() {
+                continue;
+            }
+            let pos = t["positions"].as_array().cloned().unwrap_or_default();
+            let ori = t["orientations"].as_array().cloned().unwrap_or_default();
+            let sizes = t["cluster_size"].as_array().cloned().unwrap_or_default();
+            let mut grains = Vec::with_capacity(pos.len());
+            for (k, r) in pos.iter().enumerate() {
+                let g = |v: &Value, j: usize| v[j].as_f64().unwrap_or(0.0);
+                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(g(&ori[k], 0), g(&ori[k], 1), g(&ori[k], 2), g(&ori[k], 3)));
+                let c = nalgebra::Vector3::new(g(r, 0), g(r, 1), g(r, 2));
+                let faces = geo
+                    .faces()
+                    .iter()
+                    .map(|f| {
+                        f.iter()
+                            .map(|&v| {
+                                let x = q * geo.vertices()[v] + c;
+                                [x.x, x.y, x.z]
+                            })
+                            .collect()
+                    })
+                    .collect();
+                let size = sizes.get(k).and_then(Value::as_u64).unwrap_or(1).max(1) as usize;
+                grains.push(SceneGrain { faces, colour: bins.index(size), face_colours: Vec::new() });
+            }
+            let lat = &t["lattice"];
+            let lv = |c: usize| [lat[c][0].as_f64().unwrap_or(0.0), lat[c][1].as_f64().unwrap_or(0.0), lat[c][2].as_f64().unwrap_or(0.0)];
+            let phi = t["phi_j"].as_f64().map(|p| format!(", φ_J = {p:.4}")).unwrap_or_default();
+            let s = t["s"].as_f64().map(|s| format!(" s = {s}")).unwrap_or_default();
+            out.push(Thumbnail {
+                label: format!("{}{s} N = {} seed {} {}{phi}", t["shape"]["kind"].as_str().unwrap_or(""), t["n"], t["seed"], t["cell"].as_str().unwrap_or("")),
+                scene: Scene { grains, lattice: Some([lv(0), lv(1), lv(2)]), origin: [0.0, 0.0, 0.0] },
+            });
+        }
+    }
+    Ok(out)
+}
+
+fn shear_histories(sh: &Rows, inputs: &[InputArtifact], protocol: &str) -> Result<Vec<(String, Vec<usize>, Option<usize>, u64)>> {
+    let mut m: BTreeMap<(u64, u64, String, String), Vec<usize>> = BTreeMap::new();
+    for i in 0..sh.len() {
+        if sh.s("protocol", i) == protocol {
+            m.entry((sh.u("n", i), sh.u("seed", i), sh.s("cell", i), sh.s("shape", i))).or_default().push(i);
+        }
+    }
+    let mut extras = Vec::new();
+    for i in inputs {
+        let p = i.file("shear.json");
+        if p.exists() {
+            extras.extend(read_json(&p)?.as_array().cloned().unwrap_or_default());
+        }
+    }
+    Ok(m.into_iter()
+        .map(|((n, seed, cell, shape), mut rows)| {
+            rows.sort_by_key(|&i| sh.u("step", i));
+            let y = extras
+                .iter()
+                .find(|e| e["n"] == n && e["seed"] == seed && e["cell"] == cell.as_str() && e["shape"] == shape.as_str() && e["protocol"] == protocol)
+                .and_then(|e| e["yield_index"].as_u64())
+                .map(|k| k as usize);
+            (format!("{shape} N = {n} seed {seed}, {cell} cell"), rows, y, n)
+        })
+        .collect())
+}
+
+/// Draw the figure `task` asks for into `out`.
+pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()> {
+    let p: FigureParams = task.params_as()?;
+    let pk = Rows(load_table(inputs, &PackingRow::SPEC)?);
+    let bins = ClusterBins::default();
+    let jam = jammed(&pk);
+    let by_n = |i: usize| format!("N = {}", pk.u("n", i));
+    let by_cell = |i: usize| format!("{} cell", pk.s("cell", i));
+    let by_seed = |i: usize| format!("seed {}", pk.u("seed", i));
+    let phi_j = |i: usize| (pk.of("phi_j", i).unwrap_or(f64::NAN), pk.of("phi_j_err", i));
+    let variable: Vec<usize> = jam.iter().copied().filter(|&i| pk.s("cell", i) == "variable").collect();
+    let scatter = |rows: &[usize], label: &dyn Fn(usize) -> String, xy: &dyn Fn(usize) -> (f64, f64, Option<f64>)| ScatterData { groups: groups(&pk, rows, label, xy), ..ScatterData::default() };
+    let r = match p.id.as_str() {
+        "fig1c" => {
+            let tr = Rows(load_table(inputs, &TraceRow::SPEC)?);
+            // The largest N, variable cell first, smallest seed, highest pressure.
+            let best = (0..tr.len()).min_by(|&a, &b| {
+                let k = |i: usize| (std::cmp::Reverse(tr.u("n", i)), tr.s("cell", i) != "variable", tr.u("seed", i));
+                k(a).cmp(&k(b)).then(tr.f("p_ext", b).total_cmp(&tr.f("p_ext", a)))
+            });
+            let mut rows: Vec<usize> = match best {
+                Some(b) => (0..tr.len())
+                    .filter(|&i| tr.u("n", i) == tr.u("n", b) && tr.u("seed", i) == tr.u("seed", b) && tr.s("cell", i) == tr.s("cell", b) && tr.f("p_ext", i) == tr.f("p_ext", b) && tr.s("shape", i) == tr.s("shape", b))
+                    .collect(),
+                None => Vec::new(),
+            };
+            rows.sort_by_key(|&i| tr.u("iteration", i));
+            let col = |c: &str| rows.iter().map(|&i| tr.f(c, i)).collect::<Vec<f64>>();
+            let d = TraceData {
+                n: best.map_or(0, |b| tr.u("n", b)),
+                p_ext: best.map_or(f64::NAN, |b| tr.f("p_ext", b)),
+                iteration: col("iteration"),
+                phi: col("phi"),
+                p_ratio: col("p_ratio"),
+                enthalpy: col("enthalpy"),
+            };
+            fig::fig1c(out, &d)
+        }
+        "fig2a" => {
+            let rdf = Rows(load_table(inputs, &RdfRow::SPEC)?);
+            let mut first: BTreeMap<(u64, String), usize> = BTreeMap::new();
+            for &i in &jam {
+                let e = first.entry((pk.u("n", i), pk.s("cell", i))).or_insert(i);
+                if pk.u("seed", i) < pk.u("seed", *e) {
+                    *e = i;
+                }
+            }
+            let mut curves = Vec::new();
+            for ((n, cell), i) in first {
+                let rows: Vec<usize> = (0..rdf.len())
+                    .filter(|&k| rdf.u("n", k) == n && rdf.s("cell", k) == cell && rdf.u("seed", k) == pk.u("seed", i) && rdf.f("p_ext", k) == pk.f("p_ext", i) && rdf.s("shape", k) == pk.s("shape", i))
+                    .collect();
+                curves.push(RdfCurve {
+                    label: format!("N = {n}, {cell} cell, seed {}", pk.u("seed", i)),
+                    r_over_rmin: rows.iter().map(|&k| rdf.f("r_over_rmin", k)).collect(),
+                    g: rows.iter().map(|&k| rdf.f("g", k)).collect(),
+                    t_order: pk.of("t_order", i),
+                });
+            }
+            fig::fig2a(out, &curves)
+        }
+        "fig2b" => {
+            let mut d = scatter(&variable, &by_n, &|i| {
+                let (x, e) = phi_j(i);
+                (x, pk.f("t_order", i), e)
+            });
+            d.thumbnails = thumbnails(inputs, &bins, 3, |t| t["cell"] == "variable")?;
+            fig::fig2b(out, &d, &bins)
+        }
+        "fig3a" => fig::fig3a(out, &scatter(&jam, &by_cell, &|i| (pk.f("t_order", i), pk.f("z_ff", i), None))),
+        "fig3b" => fig::fig3b(out, &scatter(&jam, &by_cell, &|i| (pk.f("tau_max", i), pk.f("t_order", i), None))),
+        "fig4a" | "fig4b" => {
+            let sh = Rows(load_table(inputs, &ShearRow::SPEC)?);
+            let hs: Vec<ShearHistory> = shear_histories(&sh, inputs, "oscillatory")?
+                .into_iter()
+                .map(|(label, rows, y, _)| ShearHistory {
+                    label,
+                    t: rows.iter().map(|&i| sh.f("t", i)).collect(),
+                    dtau_over_p: rows.iter().map(|&i| sh.f("dtau_xy", i) / sh.f("p_ext", i)).collect(),
+                    eps_xy: rows.iter().map(|&i| sh.f("eps_xy", i)).collect(),
+                    eps_v: rows.iter().map(|&i| sh.f("eps_v", i)).collect(),
+                    yield_index: y,
+                })
+                .collect();
+            if p.id == "fig4a" {
+                fig::fig4a(out, &hs)
+            } else {
+                fig::fig4b(out, &hs)
+            }
+        }
+        "fig5a" => {
+            let mut d = scatter(&jam, &by_n, &|i| {
+                let (x, e) = phi_j(i);
+                (x, pk.f("s2", i), e)
+            });
+            let base: Vec<f64> = jam.iter().filter_map(|&i| pk.of("s2_random", i)).collect();
+            if !base.is_empty() {
+                d.hlines.push(("S2 of random orientations".into(), base.iter().sum::<f64>() / base.len() as f64));
+            }
+            d.thumbnails = thumbnails(inputs, &bins, 3, |_| true)?;
+            fig::fig5a(out, &d, &bins)
+        }
+        "fig5b" => fig::fig5b(out, &scatter(&jam, &by_n, &|i| (pk.f("s2", i), pk.f("z_ff", i), None)), 0.1),
+        "fig6" => {
+            let sh = Rows(load_table(inputs, &ShearRow::SPEC)?);
+            let hs = shear_histories(&sh, inputs, "ramp")?;
+            let (n, rows) = hs.into_iter().next().map(|(_, r, _, n)| (n, r)).unwrap_or((0, Vec::new()));
+            let col = |f: &dyn Fn(usize) -> f64| rows.iter().map(|&i| f(i)).collect::<Vec<f64>>();
+            let d = RampData {
+                n,
+                tau_over_p: col(&|i| sh.f("dtau_xy", i) / sh.f("p_ext", i)),
+                eps_v: col(&|i| sh.f("eps_v", i)),
+                z_ff: col(&|i| sh.f("z_ff", i)),
+                s2: col(&|i| sh.f("s2", i)),
+            };
+            fig::fig6(out, &d)
+        }
+        "fig7a" => {
+            let mut svals: Vec<f64> = (0..pk.len()).filter_map(|i| pk.of("s", i)).collect();
+            if svals.is_empty() {
+                svals = vec![0.0, 0.25, 0.5, 0.75, 1.0];
+            }
+            svals.sort_by(f64::total_cmp);
+            svals.dedup();
+            let mut shapes = Vec::new();
+            for s in svals {
+                let g = geom::Shape::new(geom::ShapeKind::Octahedral { s }).map_err(|e| anyhow!("{e}"))?;
+                // {100} faces have an outward normal along a body axis; the rest are {111}.
+                let class = g.planes().iter().map(|pl| usize::from(pl.n.iter().filter(|c| c.abs() > 1e-9).count() != 1)).collect();
+                shapes.push(ShapeView { s, vertices: g.vertices().iter().map(|v| [v.x, v.y, v.z]).collect(), faces: g.faces().to_vec(), face_class: class });
+            }
+            fig::fig7a(out, &shapes)
+        }
+        "fig7b" => fig::fig7b(out, &scatter(&jam, &by_seed, &|i| (pk.f("s", i), pk.of("phi_j", i).unwrap_or(f64::NAN), None))),
+        "fig8a" => {
+            let th = Rows(load_table(inputs, &ThetaFfRow::SPEC)?);
+            // Mean PDF over the realizations of each s, on the common angle grid.
+            let mut m: BTreeMap<u64, BTreeMap<u64, (f64, f64, usize)>> = BTreeMap::new();
+            for i in 0..th.len() {
+                let Some(s) = th.of("s", i) else { continue };
+                let e = m.entry(s.to_bits()).or_default().entry(th.f("theta_deg", i).to_bits()).or_insert((th.f("theta_deg", i), 0.0, 0));
+                e.1 += th.f("pdf", i);
+                e.2 += 1;
+            }
+            let mut curves: Vec<(f64, Curve)> = m
+                .into_iter()
+                .map(|(s, pts)| {
+                    let mut v: Vec<(f64, f64)> = pts.into_values().map(|(x, sum, n)| (x, sum / n as f64)).collect();
+                    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    let s = f64::from_bits(s);
+                    (s, Curve { label: format!("s = {s}"), x: v.iter().map(|p| p.0).collect(), y: v.iter().map(|p| p.1).collect() })
+                })
+                .collect();
+            curves.sort_by(|a, b| a.0.total_cmp(&b.0));
+            fig::fig8a(out, &curves.into_iter().map(|c| c.1).collect::<Vec<_>>())
+        }
+        "fig8b" => {
+            let mut d = scatter(&jam, &by_seed, &|i| (pk.f("s", i), pk.f("z_ff", i), None));
+            d.thumbnails = thumbnails(inputs, &bins, 4, |_| true)?;
+            fig::fig8b(out, &d, &bins)
+        }
+        "fig8c" => {
+            let ratio = |i: usize| pk.of("s", i).and_then(|s| geom::Shape::new(geom::ShapeKind::Octahedral { s }).ok()).and_then(|g| g.edge_face_ratio()).unwrap_or(f64::NAN);
+            let a = scatter(&jam, &by_seed, &|i| (ratio(i), pk.f("z_ff", i), None));
+            let b = scatter(&jam, &by_seed, &|i| (pk.f("s2", i), pk.f("z_ff", i), None));
+            fig::fig8c(out, &a, &b)
+        }
+        "spheres" => spheres(out, &pk, &jam),
+        "speed" | "failure" => {
+            let m = Rows(load_table(inputs, &MethodRow::SPEC)?);
+            let runs: Vec<MethodRun> = (0..m.len())
+                .map(|i| MethodRun {
+                    method: format!("{} tol {:e}", m.s("minimizer", i), m.f("tolerance", i)),
+                    p_ext: m.f("p_ext", i),
+                    iterations: m.u("iterations", i),
+                    cpu_s: m.f("cpu_s", i),
+                    converged: m.b("converged", i),
+                    phi_j_error: m.of("phi_j_error", i),
+                })
+                .collect();
+            if p.id == "speed" {
+                fig::fig_speed_accuracy(out, &runs)
+            } else {
+                fig::fig_method_failure(out, &runs)
+            }
+        }
+        other => bail!("no drawing is defined for figure `{other}`"),
+    };
+    r.map_err(|e| anyhow!("figure {}: {e}", p.id))?;
+    Ok(())
+}
+
+/// The sphere validation figure: φ_J and Z (rattlers excluded) against N per cell mode, with
+/// the random-close-packing φ ≈ 0.64 and the isostatic Z = 6 of frictionless spheres.
+fn spheres(out: &Path, pk: &Rows, jam: &[usize]) -> Result<std::path::PathBuf, report::FigureError> {
+    let mut a = Panel::new("jamming threshold", Axis::log("N", ""), Axis::linear("φ_J", ""));
+    let mut b = Panel::new("contact number at p_jam (rattlers excluded)", Axis::log("N", ""), Axis::linear("Z", ""));
+    let mut cells: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    for &i in jam {
+        cells.entry(pk.s("cell", i)).or_default().push(i);
+    }
+    for (k, (cell, rows)) in cells.iter().enumerate() {
+        let pa: Vec<(f64, f64)> = rows.iter().map(|&i| (pk.f("n", i), pk.f("phi_j", i))).collect();
+        let pb: Vec<(f64, f64)> = rows.iter().map(|&i| (pk.f("n", i), pk.f("z_no_rattlers", i))).collect();
+        a.series.push(Series::scatter(&format!("{cell} cell"), pa).colour(Colour::Palette(k)));
+        b.series.push(Series::scatter(&format!("{cell} cell"), pb).colour(Colour::Palette(k)));
+    }
+    a.hlines.push(("random close packing φ ≈ 0.64".into(), 0.64));
+    b.hlines.push(("isostatic Z = 6".into(), 6.0));
+    write_figure(&Figure::new("_spheres", "Validation — frictionless spheres against the literature", vec![a, b], 2), out)
+}

@@ -1,0 +1,61 @@
+//! The real task runner of the pipeline: the nine task kinds of `pipeline::TaskKind` on the
+//! engine (`sim`), the analysis, and the report crate.
+//!
+//! | kind | module | outputs |
+//! | --- | --- | --- |
+//! | jam, relax, phi_j, shear | [`engine`] | `packing.xyz`, `state.json`; `phi_j.json`; `shear.json`, `step_<t>.xyz` |
+//! | analyze, analyze_shear | [`analyze`] | `analysis.json`; `shear_analysis.json` |
+//! | aggregate | [`aggregate`] | `<table>.parquet`, `thumbnails.json`, `shear.json` |
+//! | figure | [`figures`] | `fig<id>.svg` |
+//! | tables | [`tables`] | `<table>.csv`, `<table>.parquet`, `summary.*`, `README.md` |
+//!
+//! Determinism: every output depends only on the task's parameters and input files, never on
+//! time, paths or thread counts, so a rerun is byte-identical and early cutoff works. Timings
+//! are not in any output: the executor records each task's wall time in the cache manifest,
+//! and the aggregate reads them from there into the `cpu_s` columns (a side channel, see
+//! [`aggregate`]).
+//!
+//! Code fingerprints per kind are computed by `build.rs` over the sources each kind runs.
+
+pub mod aggregate;
+pub mod analyze;
+pub mod engine;
+pub mod figures;
+pub mod tables;
+pub mod util;
+
+use std::path::Path;
+
+use pipeline::{InputArtifact, RunContext, TaskError, TaskKind, TaskRunner, TaskSpec};
+
+/// The runner of the `jamflow` binary.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Runner;
+
+impl TaskRunner for Runner {
+    fn code_fingerprint(&self, kind: TaskKind) -> String {
+        match kind {
+            TaskKind::Jam | TaskKind::Relax | TaskKind::PhiJ | TaskKind::Shear => env!("JAMFLOW_FP_ENGINE"),
+            TaskKind::Analyze | TaskKind::AnalyzeShear => env!("JAMFLOW_FP_ANALYSIS"),
+            TaskKind::Aggregate => env!("JAMFLOW_FP_AGGREGATE"),
+            TaskKind::Figure => env!("JAMFLOW_FP_FIGURE"),
+            TaskKind::Tables => env!("JAMFLOW_FP_TABLES"),
+        }
+        .to_string()
+    }
+
+    fn run(&self, task: &TaskSpec, inputs: &[InputArtifact], out: &Path, _ctx: &RunContext) -> Result<(), TaskError> {
+        let r = match task.kind {
+            TaskKind::Jam => engine::jam(task, out),
+            TaskKind::Relax => engine::relax(task, inputs, out),
+            TaskKind::PhiJ => engine::phi_j(task, inputs, out),
+            TaskKind::Shear => engine::shear(task, inputs, out),
+            TaskKind::Analyze => analyze::analyze(task, inputs, out),
+            TaskKind::AnalyzeShear => analyze::analyze_shear(task, inputs, out),
+            TaskKind::Aggregate => aggregate::aggregate(task, inputs, out),
+            TaskKind::Figure => figures::figure(task, inputs, out),
+            TaskKind::Tables => tables::tables(task, inputs, out),
+        };
+        r.map_err(|e| format!("{e:#}").into())
+    }
+}

@@ -1,0 +1,139 @@
+//! End-to-end tests of `jamflow run` on a tiny study in a temporary directory: spheres and
+//! tetrahedra with N = 20, one short ladder, the analysis, one table set and two figures.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use report::tables::PackingRow;
+use report::Table;
+
+const PIPELINE: &str = r#"# tiny end-to-end pipeline
+version: 1
+cache_dir: cache
+reports_dir: reports
+default_profile: tiny
+studies:
+  - studies/tiny.yaml
+figures:
+  fig2b: "T against phi_J"
+  spheres: "phi_J and Z of spheres"
+defaults:
+  ladder: {p_jam: 1.0e-3, steps: [5.0e-4, 2.0e-4], fit_points: 3}
+  protocol:
+    phi_init: 0.01
+    minimizer: lbfgs
+    lbfgs_memory: 10
+    preconditioning: true
+    tolerances: {gradient: 1.0e-3, stress: 1.0e-3, energy: 1.0e-15}
+    max_iterations: 5000
+    threads: 1
+    trace_every: 0
+  analysis:
+    at: jammed
+    theta_ff_deg: 1.0
+    rdf_bins: 50
+    rdf_r_max: 4.0
+    kde_bandwidth_deg: 0.5
+    random_baseline: false
+profiles:
+  tiny:
+    description: the test scale
+"#;
+
+const STUDY: &str = r#"name: tiny
+description: spheres and tetrahedra, N = 20, down a two-step ladder
+shapes:
+  - kind: sphere
+  - kind: tetrahedron
+sizes: [20]
+seeds: [1]
+cells: [variable]
+figures: [fig2b, spheres]
+"#;
+
+fn jamflow(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_jamflow")).current_dir(dir).args(args).output().expect("jamflow runs")
+}
+
+fn text(o: &Output) -> String {
+    format!("status {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn setup() -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(d.path().join("studies")).unwrap();
+    std::fs::write(d.path().join("pipeline.yaml"), PIPELINE).unwrap();
+    std::fs::write(d.path().join("studies/tiny.yaml"), STUDY).unwrap();
+    d
+}
+
+#[test]
+fn tiny_study_runs_end_to_end_then_is_cached() {
+    let d = setup();
+    let first = jamflow(d.path(), &["run", "--quiet", "-j", "2"]);
+    assert_eq!(first.status.code(), Some(0), "{}", text(&first));
+    let summary = String::from_utf8_lossy(&first.stdout).to_string();
+    assert!(summary.contains(" 0 failed"), "{summary}");
+
+    for f in ["figures/fig2b.svg", "figures/fig_spheres.svg", "data/packings.csv", "data/packings.parquet", "data/ladder.parquet", "data/rdf.csv", "data/README.md"] {
+        let p = d.path().join("reports").join(f);
+        assert!(p.is_file(), "{} missing\n{}", p.display(), text(&first));
+    }
+    let svg = std::fs::read_to_string(d.path().join("reports/figures/fig2b.svg")).unwrap();
+    assert!(svg.starts_with("<svg") || svg.contains("<svg"), "not an SVG");
+
+    // The Parquet table reads back: 2 shapes x 3 pressures, φ_J fitted for each realization.
+    let t = Table::read_parquet(&PackingRow::SPEC, &d.path().join("reports/data/packings.parquet")).unwrap();
+    assert_eq!(t.len(), 6, "{t:?}");
+    let phi_j = match t.column("phi_j").unwrap() {
+        report::ColumnData::F64(v) => v.clone(),
+        other => panic!("phi_j is {other:?}"),
+    };
+    assert!(phi_j.iter().all(|p| matches!(p, Some(x) if (0.3..0.9).contains(x))), "{phi_j:?}");
+    let t_order = match t.column("t_order").unwrap() {
+        report::ColumnData::F64(v) => v.iter().filter(|x| x.is_some()).count(),
+        _ => 0,
+    };
+    assert_eq!(t_order, 2, "one analysed (jammed) packing per realization");
+    let csv_before = std::fs::read(d.path().join("reports/data/packings.csv")).unwrap();
+
+    // Second run: nothing executes, the outputs are the same bytes.
+    let second = jamflow(d.path(), &["run", "--quiet"]);
+    assert_eq!(second.status.code(), Some(0), "{}", text(&second));
+    let s = String::from_utf8_lossy(&second.stdout);
+    assert!(s.starts_with("0 ran"), "{s}");
+    assert_eq!(std::fs::read(d.path().join("reports/data/packings.csv")).unwrap(), csv_before);
+
+    // export writes one format with the dictionary.
+    let ex = jamflow(d.path(), &["export", "--format", "csv", "out"]);
+    assert_eq!(ex.status.code(), Some(0), "{}", text(&ex));
+    assert!(d.path().join("out/packings.csv").is_file() && d.path().join("out/README.md").is_file());
+    assert!(!d.path().join("out/packings.parquet").exists());
+
+    // plan lists the cached tasks; dag writes Graphviz.
+    let plan = jamflow(d.path(), &["plan"]);
+    assert_eq!(plan.status.code(), Some(0), "{}", text(&plan));
+    let dot = jamflow(d.path(), &["dag", "--dot"]);
+    assert_eq!(dot.status.code(), Some(0), "{}", text(&dot));
+    assert!(String::from_utf8_lossy(&dot.stdout).contains("digraph"));
+    let v = jamflow(d.path(), &["cache", "verify"]);
+    assert_eq!(v.status.code(), Some(0), "{}", text(&v));
+}
+
+#[test]
+fn check_reports_bad_yaml_with_file_and_line_and_exits_2() {
+    let d = setup();
+    let ok = jamflow(d.path(), &["check"]);
+    assert_eq!(ok.status.code(), Some(0), "{}", text(&ok));
+    // An unknown key on line 10 of the study.
+    std::fs::write(d.path().join("studies/tiny.yaml"), format!("{STUDY}seedz: [1]\n")).unwrap();
+    let bad = jamflow(d.path(), &["check"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", text(&bad));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("tiny.yaml:10"), "{err}");
+    assert!(err.contains("seedz"), "{err}");
+    // A run on it is bad input too, and runs nothing.
+    let run = jamflow(d.path(), &["run", "--quiet"]);
+    assert_eq!(run.status.code(), Some(2), "{}", text(&run));
+    assert!(!d.path().join("reports").exists());
+}
