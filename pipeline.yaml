@@ -51,9 +51,9 @@ defaults:
     lbfgs_memory: 10
     preconditioning: true
     tolerances:
-      gradient: 1.0e-9                                   # max grain gradient / (p_ext V_p^(2/3))
-      stress: 1.0e-6                                     # max |sigma_int - sigma_ext| / p_ext
-      energy: 1.0e-15                                    # relative change of H per iteration
+      gradient: 1.0e-4                                   # max net grain force / (p_ext V_p^(2/3)), torque alike
+      stress: 1.0e-4                                     # max |sigma_int - sigma_ext| / p_ext (and |p_int/p_ext - 1|)
+      energy: 1.0e-15                                    # relative change of H per iteration (not used by the engine: it stops on residuals only)
     max_iterations: 200000
     threads: 1                                           # cores one minimization uses
     trace_every: 10                                      # phi, p_int/p_ext, H every 10 iterations
@@ -70,7 +70,8 @@ profiles:
     description: "every figure at reduced scale (target: about 15 minutes on 2 cores)"
     defaults:
       ladder: {steps: [5.0e-5, 2.0e-5, 1.0e-5], fit_points: 3}
-      protocol: {max_iterations: 20000}
+      # the engine's documented jam criterion (residuals <= 1e-3); measured: 50 tetrahedra jam in ~3 s
+      protocol: {max_iterations: 20000, tolerances: {gradient: 1.0e-3, stress: 1.0e-3}}
     studies:
       tetrahedra: {sizes: [50, 100], seeds: [1, 2]}
       tetrahedra-shear: {shear: {steps_per_period: 16, cycles: 2}}
@@ -81,6 +82,6 @@ profiles:
       speed:
         sizes: [50]
         seeds: [1]
-        sweep: {minimizer: [lbfgs, fire, cg], gradient_tolerance: [1.0e-6, 1.0e-9], ladder_length: [1, 3]}
+        sweep: {minimizer: [lbfgs, fire, cg], gradient_tolerance: [1.0e-2, 1.0e-3], ladder_length: [1, 3]}
   paper:
     description: "the paper's sizes and seeds (DESIGN §6); hours to days on 2 cores, resumable from the cache"

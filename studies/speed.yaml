@@ -7,6 +7,6 @@ seeds: [1, 2]
 cells: [variable]
 sweep:
   minimizer: [lbfgs, fire, cg]
-  gradient_tolerance: [1.0e-6, 1.0e-8, 1.0e-10]
+  gradient_tolerance: [1.0e-3, 1.0e-4, 1.0e-5]   # force residual over p_ext d^2 (the engine stops on residuals)
   ladder_length: [2, 4, 6]     # the first k steps of the ladder
 figures: [speed, failure]

@@ -33,7 +33,7 @@ pub fn run(a: Args) -> anyhow::Result<i32> {
     }
     let path = a.pipeline.path()?;
     let mut buf = Vec::new();
-    let code = pipeline::cli::dag(path, a.profile.as_deref(), &a.targets, Some(&crate::tasks::Runner), &mut buf).map_err(pipeline_error)?;
+    let code = pipeline::cli::dag(path, a.profile.as_deref(), &a.targets, Some(&crate::tasks::Runner as &dyn pipeline::TaskRunner), &mut buf).map_err(pipeline_error)?;
     match &a.output {
         Some(o) => std::fs::write(o, &buf).with_context(|| format!("writing {}", o.display()))?,
         None => std::io::Write::write_all(&mut std::io::stdout(), &buf)?,

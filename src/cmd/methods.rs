@@ -46,9 +46,10 @@ pub struct Args {
     /// the reference of the common starts, always runs.
     #[arg(long, default_value = "lbfgs,lbfgs-nopre,fire,cg")]
     pub methods: String,
-    /// Scenarios, comma-separated: chain (each method from its own packing), common (from the
-    /// L-BFGS packing). The jam from the dilute state always runs.
-    #[arg(long, default_value = "chain,common")]
+    /// Scenarios, comma-separated: jam (every method from the dilute state at the first
+    /// pressure), chain (down the ladder from each method's own packing; implies its jam),
+    /// common (from the L-BFGS packing at the previous pressure). The L-BFGS jam always runs.
+    #[arg(long, default_value = "jam,chain,common")]
     pub scenarios: String,
     /// Iteration cap of every ladder step, the same for every method.
     #[arg(long, default_value_t = 20_000)]
@@ -212,8 +213,8 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         .map(|m| MethodId::from_name(m).ok_or_else(|| bad(format!("--methods: unknown method {m:?}"))))
         .collect::<anyhow::Result<Vec<_>>>()?;
     let scenarios: Vec<String> = list("--scenarios", &args.scenarios)?;
-    if let Some(s) = scenarios.iter().find(|s| *s != "chain" && *s != "common") {
-        return Err(bad(format!("--scenarios: unknown scenario {s:?} (chain, common)")));
+    if let Some(s) = scenarios.iter().find(|s| !["jam", "chain", "common"].contains(&s.as_str())) {
+        return Err(bad(format!("--scenarios: unknown scenario {s:?} (jam, chain, common)")));
     }
     let jam_cap = args.jam_cap.unwrap_or(args.cap);
     let caps = Caps {
@@ -233,6 +234,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
                     mode,
                     pressures: pressures.clone(),
                     methods: methods.clone(),
+                    jam: scenarios.iter().any(|s| s == "jam"),
                     chain: scenarios.iter().any(|s| s == "chain"),
                     common: scenarios.iter().any(|s| s == "common"),
                     caps,

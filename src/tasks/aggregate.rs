@@ -195,7 +195,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             cpu_s: secs,
             cache_key: key.clone(),
         });
-        if let Some(tr) = st.state.get("trace").filter(|t| !t.is_null()) {
+        if let Some(tr) = st.state.get("trace").filter(|t| !t.is_null() && st.history.len() == 1) {
             let names: Vec<String> = tr["names"].as_array().cloned().unwrap_or_default().iter().map(s_of).collect();
             let col = |n: &str| names.iter().position(|x| x == n);
             let (ip, ir, ih) = (col("phi"), col("p_int/p_ext"), col("H"));

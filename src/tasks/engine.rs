@@ -109,7 +109,8 @@ pub fn relax(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()
     let p: RelaxParams = task.params_as()?;
     let input = inputs.first().ok_or_else(|| anyhow!("relax needs the previous packing as input"))?;
     let packing = read_packing(&input.file("packing.xyz"))?;
-    let opts = relax_options(&p.realization.protocol, cell_mode(p.realization.cell));
+    let mut opts = relax_options(&p.realization.protocol, cell_mode(p.realization.cell));
+    opts.trace_every = 0; // the trace table (Fig. 1c) is of jams only
     let r = sim::protocol::relax(packing, ExternalStress::hydrostatic(p.p_ext), &opts, None).context("relaxing")?;
     write_packing(&out.join("packing.xyz"), &r.packing)?;
     let state = json!({

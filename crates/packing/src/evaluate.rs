@@ -13,9 +13,9 @@
 //! lattice vector n (separation h~ (s_j + n - s_i)). For i = j the images +n and -n are the
 //! same contact, so it appears once; both its "a" and "b" force and torque act on grain i.
 //!
-//! Determinism: the per-pair kernel calls run in parallel (rayon) into a vector in pair
-//! order; every sum is then accumulated serially in that order, so results are bit-identical
-//! for any number of threads.
+//! Determinism: the per-pair kernel calls run in parallel (rayon, over fixed chunks of
+//! consecutive pairs) into a vector in pair order; every sum is then accumulated serially in
+//! that order, so results are bit-identical for any number of threads.
 
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
@@ -120,40 +120,57 @@ pub fn evaluate(p: &Packing) -> Result<Evaluation, PackingError> {
 pub fn evaluate_pairs(p: &Packing, pairs: &[ImagePair]) -> Result<Evaluation, PackingError> {
     p.validate()?;
     let n = p.n();
-    if let Some(bad) = pairs.iter().find(|pr| pr.i as usize >= n || pr.j as usize >= n) {
-        return Err(PackingError::PairIndex { i: bad.i as usize, j: bad.j as usize, n });
-    }
-    if let Some(bad) = pairs.iter().find(|pr| pr.i == pr.j && pr.shift == [0, 0, 0]) {
-        return Err(PackingError::SelfPair { i: bad.i as usize });
+    for pr in pairs {
+        if pr.i as usize >= n || pr.j as usize >= n {
+            return Err(PackingError::PairIndex { i: pr.i as usize, j: pr.j as usize, n });
+        }
+        if pr.i == pr.j && pr.shift == [0, 0, 0] {
+            return Err(PackingError::SelfPair { i: pr.i as usize });
+        }
     }
     let h = p.cell.h();
     let r: Vec<Vector3<f64>> = p.s.iter().map(|s| h * s).collect();
     let cutoff = 2.0 * p.shape.circumradius();
     let cutoff2 = cutoff * cutoff;
 
-    // Parallel phase: one kernel call per pair, no allocation per pair. Only contacts and
-    // errors are kept; rayon's `collect` keeps them in pair order whatever the thread count.
-    let found: Vec<Result<Contact, PackingError>> = pairs
-        .par_iter()
-        .filter_map(|pr| {
+    // One chunk of consecutive pairs: its contacts in pair order, or its first error.
+    let chunk_contacts = |chunk: &[ImagePair]| -> Result<Vec<Contact>, PackingError> {
+        let mut out = Vec::new();
+        for pr in chunk {
             let (i, j) = (pr.i as usize, pr.j as usize);
             // Same rounding as `ImagePair::separation`: h~ ((s_j - s_i) + n).
             let d = h * pr.fractional_separation(&p.s);
             if d.norm_squared() >= cutoff2 {
-                return None;
+                continue;
             }
             let pa = Pose::new(r[i], p.q[i]);
             let pb = Pose::new(r[i] + d, p.q[j]);
             match geom::overlap(&p.shape, &pa, &p.shape, &pb) {
-                Ok(None) => None,
-                Ok(Some(overlap)) => Some(Ok(Contact { i, j, shift: pr.shift, branch: -d, overlap })),
-                Err(source) => Some(Err(PackingError::Kernel { i, j, shift: pr.shift, source })),
+                Ok(None) => {}
+                Ok(Some(overlap)) => out.push(Contact { i, j, shift: pr.shift, branch: -d, overlap }),
+                Err(source) => return Err(PackingError::Kernel { i, j, shift: pr.shift, source }),
             }
-        })
-        .collect();
+        }
+        Ok(out)
+    };
 
-    // Serial phase, in pair order: the first error in pair order wins.
-    let contacts = found.into_iter().collect::<Result<Vec<Contact>, PackingError>>()?;
+    // Parallel phase: fixed chunks of consecutive pairs (a few per thread and no fewer than
+    // `MIN_CHUNK` pairs, so scheduling costs little beside the kernel calls), no allocation per
+    // pair. Chunks are collected in pair order whatever the thread count, and the first error
+    // in pair order wins.
+    const MIN_CHUNK: usize = 64;
+    let threads = rayon::current_num_threads();
+    let contacts = if threads <= 1 || pairs.len() < 2 * MIN_CHUNK {
+        chunk_contacts(pairs)?
+    } else {
+        let chunk = pairs.len().div_ceil(8 * threads).max(MIN_CHUNK);
+        let parts: Vec<Result<Vec<Contact>, PackingError>> = pairs.par_chunks(chunk).map(chunk_contacts).collect();
+        let mut contacts = Vec::with_capacity(parts.iter().map(|r| r.as_ref().map_or(0, Vec::len)).sum());
+        for part in parts {
+            contacts.extend(part?);
+        }
+        contacts
+    };
     Ok(accumulate(p, contacts))
 }
 

@@ -4,9 +4,9 @@
 //!
 //! `cargo run --release -p sim --example perf_probe -- SHAPE N SEED [P_EXT] [MAXIT]`
 //! (SHAPE tetrahedron|cube|sphere|cuboct). Environment: `EVAL=1` also times evaluations of the
-//! jammed packing (best of `EVAL_RUNS`, default 20, per thread count); `MEM=m` L-BFGS memory;
+//! jammed packing (`EVAL_RUNS` calls, default 100, per variant); `MEM=m` L-BFGS memory;
 //! `PRE_GN=0|1` Gauss–Newton preconditioner off/on (default: the engine's default);
-//! `THREADS=t` runs the jam in a pool of t threads.
+//! `BLOCK=0|1` block preconditioner; `FLOOR=f` its floor; `THREADS=t` runs the jam in a pool of t threads.
 
 use std::time::Instant;
 
@@ -41,6 +41,12 @@ fn main() {
     };
     if let Some(v) = env::<u8>("PRE_GN") {
         opts.enthalpy.gauss_newton_every = if v == 0 { 0 } else { opts.enthalpy.gauss_newton_every.max(1) };
+    }
+    if let Some(b) = env::<u8>("BLOCK") {
+        opts.enthalpy.gauss_newton_blocks = b == 1;
+    }
+    if let Some(f) = env::<f64>("FLOOR") {
+        opts.enthalpy.gauss_newton_floor = f;
     }
     if let Some(k) = env::<usize>("GN_EVERY") {
         opts.enthalpy.gauss_newton_every = k;
@@ -82,62 +88,51 @@ fn main() {
         let nl = cell::NeighborList::build(&p.cell, &p.s, 2.0 * rc, opts.enthalpy.skin_factor * rc).unwrap();
         let pairs = nl.pairs();
         let within = nl.pairs_in_range(&p.cell, &p.s).count();
-        let runs: usize = env("EVAL_RUNS").unwrap_or(20);
-        let mut best = [f64::INFINITY; 2];
+        let runs: usize = env("EVAL_RUNS").unwrap_or(100);
         let pools: Vec<_> = (1..=2).map(|t| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap()).collect();
-        let mut nc = 0;
-        for _ in 0..runs {
-            for (k, pl) in pools.iter().enumerate() {
-                let t = Instant::now();
-                let ev = pl.install(|| packing::evaluate_pairs(p, pairs).unwrap());
-                best[k] = best[k].min(t.elapsed().as_secs_f64());
-                nc = ev.n_contacts;
-            }
-        }
-        // Kernel time of the pairs within 2 R_c, split by outcome (1 thread, best of runs).
         let h = p.cell.h();
         let close: Vec<_> = nl.pairs_in_range(&p.cell, &p.s).collect();
         let pose = |i: usize, r: nalgebra::Vector3<f64>| geom::Pose::new(r, p.q[i]);
-        let hit: Vec<bool> = close
-            .iter()
-            .map(|(pr, d)| {
+        let kernel_only = || {
+            let mut c = 0usize;
+            for (pr, d) in &close {
                 let ra = h * p.s[pr.i as usize];
-                geom::overlap(&p.shape, &pose(pr.i as usize, ra), &p.shape, &pose(pr.j as usize, ra + d)).unwrap().is_some()
-            })
-            .collect();
-        let mut tk = [f64::INFINITY; 2];
-        for _ in 0..runs {
-            for want in [false, true] {
-                let t = Instant::now();
-                let mut c = 0usize;
-                for ((pr, d), &hh) in close.iter().zip(&hit) {
-                    if hh == want {
-                        let ra = h * p.s[pr.i as usize];
-                        let o = geom::overlap(&p.shape, &pose(pr.i as usize, ra), &p.shape, &pose(pr.j as usize, ra + d)).unwrap();
-                        c += std::hint::black_box(o).is_some() as usize;
+                let o = geom::overlap(&p.shape, &pose(pr.i as usize, ra), &p.shape, &pose(pr.j as usize, ra + d)).unwrap();
+                c += std::hint::black_box(o).is_some() as usize;
+            }
+            c
+        };
+        // Interleaved blocks of 10; CPU time (10 ms clock) and wall per call, totals over runs.
+        let mut cpu = [0.0f64; 3];
+        let mut wall = [0.0f64; 3];
+        let mut nc = 0;
+        let cpu_now = || sim::minimize::cpu_seconds().unwrap_or(f64::NAN);
+        for _ in 0..runs.div_ceil(10) {
+            for k in 0..3 {
+                let (c0, t) = (cpu_now(), Instant::now());
+                for _ in 0..10 {
+                    if k == 0 {
+                        nc = pools[0].install(kernel_only);
+                    } else {
+                        let ev = pools[k - 1].install(|| packing::evaluate_pairs(p, pairs).unwrap());
+                        assert_eq!(ev.n_contacts, nc);
                     }
                 }
-                std::hint::black_box(c);
-                tk[want as usize] = tk[want as usize].min(t.elapsed().as_secs_f64());
+                cpu[k] += cpu_now() - c0;
+                wall[k] += t.elapsed().as_secs_f64();
             }
         }
-        let nh = hit.iter().filter(|&&b| b).count();
+        let calls = (10 * runs.div_ceil(10)) as f64;
+        let ms = |v: f64| 1e3 * v / calls;
         println!(
-            "  kernel: rejected {} pairs {:.3}ms ({:.0} ns/pair), overlapping {} pairs {:.3}ms ({:.0} ns/pair)",
-            close.len() - nh,
-            tk[0] * 1e3,
-            tk[0] * 1e9 / (close.len() - nh).max(1) as f64,
-            nh,
-            tk[1] * 1e3,
-            tk[1] * 1e9 / nh.max(1) as f64
-        );
-        println!(
-            "  eval: listed={} within_2Rc={within} contacts={nc} 1T={:.3}ms 2T={:.3}ms speedup={:.2} ns/listed(1T)={:.0}",
+            "  eval: listed={} within_2Rc={within} contacts={nc} kernel-only cpu {:.3}ms | evaluate 1T cpu {:.3}ms wall {:.3}ms | 2T cpu {:.3}ms wall {:.3}ms | overhead(1T cpu) {:.0}%",
             pairs.len(),
-            best[0] * 1e3,
-            best[1] * 1e3,
-            best[0] / best[1],
-            best[0] * 1e9 / pairs.len() as f64
+            ms(cpu[0]),
+            ms(cpu[1]),
+            ms(wall[1]),
+            ms(cpu[2]),
+            ms(wall[2]),
+            100.0 * (cpu[1] / cpu[0] - 1.0)
         );
     }
 }

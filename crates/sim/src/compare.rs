@@ -131,6 +131,9 @@ pub struct CompareSpec {
     pub pressures: Vec<f64>,
     /// Methods to compare (the reference, preconditioned L-BFGS, always runs).
     pub methods: Vec<MethodId>,
+    /// Jam every method from the dilute state (the reference jam always runs; the chain
+    /// scenario needs each method's jam and runs it regardless). Default true.
+    pub jam: bool,
     /// Run the chain scenario. Default true.
     pub chain: bool,
     /// Run the common-start scenario. Default true.
@@ -158,6 +161,7 @@ impl Default for CompareSpec {
             mode: CellMode::Variable,
             pressures: vec![1e-3, 1e-4, 1e-5, 1e-6, 1e-7],
             methods: MethodId::DEFAULT.to_vec(),
+            jam: true,
             chain: true,
             common: true,
             caps: Caps::default(),
@@ -448,7 +452,8 @@ fn run_relax(spec: &CompareSpec, m: MethodId, scenario: Scenario, from: &Run, p_
 
 /// Run the comparison of `spec` (module doc); `on_row` sees each row as it finishes (the runs
 /// take minutes). Order: the reference (preconditioned L-BFGS) jam and chain, then for each
-/// other method its jam and chain, then the common-start rows pressure by pressure. Rows with
+/// other method its jam and chain (as `spec.jam` and `spec.chain` ask), then the common-start
+/// rows pressure by pressure. Rows with
 /// a failed run are data (status, error), not errors; only an invalid spec is an error.
 pub fn compare(spec: &CompareSpec, mut on_row: impl FnMut(&Row)) -> Result<Vec<Row>, SimError> {
     validate(spec)?;
@@ -469,9 +474,13 @@ pub fn compare(spec: &CompareSpec, mut on_row: impl FnMut(&Row)) -> Result<Vec<R
             reference.push(next);
         }
     }
-    let mut others: Vec<MethodId> = spec.methods.iter().copied().filter(|m| *m != MethodId::Lbfgs).collect();
-    others.dedup();
-    for &m in &others {
+    let mut others: Vec<MethodId> = Vec::new();
+    for &m in &spec.methods {
+        if m != MethodId::Lbfgs && !others.contains(&m) {
+            others.push(m);
+        }
+    }
+    for &m in others.iter().filter(|_| spec.jam || spec.chain) {
         let mut prev = run_jam(spec, m);
         emit(&prev, &mut rows);
         if spec.chain {

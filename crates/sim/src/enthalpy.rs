@@ -33,7 +33,7 @@
 //! (`τ_ext = 0`) `σ_eff = p_ext I` exactly. In fixed-shape mode only the pressure balances:
 //! `p_int = p_ext + tr(h~ Σ h~)/(3V)`.
 
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
 use cell::{independent_gradient, matrix_from_sym6, sym6_from_matrix, Cell, NeighborList};
 use packing::{CellMode, Evaluation, Packing};
@@ -120,6 +120,9 @@ pub struct EnthalpyConfig {
     /// stiffness spread geometrically (dimensionless): keeps rattlers and barely touching grains
     /// from taking steps far beyond everyone else's. Default 0.05.
     pub gauss_newton_floor: f64,
+    /// Offer L-BFGS the Gauss–Newton 6×6 blocks of each grain (translation and rotation
+    /// coupled) and of the cell, instead of their diagonal. Default true.
+    pub gauss_newton_blocks: bool,
 }
 
 impl Default for EnthalpyConfig {
@@ -134,6 +137,7 @@ impl Default for EnthalpyConfig {
             cell_weight: 1.0,
             gauss_newton_every: 1,
             gauss_newton_floor: 0.05,
+            gauss_newton_blocks: true,
         }
     }
 }
@@ -147,6 +151,22 @@ pub struct EnthalpyStats {
     pub list_builds: u64,
     /// Grains re-based.
     pub grains_rebased: u64,
+}
+
+/// The Gauss–Newton Hessian estimate of the contact energy: its diagonal (one entry per
+/// variable) and its diagonal blocks: per grain over (s_i, θ_i) (6×6; the θ rows are zero for
+/// spheres), and over the cell variables (top-left 6×6 or 1×1).
+struct GnStiffness {
+    diag: Vec<f64>,
+    grain: Vec<Matrix6<f64>>,
+    cell: Matrix6<f64>,
+}
+
+/// The block preconditioner: the inverses of [`GnStiffness`]'s blocks with the floor added
+/// (same layout).
+struct Blocks {
+    grain: Vec<Matrix6<f64>>,
+    cell: Matrix6<f64>,
 }
 
 struct Cache {
@@ -172,8 +192,10 @@ pub struct Enthalpy {
     cache: Option<Cache>,
     last_error: Option<SimError>,
     stats: EnthalpyStats,
-    /// Gauss–Newton stiffness of each variable at its last refresh (empty: none yet).
-    gn_stiffness: Vec<f64>,
+    /// Gauss–Newton stiffness at its last refresh (None: none yet, or no contacts).
+    gn: Option<GnStiffness>,
+    /// The block preconditioner of the last preconditioner call, if it was Gauss–Newton.
+    blocks: Option<Blocks>,
     /// Preconditioner calls since the last Gauss–Newton refresh.
     gn_age: usize,
 }
@@ -240,7 +262,8 @@ impl Enthalpy {
             cache: None,
             last_error: None,
             stats: EnthalpyStats::default(),
-            gn_stiffness: Vec::new(),
+            gn: None,
+            blocks: None,
             gn_age: 0,
         })
     }
@@ -415,13 +438,15 @@ impl Enthalpy {
     /// Gauss–Newton stiffness `K_k = Σ_c (Y / 2V_p) (∂V_c/∂x_k)²` of every variable at the
     /// cached evaluation of `x` (see the preconditioner); `None` without a cached evaluation at
     /// `x` or without contacts.
-    fn gauss_newton_stiffness(&self, x: &[f64]) -> Option<Vec<f64>> {
+    fn gauss_newton_stiffness(&self, x: &[f64]) -> Option<GnStiffness> {
         let c = self.cache.as_ref().filter(|c| c.x.as_slice() == x)?;
         if c.eval.contacts.is_empty() {
             return None;
         }
         let n = self.n();
         let mut k = vec![0.0; self.dim()];
+        let mut grain = vec![Matrix6::zeros(); n];
+        let mut cell_block = Matrix6::zeros();
         let w = 0.5 * self.packing.y / self.packing.vp;
         let h = c.cell.h();
         let h_inv = c.cell.h_inv();
@@ -448,28 +473,39 @@ impl Enthalpy {
             Vec::new()
         };
         let (ot, oc) = (self.off_theta(), self.off_cell());
+        // Per contact, the derivative of V_c with respect to each grain's (s, θ) and the cell.
+        let add = |blk: &mut Matrix6<f64>, u: &Vector6<f64>| blk.ger(w, u, u, 1.0);
         for ct in &c.eval.contacts {
             let (a, b) = (ct.i, ct.j);
             let s_area = ct.overlap.dv_dr_a;
+            let mut ua = Vector6::zeros();
+            let mut ub = Vector6::zeros();
             if a != b {
                 let ds = h.transpose() * s_area;
-                for m in 0..3 {
-                    let v = w * ds[m] * ds[m];
-                    k[3 * a + m] += v;
-                    k[3 * b + m] += v;
-                }
+                ua.fixed_rows_mut::<3>(0).copy_from(&ds);
+                ub.fixed_rows_mut::<3>(0).copy_from(&(-ds));
             }
             if self.rotations {
                 if a != b {
-                    let (ta, tb) = (jac[a] * ct.overlap.dv_dtheta_a, jac[b] * ct.overlap.dv_dtheta_b);
-                    for m in 0..3 {
-                        k[ot + 3 * a + m] += w * ta[m] * ta[m];
-                        k[ot + 3 * b + m] += w * tb[m] * tb[m];
-                    }
+                    ua.fixed_rows_mut::<3>(3).copy_from(&(jac[a] * ct.overlap.dv_dtheta_a));
+                    ub.fixed_rows_mut::<3>(3).copy_from(&(jac[b] * ct.overlap.dv_dtheta_b));
                 } else {
-                    let t = jac[a] * (ct.overlap.dv_dtheta_a + ct.overlap.dv_dtheta_b);
-                    for m in 0..3 {
-                        k[ot + 3 * a + m] += w * t[m] * t[m];
+                    ua.fixed_rows_mut::<3>(3).copy_from(&(jac[a] * (ct.overlap.dv_dtheta_a + ct.overlap.dv_dtheta_b)));
+                }
+            }
+            add(&mut grain[a], &ua);
+            if a != b {
+                add(&mut grain[b], &ub);
+            }
+            for m in 0..3 {
+                k[3 * a + m] += w * ua[m] * ua[m];
+                if a != b {
+                    k[3 * b + m] += w * ub[m] * ub[m];
+                }
+                if self.rotations {
+                    k[ot + 3 * a + m] += w * ua[3 + m] * ua[3 + m];
+                    if a != b {
+                        k[ot + 3 * b + m] += w * ub[3 + m] * ub[3 + m];
                     }
                 }
             }
@@ -481,12 +517,14 @@ impl Enthalpy {
                     gh[3 * r + q] = -s_area[r] * dsf[q];
                 }
             }
+            let mut uc = Vector6::zeros();
             for r in 0..ncell {
-                let v: f64 = lin[r].iter().zip(&gh).map(|(l, g)| l * g).sum();
-                k[oc + r] += w * v * v;
+                uc[r] = lin[r].iter().zip(&gh).map(|(l, g)| l * g).sum();
+                k[oc + r] += w * uc[r] * uc[r];
             }
+            add(&mut cell_block, &uc);
         }
-        Some(k)
+        Some(GnStiffness { diag: k, grain, cell: cell_block })
     }
 }
 
@@ -578,6 +616,7 @@ impl Objective for Enthalpy {
     /// a geometric estimate cannot see. The stiffness is refreshed every `gauss_newton_every`
     /// calls (the floor and the geometric part every call).
     fn preconditioner(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
+        self.blocks = None;
         if !self.geometric_preconditioner(x, diag) {
             return false;
         }
@@ -585,29 +624,73 @@ impl Objective for Enthalpy {
         if every == 0 {
             return true;
         }
-        let dim = self.dim();
-        if self.gn_stiffness.len() != dim || self.gn_age + 1 >= every {
+        if self.gn.is_none() || self.gn_age + 1 >= every {
             self.ensure_cache(x);
-            match self.gauss_newton_stiffness(x) {
-                Some(k) => self.gn_stiffness = k,
-                None => {
-                    self.gn_stiffness.clear();
-                    return true;
-                }
-            }
+            self.gn = self.gauss_newton_stiffness(x);
             self.gn_age = 0;
         } else {
             self.gn_age += 1;
         }
-        let n3 = 3 * self.n();
-        let kbar = self.gn_stiffness[..n3].iter().zip(&diag[..n3]).map(|(k, p)| k * p).sum::<f64>() / n3 as f64;
+        let Some(gn) = self.gn.as_ref() else { return true };
+        let n = self.n();
+        let n3 = 3 * n;
+        let kbar = gn.diag[..n3].iter().zip(&diag[..n3]).map(|(k, p)| k * p).sum::<f64>() / n3 as f64;
         if !(kbar > 0.0 && kbar.is_finite()) {
             return true;
         }
         let floor = self.config.gauss_newton_floor * kbar;
-        for (d, k) in diag.iter_mut().zip(&self.gn_stiffness) {
-            *d = 1.0 / (k + floor / *d);
+        // Floors before the diagonal is overwritten: f κ̄ / P_geo,k.
+        let fl: Vec<f64> = diag.iter().map(|d| floor / d).collect();
+        for ((d, k), f) in diag.iter_mut().zip(&gn.diag).zip(&fl) {
+            *d = 1.0 / (k + f);
         }
+        if !self.config.gauss_newton_blocks {
+            return true;
+        }
+        let (ot, oc) = (self.off_theta(), self.off_cell());
+        let mut grain = Vec::with_capacity(n);
+        for (i, blk) in gn.grain.iter().enumerate() {
+            let mut m = *blk;
+            for a in 0..3 {
+                m[(a, a)] += fl[3 * i + a];
+                m[(3 + a, 3 + a)] += if self.rotations { fl[ot + 3 * i + a] } else { 1.0 };
+            }
+            match m.cholesky() {
+                Some(ch) => grain.push(ch.inverse()),
+                None => return true,
+            }
+        }
+        let ncell = self.dim() - oc;
+        let mut m = gn.cell;
+        for r in 0..6 {
+            m[(r, r)] += if r < ncell { fl[oc + r] } else { 1.0 };
+        }
+        let Some(ch) = m.cholesky() else { return true };
+        self.blocks = Some(Blocks { grain, cell: ch.inverse() });
+        true
+    }
+
+    fn apply_preconditioner(&self, v: &mut [f64]) -> bool {
+        let Some(b) = self.blocks.as_ref() else { return false };
+        let (ot, oc) = (self.off_theta(), self.off_cell());
+        let nb = if self.rotations { 6 } else { 3 };
+        let mut u = Vector6::zeros();
+        for (i, p) in b.grain.iter().enumerate() {
+            u.fixed_rows_mut::<3>(0).copy_from_slice(&v[3 * i..3 * i + 3]);
+            if self.rotations {
+                u.fixed_rows_mut::<3>(3).copy_from_slice(&v[ot + 3 * i..ot + 3 * i + 3]);
+            }
+            let r = p * u;
+            v[3 * i..3 * i + 3].copy_from_slice(r.fixed_rows::<3>(0).as_slice());
+            if nb == 6 {
+                v[ot + 3 * i..ot + 3 * i + 3].copy_from_slice(r.fixed_rows::<3>(3).as_slice());
+            }
+        }
+        let ncell = v.len() - oc;
+        let mut u = Vector6::zeros();
+        u.rows_mut(0, ncell).copy_from_slice(&v[oc..]);
+        let r = b.cell * u;
+        v[oc..].copy_from_slice(&r.as_slice()[..ncell]);
         true
     }
 

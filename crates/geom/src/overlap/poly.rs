@@ -137,46 +137,6 @@ fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3,
     false
 }
 
-/// Largest number of edge pairs for which [`edge_separated`] is tried (tetrahedron 36, cube
-/// and octahedron 144); larger shapes go straight to clipping.
-const MAX_SAT_EDGE_PAIRS: usize = 150;
-
-/// Whether a plane through an edge of A and parallel to an edge of B separates the grains
-/// (the edge-edge axes of the separating-axis test). Only edge pairs that form a face of the
-/// Minkowski difference are tried: the arcs (n_a1, n_a2) of A's edge and (-n_b1, -n_b2) of B's
-/// edge must cross on the Gauss sphere; the support points along the axis m = e_a × e_b are
-/// then the edges themselves, so the gap is m·(p_b - p_a) with m oriented outward from A.
-/// `nb` are B's normals and `vb` its vertices in A's frame.
-#[inline]
-fn edge_separated(pa: &Polyhedron, pb: &Polyhedron, nb: &[V3], vb: &[V3]) -> bool {
-    for (ea, fa) in pa.edges.iter().zip(&pa.faces_of_edge) {
-        let (a, b) = (&pa.planes[fa[0]].n, &pa.planes[fa[1]].n);
-        let bxa = b.cross(a);
-        let p_a = &pa.vertices[ea[0]];
-        for (eb, fb) in pb.edges.iter().zip(&pb.faces_of_edge) {
-            let (c, d) = (-nb[fb[0]], -nb[fb[1]]);
-            let (cba, dba) = (c.dot(&bxa), d.dot(&bxa));
-            if cba * dba >= 0.0 {
-                continue;
-            }
-            let dxc = d.cross(&c);
-            let (adc, bdc) = (a.dot(&dxc), b.dot(&dxc));
-            if adc * bdc >= 0.0 || cba * bdc <= 0.0 {
-                continue;
-            }
-            let mut m = bxa.cross(&dxc);
-            let s = m.dot(p_a);
-            if s < 0.0 {
-                m = -m;
-            }
-            if m.dot(&(vb[eb[0]] - p_a)) > 0.0 {
-                return true;
-            }
-        }
-    }
-    false
-}
-
 /// Clip the convex polygon `src` by the half-space n·x - d ≤ 0 into `dst`; returns the vertex
 /// count, or `None` when no vertex is outside (`src` is then the result; `dst` holds a copy).
 /// A vertex with n·x - d = 0 counts as inside. The crossing point of an edge is computed by a
@@ -391,16 +351,6 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
         cut_a |= o & act_a;
     }
     if all_a != 0 || all_b != 0 {
-        return Ok(None);
-    }
-    // No face plane separates them. If no vertex of either lies inside the other, they either
-    // cross edge through edge or are separated by an edge-edge plane: test those axes (small
-    // shapes only, where it is much cheaper than clipping to an empty result).
-    if pa.edges.len() * pb.edges.len() <= MAX_SAT_EDGE_PAIRS
-        && out_a[..pa.vertices.len()].iter().all(|&m| m != 0)
-        && out_b[..pb.vertices.len()].iter().all(|&m| m != 0)
-        && edge_separated(pa, pb, &nb, vb)
-    {
         return Ok(None);
     }
     // Planes that meet the other grain: only their faces can bound I.

@@ -43,8 +43,16 @@ struct Pair {
     rho: f64,
 }
 
-/// `d = -H g` by the two-loop recursion with `H_0 = γ diag(p)`.
-fn direction(g: &[f64], hist: &VecDeque<Pair>, p: &[f64], d: &mut [f64], alpha: &mut Vec<f64>) {
+/// `P v` in place: the objective's block preconditioner when `block`, else `diag(p) v`.
+fn apply_p(obj: &dyn Objective, block: bool, p: &[f64], v: &mut [f64]) {
+    if !(block && obj.apply_preconditioner(v)) {
+        v.iter_mut().zip(p).for_each(|(vk, pk)| *vk *= pk);
+    }
+}
+
+/// `d = -H g` by the two-loop recursion with `H_0 = γ P` (`P` = [`apply_p`]); `work` is scratch.
+#[allow(clippy::too_many_arguments)]
+fn direction(obj: &dyn Objective, block: bool, g: &[f64], hist: &VecDeque<Pair>, p: &[f64], d: &mut [f64], alpha: &mut Vec<f64>, work: &mut Vec<f64>) {
     d.copy_from_slice(g);
     alpha.clear();
     for pair in hist.iter().rev() {
@@ -56,14 +64,15 @@ fn direction(g: &[f64], hist: &VecDeque<Pair>, p: &[f64], d: &mut [f64], alpha: 
     }
     let gamma = match hist.back() {
         Some(last) => {
-            let ypy: f64 = last.y.iter().zip(p).map(|(y, p)| y * p * y).sum();
-            (1.0 / last.rho) / ypy
+            work.clear();
+            work.extend_from_slice(&last.y);
+            apply_p(obj, block, p, work);
+            (1.0 / last.rho) / dot(&last.y, work)
         }
         None => 1.0,
     };
-    for (dk, pk) in d.iter_mut().zip(p) {
-        *dk *= gamma * pk;
-    }
+    apply_p(obj, block, p, d);
+    d.iter_mut().for_each(|dk| *dk *= gamma);
     for (pair, a) in hist.iter().zip(alpha.iter().rev()) {
         let b = pair.rho * dot(&pair.y, d);
         for (dk, sk) in d.iter_mut().zip(&pair.s) {
@@ -102,18 +111,19 @@ impl Minimizer for Lbfgs {
         let mut xn = vec![0.0; n];
         let mut gn = vec![0.0; n];
         let mut alpha_buf = Vec::with_capacity(self.memory);
+        let mut work = Vec::with_capacity(n);
         let mut failed_in_row = 0usize;
         loop {
             if drv.out_of_budget() {
                 return drv.finish(obj, x, f, res, Status::IterationCap);
             }
-            direction(&g, &hist, &p, &mut d, &mut alpha_buf);
+            direction(obj, self.precondition, &g, &hist, &p, &mut d, &mut alpha_buf, &mut work);
             let mut gd = dot(&g, &d);
             if !(gd < 0.0) {
                 // Not a descent direction (curvature information gone stale): restart.
                 hist.clear();
                 drv.restarts += 1;
-                direction(&g, &hist, &p, &mut d, &mut alpha_buf);
+                direction(obj, self.precondition, &g, &hist, &p, &mut d, &mut alpha_buf, &mut work);
                 gd = dot(&g, &d);
                 if !(gd < 0.0) {
                     return drv.finish(obj, x, f, res, Status::LineSearchFailure);

@@ -50,6 +50,15 @@ pub trait Objective {
         false
     }
 
+    /// Apply a block (non-diagonal) preconditioner in place, `v <- P v`, `P` symmetric positive
+    /// definite, computed at the last [`Objective::preconditioner`] call; `P` must then be a
+    /// better inverse-Hessian estimate than that call's diagonal, which it replaces in L-BFGS.
+    /// Returns `false` (the default) when there is none; `v` is then unchanged.
+    fn apply_preconditioner(&self, v: &mut [f64]) -> bool {
+        let _ = v;
+        false
+    }
+
     /// Largest step length `α` such that `x + α d` is a trustworthy trial (for example: no grain
     /// moves more than a fraction of its size, the cell strains by less than a few percent).
     /// Default: unbounded.
