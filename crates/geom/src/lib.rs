@@ -9,7 +9,7 @@ pub mod overlap;
 pub mod polyhedron;
 pub mod shape;
 
-pub use overlap::{overlap, Overlap};
+pub use overlap::{overlap, overlap_with, Overlap, OverlapTol};
 pub use polyhedron::{Plane, Polyhedron};
 pub use shape::{Body, Shape, ShapeKind, ShapeParseError, ShapeTolerances};
 
