@@ -68,9 +68,10 @@ fn main() {
     let s = &r.summary;
     let res = rep.residuals;
     println!(
-        "{shape:?} N={n} seed={seed} p={p_ext:e} status={} it={} pre_it={pre} ev={} builds={} wall={wall:.2} cpu={cpu:.2} ms/ev={:.3} phi={:.5} Z={:.3} p/p={:.6} F={:.2e} T={:.2e} P={:.2e} S={:.2e}",
+        "{shape:?} N={n} seed={seed} p={p_ext:e} status={} it={} capped={} pre_it={pre} ev={} builds={} wall={wall:.2} cpu={cpu:.2} ms/ev={:.3} phi={:.5} Z={:.3} p/p={:.6} F={:.2e} T={:.2e} P={:.2e} S={:.2e}",
         rep.status.as_str(),
         rep.iterations,
+        rep.capped_steps,
         rep.evaluations,
         r.stats.list_builds,
         1e3 * cpu / r.stats.evaluations as f64,

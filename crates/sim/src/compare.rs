@@ -3,7 +3,8 @@
 //! For one shape, N, seed, cell mode and a pressure list `p_0 > p_1 > … > p_K` (Y), every
 //! method is run in three scenarios, one [`Row`] per run:
 //!
-//! - [`Scenario::Jam`]: jam from the common dilute random state ([`protocol::initial_state`],
+//! - [`Scenario::Jam`] (when [`CompareSpec::jam`] or [`CompareSpec::chain`]; always for the
+//!   reference): jam from the common dilute random state ([`protocol::initial_state`],
 //!   φ_0 = 0.001) at `p_0` with that method (the variable cell's fixed-shape precompression
 //!   stage uses the same method; its counts are in [`Row::precompression`] and included in the
 //!   row's totals).

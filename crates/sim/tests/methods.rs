@@ -137,3 +137,23 @@ fn rows_follow_the_scenarios_and_are_reproducible() {
         assert_eq!(a.enthalpy.to_bits(), b.enthalpy.to_bits());
     }
 }
+
+#[test]
+fn without_the_cell_block_unpreconditioned_lbfgs_converges() {
+    // The same relaxation 1e-3 -> 1e-4 in the fixed-shape cell (volume only): lbfgs-nopre
+    // converges (measured 1424 / 2706 / 1492 iterations on seeds 1-3, 1.7-2.5x lbfgs), while in
+    // the variable cell it is capped at 5000 on every seed (the test above): what the
+    // preconditioner buys most is the scaling of the cell's metric variables against the
+    // grains'.
+    let mut s = spec(&[MethodId::LbfgsNoPre], &[1e-3, 1e-4], 5000);
+    s.mode = CellMode::FixedShape;
+    s.jam = false;
+    s.common = true;
+    let rows = compare(&s, |_| {}).unwrap();
+    let reference = find(&rows, "lbfgs", Scenario::Chain, 1e-4);
+    let nopre = find(&rows, "lbfgs-nopre", Scenario::Common, 1e-4);
+    assert!(reference.converged, "{reference:?}");
+    assert!(nopre.converged, "{nopre:?}");
+    assert!(nopre.iterations > reference.iterations, "preconditioning still helps: {} vs {}", nopre.iterations, reference.iterations);
+    assert!(nopre.residuals.stress.is_none() && nopre.shape_drift < 1e-12, "the cubic shape is kept");
+}

@@ -96,6 +96,9 @@ impl Minimizer for Cg {
                 continue;
             }
             prev_alpha_gd = Some(ls.alpha * gd);
+            if ls.alpha >= amax {
+                drv.capped_steps += 1;
+            }
             x.copy_from_slice(&xn);
             f = ls.f;
             drv.iterations += 1;

@@ -146,6 +146,9 @@ impl Minimizer for Lbfgs {
                 continue;
             }
             failed_in_row = 0;
+            if ls.alpha >= amax {
+                drv.capped_steps += 1;
+            }
             // Curvature pair.
             let mut s = vec![0.0; n];
             let mut y = vec![0.0; n];

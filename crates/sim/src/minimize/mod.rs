@@ -287,6 +287,9 @@ pub struct Report {
     /// Restarts (history or direction reset after a failed line search or a non-descent
     /// direction).
     pub restarts: usize,
+    /// Accepted steps that stopped at the objective's step cap ([`Objective::max_step`]):
+    /// many of them mean the caps, not the curvature, set the pace (L-BFGS and CG).
+    pub capped_steps: usize,
     /// Final objective value.
     pub value: f64,
     /// Final residuals.
@@ -384,6 +387,7 @@ pub(crate) struct Driver<'m, 'o> {
     pub iterations: usize,
     pub rebases: usize,
     pub restarts: usize,
+    pub capped_steps: usize,
     /// The point last passed to `eval` (residuals/observe contract).
     last_eval: Vec<f64>,
     trace: Option<Trace>,
@@ -405,6 +409,7 @@ impl<'m, 'o> Driver<'m, 'o> {
             iterations: 0,
             rebases: 0,
             restarts: 0,
+            capped_steps: 0,
             last_eval: Vec::new(),
             trace,
             monitor,
@@ -484,6 +489,7 @@ impl<'m, 'o> Driver<'m, 'o> {
             evaluations: self.evaluations,
             rebases: self.rebases,
             restarts: self.restarts,
+            capped_steps: self.capped_steps,
             value: f,
             residuals: r,
             wall_seconds: self.wall.elapsed().as_secs_f64(),
