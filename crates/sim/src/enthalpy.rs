@@ -113,8 +113,10 @@ pub struct EnthalpyConfig {
     /// Default 1.
     pub cell_weight: f64,
     /// Refresh the Gauss–Newton part of the preconditioner every this many calls (0: the
-    /// purely geometric preconditioner; see [`Enthalpy`]'s preconditioner). Default 1 (its
-    /// cost, O(N_c), is small beside an evaluation).
+    /// purely geometric preconditioner; see [`Enthalpy`]'s preconditioner). Default 0: measured
+    /// on jams of 100 tetrahedra at 1e-4 (seeds 1–4) it does not reduce the iteration count,
+    /// and with the cell block taken from contacts alone a variable cell of spheres drifts flat
+    /// (its shape is a soft mode the geometric estimate holds stiff).
     pub gauss_newton_every: usize,
     /// Floor of the Gauss–Newton stiffness of each variable, as a fraction of the mean contact
     /// stiffness spread geometrically (dimensionless): keeps rattlers and barely touching grains
@@ -135,7 +137,7 @@ impl Default for EnthalpyConfig {
             max_rotation: 0.3,
             max_strain: 0.05,
             cell_weight: 1.0,
-            gauss_newton_every: 1,
+            gauss_newton_every: 0,
             gauss_newton_floor: 0.05,
             gauss_newton_blocks: true,
         }
@@ -818,6 +820,106 @@ impl Objective for Enthalpy {
                 ]);
             }
             None => out.extend(std::iter::repeat(f64::NAN).take(6)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use std::collections::HashMap;
+
+    /// A dense random packing of `kind` in a sheared cell (several contacts per grain).
+    fn packing(kind: geom::ShapeKind, n: usize, l: f64, seed: u64) -> Packing {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let lat = Matrix3::new(l, 0.3 * l, 0.1 * l, 0.0, l, 0.15 * l, 0.0, 0.0, 0.9 * l);
+        let cell = Cell::from_lattice_vectors(lat).unwrap();
+        let s = (0..n).map(|_| Vector3::new(rng.random(), rng.random(), rng.random())).collect();
+        let q = (0..n)
+            .map(|_| UnitQuaternion::from_scaled_axis(Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * 6.0))
+            .collect();
+        Packing::new(geom::Shape::new(kind).unwrap(), cell, s, q).unwrap()
+    }
+
+    /// Every contact's volume at `x`, keyed by (i, j, shift).
+    fn volumes(e: &mut Enthalpy, x: &[f64]) -> HashMap<(usize, usize, [i32; 3]), f64> {
+        let mut g = vec![0.0; x.len()];
+        assert!(e.eval(x, &mut g).is_finite());
+        e.evaluation().unwrap().contacts.iter().map(|c| ((c.i, c.j, c.shift), c.overlap.volume)).collect()
+    }
+
+    /// The Gauss–Newton stiffness K_k = Σ_c (Y/2V_p)(∂V_c/∂x_k)² against central differences of
+    /// every contact's volume, for translations, rotation vectors (away from θ = 0, so J_l
+    /// matters) and the cell variables of both modes.
+    #[test]
+    fn gauss_newton_stiffness_matches_finite_differences_of_the_contact_volumes() {
+        for (kind, mode, seed) in [
+            (geom::ShapeKind::Tetrahedron, CellMode::Variable, 1),
+            (geom::ShapeKind::Cube, CellMode::FixedShape, 2),
+            (geom::ShapeKind::Sphere, CellMode::Variable, 3),
+        ] {
+            let p = packing(kind, 8, 2.6, seed);
+            let mut e = Enthalpy::new(p, ExternalStress::hydrostatic(1e-3), EnthalpyConfig { mode, ..EnthalpyConfig::default() }).unwrap();
+            let mut x = e.initial_x();
+            if e.has_rotations() {
+                let ot = e.off_theta();
+                for (k, v) in x[ot..e.off_cell()].iter_mut().enumerate() {
+                    *v = 0.2 * ((k as f64) * 0.7).sin();
+                }
+            }
+            let base = volumes(&mut e, &x);
+            assert!(base.len() >= 6, "{kind:?}: {} contacts", base.len());
+            let gn = e.gauss_newton_stiffness(&x).unwrap();
+            // The blocks carry the same diagonal.
+            for (i, b) in gn.grain.iter().enumerate() {
+                for a in 0..3 {
+                    assert!((b[(a, a)] - gn.diag[3 * i + a]).abs() <= 1e-12 * gn.diag[3 * i + a].abs().max(1e-300));
+                }
+            }
+            let k = gn.diag;
+            let w = 0.5 * e.packing.y / e.packing.vp;
+            let h = 1e-6;
+            for var in 0..x.len() {
+                let mut xp = x.clone();
+                xp[var] += h;
+                let vp = volumes(&mut e, &xp);
+                let mut xm = x.clone();
+                xm[var] -= h;
+                let vm = volumes(&mut e, &xm);
+                // Contacts present at both ends (a contact that opens within ±h has V ~ 0).
+                let fd: f64 = base.keys().filter_map(|c| Some((vp.get(c)? - vm.get(c)?) / (2.0 * h))).map(|d| w * d * d).sum();
+                let scale = k.iter().cloned().fold(0.0, f64::max);
+                assert!((fd - k[var]).abs() <= 1e-5 * scale + 1e-4 * fd.abs(), "{kind:?} {mode:?} variable {var}: FD {fd} vs {}", k[var]);
+            }
+        }
+    }
+
+    /// The block preconditioner is symmetric positive definite and its diagonal blocks invert
+    /// the floored Gauss–Newton blocks (so `P v` of a block-local vector solves the block).
+    #[test]
+    fn block_preconditioner_is_spd() {
+        let p = packing(geom::ShapeKind::Tetrahedron, 8, 2.6, 4);
+        let cfg = EnthalpyConfig { gauss_newton_every: 1, ..EnthalpyConfig::default() };
+        let mut e = Enthalpy::new(p, ExternalStress::hydrostatic(1e-3), cfg).unwrap();
+        let x = e.initial_x();
+        let mut g = vec![0.0; x.len()];
+        e.eval(&x, &mut g);
+        let mut diag = vec![0.0; x.len()];
+        assert!(e.preconditioner(&x, &mut diag));
+        assert!(diag.iter().all(|d| d.is_finite() && *d > 0.0));
+        let n = x.len();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..5 {
+            let u: Vec<f64> = (0..n).map(|_| rng.random::<f64>() - 0.5).collect();
+            let v: Vec<f64> = (0..n).map(|_| rng.random::<f64>() - 0.5).collect();
+            let (mut pu, mut pv) = (u.clone(), v.clone());
+            assert!(e.apply_preconditioner(&mut pu) && e.apply_preconditioner(&mut pv));
+            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+            assert!(dot(&u, &pu) > 0.0);
+            let (a, b) = (dot(&v, &pu), dot(&u, &pv));
+            assert!((a - b).abs() <= 1e-10 * (a.abs() + b.abs()), "symmetric: {a} vs {b}");
         }
     }
 }

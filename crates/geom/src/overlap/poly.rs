@@ -137,6 +137,42 @@ fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3,
     false
 }
 
+/// Whether some edge of a grain meets the other grain (closed), given each vertex's mask
+/// `out[v]` of the other grain's planes it is strictly outside of (planes that cannot reach
+/// the grain are left out of the masks) and `dist(plane, x)`, the signed distance of x from a
+/// plane of the other grain (positive outside). An edge with both ends outside one plane
+/// misses; otherwise the segment x(s) = p + s (q - p), s in [0, 1], is cut to [lo, hi] by the
+/// planes with one end outside, and it meets the grain when lo <= hi. Only used as a
+/// rejection test: rounding can only matter for edges touching the other grain, where V ~ 0.
+#[inline]
+fn edges_meet(edges: &[[usize; 2]], verts: &[V3], out: &[u32], dist: impl Fn(usize, &V3) -> f64) -> bool {
+    for &[v1, v2] in edges {
+        let (m1, m2) = (out[v1], out[v2]);
+        if m1 & m2 != 0 {
+            continue;
+        }
+        let (p, q) = (&verts[v1], &verts[v2]);
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        let mut bits = m1 | m2;
+        while bits != 0 {
+            let k = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let (d1, d2) = (dist(k, p), dist(k, q));
+            // Inside where d1 + s (d2 - d1) <= 0; exactly one of d1, d2 is > 0.
+            let s = d1 / (d1 - d2);
+            if d1 > 0.0 {
+                lo = lo.max(s);
+            } else {
+                hi = hi.min(s);
+            }
+        }
+        if lo <= hi {
+            return true;
+        }
+    }
+    false
+}
+
 /// Clip the convex polygon `src` by the half-space n·x - d ≤ 0 into `dst`; returns the vertex
 /// count, or `None` when no vertex is outside (`src` is then the result; `dst` holds a copy).
 /// A vertex with n·x - d = 0 counts as inside. The crossing point of an edge is computed by a
@@ -351,6 +387,20 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
         cut_a |= o & act_a;
     }
     if all_a != 0 || all_b != 0 {
+        return Ok(None);
+    }
+    // No face plane separates. If no vertex of either grain lies in the other, I can still be
+    // empty (separated by an edge-edge plane, ~1 rejected pair in 10): every vertex of I is a
+    // point of an edge of one grain lying in the other grain, so when no edge meets the other
+    // grain I has no vertex and is empty. Each edge is clipped as a parameter interval by only
+    // the planes that exactly one of its end points is outside of (the masks say which).
+    let inside_a = out_a[..pa.vertices.len()].iter().any(|&m| m == 0);
+    let inside_b = out_b[..vb.len()].iter().any(|&m| m == 0);
+    if !inside_a
+        && !inside_b
+        && !edges_meet(&pa.edges, &pa.vertices, &out_a, |j, x| nb[j].dot(x) - db[j])
+        && !edges_meet(&pb.edges, vb, &out_b, |i, x| pa.planes[i].n.dot(x) - pa.planes[i].d)
+    {
         return Ok(None);
     }
     // Planes that meet the other grain: only their faces can bound I.

@@ -112,6 +112,7 @@ impl Minimizer for Lbfgs {
         let mut gn = vec![0.0; n];
         let mut alpha_buf = Vec::with_capacity(self.memory);
         let mut work = Vec::with_capacity(n);
+        let mut spare: Option<Pair> = None;
         let mut failed_in_row = 0usize;
         loop {
             if drv.out_of_budget() {
@@ -149,9 +150,11 @@ impl Minimizer for Lbfgs {
             if ls.alpha >= amax {
                 drv.capped_steps += 1;
             }
-            // Curvature pair.
-            let mut s = vec![0.0; n];
-            let mut y = vec![0.0; n];
+            // Curvature pair, in the buffers of the pair it evicts when the history is full.
+            let (mut s, mut y) = match spare.take() {
+                Some(p) => (p.s, p.y),
+                None => (vec![0.0; n], vec![0.0; n]),
+            };
             for k in 0..n {
                 s[k] = xn[k] - x[k];
                 y[k] = gn[k] - g[k];
@@ -159,10 +162,12 @@ impl Minimizer for Lbfgs {
             let sy = dot(&s, &y);
             let (ss, yy) = (dot(&s, &s), dot(&y, &y));
             if sy > self.curvature_eps * (ss * yy).sqrt() && sy.is_finite() {
-                if hist.len() == self.memory {
-                    hist.pop_front();
+                if hist.len() >= self.memory {
+                    spare = hist.pop_front();
                 }
                 hist.push_back(Pair { s, y, rho: 1.0 / sy });
+            } else {
+                spare = Some(Pair { s, y, rho: 0.0 });
             }
             x.copy_from_slice(&xn);
             g.copy_from_slice(&gn);

@@ -1,0 +1,68 @@
+//! End-to-end test of `jamflow bench overlap`: every shape pair and class is reported, in the
+//! table and in the JSON. No timing is asserted (speed belongs in the benchmark itself).
+
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+const PAIRS: [&str; 8] =
+    ["tetra-tetra", "cube-cube", "s0.5-s0.5", "s0-s0", "s0.25-s0.25", "s0.75-s0.75", "sphere-sphere", "tetra-cube"];
+const METRICS: [&str; 3] = ["overlapping", "contact (δ < 1% reach)", "rejected"];
+
+fn bench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_jamflow")).arg("bench").args(args).output().expect("run jamflow")
+}
+
+/// Few pairs and no minimum timing time, so the run takes well under a second of kernel work.
+const QUICK: [&str; 6] = ["overlap", "--repeats", "1", "--pairs", "16", "--seconds"];
+
+#[test]
+fn overlap_table_has_every_row() {
+    let out = bench(&[&QUICK[..], &["0"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    for key in ["machine:", "load average", "== overlap", "median", "target", "status"] {
+        assert!(text.contains(key), "missing `{key}` in\n{text}");
+    }
+    for pair in PAIRS {
+        let lines: Vec<&str> = text.lines().filter(|l| l.starts_with(&format!("{pair} "))).collect();
+        for m in METRICS {
+            assert_eq!(lines.iter().filter(|l| l.contains(m)).count(), 1, "{pair} {m} in\n{text}");
+        }
+    }
+    // The three targeted pairs and every rejection row carry a status.
+    let statuses = text.lines().filter(|l| l.contains("  met  ") || l.contains("  NOT MET  ")).count();
+    assert_eq!(statuses, 3 + PAIRS.len(), "{text}");
+}
+
+#[test]
+fn overlap_json_has_every_row_with_finite_medians() {
+    let out = bench(&[&QUICK[..], &["0", "--json"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let j: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["schema"], "jamflow.bench/1");
+    assert!(j["machine"]["nproc"].as_u64().unwrap() >= 1);
+    assert!(j["machine"]["date"].as_str().unwrap().ends_with("UTC"));
+    let rows = j["sections"]["overlap"]["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), PAIRS.len() * METRICS.len());
+    for pair in PAIRS {
+        for m in METRICS {
+            let r = rows.iter().find(|r| r["item"] == pair && r["metric"] == m).unwrap_or_else(|| panic!("{pair} {m}"));
+            assert_eq!(r["samples"], 1);
+            assert_eq!(r["unit"], "ns");
+            // Every class of every pair was sampled, so every median is a positive number.
+            assert!(r["median"].as_f64().is_some_and(|v| v > 0.0), "{pair} {m}: {r}");
+        }
+    }
+    let tetra = rows.iter().find(|r| r["item"] == "tetra-tetra" && r["metric"] == "overlapping").unwrap();
+    assert_eq!(tetra["target"], "<= 500");
+    assert!(["met", "NOT MET"].contains(&tetra["status"].as_str().unwrap()));
+}
+
+#[test]
+fn bad_arguments_exit_with_code_2() {
+    let out = bench(&["overlap", "--repeats", "0"]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bench(&["overlap", "--threads", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+}
