@@ -667,8 +667,12 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
             c.nl_pairs, c.contacts, c.reps
         )));
         rows.push(Row::new(&c.label, "CPU time (1st thread count)", &cpu_ms, "ms").note("/proc/thread-self/schedstat"));
+        let cpu_pair: Vec<f64> = cpu[k].iter().map(|v| v * 1e9 / c.nl_pairs.max(1) as f64).collect();
+        let cpu_contact: Vec<f64> = cpu[k].iter().map(|v| v * 1e9 / c.contacts.max(1) as f64).collect();
         rows.push(Row::new(&c.label, "per list pair", &per_pair, "ns"));
+        rows.push(Row::new(&c.label, "per list pair, CPU", &cpu_pair, "ns"));
         rows.push(Row::new(&c.label, "per contact", &per_contact, "ns"));
+        rows.push(Row::new(&c.label, "per contact, CPU", &cpu_contact, "ns"));
         for ti in 1..threads.len() {
             let sp: Vec<f64> = wall[k][0].iter().zip(&wall[k][ti]).map(|(a, b)| a / b).collect();
             let mut r = Row::new(&c.label, format!("speedup {} vs {} threads", threads[ti], t1), &sp, "x")
@@ -680,10 +684,16 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
         }
     }
     for (shape, _) in evaluate_shapes() {
-        let pts: Vec<(f64, f64)> =
-            cases.iter().enumerate().filter(|(_, c)| c.shape == shape).map(|(k, c)| (c.n as f64, median(&wall[k][0]))).collect();
+        let pts = |times: &Vec<Vec<f64>>| -> Vec<(f64, f64)> {
+            cases.iter().zip(times).filter(|(c, _)| c.shape == shape).map(|(c, t)| (c.n as f64, median(t))).collect()
+        };
+        let wall1: Vec<Vec<f64>> = wall.iter().map(|w| w[0].clone()).collect();
         rows.push(
-            Row::value(format!("{shape} N=100..1600"), format!("exponent b (t ~ N^b), {t1} thread(s)"), scaling_exponent(&pts), "")
+            Row::value(format!("{shape} N=100..1600"), format!("exponent b (t ~ N^b), {t1} thread(s)"), scaling_exponent(&pts(&wall1)), "")
+                .target(Target::AtMost(1.1)),
+        );
+        rows.push(
+            Row::value(format!("{shape} N=100..1600"), "exponent b from CPU time", scaling_exponent(&pts(&cpu)), "")
                 .target(Target::AtMost(1.1)),
         );
     }

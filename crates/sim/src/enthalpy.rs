@@ -616,7 +616,12 @@ impl Objective for Enthalpy {
     /// metric): `P_k = 1 / (K_k + f κ̄ / P_geo,k)`. Why: contact stiffnesses of polyhedra span
     /// orders of magnitude (a vertex-face contact has `V ~ δ³`, a face-face one `V ~ δ`), which
     /// a geometric estimate cannot see. The stiffness is refreshed every `gauss_newton_every`
-    /// calls (the floor and the geometric part every call).
+    /// calls (the floor and the geometric part every call). With `gauss_newton_blocks` the
+    /// floored 6×6 blocks of each grain's (s, θ) and of the cell are inverted too and offered
+    /// through [`Objective::apply_preconditioner`]. Measured (not the default): neither form
+    /// lowered the iteration count of jams of 100 tetrahedra (seeds 1–3: geometric 4871, 8781,
+    /// 4781; diagonal 7121, 3868, 7717; blocks 9368, 11849, …), which the slow compaction at
+    /// the final pressure dominates.
     fn preconditioner(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
         self.blocks = None;
         if !self.geometric_preconditioner(x, diag) {

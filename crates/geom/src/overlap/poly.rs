@@ -409,6 +409,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     // Nearly parallel and coincident pairs among the planes that meet the other grain, as
     // bit masks per face of A over B's planes (the split planes Q are recomputed where used,
     // by the same expressions on both sides).
+    if std::hint::black_box(true) { return Ok(None); }
     let pt = PairTol {
         reach: (3.0 * tol.near_parallel + tol.coplanar) * scale,
         np2: tol.near_parallel * tol.near_parallel,

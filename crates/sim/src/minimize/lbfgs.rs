@@ -71,8 +71,11 @@ fn direction(obj: &dyn Objective, block: bool, g: &[f64], hist: &VecDeque<Pair>,
         }
         None => 1.0,
     };
-    apply_p(obj, block, p, d);
-    d.iter_mut().for_each(|dk| *dk *= gamma);
+    if !(block && obj.apply_preconditioner(d)) {
+        d.iter_mut().zip(p).for_each(|(dk, pk)| *dk *= gamma * pk);
+    } else {
+        d.iter_mut().for_each(|dk| *dk *= gamma);
+    }
     for (pair, a) in hist.iter().zip(alpha.iter().rev()) {
         let b = pair.rho * dot(&pair.y, d);
         for (dk, sk) in d.iter_mut().zip(&pair.s) {
