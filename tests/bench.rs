@@ -30,9 +30,11 @@ fn overlap_table_has_every_row() {
             assert_eq!(lines.iter().filter(|l| l.contains(m)).count(), 1, "{pair} {m} in\n{text}");
         }
     }
-    // The three targeted pairs and every rejection row carry a status.
+    // The three targeted pairs and every rejection row carry a status; spheres cannot be
+    // rejected (a sphere is its own bounding sphere), so theirs is n/a.
     let statuses = text.lines().filter(|l| l.contains("  met  ") || l.contains("  NOT MET  ")).count();
-    assert_eq!(statuses, 3 + PAIRS.len(), "{text}");
+    assert_eq!(statuses, 3 + PAIRS.len() - 1, "{text}");
+    assert!(text.lines().any(|l| l.starts_with("sphere-sphere ") && l.contains("rejected") && l.contains("n/a")), "{text}");
 }
 
 #[test]
@@ -50,7 +52,11 @@ fn overlap_json_has_every_row_with_finite_medians() {
             let r = rows.iter().find(|r| r["item"] == pair && r["metric"] == m).unwrap_or_else(|| panic!("{pair} {m}"));
             assert_eq!(r["samples"], 1);
             assert_eq!(r["unit"], "ns");
-            // Every class of every pair was sampled, so every median is a positive number.
+            if pair == "sphere-sphere" && m == "rejected" {
+                assert!(r["median"].is_null() && r["status"] == "n/a", "{r}");
+                continue;
+            }
+            // Every other class of every pair was sampled, so its median is a positive number.
             assert!(r["median"].as_f64().is_some_and(|v| v > 0.0), "{pair} {m}: {r}");
         }
     }

@@ -393,7 +393,11 @@ fn bench_overlap(a: &Args) -> anyhow::Result<Section> {
         rows.push(
             Row::new(*label, "rejected", &times[k][2], "ns")
                 .target(Target::AtMost(REJECTION_TARGET_NS))
-                .note(format!("{} pairs", s.rejected.len())),
+                .note(if s.rejected.is_empty() && label.starts_with("sphere") {
+                    "none: a sphere is its own bounding sphere".to_string()
+                } else {
+                    format!("{} pairs", s.rejected.len())
+                }),
         );
     }
     Ok(Section {

@@ -20,16 +20,20 @@
 //! point o on I, which keeps the sum free of cancellation for thin overlaps) follow without
 //! building I's topology. No heap allocation: fixed-size stack buffers (see the limits below).
 //!
-//! Early exits, cheapest first: bounding spheres (circumradii); then the two face planes most
-//! likely to separate (the plane of A with B's centroid farthest outside, and the plane of B
-//! with A's centroid farthest outside; a plane with the other centroid inside cannot separate);
-//! then every face plane of either grain, from bit masks of which vertices of the other grain
-//! lie outside which plane (the masks then also drive the clipping: a face with all vertices
-//! outside one plane is dropped, one with all vertices inside is kept whole, and only planes
-//! that cut a face are clipped against). Only planes that meet the other grain can carry a
-//! face of I, so the others are skipped. Grains separated only by an edge-edge plane are
-//! found by clipping to an empty I (about 1 rejected pair in 10 at random poses; a Gauss-map
-//! edge-edge test was tried and cost overlapping pairs more than it saved rejections).
+//! Early exits, cheapest first: bounding spheres (circumradii); then the face plane of A most
+//! likely to separate (B's centroid farthest outside), before any of B's planes is
+//! transformed; then the plane of B with A's centroid farthest outside (a plane with the other
+//! centroid inside cannot separate); then every face plane of either grain, from bit masks of
+//! which vertices of the other grain lie outside which plane (the masks then also drive the
+//! clipping: a face with all vertices outside one plane is dropped, one with all vertices
+//! inside is kept whole, and only planes that cut a face are clipped against). Only planes
+//! that meet the other grain can carry a face of I, so the others are skipped. Grains
+//! separated only by an edge-edge plane (about 1 rejected pair in 10 at random poses) are
+//! caught, when no vertex of either lies in the other, by clipping every edge of each grain
+//! as a parameter interval by the other's planes (every vertex of I lies on an edge of A or
+//! B, so no edge meeting the other grain means I is empty); this test errs towards "meets"
+//! under rounding (margins [`OverlapTol::coplanar`]), leaving those pairs to the clipping.
+//! A Gauss-map edge-edge test was tried earlier and cost overlapping pairs more than it saved.
 //!
 //! # Nearly parallel and coincident faces
 //! Where a face i of A and a face j of B are nearly parallel (|n_i ∓ n_j| below

@@ -92,14 +92,13 @@ fn too_big(pa: &Polyhedron, pb: &Polyhedron) -> GeomError {
     )
 }
 
-/// Quick separation test with the two most promising face planes: the plane of A with B's
-/// centroid farthest outside, and the plane of B with A's centroid farthest outside (only a
-/// plane with the other grain's centroid outside can separate, the centroid lying in the
-/// grain). `rot` maps B's body frame to A's, `t` is B's centroid in A's frame, `db` are B's
-/// plane offsets in A's frame. The remaining face planes are tested later from the vertex
-/// masks.
+/// Quick separation test with the face plane of A most likely to separate: the one with B's
+/// centroid farthest outside (only a plane with the other grain's centroid outside can
+/// separate, the centroid lying in the grain). `rot` maps B's body frame to A's, `t` is B's
+/// centroid in A's frame. Tried before B's planes are transformed at all, so that the pairs it
+/// rejects (about half of all rejections) pay for nothing else.
 #[inline]
-fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, db: &[f64]) -> bool {
+fn quick_separated_a(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3) -> bool {
     // s_i = n_i·t - d_i: B's centroid outside A's plane i when > 0.
     let (mut ia, mut sa) = (usize::MAX, 0.0);
     for (i, p) in pa.planes.iter().enumerate() {
@@ -109,7 +108,23 @@ fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3,
             ia = i;
         }
     }
-    // -d'_j: A's centroid (the origin) outside B's plane j when > 0.
+    if sa >= pb.circumradius {
+        return true;
+    }
+    if ia == usize::MAX {
+        return false;
+    }
+    // min over B's vertices of n_i·(R v + t) - d_i = s_i + min (Rᵀ n_i)·v.
+    let n = &pa.planes[ia].n;
+    let m = V3::new(rot.column(0).dot(n), rot.column(1).dot(n), rot.column(2).dot(n));
+    pb.vertices.iter().all(|v| sa + m.dot(v) > 0.0)
+}
+
+/// The same test with the plane of B with A's centroid farthest outside; `db` are B's plane
+/// offsets in A's frame (A's centroid, the origin, is outside B's plane j when -d'_j > 0).
+/// The remaining face planes are tested later from the vertex masks.
+#[inline]
+fn quick_separated_b(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, db: &[f64]) -> bool {
     let (mut jb, mut sb) = (usize::MAX, 0.0);
     for (j, &d) in db.iter().enumerate() {
         if -d > sb {
@@ -117,43 +132,47 @@ fn quick_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3,
             jb = j;
         }
     }
-    if sa >= pb.circumradius || sb >= pa.circumradius {
+    if sb >= pa.circumradius {
         return true;
     }
-    if ia != usize::MAX {
-        // min over B's vertices of n_i·(R v + t) - d_i = s_i + min (Rᵀ n_i)·v.
-        let n = &pa.planes[ia].n;
-        let m = V3::new(rot.column(0).dot(n), rot.column(1).dot(n), rot.column(2).dot(n));
-        if pb.vertices.iter().all(|v| sa + m.dot(v) > 0.0) {
-            return true;
-        }
+    if jb == usize::MAX {
+        return false;
     }
-    if jb != usize::MAX {
-        let n = rot * pb.planes[jb].n;
-        if pa.vertices.iter().all(|v| n.dot(v) > db[jb]) {
-            return true;
-        }
-    }
-    false
+    let n = rot * pb.planes[jb].n;
+    pa.vertices.iter().all(|v| n.dot(v) > db[jb])
 }
 
-/// Whether some edge of a grain meets the other grain (closed), given each vertex's mask
+/// Whether some edge of a grain may meet the other grain (closed), given each vertex's mask
 /// `out[v]` of the other grain's planes it is strictly outside of (planes that cannot reach
-/// the grain are left out of the masks) and `dist(plane, x)`, the signed distance of x from a
-/// plane of the other grain (positive outside). An edge with both ends outside one plane
-/// misses; otherwise the segment x(s) = p + s (q - p), s in [0, 1], is cut to [lo, hi] by the
-/// planes with one end outside, and it meets the grain when lo <= hi. Only used as a
-/// rejection test: rounding can only matter for edges touching the other grain, where V ~ 0.
+/// the grain left out) and `dist(plane, x)`, the signed distance from a plane of the other
+/// grain (positive outside). An edge misses when both its ends are outside one plane by more
+/// than `cd` (the coplanarity margin: an edge lying in a plane of the other grain does not
+/// count). Otherwise the segment x(s) = p + s (q - p), s in [0, 1], is cut to [lo, hi] by the
+/// planes with exactly one end outside, and it misses only when lo > hi + `margin`. Leaving
+/// planes out only widens the interval, so every decision errs towards "meets" (the caller
+/// then clips, which is always exact); the interval ends move continuously with the distances.
 #[inline]
-fn edges_meet(edges: &[[usize; 2]], verts: &[V3], out: &[u32], dist: impl Fn(usize, &V3) -> f64) -> bool {
-    for &[v1, v2] in edges {
+fn edges_meet(
+    edges: &[[usize; 2]],
+    verts: &[V3],
+    out: &[u32],
+    cd: f64,
+    margin: f64,
+    dist: &impl Fn(usize, &V3) -> f64,
+) -> bool {
+    'edges: for &[v1, v2] in edges {
         let (m1, m2) = (out[v1], out[v2]);
-        if m1 & m2 != 0 {
-            continue;
-        }
         let (p, q) = (&verts[v1], &verts[v2]);
+        let mut common = m1 & m2;
+        while common != 0 {
+            let k = common.trailing_zeros() as usize;
+            common &= common - 1;
+            if dist(k, p) > cd && dist(k, q) > cd {
+                continue 'edges;
+            }
+        }
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
-        let mut bits = m1 | m2;
+        let mut bits = m1 ^ m2;
         while bits != 0 {
             let k = bits.trailing_zeros() as usize;
             bits &= bits - 1;
@@ -166,7 +185,7 @@ fn edges_meet(edges: &[[usize; 2]], verts: &[V3], out: &[u32], dist: impl Fn(usi
                 hi = hi.min(s);
             }
         }
-        if lo <= hi {
+        if !(lo > hi + margin) {
             return true;
         }
     }
@@ -319,14 +338,17 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     let nfb = pb.planes.len();
     let scale = pa.circumradius.max(pb.circumradius);
 
+    if quick_separated_a(pa, pb, rot, t) {
+        return Ok(None);
+    }
     // B's plane offsets in A's frame, d'_j = d_j + (R n_j)·t = d_j + n_j·(Rᵀ t): the quick
-    // test needs only these, and the rotated normals only when it fails.
+    // test of B's planes needs only these, and the rotated normals only when it fails.
     let u = V3::new(rot.column(0).dot(t), rot.column(1).dot(t), rot.column(2).dot(t));
     let mut db = [0.0; NF];
     for (j, p) in pb.planes.iter().enumerate() {
         db[j] = p.d + p.n.dot(&u);
     }
-    if quick_separated(pa, pb, rot, t, &db[..nfb]) {
+    if quick_separated_b(pa, pb, rot, &db[..nfb]) {
         return Ok(None);
     }
     let mut nb = [V3::zeros(); NF];
@@ -392,16 +414,16 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     // No face plane separates. If no vertex of either grain lies in the other, I can still be
     // empty (separated by an edge-edge plane, ~1 rejected pair in 10): every vertex of I is a
     // point of an edge of one grain lying in the other grain, so when no edge meets the other
-    // grain I has no vertex and is empty. Each edge is clipped as a parameter interval by only
-    // the planes that exactly one of its end points is outside of (the masks say which).
-    let inside_a = out_a[..pa.vertices.len()].iter().any(|&m| m == 0);
-    let inside_b = out_b[..vb.len()].iter().any(|&m| m == 0);
-    if !inside_a
-        && !inside_b
-        && !edges_meet(&pa.edges, &pa.vertices, &out_a, |j, x| nb[j].dot(x) - db[j])
-        && !edges_meet(&pb.edges, vb, &out_b, |i, x| pa.planes[i].n.dot(x) - pa.planes[i].d)
-    {
-        return Ok(None);
+    // grain I has no vertex and is empty (see `edges_meet` for why this is conservative under
+    // rounding, so that faces lying in each other's planes never trigger it).
+    if out_a[..pa.vertices.len()].iter().all(|&m| m != 0) && out_b[..vb.len()].iter().all(|&m| m != 0) {
+        let dist_b = |j: usize, x: &V3| nb[j].dot(x) - db[j];
+        let dist_a = |i: usize, x: &V3| pa.planes[i].n.dot(x) - pa.planes[i].d;
+        if !edges_meet(&pa.edges, &pa.vertices, &out_a, cd, tol.coplanar, &dist_b)
+            && !edges_meet(&pb.edges, vb, &out_b, cd, tol.coplanar, &dist_a)
+        {
+            return Ok(None);
+        }
     }
     // Planes that meet the other grain: only their faces can bound I.
     let (act_a, act_b) = (cut_a, cut_b);
@@ -409,7 +431,6 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     // Nearly parallel and coincident pairs among the planes that meet the other grain, as
     // bit masks per face of A over B's planes (the split planes Q are recomputed where used,
     // by the same expressions on both sides).
-    if std::hint::black_box(true) { return Ok(None); }
     let pt = PairTol {
         reach: (3.0 * tol.near_parallel + tol.coplanar) * scale,
         np2: tol.near_parallel * tol.near_parallel,
@@ -652,6 +673,59 @@ mod tests {
             assert!((o.dv_dr_a + s_b).norm() <= 1e-13, "k = {k}: S_A {:?} S_B {:?}", o.dv_dr_a, s_b);
         }
         assert!(seen > 1000);
+    }
+
+    /// The early rejections (quick planes, vertex masks, edge intervals) against a brute-force
+    /// separating-axis test over face normals and all edge-edge cross products: a pair that the
+    /// axes separate by more than 1e-9 gives no overlap, a pair that every axis sees overlapping
+    /// by more than 1e-9 gives V > 0; and pairs separated only by an edge-edge axis occur.
+    #[test]
+    fn rejections_agree_with_brute_force_separating_axes() {
+        let mut g = Lcg(11);
+        let shapes = [cube(), tetra()];
+        let tol = OverlapTol::default();
+        let (mut edge_only, mut overlapping, mut separated) = (0, 0, 0);
+        for k in 0..20000 {
+            let (pa, pb) = (&shapes[k % 2], &shapes[(k / 2) % 2]);
+            let rot = Rotation3::from_scaled_axis(V3::new(g.next(), g.next(), g.next()) * 3.0);
+            let r = *rot.matrix();
+            let t = V3::new(g.next(), g.next(), g.next()) * (pa.circumradius + pb.circumradius) * 0.8;
+            let vb: Vec<V3> = pb.vertices.iter().map(|v| r * v + t).collect();
+            let gap = |n: &V3| {
+                let n = n.normalize();
+                let (mut a0, mut a1, mut b0, mut b1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+                for v in &pa.vertices {
+                    a0 = a0.min(n.dot(v));
+                    a1 = a1.max(n.dot(v));
+                }
+                for v in &vb {
+                    b0 = b0.min(n.dot(v));
+                    b1 = b1.max(n.dot(v));
+                }
+                (b0 - a1).max(a0 - b1)
+            };
+            let face_gap = pa.planes.iter().map(|p| gap(&p.n)).chain(pb.planes.iter().map(|p| gap(&(r * p.n)))).fold(f64::MIN, f64::max);
+            let mut edge_gap = f64::MIN;
+            for ea in &pa.edges {
+                for eb in &pb.edges {
+                    let c = (pa.vertices[ea[1]] - pa.vertices[ea[0]]).cross(&(vb[eb[1]] - vb[eb[0]]));
+                    if c.norm() > 1e-6 {
+                        edge_gap = edge_gap.max(gap(&c));
+                    }
+                }
+            }
+            let sep = face_gap.max(edge_gap);
+            let got = kernel::<8, 8, 16>(pa, pb, &r, &t, &tol).unwrap();
+            if sep > 1e-9 {
+                assert!(got.is_none(), "k = {k}: separated by {sep} but V = {:?}", got.map(|o| o.0.volume));
+                separated += 1;
+                edge_only += (face_gap < 0.0) as usize;
+            } else if sep < -1e-9 {
+                assert!(got.is_some_and(|o| o.0.volume > 0.0), "k = {k}: overlapping by {} but no overlap", -sep);
+                overlapping += 1;
+            }
+        }
+        assert!(edge_only > 100 && overlapping > 1000 && separated > 1000, "{edge_only} {overlapping} {separated}");
     }
 
     #[test]
