@@ -27,6 +27,8 @@ enum Command {
     Ladder(cmd::ladder::Args),
     /// Apply an oscillatory or ramped shear stress to a jammed packing.
     Shear(cmd::shear::Args),
+    /// Compare minimizers (preconditioned L-BFGS, unpreconditioned, FIRE, CG) on the same jams and ladders.
+    Methods(cmd::methods::Args),
     /// Benchmarks of the kernels (overlap, evaluation, jam).
     Bench(cmd::bench::Args),
     /// Run the studies of pipeline.yaml (quick profile by default) into reports/, from the cache where possible.
@@ -51,6 +53,7 @@ fn main() {
         Command::Jam(a) => cmd::jam::run(a),
         Command::Ladder(a) => cmd::ladder::run(a),
         Command::Shear(a) => cmd::shear::run(a),
+        Command::Methods(a) => cmd::methods::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Plan(a) => cmd::plan::run(a),

@@ -6,6 +6,7 @@ pub mod analyze;
 pub mod jam;
 pub mod ladder;
 pub mod shear;
+pub mod methods;
 pub mod bench;
 pub mod run;
 pub mod plan;
