@@ -18,8 +18,8 @@ use std::path::Path;
 use anyhow::Result;
 use serde_json::{json, Value};
 
-use pipeline::study::{CellMode, Minimizer, Realization, Shape};
-use pipeline::task::{AnalyzeParams, AnalyzeShearParams, JamParams, PhiJParams, RelaxParams};
+use pipeline::study::{CellMode, Minimizer, Shape};
+use pipeline::task::{AnalyzeParams, AnalyzeShearParams, JamParams, PhiJParams, Realization, RelaxParams};
 use pipeline::{InputArtifact, TaskKind, TaskSpec};
 use report::tables::{ClusterRow, LadderRow, MethodRow, PackingRow, RdfRow, ShearRow, ThetaFfRow, TraceRow};
 use report::Table;

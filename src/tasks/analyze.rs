@@ -79,13 +79,18 @@ fn loop_len(s: &ShearSchedule) -> Option<usize> {
 
 /// `analyze_shear`: per step the strain, measured σ_int,xy, φ, Z, Z_ff and S2 (analysis of the
 /// step's packing with the jammed cell as reference); G, yield and, for oscillatory
-/// schedules, the hysteresis W = ∮ Δτ_xy dε_xy of each full cycle (t = 1 .. n, n+1 .. 2n, …).
+/// schedules, the hysteresis of each full cycle (t = 1 .. n, n+1 .. 2n, …). Sign convention:
+/// stresses are compression positive and strains extension positive, so the response to
+/// Δτ_xy is read on −ε_xy: G = dΔτ_xy / d(−ε_xy) (> 0 for a stable solid, units of Y) and
+/// W = ∮ Δτ_xy d(−ε_xy) (units of Y; `analysis::mechanics` with x = −ε_xy). The table keeps
+/// ε_xy itself.
 /// Inputs: the jammed packing, then every segment in order.
 pub fn analyze_shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()> {
     let p: AnalyzeShearParams = task.params_as()?;
     let settings = settings(&p.analysis);
     let reading = ShearReading::default();
     let mut rows = Vec::new();
+    // eps_xy holds the response −ε_xy (see the doc above), dtau the applied Δτ_xy.
     let (mut eps_xy, mut dtau) = (Vec::new(), Vec::new());
     for seg in inputs.iter().skip(1) {
         let sh = read_json(&seg.file("shear.json"))?;
@@ -95,8 +100,11 @@ pub fn analyze_shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> R
             let packing = read_packing(&seg.file(&format!("step_{t}.xyz")))?;
             let a = analysis::adapt::analyze_packing(&packing, Some(h0), &settings).with_context(|| format!("analysing shear step {t}"))?;
             let e = st["strain"][0][1].as_f64().unwrap_or(f64::NAN);
+            // Stresses are compression positive, strains extension positive: a positive
+            // Δτ_xy shortens the xy diagonal, so the response is read on γ' = −ε_xy.
+            let e_resp = -e;
             let d = st["dtau_xy"].as_f64().unwrap_or(f64::NAN);
-            eps_xy.push(e);
+            eps_xy.push(e_resp);
             dtau.push(d);
             rows.push(json!({
                 "t": t,

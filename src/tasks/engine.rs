@@ -202,6 +202,22 @@ fn segment_steps(schedule: &ShearSchedule, p_ext: f64, seg: usize) -> Result<Vec
     Ok(steps)
 }
 
+/// Fraction of a shear step's stress increment the stress residual must resolve (see
+/// [`shear`]); dimensionless.
+pub const SHEAR_RESOLUTION: f64 = 0.01;
+
+/// The first (smallest nonzero) increment of Δτ_xy over p_ext between two steps: A sin(2π/n)
+/// for an oscillatory schedule of amplitude A p_ext and n steps per period, τ_max / m for a
+/// ramp of m steps up to τ_max p_ext. Dimensionless.
+fn increment_over_p(s: &ShearSchedule) -> f64 {
+    match *s {
+        ShearSchedule::Oscillatory { amplitude_over_p, steps_per_period, .. } => {
+            (amplitude_over_p * (std::f64::consts::TAU / steps_per_period.max(1) as f64).sin()).abs()
+        }
+        ShearSchedule::Ramp { max_over_p, steps, .. } => (max_over_p / steps.max(1) as f64).abs(),
+    }
+}
+
 /// `shear`: one segment of a stress-controlled shear schedule (sim's shear protocol, chained
 /// across tasks): σ_ext,xy(t) = σ⁰_xy + Δτ_xy(t), every other component held at the jammed
 /// state's σ⁰ (the input packing's symmetric σ_int), the strain measured against the jammed
@@ -227,6 +243,12 @@ pub fn shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()
     };
     let mut opts = relax_options(&p.realization.protocol, packing::CellMode::Variable);
     opts.trace_every = 0;
+    // The stress residual must resolve the applied increments, or a step whose Δτ is within
+    // the tolerance converges without moving: cap the stress and pressure tolerances at
+    // SHEAR_RESOLUTION times the smallest step increment |ΔΔτ_xy| / p_ext.
+    let tol = SHEAR_RESOLUTION * increment_over_p(&p.schedule);
+    opts.criterion.stress = opts.criterion.stress.min(tol);
+    opts.criterion.pressure = opts.criterion.pressure.min(tol);
     let mut e_xy = Matrix3::zeros();
     e_xy[(0, 1)] = 1.0;
     e_xy[(1, 0)] = 1.0;

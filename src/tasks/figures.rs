@@ -63,10 +63,6 @@ impl Rows {
     }
 }
 
-fn pt(x: f64, y: f64) -> XyPoint {
-    XyPoint { x, y, x_err: None, y_err: None }
-}
-
 /// Analysed packings at their first (jamming) pressure: the largest p_ext of each realization.
 fn jammed(p: &Rows) -> Vec<usize> {
     let mut top: BTreeMap<(String, String, String, u64, u64, String), (f64, usize)> = BTreeMap::new();
