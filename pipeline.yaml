@@ -73,12 +73,12 @@ profiles:
       # the engine's documented jam criterion (residuals <= 1e-3); measured: 50 tetrahedra jam in ~3 s
       protocol: {max_iterations: 20000, tolerances: {gradient: 1.0e-3, stress: 1.0e-3}}
     studies:
-      tetrahedra: {sizes: [50, 100], seeds: [1, 2]}
-      tetrahedra-shear: {shear: {steps_per_period: 16, cycles: 2}}
-      cubes: {sizes: [50, 100], seeds: [1, 2], seeds_by_size: {}}
-      cubes-shear: {sizes: [100], shear: {steps: 15}}
-      octahedral: {s: [0.0, 0.5, 1.0], sizes: [100], seeds: [1, 2]}
-      spheres: {sizes: [100, 200], seeds: [1, 2]}
+      tetrahedra: {sizes: [50, 100, 200], seeds: [1, 2, 3]}
+      tetrahedra-shear: {shear: {steps_per_period: 20, cycles: 2}}
+      cubes: {sizes: [50, 100, 200], seeds: [1, 2, 3], seeds_by_size: {}}
+      cubes-shear: {sizes: [100], shear: {steps: 20}}
+      octahedral: {s: [0.0, 0.25, 0.5, 0.75, 1.0], sizes: [100], seeds: [1, 2]}
+      spheres: {sizes: [100, 400], seeds: [1, 2]}
       speed:
         sizes: [50]
         seeds: [1]
