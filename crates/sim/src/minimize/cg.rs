@@ -8,7 +8,7 @@
 //! `c2 = 0.1` (CG needs near-exact searches); the first trial after the first iteration is
 //! `α_{k-1} (∇f_{k-1}·d_{k-1}) / (∇f_k·d_k)`.
 
-use super::{dot, inf_norm, precond, Criterion, Driver, LineSearch, LineSearchOutcome, Minimizer, Monitor, Objective, Report, RunOptions, Status};
+use super::{dot, open, precond, Opening, Criterion, Driver, LineSearch, LineSearchOutcome, Minimizer, Monitor, Objective, Report, RunOptions, Status};
 
 /// Settings of nonlinear CG.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,22 +37,11 @@ impl Minimizer for Cg {
     fn minimize(&self, obj: &mut dyn Objective, x: &mut [f64], crit: &Criterion, opts: &RunOptions, monitor: Option<Monitor<'_>>) -> Report {
         let n = obj.dim();
         assert_eq!(x.len(), n, "x has the objective's dimension");
-        let mut drv = Driver::new(self.name(), obj, crit, opts, monitor);
-        let mut g = vec![0.0; n];
-        let mut f = drv.eval(obj, x, &mut g);
-        if !f.is_finite() || !inf_norm(&g).is_finite() {
-            let r = obj.residuals(x, &g);
-            return drv.finish(obj, x, f, r, Status::NonFinite);
-        }
-        let mut p = vec![1.0; n];
-        precond(obj, x, &mut p, self.precondition);
-        let (mut res, stop) = drv.observe(obj, x, &g, f);
-        if res.meets(crit) {
-            return drv.finish(obj, x, f, res, Status::Converged);
-        }
-        if stop {
-            return drv.finish(obj, x, f, res, Status::Interrupted);
-        }
+        let drv = Driver::new(self.name(), obj, crit, opts, monitor);
+        let Opening { mut drv, mut g, mut f, mut p, mut res } = match open(drv, obj, x, self.precondition) {
+            Ok(o) => o,
+            Err(report) => return report,
+        };
         let period = if self.restart_every == 0 { n.max(1) } else { self.restart_every };
         let mut z: Vec<f64> = g.iter().zip(&p).map(|(g, p)| g * p).collect();
         let mut d: Vec<f64> = z.iter().map(|v| -v).collect();

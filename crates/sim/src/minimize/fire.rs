@@ -13,7 +13,7 @@
 //! Time is in the units of `1/sqrt(P ∂²f)`: with a preconditioner that carries the curvature
 //! scale the defaults fit; without one, `dt_start` must suit the problem.
 
-use super::{dot, inf_norm, precond, Criterion, Driver, Minimizer, Monitor, Objective, Report, RunOptions, Status};
+use super::{dot, inf_norm, open, precond, Opening, Criterion, Driver, Minimizer, Monitor, Objective, Report, RunOptions, Status};
 
 /// Settings of FIRE 2.0 (the paper's recommended values where it gives them).
 #[derive(Clone, Debug, PartialEq)]
@@ -73,22 +73,11 @@ impl Minimizer for Fire {
     fn minimize(&self, obj: &mut dyn Objective, x: &mut [f64], crit: &Criterion, opts: &RunOptions, monitor: Option<Monitor<'_>>) -> Report {
         let n = obj.dim();
         assert_eq!(x.len(), n, "x has the objective's dimension");
-        let mut drv = Driver::new(self.name(), obj, crit, opts, monitor);
-        let mut g = vec![0.0; n];
-        let mut f = drv.eval(obj, x, &mut g);
-        if !f.is_finite() || !inf_norm(&g).is_finite() {
-            let r = obj.residuals(x, &g);
-            return drv.finish(obj, x, f, r, Status::NonFinite);
-        }
-        let mut p = vec![1.0; n];
-        precond(obj, x, &mut p, self.precondition);
-        let (mut res, stop) = drv.observe(obj, x, &g, f);
-        if res.meets(crit) {
-            return drv.finish(obj, x, f, res, Status::Converged);
-        }
-        if stop {
-            return drv.finish(obj, x, f, res, Status::Interrupted);
-        }
+        let drv = Driver::new(self.name(), obj, crit, opts, monitor);
+        let Opening { mut drv, mut g, mut f, mut p, mut res } = match open(drv, obj, x, self.precondition) {
+            Ok(o) => o,
+            Err(report) => return report,
+        };
         let mut v = vec![0.0; n];
         let mut x_prev = x.to_vec();
         let mut g_prev = g.clone();

@@ -16,7 +16,7 @@
 
 use std::collections::VecDeque;
 
-use super::{dot, inf_norm, precond, Criterion, Driver, LineSearch, LineSearchOutcome, Minimizer, Monitor, Objective, Report, RunOptions, Status};
+use super::{dot, open, precond, Opening, Criterion, Driver, LineSearch, LineSearchOutcome, Minimizer, Monitor, Objective, Report, RunOptions, Status};
 
 /// Settings of L-BFGS.
 #[derive(Clone, Debug, PartialEq)]
@@ -93,22 +93,11 @@ impl Minimizer for Lbfgs {
     fn minimize(&self, obj: &mut dyn Objective, x: &mut [f64], crit: &Criterion, opts: &RunOptions, monitor: Option<Monitor<'_>>) -> Report {
         let n = obj.dim();
         assert_eq!(x.len(), n, "x has the objective's dimension");
-        let mut drv = Driver::new(self.name(), obj, crit, opts, monitor);
-        let mut g = vec![0.0; n];
-        let mut f = drv.eval(obj, x, &mut g);
-        if !f.is_finite() || !inf_norm(&g).is_finite() {
-            let r = obj.residuals(x, &g);
-            return drv.finish(obj, x, f, r, Status::NonFinite);
-        }
-        let mut p = vec![1.0; n];
-        precond(obj, x, &mut p, self.precondition);
-        let (mut res, stop) = drv.observe(obj, x, &g, f);
-        if res.meets(crit) {
-            return drv.finish(obj, x, f, res, Status::Converged);
-        }
-        if stop {
-            return drv.finish(obj, x, f, res, Status::Interrupted);
-        }
+        let drv = Driver::new(self.name(), obj, crit, opts, monitor);
+        let Opening { mut drv, mut g, mut f, mut p, mut res } = match open(drv, obj, x, self.precondition) {
+            Ok(o) => o,
+            Err(report) => return report,
+        };
         let mut hist: VecDeque<Pair> = VecDeque::with_capacity(self.memory + 1);
         let mut d = vec![0.0; n];
         let mut xn = vec![0.0; n];

@@ -499,6 +499,39 @@ impl<'m, 'o> Driver<'m, 'o> {
     }
 }
 
+/// What every minimizer holds after its opening: the driver, gradient `g` and value `f` at the
+/// start, the preconditioner diagonal `p`, and the start's residuals.
+pub(crate) struct Opening<'m, 'o> {
+    pub drv: Driver<'m, 'o>,
+    pub g: Vec<f64>,
+    pub f: f64,
+    pub p: Vec<f64>,
+    pub res: Residuals,
+}
+
+/// The opening the minimizers share: first evaluation, preconditioner, first convergence
+/// check. `Err(report)` when the run ends there (non-finite start, already converged, or
+/// interrupted by the monitor).
+pub(crate) fn open<'m, 'o>(mut drv: Driver<'m, 'o>, obj: &mut dyn Objective, x: &[f64], precondition: bool) -> Result<Opening<'m, 'o>, Report> {
+    let n = obj.dim();
+    let mut g = vec![0.0; n];
+    let f = drv.eval(obj, x, &mut g);
+    if !f.is_finite() || !inf_norm(&g).is_finite() {
+        let r = obj.residuals(x, &g);
+        return Err(drv.finish(obj, x, f, r, Status::NonFinite));
+    }
+    let mut p = vec![1.0; n];
+    precond(obj, x, &mut p, precondition);
+    let (res, stop) = drv.observe(obj, x, &g, f);
+    if res.meets(&drv.crit) {
+        return Err(drv.finish(obj, x, f, res, Status::Converged));
+    }
+    if stop {
+        return Err(drv.finish(obj, x, f, res, Status::Interrupted));
+    }
+    Ok(Opening { drv, g, f, p, res })
+}
+
 /// The preconditioner at `x`, or ones when the objective has none or `use_it` is false.
 /// Invalid entries (non-positive, non-finite) are replaced by 1 so a bad preconditioner cannot
 /// break descent.
