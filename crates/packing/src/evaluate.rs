@@ -13,9 +13,10 @@
 //! lattice vector n (separation h~ (s_j + n - s_i)). For i = j the images +n and -n are the
 //! same contact, so it appears once; both its "a" and "b" force and torque act on grain i.
 //!
-//! Determinism: the per-pair kernel calls run in parallel (rayon, over fixed chunks of
-//! consecutive pairs) into a vector in pair order; every sum is then accumulated serially in
-//! that order, so results are bit-identical for any number of threads.
+//! Determinism: the per-pair kernel calls run in parallel (rayon, over chunks of a fixed number
+//! of consecutive pairs, whatever the thread count) into per-chunk buffers in pair order; every
+//! sum is then accumulated serially in that order, so results are bit-identical for any number
+//! of threads.
 
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
@@ -98,6 +99,46 @@ pub struct Evaluation {
     /// Mean contact depth ⟨δ⟩ = (1/N_c) Σ V_ab / |S_ab| (length unit V_p^(1/3)); 0 without
     /// contacts, infinite if a grain lies wholly inside another.
     pub mean_depth: f64,
+    /// Per-chunk work buffers reused by [`Evaluation::update_from_pairs`] (not part of the
+    /// result: ignored by `==`, not cloned, not printed).
+    buffers: ChunkBuffers,
+}
+
+/// Per-contact terms of the sums, computed in the parallel phase so the serial phase only adds
+/// (the same products in the same order, hence the same bits as computing them serially).
+#[derive(Clone, Copy, Debug)]
+struct Terms {
+    energy: f64,
+    force_a: Vector3<f64>,
+    torque_a: Vector3<f64>,
+    torque_b: Vector3<f64>,
+    virial: Matrix3<f64>,
+    depth: f64,
+}
+
+/// One contact list and its terms per chunk of pairs.
+#[derive(Default)]
+struct ChunkBuffers {
+    contacts: Vec<Vec<Contact>>,
+    terms: Vec<Vec<Terms>>,
+}
+
+impl PartialEq for ChunkBuffers {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl Clone for ChunkBuffers {
+    fn clone(&self) -> Self {
+        ChunkBuffers::default()
+    }
+}
+
+impl std::fmt::Debug for ChunkBuffers {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ChunkBuffers")
+    }
 }
 
 /// Every pair of periodic images whose centroids are closer than 2 × circumradius (the only
@@ -118,101 +159,168 @@ pub fn evaluate(p: &Packing) -> Result<Evaluation, PackingError> {
 /// at most once, or its contact is counted twice. A pair whose index is out of range, or a
 /// grain paired with itself without a lattice shift, is an error.
 pub fn evaluate_pairs(p: &Packing, pairs: &[ImagePair]) -> Result<Evaluation, PackingError> {
-    p.validate()?;
-    let n = p.n();
-    for pr in pairs {
-        if pr.i as usize >= n || pr.j as usize >= n {
-            return Err(PackingError::PairIndex { i: pr.i as usize, j: pr.j as usize, n });
-        }
-        if pr.i == pr.j && pr.shift == [0, 0, 0] {
-            return Err(PackingError::SelfPair { i: pr.i as usize });
-        }
-    }
-    let h = p.cell.h();
-    let r: Vec<Vector3<f64>> = p.s.iter().map(|s| h * s).collect();
-    let cutoff = 2.0 * p.shape.circumradius();
-    let cutoff2 = cutoff * cutoff;
-
-    // One chunk of consecutive pairs: its contacts in pair order, or its first error.
-    let chunk_contacts = |chunk: &[ImagePair]| -> Result<Vec<Contact>, PackingError> {
-        let mut out = Vec::new();
-        for pr in chunk {
-            let (i, j) = (pr.i as usize, pr.j as usize);
-            // Same rounding as `ImagePair::separation`: h~ ((s_j - s_i) + n).
-            let d = h * pr.fractional_separation(&p.s);
-            if d.norm_squared() >= cutoff2 {
-                continue;
-            }
-            let pa = Pose::new(r[i], p.q[i]);
-            let pb = Pose::new(r[i] + d, p.q[j]);
-            match geom::overlap(&p.shape, &pa, &p.shape, &pb) {
-                Ok(None) => {}
-                Ok(Some(overlap)) => out.push(Contact { i, j, shift: pr.shift, branch: -d, overlap }),
-                Err(source) => return Err(PackingError::Kernel { i, j, shift: pr.shift, source }),
-            }
-        }
-        Ok(out)
-    };
-
-    // Parallel phase: fixed chunks of consecutive pairs (a few per thread and no fewer than
-    // `MIN_CHUNK` pairs, so scheduling costs little beside the kernel calls), no allocation per
-    // pair. Chunks are collected in pair order whatever the thread count, and the first error
-    // in pair order wins.
-    const MIN_CHUNK: usize = 64;
-    let threads = rayon::current_num_threads();
-    let contacts = if threads <= 1 || pairs.len() < 2 * MIN_CHUNK {
-        chunk_contacts(pairs)?
-    } else {
-        let chunk = pairs.len().div_ceil(8 * threads).max(MIN_CHUNK);
-        let parts: Vec<Result<Vec<Contact>, PackingError>> = pairs.par_chunks(chunk).map(chunk_contacts).collect();
-        let mut contacts = Vec::with_capacity(parts.iter().map(|r| r.as_ref().map_or(0, Vec::len)).sum());
-        for part in parts {
-            contacts.extend(part?);
-        }
-        contacts
-    };
-    Ok(accumulate(p, contacts))
+    let mut out = Evaluation::default();
+    out.update_from_pairs(p, pairs)?;
+    Ok(out)
 }
 
-/// Sum the contacts' energies, forces, torques and stress serially, in their order.
-fn accumulate(p: &Packing, contacts: Vec<Contact>) -> Evaluation {
-    let (y, vp, n) = (p.y, p.vp, p.n());
+/// Pairs per chunk of the parallel phase: a constant, so the work split (and anything derived
+/// from it) is the same for every thread count. Small enough that rayon's adaptive splitting
+/// balances two threads to within a chunk (64 kernel calls, a few µs to tens of µs).
+const CHUNK: usize = 64;
+
+impl Evaluation {
+    /// [`evaluate_pairs`] into `self`, reusing its buffers (contacts, forces, torques and the
+    /// per-chunk work lists), so a caller that evaluates many times (a minimizer) allocates
+    /// nothing per call once they have grown. The result is bit-identical to
+    /// [`evaluate_pairs`]'s for any thread count. On error `self` holds no meaningful
+    /// evaluation.
+    ///
+    /// Parallel phase: the pair list is cut into fixed chunks of `CHUNK` = 64 consecutive
+    /// pairs; each chunk checks its pairs and collects its contacts in pair order (rayon, any
+    /// thread may take any chunk). Serial phase: one pass over the chunks in order accumulates
+    /// every sum in contact order, and their contacts are copied into `self.contacts`; the
+    /// first error in pair order wins. Each contact's terms (energy, force, torques, virial
+    /// term, depth) are computed in the parallel phase; the serial phase only adds them.
+    pub fn update_from_pairs(&mut self, p: &Packing, pairs: &[ImagePair]) -> Result<(), PackingError> {
+        p.validate()?;
+        let n = p.n();
+        let h = p.cell.h();
+        let cutoff = 2.0 * p.shape.circumradius();
+        let cutoff2 = cutoff * cutoff;
+
+        // One chunk of consecutive pairs: its contacts in pair order into `buf`, or its first
+        // error.
+        let (y, vp) = (p.y, p.vp);
+        let chunk_contacts = |chunk: &[ImagePair], buf: &mut Vec<Contact>, terms: &mut Vec<Terms>| -> Option<PackingError> {
+            buf.clear();
+            terms.clear();
+            for pr in chunk {
+                let (i, j) = (pr.i as usize, pr.j as usize);
+                if i >= n || j >= n {
+                    return Some(PackingError::PairIndex { i, j, n });
+                }
+                if i == j && pr.shift == [0, 0, 0] {
+                    return Some(PackingError::SelfPair { i });
+                }
+                // Same rounding as `ImagePair::separation`: h~ ((s_j - s_i) + n).
+                let d = h * pr.fractional_separation(&p.s);
+                if d.norm_squared() >= cutoff2 {
+                    continue;
+                }
+                let ri = h * p.s[i];
+                let pa = Pose::new(ri, p.q[i]);
+                let pb = Pose::new(ri + d, p.q[j]);
+                match geom::overlap(&p.shape, &pa, &p.shape, &pb) {
+                    Ok(None) => {}
+                    Ok(Some(overlap)) => {
+                        let c = Contact { i, j, shift: pr.shift, branch: -d, overlap };
+                        let f = c.force_on_a(y, vp);
+                        terms.push(Terms {
+                            energy: c.energy(y, vp),
+                            force_a: f,
+                            torque_a: c.torque_on_a(y, vp),
+                            torque_b: c.torque_on_b(y, vp),
+                            virial: f * c.branch.transpose(),
+                            depth: c.depth(),
+                        });
+                        buf.push(c);
+                    }
+                    Err(source) => return Some(PackingError::Kernel { i, j, shift: pr.shift, source }),
+                }
+            }
+            None
+        };
+
+        let nchunks = pairs.len().div_ceil(CHUNK);
+        let mut b = std::mem::take(&mut self.buffers);
+        if b.contacts.len() < nchunks {
+            b.contacts.resize_with(nchunks, Vec::new);
+            b.terms.resize_with(nchunks, Vec::new);
+        }
+        let (bufs, terms) = (&mut b.contacts[..nchunks], &mut b.terms[..nchunks]);
+        let first_error = if rayon::current_num_threads() <= 1 {
+            pairs.chunks(CHUNK).zip(bufs.iter_mut()).zip(terms.iter_mut()).find_map(|((chunk, buf), t)| chunk_contacts(chunk, buf, t))
+        } else {
+            // `find_map_first`: the error of the earliest chunk in pair order, whichever thread
+            // met it first.
+            pairs
+                .par_chunks(CHUNK)
+                .zip(bufs.par_iter_mut())
+                .zip(terms.par_iter_mut())
+                .find_map_first(|((chunk, buf), t)| chunk_contacts(chunk, buf, t))
+        };
+        if let Some(e) = first_error {
+            self.buffers = b;
+            return Err(e);
+        }
+        accumulate(p, &b.contacts[..nchunks], &b.terms[..nchunks], self);
+        self.buffers = b;
+        Ok(())
+    }
+}
+
+impl Default for Evaluation {
+    /// No contacts, no grains, zero stress (the state before any evaluation).
+    fn default() -> Self {
+        Evaluation {
+            contacts: Vec::new(),
+            energy: 0.0,
+            forces: Vec::new(),
+            torques: Vec::new(),
+            stress: Matrix3::zeros(),
+            stress_sym: Matrix3::zeros(),
+            stress_antisym_norm: 0.0,
+            p_int: 0.0,
+            tau_max: 0.0,
+            n_contacts: 0,
+            z: 0.0,
+            mean_depth: 0.0,
+            buffers: ChunkBuffers::default(),
+        }
+    }
+}
+
+/// Copy the chunks' contacts into `out.contacts` and add up their terms serially, in contact
+/// order: `U = Σ E`, `F_i += F_{a<-b}`, `F_j -= F_{a<-b}`, torques, `Σ F ⊗ (r_a - r_b)`, `Σ δ`.
+#[inline(never)]
+fn accumulate(p: &Packing, chunks: &[Vec<Contact>], terms: &[Vec<Terms>], out: &mut Evaluation) {
+    let n = p.n();
     let mut energy = 0.0;
-    let mut forces = vec![Vector3::zeros(); n];
-    let mut torques = vec![Vector3::zeros(); n];
+    out.forces.clear();
+    out.forces.resize(n, Vector3::zeros());
+    out.torques.clear();
+    out.torques.resize(n, Vector3::zeros());
+    out.contacts.clear();
+    out.contacts.reserve(chunks.iter().map(Vec::len).sum());
+    let (forces, torques) = (&mut out.forces, &mut out.torques);
     let mut virial = Matrix3::zeros();
     let mut depth_sum = 0.0;
-    for c in &contacts {
-        energy += c.energy(y, vp);
-        let f = c.force_on_a(y, vp);
-        forces[c.i] += f;
-        forces[c.j] -= f;
-        torques[c.i] += c.torque_on_a(y, vp);
-        torques[c.j] += c.torque_on_b(y, vp);
-        virial += f * c.branch.transpose();
-        depth_sum += c.depth();
+    for (c, t) in chunks.iter().flatten().zip(terms.iter().flatten()) {
+        energy += t.energy;
+        forces[c.i] += t.force_a;
+        forces[c.j] -= t.force_a;
+        torques[c.i] += t.torque_a;
+        torques[c.j] += t.torque_b;
+        virial += t.virial;
+        depth_sum += t.depth;
+    }
+    for chunk in chunks {
+        out.contacts.extend_from_slice(chunk);
     }
     let stress = virial / p.cell.volume();
     let stress_sym = (stress + stress.transpose()) * 0.5;
-    let stress_antisym_norm = ((stress - stress.transpose()) * 0.5).norm();
-    let p_int = stress.trace() / 3.0;
     let eig = stress_sym.symmetric_eigenvalues();
-    let tau_max = 0.5 * (eig.max() - eig.min());
-    let n_contacts = contacts.len();
-    Evaluation {
-        energy,
-        forces,
-        torques,
-        stress,
-        stress_sym,
-        stress_antisym_norm,
-        p_int,
-        tau_max,
-        n_contacts,
-        z: 2.0 * n_contacts as f64 / n as f64,
-        mean_depth: if n_contacts > 0 { depth_sum / n_contacts as f64 } else { 0.0 },
-        contacts,
-    }
+    let n_contacts = out.contacts.len();
+    out.energy = energy;
+    out.stress = stress;
+    out.stress_sym = stress_sym;
+    out.stress_antisym_norm = ((stress - stress.transpose()) * 0.5).norm();
+    out.p_int = stress.trace() / 3.0;
+    out.tau_max = 0.5 * (eig.max() - eig.min());
+    out.n_contacts = n_contacts;
+    out.z = 2.0 * n_contacts as f64 / n as f64;
+    out.mean_depth = if n_contacts > 0 { depth_sum / n_contacts as f64 } else { 0.0 };
 }
 
 #[cfg(test)]
@@ -419,6 +527,73 @@ mod tests {
         }
         assert!(a.stress.iter().zip(b.stress.iter()).all(|(u, v)| u.to_bits() == v.to_bits()));
         assert_eq!(a, b);
+    }
+
+    /// The chunked, parallel evaluation is bit for bit the plain serial loop over the pairs
+    /// (kernel call, then every sum in pair order), on one and two threads.
+    #[test]
+    fn parallel_chunks_equal_the_plain_serial_loop_bit_for_bit() {
+        let p = random_packing(ShapeKind::Tetrahedron, 48, sheared(4.6, 0.4), 41);
+        let pairs = candidate_pairs(&p).unwrap();
+        assert!(pairs.len() > 4 * CHUNK);
+        let h = p.cell.h();
+        let (mut e, mut vir, mut dsum) = (0.0, Matrix3::zeros(), 0.0);
+        let mut f = vec![Vector3::zeros(); p.n()];
+        let mut t = vec![Vector3::zeros(); p.n()];
+        let mut nc = 0;
+        for pr in &pairs {
+            let (i, j) = (pr.i as usize, pr.j as usize);
+            let d = h * pr.fractional_separation(&p.s);
+            let ri = h * p.s[i];
+            let Some(o) = geom::overlap(&p.shape, &Pose::new(ri, p.q[i]), &p.shape, &Pose::new(ri + d, p.q[j])).unwrap() else { continue };
+            nc += 1;
+            e += o.energy(p.y, p.vp);
+            let fa = o.force_on_a(p.y, p.vp);
+            f[i] += fa;
+            f[j] -= fa;
+            t[i] += o.torque_on_a(p.y, p.vp);
+            t[j] += o.torque_on_b(p.y, p.vp);
+            vir += fa * (-d).transpose();
+            dsum += o.depth();
+        }
+        assert!(nc > 20);
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let ev = pool.install(|| evaluate_pairs(&p, &pairs)).unwrap();
+            assert_eq!(ev.n_contacts, nc);
+            assert_eq!(ev.energy.to_bits(), e.to_bits());
+            assert_eq!(ev.forces, f);
+            assert_eq!(ev.torques, t);
+            assert_eq!(ev.stress, vir / p.cell.volume());
+            assert_eq!(ev.mean_depth.to_bits(), (dsum / nc as f64).to_bits());
+        }
+    }
+
+    /// Reusing an evaluation's buffers (contacts, forces, per-chunk lists) across packings of different
+    /// sizes gives exactly the fresh result, on one and two threads; a bad pair in a late chunk
+    /// is still reported.
+    #[test]
+    fn reused_buffers_give_the_fresh_result() {
+        let big = random_packing(ShapeKind::Tetrahedron, 40, sheared(4.2, 0.3), 31);
+        let small = random_packing(ShapeKind::Cube, 10, sheared(2.9, 0.5), 32);
+        let mut out = Evaluation::default();
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            for p in [&big, &small, &big] {
+                let pairs = candidate_pairs(p).unwrap();
+                assert!(pairs.len() > CHUNK || p.n() == 10, "several chunks");
+                pool.install(|| out.update_from_pairs(p, &pairs)).unwrap();
+                let fresh = evaluate_pairs(p, &pairs).unwrap();
+                assert!(fresh.n_contacts > 0);
+                assert_eq!(out, fresh);
+                assert_eq!(out.energy.to_bits(), fresh.energy.to_bits());
+            }
+            let mut pairs = candidate_pairs(&big).unwrap();
+            let last = pairs.len() - 1;
+            pairs[last].j = 99;
+            let err = pool.install(|| out.update_from_pairs(&big, &pairs));
+            assert!(matches!(err, Err(PackingError::PairIndex { j: 99, .. })), "{err:?}");
+        }
     }
 
     #[test]

@@ -6,7 +6,8 @@
 //! (SHAPE tetrahedron|cube|sphere|cuboct). Environment: `EVAL=1` also times evaluations of the
 //! jammed packing (`EVAL_RUNS` calls, default 100, per variant); `MEM=m` L-BFGS memory;
 //! `PRE_GN=0|1` Gauss–Newton preconditioner off/on (default: the engine's default);
-//! `BLOCK=0|1` block preconditioner; `FLOOR=f` its floor; `THREADS=t` runs the jam in a pool of t threads.
+//! `BLOCK=0|1` block preconditioner; `C2=c` line-search curvature constant; `MAXDISP=d` step cap;
+//! `SKIN=f` neighbour-list skin factor; `PRE=f` precompression fraction; `FLOOR=f` its floor; `THREADS=t` runs the jam in a pool of t threads.
 
 use std::time::Instant;
 
@@ -34,6 +35,9 @@ fn main() {
     if let Some(m) = env("MEM") {
         lb.memory = m;
     }
+    if let Some(c2) = env("C2") {
+        lb.line_search.c2 = c2;
+    }
     let mut opts = RelaxOptions {
         method: Method::Lbfgs(lb),
         criterion: Criterion { max_iterations: maxit, ..Criterion::default() },
@@ -51,7 +55,16 @@ fn main() {
     if let Some(k) = env::<usize>("GN_EVERY") {
         opts.enthalpy.gauss_newton_every = k;
     }
-    let spec = JamSpec { shape, n, seed, p_ext, ..JamSpec::default() };
+    if let Some(v) = env("MAXDISP") {
+        opts.enthalpy.max_displacement = v;
+    }
+    if let Some(v) = env("SKIN") {
+        opts.enthalpy.skin_factor = v;
+    }
+    let mut spec = JamSpec { shape, n, seed, p_ext, ..JamSpec::default() };
+    if let Some(v) = env("PRE") {
+        spec.precompress = v;
+    }
     let threads: usize = env("THREADS").unwrap_or(0);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let t0 = Instant::now();

@@ -564,10 +564,15 @@ impl Objective for Enthalpy {
                 return self.fail(e.into(), grad);
             }
         }
-        let ev = match packing::evaluate_pairs(&self.packing, self.nl.as_ref().expect("built above").pairs()) {
-            Ok(ev) => ev,
-            Err(e) => return self.fail(e.into(), grad),
+        // Reuse the buffers of the previous evaluation (contacts, forces, torques, per-chunk
+        // lists, the cached x): no allocation per call once they have grown.
+        let (mut ev, mut x_buf) = match self.cache.take() {
+            Some(c) => (c.eval, c.x),
+            None => (Evaluation::default(), Vec::new()),
         };
+        if let Err(e) = ev.update_from_pairs(&self.packing, self.nl.as_ref().expect("built above").pairs()) {
+            return self.fail(e.into(), grad);
+        }
         let v = cell.volume();
         let g = cell.metric();
         let p = self.stress.p_ext;
@@ -596,7 +601,9 @@ impl Objective for Enthalpy {
             CellMode::FixedShape => grad[oc] = gg.component_mul(&self.g_hat).sum(),
         }
         self.last_error = None;
-        self.cache = Some(Cache { x: x.to_vec(), eval: ev, enthalpy: h_val, cell });
+        x_buf.clear();
+        x_buf.extend_from_slice(x);
+        self.cache = Some(Cache { x: x_buf, eval: ev, enthalpy: h_val, cell });
         h_val
     }
 

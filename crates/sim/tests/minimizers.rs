@@ -359,3 +359,40 @@ fn rebase_hook_is_called_and_counted() {
         }
     }
 }
+
+/// `f = ½ (x - 100.05)²` in one variable with a trust cap `|α d| ≤ 0.1` on every trial step (like
+/// the enthalpy's displacement cap), that records the largest `|x|` it was asked about.
+struct FarMinimum {
+    max_abs_x: f64,
+}
+impl Objective for FarMinimum {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn eval(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        self.max_abs_x = self.max_abs_x.max(x[0].abs());
+        g[0] = x[0] - 100.05;
+        0.5 * (x[0] - 100.05).powi(2)
+    }
+    fn max_step(&mut self, _x: &[f64], d: &[f64]) -> f64 {
+        0.1 / d[0].abs()
+    }
+}
+
+/// Regression (docs/methods.md, finding 4: FIRE in a fixed-shape cell from φ = 0.001 ended
+/// with a fractional coordinate of 3.7e8). Far from the minimum every FIRE step is cut by the
+/// objective's step cap while the velocity kept growing by `Δt F`; at the first uphill step
+/// FIRE moved back by `Δt v / 2`, the uncapped velocity, i.e. thousands of times the step it
+/// had taken. A capped step now caps the velocity too, so the back-step undoes half the step
+/// actually taken and no trial leaves the region the steps have explored.
+#[test]
+fn fire_never_jumps_beyond_its_capped_steps() {
+    let mut obj = FarMinimum { max_abs_x: 0.0 };
+    let mut x = [0.0];
+    let crit = Criterion { gradient: 1e-6, max_iterations: 20_000, ..Criterion::default() };
+    let r = run(&Fire { dt_start: 0.1, dt_max: 1.0, ..Fire::default() }, &mut obj, &mut x, &crit);
+    assert_eq!(r.status, Status::Converged, "{r:?}");
+    assert!((x[0] - 100.05).abs() <= 1e-6);
+    // Steps of at most 0.1 from 0 towards 100.05: no trial beyond the minimum plus one step.
+    assert!(obj.max_abs_x <= 100.2, "FIRE evaluated x = {}", obj.max_abs_x);
+}

@@ -8,7 +8,8 @@
 //! steps), reset `α`, move back half a step `x -= Δt v / 2` and stop (`v = 0`). Then
 //! `v += Δt P F`, mix `v ← (1-α) v + α |v| P F / |F|` (norms in the mass metric: `|v|² = v·P⁻¹v`,
 //! `|F|² = F·P F`), `x += Δt v`. One iteration is one step and one evaluation. The objective's
-//! `max_step` caps each displacement.
+//! `max_step` caps each displacement: a capped step scales the velocity down to the step taken
+//! (`v ← (α_max/Δt) v`), so the back-step and the mixing never use motion that did not happen.
 //!
 //! Time is in the units of `1/sqrt(P ∂²f)`: with a preconditioner that carries the curvature
 //! scale the defaults fit; without one, `dt_start` must suit the problem.
@@ -130,13 +131,21 @@ impl Minimizer for Fire {
                     v[k] = (1.0 - alpha) * v[k] - alpha * vnorm * p[k] * g[k] / fnorm;
                 }
             }
+            // A step cut by the objective's cap is a step of the cut velocity: v ← (h/Δt) v.
+            // Why: otherwise v keeps growing by Δt P F while the motion stays capped, and the
+            // back-step `x -= Δt v / 2` at the next uphill step (and the mixing, through |v|)
+            // acts with a velocity the grains never had; from φ_0 = 0.001 in a fixed-shape
+            // cell this threw grains to |s| ~ 1e8 (docs/methods.md, finding 4).
             let cap = obj.max_step(x, &v);
-            let h = if dt <= cap { dt } else { cap };
+            if !(dt <= cap) {
+                let scale = if cap > 0.0 { cap / dt } else { 0.0 };
+                v.iter_mut().for_each(|vk| *vk *= scale);
+            }
             x_prev.copy_from_slice(x);
             g_prev.copy_from_slice(&g);
             f_prev = f;
             for k in 0..n {
-                x[k] += h * v[k];
+                x[k] += dt * v[k];
             }
             f = drv.eval(obj, x, &mut g);
             drv.iterations += 1;
