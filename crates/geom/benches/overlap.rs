@@ -21,6 +21,7 @@ fn shapes() -> Vec<(&'static str, Shape, Shape)> {
         ("oct0.5", k(oct(0.5)), k(oct(0.5))),
         ("oct0.75", k(oct(0.75)), k(oct(0.75))),
         ("sphere", k(ShapeKind::Sphere), k(ShapeKind::Sphere)),
+        ("tetra-cube", k(ShapeKind::Tetrahedron), k(ShapeKind::Cube)),
     ]
 }
 

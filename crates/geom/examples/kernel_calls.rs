@@ -5,7 +5,8 @@
 //! `kernel_loop`, so that `valgrind --tool=callgrind --toggle-collect='*kernel_loop*'` counts
 //! only kernel work: instructions per call = collected Ir / CALLS.
 //! SHAPE: tetra, cube, oct<s> (e.g. oct0.5); CLASS: overlapping, contact, rejected.
-//! `kernel_calls time [SECONDS]` prints `time_pairs` (best-of-chunks ns per call) for every pair.
+//! `kernel_calls time [SECONDS]` prints `time_pairs` (best-of-chunks ns per call) for every
+//! same-shape pair and for tetrahedron–cube.
 
 use std::hint::black_box;
 
@@ -39,9 +40,11 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(String::as_str) == Some("time") {
         let secs: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0.5);
-        for name in ["tetra", "cube", "oct0", "oct0.25", "oct0.5", "oct0.75", "sphere"] {
-            let a = Shape::new(kind(name)).expect("shape");
-            let t = time_pairs(&a, &a, 1000, 0xBE7C, secs).expect("timing");
+        for name in ["tetra", "cube", "oct0", "oct0.25", "oct0.5", "oct0.75", "sphere", "tetra-cube"] {
+            let (na, nb) = name.split_once('-').unwrap_or((name, name));
+            let a = Shape::new(kind(na)).expect("shape");
+            let b = Shape::new(kind(nb)).expect("shape");
+            let t = time_pairs(&a, &b, 1000, 0xBE7C, secs).expect("timing");
             println!(
                 "{name:8} overlapping {:7.0} ns  contact {:7.0} ns  rejected {:5.0} ns",
                 t.overlapping_ns, t.contact_ns, t.rejected_ns

@@ -33,6 +33,27 @@ impl Plane {
     }
 }
 
+/// How the support function h(u) = max_v u·v (over the vertices v, body frame) of a
+/// [`Polyhedron`] is evaluated; chosen once by [`Polyhedron::from_planes`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Support {
+    /// The vertex set is one orbit of the 48 signed permutations of the body axes (cube, the
+    /// octahedral family): every vertex is (up to rounding) a vertex `(±c_σ(1), ±c_σ(2), ±c_σ(3))`
+    /// and every such point is a vertex. By the rearrangement inequality
+    /// h(u) = Σ_k |u|_(k) c_k, with |u|_(1) >= |u|_(2) >= |u|_(3) the sorted absolute components
+    /// of u and `c` = c_1 >= c_2 >= c_3 >= 0; the maximising vertex puts c_k, with the sign of
+    /// u, on the axis of |u|_(k). O(1) instead of a loop over all vertices.
+    Orbit {
+        /// Sorted absolute vertex coordinates c_1 >= c_2 >= c_3 (length unit of the shape).
+        c: [f64; 3],
+        /// Bound on |v - v_ideal| over the vertices (their distance from the exact orbit point),
+        /// plus the rounding of the closed form: the true h(u) <= closed form + |u| slack.
+        slack: f64,
+    },
+    /// Any other shape: h(u) is the maximum of u·v over the vertex list (exact; slack 0).
+    Vertices,
+}
+
 /// A convex polyhedron in its body frame with its centroid at the origin.
 ///
 /// Invariants (established by [`Polyhedron::from_planes`]): `faces[f]` lies on `planes[f]`;
@@ -57,6 +78,8 @@ pub struct Polyhedron {
     pub inradius: f64,
     /// Radius of the smallest sphere about the centroid containing the shape (= max vertex norm).
     pub circumradius: f64,
+    /// How the support function is evaluated (see [`Support`]).
+    pub support: Support,
 }
 
 impl Polyhedron {
@@ -188,7 +211,59 @@ impl Polyhedron {
 
         let inradius = pl.iter().map(|p| p.d).fold(f64::INFINITY, f64::min);
         let circumradius = verts.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        Ok(Polyhedron { planes: pl, vertices: verts, faces, edges, faces_of_edge, volume: vol, inradius, circumradius })
+        let support = detect_orbit(&verts, circumradius);
+        Ok(Polyhedron {
+            planes: pl,
+            vertices: verts,
+            faces,
+            edges,
+            faces_of_edge,
+            volume: vol,
+            inradius,
+            circumradius,
+            support,
+        })
+    }
+
+    /// Support function h(u) = max over the vertices of u·v (body frame, length × |u|), and a
+    /// maximising point: a vertex for [`Support::Vertices`], the exact orbit point (within
+    /// `slack` of a vertex) for [`Support::Orbit`]. See [`Polyhedron::support_slack`] for the
+    /// bound on the difference from the exact maximum over the stored vertices.
+    #[inline(always)]
+    pub fn support_point(&self, u: &Vector3<f64>) -> (f64, Vector3<f64>) {
+        match self.support {
+            Support::Orbit { c, .. } => {
+                let (ax, ay, az) = (u.x.abs(), u.y.abs(), u.z.abs());
+                // Rank of each axis by |u_i| (descending, ties broken by index).
+                let rx = (ay > ax) as usize + (az > ax) as usize;
+                let ry = (ax >= ay) as usize + (az > ay) as usize;
+                let rz = (ax >= az) as usize + (ay >= az) as usize;
+                let p = Vector3::new(c[rx].copysign(u.x), c[ry].copysign(u.y), c[rz].copysign(u.z));
+                (u.dot(&p), p)
+            }
+            Support::Vertices => {
+                let mut best = f64::NEG_INFINITY;
+                let mut arg = 0;
+                for (k, v) in self.vertices.iter().enumerate() {
+                    let h = u.dot(v);
+                    if h > best {
+                        best = h;
+                        arg = k;
+                    }
+                }
+                (best, self.vertices[arg])
+            }
+        }
+    }
+
+    /// Upper bound (per unit |u|) on `true h(u) - support_point(u).0`, the true h being the
+    /// maximum of u·v over the stored vertices: the orbit slack, 0 for [`Support::Vertices`].
+    #[inline(always)]
+    pub fn support_slack(&self) -> f64 {
+        match self.support {
+            Support::Orbit { slack, .. } => slack,
+            Support::Vertices => 0.0,
+        }
     }
 
     /// The same polyhedron with every length multiplied by `factor > 0`.
@@ -203,6 +278,8 @@ impl Polyhedron {
         p.volume *= factor.powi(3);
         p.inradius *= factor;
         p.circumradius *= factor;
+        // Re-detect rather than scale, so that the slack covers the rounding of the scaling.
+        p.support = detect_orbit(&p.vertices, p.circumradius);
         p
     }
 
@@ -215,6 +292,44 @@ impl Polyhedron {
     pub fn contains(&self, x: &Vector3<f64>) -> bool {
         self.planes.iter().all(|p| p.signed_distance(x) <= 0.0)
     }
+}
+
+/// [`Support::Orbit`] when `verts` are one orbit of the signed permutations of the axes (to a
+/// relative 1e-9 of `rmax`), else [`Support::Vertices`].
+fn detect_orbit(verts: &[Vector3<f64>], rmax: f64) -> Support {
+    let sorted_abs = |v: &Vector3<f64>| {
+        let mut a = [v.x.abs(), v.y.abs(), v.z.abs()];
+        a.sort_by(|x, y| y.total_cmp(x));
+        a
+    };
+    let c = sorted_abs(&verts[0]);
+    let tol = 1e-9 * rmax;
+    // Every vertex in the orbit of c; the slack is its distance from its exact orbit point.
+    let mut slack = 0.0f64;
+    for v in verts {
+        let a = sorted_abs(v);
+        let dev = ((a[0] - c[0]).powi(2) + (a[1] - c[1]).powi(2) + (a[2] - c[2]).powi(2)).sqrt();
+        if dev > tol {
+            return Support::Vertices;
+        }
+        slack = slack.max(dev);
+    }
+    // Every orbit point a vertex: the orbit has 48 / |stabiliser| distinct points, so with all
+    // vertices in the orbit and pairwise distinct it suffices that each signed permutation of
+    // c is near some vertex.
+    const PERMS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    for p in PERMS {
+        for signs in 0..8u32 {
+            let sg = |k: u32| if signs & (1 << k) != 0 { -1.0 } else { 1.0 };
+            let x = Vector3::new(sg(0) * c[p[0]], sg(1) * c[p[1]], sg(2) * c[p[2]]);
+            if !verts.iter().any(|v| (v - x).norm() <= tol) {
+                return Support::Vertices;
+            }
+        }
+    }
+    // Rounding of the closed form (a three-term dot product summed in another order than u·v)
+    // is below 8 ε |u| |c|; covered generously.
+    Support::Orbit { c, slack: slack + 16.0 * f64::EPSILON * rmax }
 }
 
 #[cfg(test)]

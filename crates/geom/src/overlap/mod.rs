@@ -23,7 +23,14 @@
 //! Early exits, cheapest first: bounding spheres (circumradii); then the face plane of A most
 //! likely to separate (B's centroid farthest outside), before any of B's planes is
 //! transformed; then the plane of B with A's centroid farthest outside (a plane with the other
-//! centroid inside cannot separate); then every face plane of either grain, from bit masks of
+//! centroid inside cannot separate). Both use the other grain's support function
+//! h(u) = max_v u·v ([`crate::Polyhedron::support_point`]: O(1) closed form for the cubic
+//! shapes, whose vertices are one orbit of the signed permutations of the axes). For shapes
+//! with many vertices and faces (the octahedral family with 0 < s < 1) a GJK separating-axis
+//! search on the Minkowski difference follows, started on the centre line; it rejects only
+//! with a certificate (an axis with a gap above the support slack plus
+//! [`OverlapTol::coplanar`] L), so it never rejects an overlapping pair, and it is skipped
+//! when a point of one grain is found inside the other. Then every face plane of either grain, from bit masks of
 //! which vertices of the other grain lie outside which plane (the masks then also drive the
 //! clipping: a face with all vertices outside one plane is dropped, one with all vertices
 //! inside is kept whole, and only planes that cut a face are clipped against). Only planes

@@ -16,6 +16,18 @@ pub const MAX_POLY: usize = 48;
 
 type V3 = Vector3<f64>;
 
+/// Step limit of the separating-axis search [`gjk_separated`] (it gives up, leaving the pair
+/// to the exact tests; typical searches take 1-5 steps).
+const GJK_MAX_ITER: usize = 24;
+
+/// The search runs only for pairs whose vertex-mask work (vertices of A × planes of B plus
+/// vertices of B × planes of A) is at least this: for the tetrahedron (32), the cube and the
+/// octahedron (96) the masks and the edge-interval test reject more cheaply than the search
+/// (measured: callgrind and wall time), for the octahedral family with 0 < s < 1 (336-672)
+/// the search is 2-3x cheaper.
+const GJK_MIN_MASK_WORK: usize = 200;
+const _: () = assert!(2 * 8 * 8 < GJK_MIN_MASK_WORK);
+
 /// How a face plane i of A and a face plane j of B (in A's frame) relate; see the module doc
 /// of [`super`]. Evaluated by the same expressions for A's face i and for B's face j, so both
 /// sides take bit-identical decisions and split along the same plane Q.
@@ -92,13 +104,31 @@ fn too_big(pa: &Polyhedron, pb: &Polyhedron) -> GeomError {
     )
 }
 
+/// Outcome of a quick separation test.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Quick {
+    /// The tested plane separates the grains.
+    Separated,
+    /// A point of the other grain (its centroid, or its vertex deepest along the tested
+    /// normal) lies inside this grain (closed): the grains overlap or touch, so no
+    /// separating-axis search can succeed.
+    Meets,
+    /// Neither.
+    Unknown,
+}
+
 /// Quick separation test with the face plane of A most likely to separate: the one with B's
 /// centroid farthest outside (only a plane with the other grain's centroid outside can
 /// separate, the centroid lying in the grain). `rot` maps B's body frame to A's, `t` is B's
 /// centroid in A's frame. Tried before B's planes are transformed at all, so that the pairs it
-/// rejects (about half of all rejections) pay for nothing else.
-#[inline]
-fn quick_separated_a(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3) -> bool {
+/// rejects (about 2/3 of all rejections) pay for nothing else. B's lowest point along n_i is
+/// -h_B(-Rᵀ n_i) (support function, [`Polyhedron::support_point`]); the plane separates when
+/// s_i - h_B(-Rᵀ n_i) > slack_B, which is exact for a vertex-list support (slack 0).
+/// With `probe` (the separating-axis search follows) B's deepest point is also tested for
+/// lying in A ([`Quick::Meets`], which makes the search pointless); without it the vertex
+/// loop with an early exit is used and the answer is never `Meets` unless by the centroid.
+#[inline(always)]
+fn quick_separated_a(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, probe: bool) -> Quick {
     // s_i = n_i·t - d_i: B's centroid outside A's plane i when > 0.
     let (mut ia, mut sa) = (usize::MAX, 0.0);
     for (i, p) in pa.planes.iter().enumerate() {
@@ -109,22 +139,37 @@ fn quick_separated_a(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V
         }
     }
     if sa >= pb.circumradius {
-        return true;
+        return Quick::Separated;
     }
     if ia == usize::MAX {
-        return false;
+        return Quick::Meets;
     }
-    // min over B's vertices of n_i·(R v + t) - d_i = s_i + min (Rᵀ n_i)·v.
     let n = &pa.planes[ia].n;
-    let m = V3::new(rot.column(0).dot(n), rot.column(1).dot(n), rot.column(2).dot(n));
-    pb.vertices.iter().all(|v| sa + m.dot(v) > 0.0)
+    if !probe {
+        // Small shapes: a loop over B's vertices with an early exit (measured faster than the
+        // closed form, whose data-dependent ranking costs more than a few dot products).
+        let m = rot.tr_mul(n);
+        return if pb.vertices.iter().all(|v| sa + m.dot(v) > 0.0) { Quick::Separated } else { Quick::Unknown };
+    }
+    let m = -rot.tr_mul(n);
+    let (h, y) = pb.support_point(&m);
+    if sa - h > pb.support_slack() {
+        return Quick::Separated;
+    }
+    // B's deepest point along -n_i inside A: the grains meet.
+    let x = rot * y + t;
+    if pa.planes.iter().all(|p| p.n.dot(&x) <= p.d) {
+        Quick::Meets
+    } else {
+        Quick::Unknown
+    }
 }
 
 /// The same test with the plane of B with A's centroid farthest outside; `db` are B's plane
 /// offsets in A's frame (A's centroid, the origin, is outside B's plane j when -d'_j > 0).
 /// The remaining face planes are tested later from the vertex masks.
-#[inline]
-fn quick_separated_b(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, db: &[f64]) -> bool {
+#[inline(always)]
+fn quick_separated_b(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, db: &[f64], probe: bool) -> Quick {
     let (mut jb, mut sb) = (usize::MAX, 0.0);
     for (j, &d) in db.iter().enumerate() {
         if -d > sb {
@@ -133,13 +178,206 @@ fn quick_separated_b(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, db: &
         }
     }
     if sb >= pa.circumradius {
-        return true;
+        return Quick::Separated;
     }
     if jb == usize::MAX {
+        return Quick::Meets;
+    }
+    // A's points x have n·x - d'_j >= -h_A(-n) - d'_j, n = R n_j; separated when that is > 0.
+    let n = rot * pb.planes[jb].n;
+    if !probe {
+        return if pa.vertices.iter().all(|v| n.dot(v) > db[jb]) { Quick::Separated } else { Quick::Unknown };
+    }
+    let (h, x) = pa.support_point(&(-n));
+    if -h - db[jb] > pa.support_slack() {
+        return Quick::Separated;
+    }
+    // A's deepest point along n inside B (B's body frame: y = Rᵀ (x - t)): the grains meet.
+    let y = rot.tr_mul(&(x - t));
+    if pb.planes.iter().all(|p| p.n.dot(&y) <= p.d) {
+        Quick::Meets
+    } else {
+        Quick::Unknown
+    }
+}
+
+/// Whether the centre segment x(λ) = λ t, λ in [0, 1], has a point in both grains (then they
+/// meet and no separating axis exists). A contains x(λ) for λ <= λ_A = min over A's planes
+/// with n_i·t > 0 of d_i / (n_i·t); B (plane j in A's frame: n'_j·x <= d'_j, with
+/// c_j = n'_j·t = d'_j - d_j) for λ >= λ_B = max over c_j < 0 of d'_j / c_j. Only a hint to
+/// skip the search (a wrong answer costs time, never correctness).
+#[inline]
+fn centre_segment_meets(pa: &Polyhedron, pb: &Polyhedron, t: &V3, db: &[f64]) -> bool {
+    let mut lam_a = 1.0f64;
+    for p in &pa.planes {
+        let c = p.n.dot(t);
+        if c * lam_a > p.d {
+            lam_a = p.d / c;
+        }
+    }
+    let mut lam_b = 0.0f64;
+    for (p, &d) in pb.planes.iter().zip(db) {
+        let c = d - p.d;
+        if c * lam_b > d {
+            lam_b = d / c;
+        }
+    }
+    lam_a > lam_b
+}
+
+/// Support point, in direction `d` (A's frame), of the Minkowski difference
+/// D = B' - A = {y - x : y in B', x in A}, B' = R B + t being B in A's frame:
+/// s_D(d) = (R s_B(Rᵀ d) + t) - s_A(-d).
+#[inline(always)]
+fn support_diff(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, d: &V3) -> V3 {
+    let (_, xa) = pa.support_point(&(-d));
+    let (_, yb) = pb.support_point(&rot.tr_mul(d));
+    rot * yb + t - xa
+}
+
+/// Separating-axis search by GJK on D = B' - A (A ∩ B' is empty iff 0 ∉ D): the simplex
+/// (up to 4 points of D) is moved towards the origin, and the search direction d is the
+/// normal of its feature nearest the origin, starting from d = -t (the centre line).
+///
+/// Returns true only with a certificate: a direction d whose support point w of D has
+/// d·w < -margin |d|, i.e. h_B'(d) + h_A(-d) < -margin |d|, so every point of D lies more than
+/// `margin` beyond the plane d·x = 0 through the origin: the grains are separated by a gap
+/// of more than `margin` along d. `margin` covers the support functions' slack and rounding,
+/// so the test never rejects an overlapping pair; the simplex bookkeeping only steers the
+/// search and cannot make it unsound. It gives up (false) when the simplex encloses the origin,
+/// on a degenerate simplex, on no progress, or after `max_iter` steps: the exact tests then
+/// decide.
+fn gjk_separated(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, margin: f64, max_iter: usize) -> bool {
+    let m2 = margin * margin;
+    // Certificate: d·w < 0 and (d·w)² > margin² |d|².
+    let certified = |d: &V3, w: &V3| {
+        let dw = d.dot(w);
+        dw < 0.0 && dw * dw > m2 * d.norm_squared()
+    };
+    let mut d = -t;
+    if !(d.norm_squared() > 0.0) {
         return false;
     }
-    let n = rot * pb.planes[jb].n;
-    pa.vertices.iter().all(|v| n.dot(v) > db[jb])
+    let w = support_diff(pa, pb, rot, t, &d);
+    if certified(&d, &w) {
+        return true;
+    }
+    let mut s = [w, V3::zeros(), V3::zeros(), V3::zeros()];
+    let mut n = 1;
+    d = -w;
+    for _ in 0..max_iter {
+        let d2 = d.norm_squared();
+        if !(d2 > 1e-300) {
+            return false;
+        }
+        let w = support_diff(pa, pb, rot, t, &d);
+        if certified(&d, &w) {
+            return true;
+        }
+        // No progress towards the origin beyond the current simplex: the origin is within
+        // `margin` of D (or rounding stalls the search); leave it to the exact tests.
+        if d.dot(&w) <= d.dot(&s[n - 1]) + margin * d2.sqrt() {
+            return false;
+        }
+        s[n] = w;
+        n += 1;
+        match simplex_step(&mut s, &mut n) {
+            Some(nd) => d = nd,
+            None => return false,
+        }
+    }
+    false
+}
+
+/// One GJK simplex update: `s[..n]` with the newest point last. Reduces the simplex to the
+/// feature nearest the origin and returns the new search direction (towards the origin), or
+/// `None` when the origin lies in the simplex (or the simplex is degenerate).
+#[inline(always)]
+fn simplex_step(s: &mut [V3; 4], n: &mut usize) -> Option<V3> {
+    match *n {
+        2 => Some(line_step(s, n, 0, 1)),
+        3 => triangle_step(s, n, 0, 1, 2),
+        _ => {
+            // Tetrahedron [s0, s1, s2, a]: test the three faces through the newest point a,
+            // each normal oriented away from the opposite vertex.
+            let a = s[3];
+            let ao = -a;
+            let face = |p: V3, q: V3, r: V3| {
+                let nrm = (p - a).cross(&(q - a));
+                if nrm.dot(&(r - a)) > 0.0 {
+                    -nrm
+                } else {
+                    nrm
+                }
+            };
+            let (s0, s1, s2) = (s[0], s[1], s[2]);
+            let cand = [(s0, s1, face(s0, s1, s2)), (s1, s2, face(s1, s2, s0)), (s2, s0, face(s2, s0, s1))];
+            let mut best = None;
+            let mut best_v = 0.0;
+            for (k, (_, _, nrm)) in cand.iter().enumerate() {
+                let v = nrm.dot(&ao);
+                if v > best_v {
+                    best_v = v;
+                    best = Some(k);
+                }
+            }
+            let k = best?;
+            let (p, q, _) = cand[k];
+            *s = [p, q, a, V3::zeros()];
+            *n = 3;
+            triangle_step(s, n, 0, 1, 2)
+        }
+    }
+}
+
+/// Segment [s[i], s[j]] (s[j] newest): the direction to the origin from the nearest feature.
+#[inline(always)]
+fn line_step(s: &mut [V3; 4], n: &mut usize, i: usize, j: usize) -> V3 {
+    let (b, a) = (s[i], s[j]);
+    let ab = b - a;
+    let ao = -a;
+    if ab.dot(&ao) > 0.0 {
+        *s = [b, a, V3::zeros(), V3::zeros()];
+        *n = 2;
+        ab.cross(&ao).cross(&ab)
+    } else {
+        *s = [a, V3::zeros(), V3::zeros(), V3::zeros()];
+        *n = 1;
+        ao
+    }
+}
+
+/// Triangle [s[i], s[j], s[k]] (s[k] newest).
+#[inline(always)]
+fn triangle_step(s: &mut [V3; 4], n: &mut usize, i: usize, j: usize, k: usize) -> Option<V3> {
+    let (c, b, a) = (s[i], s[j], s[k]);
+    let (ab, ac, ao) = (b - a, c - a, -a);
+    let abc = ab.cross(&ac);
+    if abc.cross(&ac).dot(&ao) > 0.0 {
+        if ac.dot(&ao) > 0.0 {
+            *s = [c, a, V3::zeros(), V3::zeros()];
+            *n = 2;
+            return Some(ac.cross(&ao).cross(&ac));
+        }
+        *s = [b, a, V3::zeros(), V3::zeros()];
+        return Some(line_step(s, n, 0, 1));
+    }
+    if ab.cross(&abc).dot(&ao) > 0.0 {
+        *s = [b, a, V3::zeros(), V3::zeros()];
+        return Some(line_step(s, n, 0, 1));
+    }
+    let v = abc.dot(&ao);
+    *n = 3;
+    if v > 0.0 {
+        *s = [c, b, a, V3::zeros()];
+        Some(abc)
+    } else if v < 0.0 {
+        *s = [b, c, a, V3::zeros()];
+        Some(-abc)
+    } else {
+        // The origin lies in the triangle's plane, inside it: D contains it (or touches).
+        None
+    }
 }
 
 /// Whether some edge of a grain may meet the other grain (closed), given each vertex's mask
@@ -338,7 +576,22 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     let nfb = pb.planes.len();
     let scale = pa.circumradius.max(pb.circumradius);
 
-    if quick_separated_a(pa, pb, rot, t) {
+    // The separating-axis search pays off only where the vertex masks below are costly.
+    // (NF > 8 is implied, as 2 · 8 · 8 < GJK_MIN_MASK_WORK; stated so that the small-buffer
+    // instantiation compiles without the search.)
+    let search = NF > 8 && pa.vertices.len() * nfb + pb.vertices.len() * nfa >= GJK_MIN_MASK_WORK;
+    // Near-round shapes: the centre-line axis first (two O(1) support evaluations), the
+    // separating axis of most of their rejected pairs.
+    if search {
+        let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
+        let d = -t;
+        let dw = d.dot(&support_diff(pa, pb, rot, t, &d));
+        if dw < 0.0 && dw * dw > margin * margin * d.norm_squared() {
+            return Ok(None);
+        }
+    }
+    let qa = quick_separated_a(pa, pb, rot, t, search);
+    if qa == Quick::Separated {
         return Ok(None);
     }
     // B's plane offsets in A's frame, d'_j = d_j + (R n_j)·t = d_j + n_j·(Rᵀ t): the quick
@@ -348,7 +601,17 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     for (j, p) in pb.planes.iter().enumerate() {
         db[j] = p.d + p.n.dot(&u);
     }
-    if quick_separated_b(pa, pb, rot, &db[..nfb]) {
+    let qb = quick_separated_b(pa, pb, rot, t, &db[..nfb], search);
+    if qb == Quick::Separated {
+        return Ok(None);
+    }
+    // A separating-axis search unless a point of one grain lies in the other.
+    if search
+        && qa == Quick::Unknown
+        && qb == Quick::Unknown
+        && !centre_segment_meets(pa, pb, t, &db[..nfb])
+        && gjk_separated(pa, pb, rot, t, pa.support_slack() + pb.support_slack() + tol.coplanar * scale, GJK_MAX_ITER)
+    {
         return Ok(None);
     }
     let mut nb = [V3::zeros(); NF];
@@ -726,6 +989,126 @@ mod tests {
             }
         }
         assert!(edge_only > 100 && overlapping > 1000 && separated > 1000, "{edge_only} {overlapping} {separated}");
+    }
+
+    /// Brute-force separation of A and B' = R B + t (A's frame): the largest gap over the face
+    /// normals of both and all edge-edge cross products (exact SAT for convex polyhedra;
+    /// positive = separated by that much, negative = overlapping).
+    fn brute_force_gap(pa: &Polyhedron, pb: &Polyhedron, r: &Matrix3<f64>, t: &V3) -> f64 {
+        let vb: Vec<V3> = pb.vertices.iter().map(|v| r * v + t).collect();
+        let gap = |n: &V3| {
+            let n = n.normalize();
+            let (mut a0, mut a1, mut b0, mut b1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+            for v in &pa.vertices {
+                a0 = a0.min(n.dot(v));
+                a1 = a1.max(n.dot(v));
+            }
+            for v in &vb {
+                b0 = b0.min(n.dot(v));
+                b1 = b1.max(n.dot(v));
+            }
+            (b0 - a1).max(a0 - b1)
+        };
+        let mut best = pa.planes.iter().map(|p| gap(&p.n)).chain(pb.planes.iter().map(|p| gap(&(r * p.n)))).fold(f64::MIN, f64::max);
+        for ea in &pa.edges {
+            for eb in &pb.edges {
+                let c = (pa.vertices[ea[1]] - pa.vertices[ea[0]]).cross(&(vb[eb[1]] - vb[eb[0]]));
+                if c.norm() > 1e-6 {
+                    best = best.max(gap(&c));
+                }
+            }
+        }
+        best
+    }
+
+    fn family() -> Vec<Polyhedron> {
+        use crate::{Shape, ShapeKind};
+        let mut v: Vec<Polyhedron> = [0.0, 0.25, 0.5, 0.75, 1.0]
+            .iter()
+            .map(|&s| Shape::new(ShapeKind::Octahedral { s }).unwrap().polyhedron().unwrap().clone())
+            .collect();
+        v.push(Shape::new(ShapeKind::Tetrahedron).unwrap().polyhedron().unwrap().clone());
+        v
+    }
+
+    /// The closed-form support function of the cubic shapes equals the maximum over the
+    /// vertices to within its slack, and its point is within the slack of a maximising vertex.
+    #[test]
+    fn support_matches_the_vertex_maximum() {
+        let mut g = Lcg(5);
+        for p in family() {
+            let is_orbit = matches!(p.support, crate::Support::Orbit { .. });
+            assert_eq!(is_orbit, p.vertices.len() != 4, "orbit detection");
+            for _ in 0..2000 {
+                let u = V3::new(g.next(), g.next(), g.next());
+                let brute = p.vertices.iter().map(|v| u.dot(v)).fold(f64::MIN, f64::max);
+                let (h, x) = p.support_point(&u);
+                assert!(h >= brute - 1e-15 && h <= brute + p.support_slack() * u.norm() + 1e-15, "{h} vs {brute}");
+                assert!(p.vertices.iter().any(|v| (v - x).norm() <= p.support_slack() + 1e-15));
+                assert!((u.dot(&x) - h).abs() <= 1e-15);
+            }
+            assert!(p.support_slack() < 1e-13);
+        }
+    }
+
+    /// The quick face tests and the separating-axis search (`gjk_separated`) against the
+    /// brute-force SAT on every pair of the octahedral family and the tetrahedron: a claimed
+    /// separation is real (brute-force gap > -1e-12), a claimed meeting too (gap < 1e-12),
+    /// the search certifies nearly every clearly separated pair, and the whole kernel's
+    /// rejections agree with the SAT.
+    #[test]
+    fn search_and_quick_tests_agree_with_brute_force_separating_axes() {
+        let mut g = Lcg(13);
+        let shapes = family();
+        let tol = OverlapTol::default();
+        let (mut sep_clear, mut gjk_hits, mut quick_sep, mut meets) = (0, 0, [0; 2], 0);
+        for k in 0..6000 {
+            let (pa, pb) = (&shapes[k % 6], &shapes[(k / 6) % 6]);
+            let rot = Rotation3::from_scaled_axis(V3::new(g.next(), g.next(), g.next()) * 3.0);
+            let r = *rot.matrix();
+            let t = V3::new(g.next(), g.next(), g.next()) * (pa.circumradius + pb.circumradius) * 0.75;
+            if t.norm() >= pa.circumradius + pb.circumradius {
+                continue;
+            }
+            let sep = brute_force_gap(pa, pb, &r, &t);
+            let scale = pa.circumradius.max(pb.circumradius);
+            let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
+            let nb = pb.planes.len();
+            let db: Vec<f64> = pb.planes.iter().map(|p| p.d + p.n.dot(&r.tr_mul(&t))).collect();
+            for (side, q) in [quick_separated_a(pa, pb, &r, &t, true), quick_separated_b(pa, pb, &r, &t, &db[..nb], true)].into_iter().enumerate() {
+                match q {
+                    Quick::Separated => {
+                        assert!(sep > -1e-12, "k = {k}: quick test separates an overlap of {}", -sep);
+                        quick_sep[side] += 1;
+                    }
+                    Quick::Meets => {
+                        assert!(sep < 1e-12, "k = {k}: quick test meets a gap of {sep}");
+                        meets += 1;
+                    }
+                    Quick::Unknown => {}
+                }
+            }
+            if centre_segment_meets(pa, pb, &t, &db) {
+                assert!(sep < 1e-12, "k = {k}: centre segment meets a gap of {sep}");
+            }
+            let hit = gjk_separated(pa, pb, &r, &t, margin, GJK_MAX_ITER);
+            if hit {
+                assert!(sep > 0.0, "k = {k}: search separates a pair with SAT gap {sep}");
+                gjk_hits += 1;
+            }
+            if sep > 1e-6 {
+                sep_clear += 1;
+            }
+            let got = kernel::<MAX_FACES, MAX_VERTS, MAX_POLY>(pa, pb, &r, &t, &tol).unwrap();
+            if sep > 1e-9 {
+                assert!(got.is_none(), "k = {k}: separated by {sep} but V = {:?}", got.map(|o| o.0.volume));
+            } else if sep < -1e-9 {
+                assert!(got.is_some_and(|o| o.0.volume > 0.0), "k = {k}: overlapping by {} but no overlap", -sep);
+            }
+        }
+        // Each quick test alone separates a good part of the separated pairs (about a third).
+        assert!(sep_clear > 1000 && quick_sep[0] > sep_clear / 5 && quick_sep[1] > sep_clear / 5 && meets > 500, "{sep_clear} {quick_sep:?} {meets}");
+        assert!(gjk_hits as f64 >= 0.97 * sep_clear as f64, "search certified {gjk_hits} of {sep_clear}");
     }
 
     #[test]
