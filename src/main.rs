@@ -43,6 +43,8 @@ enum Command {
     Cache(cmd::cache::Args),
     /// Export the data release (reports/data) as CSV or Parquet into a directory.
     Export(cmd::export::Args),
+    /// Submit the DAG of pipeline.yaml to Slurm (sbatch, afterok dependencies), skipping what is cached.
+    Slurm(cmd::slurm::Args),
 }
 
 fn main() {
@@ -61,6 +63,7 @@ fn main() {
         Command::Dag(a) => cmd::dag::run(a),
         Command::Cache(a) => cmd::cache::run(a),
         Command::Export(a) => cmd::export::run(a),
+        Command::Slurm(a) => cmd::slurm::run(a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -70,6 +70,13 @@ fn setup() -> tempfile::TempDir {
 #[test]
 fn tiny_study_runs_end_to_end_then_is_cached() {
     let d = setup();
+    // A zero time budget starts nothing: every task deferred, exit code 3, and a bad duration
+    // is bad input (exit 2).
+    let none = jamflow(d.path(), &["run", "--quiet", "--stop-after", "0s"]);
+    assert_eq!(none.status.code(), Some(3), "{}", text(&none));
+    assert!(text(&none).contains("time budget reached"), "{}", text(&none));
+    let bad = jamflow(d.path(), &["run", "--stop-after", "soon"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", text(&bad));
     let first = jamflow(d.path(), &["run", "--quiet", "-j", "2"]);
     assert_eq!(first.status.code(), Some(0), "{}", text(&first));
     let summary = String::from_utf8_lossy(&first.stdout).to_string();
@@ -96,6 +103,10 @@ fn tiny_study_runs_end_to_end_then_is_cached() {
     };
     assert_eq!(t_order, 2, "one analysed (jammed) packing per realization");
     let csv_before = std::fs::read(d.path().join("reports/data/packings.csv")).unwrap();
+
+    // A zero time budget on a complete cache starts nothing and has nothing left: exit 0.
+    let budget = jamflow(d.path(), &["run", "--quiet", "--stop-after", "0s"]);
+    assert_eq!(budget.status.code(), Some(0), "{}", text(&budget));
 
     // Second run: nothing executes, the outputs are the same bytes.
     let second = jamflow(d.path(), &["run", "--quiet"]);

@@ -483,6 +483,9 @@ fn bench_pairs(a: &Args) -> anyhow::Result<Section> {
 /// Pressure of the benchmark packings (Y).
 const P_EXT: f64 = 1e-4;
 
+/// Target length of one `evaluate` sample (seconds, one thread).
+const EVAL_SAMPLE_SECONDS: f64 = 0.5;
+
 fn evaluate_shapes() -> [(&'static str, ShapeKind); 3] {
     [("tetrahedron", ShapeKind::Tetrahedron), ("cube", ShapeKind::Cube), ("s=0.5", ShapeKind::Octahedral { s: 0.5 })]
 }
@@ -605,9 +608,12 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
                 anyhow::bail!("{shape} N={n}: non-finite enthalpy ({:?})", obj.last_error());
             }
             let contacts = obj.evaluation().map_or(0, |e| e.n_contacts);
+            // Warm up once, then size each sample to about EVAL_SAMPLE_SECONDS on one thread:
+            // a sample of a few evaluations is dominated by scheduler noise on a shared machine.
+            pools[0].install(|| obj.eval(&x, &mut g));
             let t = Instant::now();
             pools[0].install(|| obj.eval(&x, &mut g));
-            let reps = ((0.05 / t.elapsed().as_secs_f64().max(1e-7)).ceil() as usize).clamp(1, 1000);
+            let reps = ((EVAL_SAMPLE_SECONDS / t.elapsed().as_secs_f64().max(1e-7)).ceil() as usize).clamp(1, 10_000);
             cases.push(EvalCase {
                 label: format!("{shape} N={n}"),
                 shape,

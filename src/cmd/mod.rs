@@ -14,6 +14,7 @@ pub mod check;
 pub mod dag;
 pub mod cache;
 pub mod export;
+pub mod slurm;
 
 /// Exit code for an error that reached `main`: 2 when it is bad input ([`BadInput`] anywhere
 /// in the chain), 1 otherwise.

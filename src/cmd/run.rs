@@ -4,7 +4,8 @@
 //!
 //! Exit codes: 0 every needed task succeeded (or was cached), 1 some task failed (the summary
 //! lists each failure; independent tasks still ran), 2 bad input (the YAML, an unknown
-//! target). An interrupted run resumes from the cache: rerun the same command.
+//! target), 3 the `--stop-after` time budget left tasks unstarted. An interrupted or
+//! budget-stopped run resumes from the cache: rerun the same command.
 
 use std::path::{Path, PathBuf};
 
@@ -57,6 +58,10 @@ pub struct Args {
     /// No progress display.
     #[arg(long)]
     pub quiet: bool,
+    /// Time budget, e.g. `2h`, `90m`, `1h 30m`: after it no new task starts (running ones
+    /// finish and are cached) and the run exits with code 3; the same command resumes.
+    #[arg(long, value_parser = humantime::parse_duration)]
+    pub stop_after: Option<std::time::Duration>,
 }
 
 /// Run the command.
@@ -66,6 +71,7 @@ pub fn run(a: Args) -> anyhow::Result<i32> {
         jobs: a.jobs,
         targets: a.targets.clone(),
         progress: if a.quiet { pipeline::ProgressMode::Never } else { pipeline::ProgressMode::Auto },
+        stop_after: a.stop_after,
         ..Default::default()
     };
     let mut out = std::io::stdout();

@@ -81,19 +81,51 @@ fn jammed(p: &Rows) -> Vec<usize> {
     v
 }
 
-/// Groups of (x, y, x_err) points keyed by a label.
-fn groups(p: &Rows, rows: &[usize], label: impl Fn(usize) -> String, xy: impl Fn(usize) -> (f64, f64, Option<f64>)) -> Vec<Group> {
-    let mut m: BTreeMap<String, Vec<XyPoint>> = BTreeMap::new();
+/// Groups of (x, y, x_err) points keyed by a label, in natural order of the labels (digit
+/// runs compared as numbers: "N = 50" before "N = 100", "seed 2" before "seed 10").
+fn groups(rows: &[usize], label: impl Fn(usize) -> String, xy: impl Fn(usize) -> (f64, f64, Option<f64>)) -> Vec<Group> {
+    let mut m: BTreeMap<Vec<NaturalPart>, (String, Vec<XyPoint>)> = BTreeMap::new();
     for &i in rows {
         let (x, y, xe) = xy(i);
-        m.entry(label(i)).or_default().push(XyPoint { x, y, x_err: xe, y_err: None });
+        let l = label(i);
+        m.entry(natural_key(&l)).or_insert_with(|| (l, Vec::new())).1.push(XyPoint { x, y, x_err: xe, y_err: None });
     }
-    let _ = p;
-    m.into_iter().map(|(label, points)| Group { label, points }).collect()
+    m.into_values().map(|(label, points)| Group { label, points }).collect()
 }
 
-/// Cluster-coloured thumbnails from the aggregates' `thumbnails.json` (at most `max`, those
-/// passing `keep`). Spheres have no faces and are left out.
+/// A piece of a label for natural ordering: a run of digits (by value) or of other text.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+enum NaturalPart {
+    Number(u128, String),
+    Text(String),
+}
+
+fn natural_key(s: &str) -> Vec<NaturalPart> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut digits = false;
+    let flush = |cur: &mut String, digits: bool, out: &mut Vec<NaturalPart>| {
+        if !cur.is_empty() {
+            let part = std::mem::take(cur);
+            // The text keeps digit runs too long for u128 (and leading zeros) apart.
+            out.push(if digits { NaturalPart::Number(part.parse().unwrap_or(u128::MAX), part) } else { NaturalPart::Text(part) });
+        }
+    };
+    for c in s.chars() {
+        if c.is_ascii_digit() != digits {
+            flush(&mut cur, digits, &mut out);
+            digits = c.is_ascii_digit();
+        }
+        cur.push(c);
+    }
+    flush(&mut cur, digits, &mut out);
+    out
+}
+
+/// Thumbnails from the aggregates' `thumbnails.json` (at most `max`, those passing `keep`):
+/// polyhedra coloured by the bin of their face-face cluster size, spheres (no faces, so no
+/// face-face clusters) drawn as spheres of the shape's radius in colour index 0 of the
+/// figure's palette.
 fn thumbnails(inputs: &[InputArtifact], bins: &ClusterBins, max: usize, keep: impl Fn(&Value) -> bool) -> Result<Vec<Thumbnail>> {
     let mut out = Vec::new();
     for i in inputs {
@@ -107,17 +139,19 @@ fn thumbnails(inputs: &[InputArtifact], bins: &ClusterBins, max: usize, keep: im
             }
             let shape: pipeline::study::Shape = serde_json::from_value(t["shape"].clone())?;
             let geo = geom::Shape::new(super::util::shape_kind(&shape)).map_err(|e| anyhow!("{e}"))?;
-            if geo.faces().is_empty() {
-                continue;
-            }
             let pos = t["positions"].as_array().cloned().unwrap_or_default();
             let ori = t["orientations"].as_array().cloned().unwrap_or_default();
             let sizes = t["cluster_size"].as_array().cloned().unwrap_or_default();
             let mut grains = Vec::with_capacity(pos.len());
             for (k, r) in pos.iter().enumerate() {
                 let g = |v: &Value, j: usize| v[j].as_f64().unwrap_or(0.0);
-                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(g(&ori[k], 0), g(&ori[k], 1), g(&ori[k], 2), g(&ori[k], 3)));
                 let c = nalgebra::Vector3::new(g(r, 0), g(r, 1), g(r, 2));
+                if geo.polyhedron().is_none() {
+                    // A sphere's inradius is its radius.
+                    grains.push(SceneGrain::sphere([c.x, c.y, c.z], geo.inradius(), 0));
+                    continue;
+                }
+                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(g(&ori[k], 0), g(&ori[k], 1), g(&ori[k], 2), g(&ori[k], 3)));
                 let faces = geo
                     .faces()
                     .iter()
@@ -131,14 +165,14 @@ fn thumbnails(inputs: &[InputArtifact], bins: &ClusterBins, max: usize, keep: im
                     })
                     .collect();
                 let size = sizes.get(k).and_then(Value::as_u64).unwrap_or(1).max(1) as usize;
-                grains.push(SceneGrain { faces, colour: bins.index(size), face_colours: Vec::new() });
+                grains.push(SceneGrain::polyhedron(faces, bins.index(size)));
             }
             let lat = &t["lattice"];
             let lv = |c: usize| [lat[c][0].as_f64().unwrap_or(0.0), lat[c][1].as_f64().unwrap_or(0.0), lat[c][2].as_f64().unwrap_or(0.0)];
-            let phi = t["phi_j"].as_f64().map(|p| format!(", φ_J = {p:.4}")).unwrap_or_default();
+            let phi = t["phi_j"].as_f64().map(|p| format!("\nφ_J = {p:.4}")).unwrap_or_default();
             let s = t["s"].as_f64().map(|s| format!(" s = {s}")).unwrap_or_default();
             out.push(Thumbnail {
-                label: format!("{}{s} N = {} seed {} {}{phi}", t["shape"]["kind"].as_str().unwrap_or(""), t["n"], t["seed"], t["cell"].as_str().unwrap_or("")),
+                label: format!("{}{s}, N = {}, seed {}, {} cell{phi}", t["shape"]["kind"].as_str().unwrap_or(""), t["n"], t["seed"], t["cell"].as_str().unwrap_or("")),
                 scene: Scene { grains, lattice: Some([lv(0), lv(1), lv(2)]), origin: [0.0, 0.0, 0.0] },
             });
         }
@@ -168,7 +202,8 @@ fn shear_histories(sh: &Rows, inputs: &[InputArtifact], protocol: &str) -> Resul
                 .find(|e| e["n"] == n && e["seed"] == seed && e["cell"] == cell.as_str() && e["shape"] == shape.as_str() && e["protocol"] == protocol)
                 .and_then(|e| e["yield_index"].as_u64())
                 .map(|k| k as usize);
-            (format!("{shape} N = {n} seed {seed}, {cell} cell"), rows, y, n)
+            // The protocol itself runs in a variable cell; `cell` is how its start was jammed.
+            (format!("{shape} N = {n} seed {seed}, jammed in a {cell} cell"), rows, y, n)
         })
         .collect())
 }
@@ -184,7 +219,7 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
     let by_seed = |i: usize| format!("seed {}", pk.u("seed", i));
     let phi_j = |i: usize| (pk.of("phi_j", i).unwrap_or(f64::NAN), pk.of("phi_j_err", i));
     let variable: Vec<usize> = jam.iter().copied().filter(|&i| pk.s("cell", i) == "variable").collect();
-    let scatter = |rows: &[usize], label: &dyn Fn(usize) -> String, xy: &dyn Fn(usize) -> (f64, f64, Option<f64>)| ScatterData { groups: groups(&pk, rows, label, xy), ..ScatterData::default() };
+    let scatter = |rows: &[usize], label: &dyn Fn(usize) -> String, xy: &dyn Fn(usize) -> (f64, f64, Option<f64>)| ScatterData { groups: groups(rows, label, xy), ..ScatterData::default() };
     let r = match p.id.as_str() {
         "fig1c" => {
             let tr = Rows(load_table(inputs, &TraceRow::SPEC)?);
@@ -275,7 +310,7 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             d.thumbnails = thumbnails(inputs, &bins, 3, |_| true)?;
             fig::fig5a(out, &d, &bins)
         }
-        "fig5b" => fig::fig5b(out, &scatter(&jam, &by_n, &|i| (pk.f("s2", i), pk.f("z_ff", i), None)), 0.1),
+        "fig5b" => fig::fig5b(out, &scatter(&jam, &by_n, &|i| (pk.f("s2", i), pk.f("z_ff", i), None)), &fig::SmallS2Window::default()),
         "fig6" => {
             let sh = Rows(load_table(inputs, &ShearRow::SPEC)?);
             let hs = shear_histories(&sh, inputs, "ramp")?;
@@ -340,7 +375,7 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             let b = scatter(&jam, &by_seed, &|i| (pk.f("s2", i), pk.f("z_ff", i), None));
             fig::fig8c(out, &a, &b)
         }
-        "spheres" => spheres(out, &pk, &jam),
+        "spheres" => spheres(out, &pk, &jam, thumbnails(inputs, &bins, 4, |_| true)?),
         "speed" | "failure" => {
             let m = Rows(load_table(inputs, &MethodRow::SPEC)?);
             let runs: Vec<MethodRun> = (0..m.len())
@@ -366,8 +401,9 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
 }
 
 /// The sphere validation figure: φ_J and Z (rattlers excluded) against N per cell mode, with
-/// the random-close-packing φ ≈ 0.64 and the isostatic Z = 6 of frictionless spheres.
-fn spheres(out: &Path, pk: &Rows, jam: &[usize]) -> Result<std::path::PathBuf, report::FigureError> {
+/// the random-close-packing φ ≈ 0.64 and the isostatic Z = 6 of frictionless spheres, and
+/// thumbnails of the jammed packings (one per N and cell, the smallest seed).
+fn spheres(out: &Path, pk: &Rows, jam: &[usize], thumbs: Vec<Thumbnail>) -> Result<std::path::PathBuf, report::FigureError> {
     let mut a = Panel::new("jamming threshold", Axis::log("N", ""), Axis::linear("φ_J", ""));
     let mut b = Panel::new("contact number at p_jam (rattlers excluded)", Axis::log("N", ""), Axis::linear("Z", ""));
     let mut cells: BTreeMap<String, Vec<usize>> = BTreeMap::new();
@@ -382,5 +418,25 @@ fn spheres(out: &Path, pk: &Rows, jam: &[usize]) -> Result<std::path::PathBuf, r
     }
     a.hlines.push(("random close packing φ ≈ 0.64".into(), 0.64));
     b.hlines.push(("isostatic Z = 6".into(), 6.0));
-    write_figure(&Figure::new("_spheres", "Validation — frictionless spheres against the literature", vec![a, b], 2), out)
+    let mut f = Figure::new("_spheres", "Validation — frictionless spheres against the literature", vec![a, b], 2);
+    f.thumbnails = thumbs;
+    f.thumbnail_palette = vec![(report::chart::PALETTE[5], format!("sphere of unit volume, radius {:.3}", (3.0 / (4.0 * std::f64::consts::PI)).cbrt()))];
+    f.thumbnail_legend_title = "grains:".into();
+    f.thumbnail_height = 300;
+    write_figure(&f, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn groups_are_in_natural_order() {
+        let labels = ["N = 100", "N = 50", "N = 1600", "seed 10", "seed 2", "N = 50"];
+        let g = groups(&[0, 1, 2, 3, 4, 5], |i| labels[i].to_string(), |i| (i as f64, 0.0, None));
+        let names: Vec<&str> = g.iter().map(|g| g.label.as_str()).collect();
+        assert_eq!(names, ["N = 50", "N = 100", "N = 1600", "seed 2", "seed 10"]);
+        assert_eq!(g[0].points.len(), 2, "equal labels share a group");
+        assert!(natural_key("a007") != natural_key("a7"), "leading zeros stay distinct");
+    }
 }

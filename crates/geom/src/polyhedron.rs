@@ -80,6 +80,10 @@ pub struct Polyhedron {
     pub circumradius: f64,
     /// How the support function is evaluated (see [`Support`]).
     pub support: Support,
+    /// The vertex count of every face when all faces have the same one (3 for the
+    /// tetrahedron, 4 for the cube), else 0; lets the overlap kernel pick its exact-count
+    /// instantiation without scanning the faces.
+    pub uniform_face_len: usize,
 }
 
 impl Polyhedron {
@@ -212,6 +216,8 @@ impl Polyhedron {
         let inradius = pl.iter().map(|p| p.d).fold(f64::INFINITY, f64::min);
         let circumradius = verts.iter().map(|v| v.norm()).fold(0.0, f64::max);
         let support = detect_orbit(&verts, circumradius);
+        let fl = faces[0].len();
+        let uniform_face_len = if faces.iter().all(|f| f.len() == fl) { fl } else { 0 };
         Ok(Polyhedron {
             planes: pl,
             vertices: verts,
@@ -222,6 +228,7 @@ impl Polyhedron {
             inradius,
             circumradius,
             support,
+            uniform_face_len,
         })
     }
 

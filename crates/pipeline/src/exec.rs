@@ -54,11 +54,23 @@ pub struct ExecOptions {
     pub cache_dir: Option<PathBuf>,
     /// Use this report directory instead of the plan's.
     pub reports_dir: Option<PathBuf>,
+    /// Time budget of the run (`--stop-after`): once this much wall time has passed no task is
+    /// started (tasks already running finish and are cached; cached tasks still complete), and
+    /// what is left is [`Outcome::Deferred`]. `None`: no budget. Rerunning resumes.
+    pub stop_after: Option<Duration>,
 }
 
 impl Default for ExecOptions {
     fn default() -> Self {
-        ExecOptions { jobs: 0, targets: Vec::new(), progress: ProgressMode::Auto, publish: true, cache_dir: None, reports_dir: None }
+        ExecOptions {
+            jobs: 0,
+            targets: Vec::new(),
+            progress: ProgressMode::Auto,
+            publish: true,
+            cache_dir: None,
+            reports_dir: None,
+            stop_after: None,
+        }
     }
 }
 
@@ -86,6 +98,9 @@ pub enum Outcome {
     },
     /// Not needed by the targets.
     NotNeeded,
+    /// Needed but not started: the run's time budget ([`ExecOptions::stop_after`]) was
+    /// reached first (or an upstream task was deferred). A rerun resumes from the cache.
+    Deferred,
 }
 
 /// One task's result.
@@ -134,13 +149,21 @@ impl Summary {
         self.tasks.iter().find(|t| t.name == name)
     }
 
-    /// 0 when every needed task completed, 1 otherwise.
+    /// 0 when every needed task completed, 1 when some task failed (or was skipped for it),
+    /// 3 when none failed but the time budget left tasks [`Outcome::Deferred`].
     pub fn exit_code(&self) -> i32 {
         if self.tasks.iter().any(|t| matches!(t.outcome, Outcome::Failed { .. } | Outcome::Skipped { .. })) {
             1
+        } else if self.deferred() > 0 {
+            3
         } else {
             0
         }
+    }
+
+    /// Number of tasks left for a later run by the time budget.
+    pub fn deferred(&self) -> usize {
+        self.tasks.iter().filter(|t| t.outcome == Outcome::Deferred).count()
     }
 
     /// Totals, then each failure with its error and the number of tasks it skipped.
@@ -161,7 +184,7 @@ impl Summary {
                 Outcome::CachedByOther => other += 1,
                 Outcome::Failed { .. } => failed += 1,
                 Outcome::Skipped { failed } => *skipped.entry(failed.as_str()).or_insert(0) += 1,
-                Outcome::NotNeeded => {}
+                Outcome::NotNeeded | Outcome::Deferred => {}
             }
         }
         let mut s = format!(
@@ -169,6 +192,13 @@ impl Summary {
             skipped.values().sum::<usize>(),
             self.seconds
         );
+        if self.deferred() > 0 {
+            let _ = writeln!(
+                s,
+                "time budget reached: {} task(s) not started; rerun the same command to resume from the cache",
+                self.deferred()
+            );
+        }
         for (name, err) in self.failures() {
             let _ = writeln!(s, "FAILED {name}: {err}");
             if let Some(k) = skipped.get(name) {
@@ -464,6 +494,11 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                 }
                 continue;
             }
+            if opts.stop_after.is_some_and(|b| t_start.elapsed() >= b) {
+                // Over budget: start nothing new; the task (and so its dependents) is deferred.
+                outcome[i] = Some(Outcome::Deferred);
+                continue;
+            }
             let demand = runner.thread_demand(&plan.tasks()[i]).clamp(1, jobs);
             if demand > free {
                 deferred.push((r, i));
@@ -542,7 +577,8 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
         .map(|(i, t)| TaskResult {
             name: t.name.clone(),
             kind: t.kind,
-            outcome: outcome[i].clone().unwrap_or(Outcome::NotNeeded),
+            // A needed task with no outcome never became ready: an upstream task was deferred.
+            outcome: outcome[i].clone().unwrap_or(if need[i] { Outcome::Deferred } else { Outcome::NotNeeded }),
             key: keys[i].clone(),
             output_hash: done[i].as_ref().map(|(_, m)| m.output_hash.clone()),
         })

@@ -48,6 +48,7 @@ pub mod explain;
 pub mod fingerprint;
 pub mod plan;
 pub mod resolve;
+pub mod slurm;
 pub mod spec;
 pub mod study;
 pub mod task;

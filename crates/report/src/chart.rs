@@ -18,6 +18,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::error::FigureError;
 use crate::scene::{draw_scene, Scene, View};
+use crate::text::{layout_captions, text_width, CaptionLayout, CaptionStyle, SVG_FONT_SCALE};
 
 /// The SVG drawing area type used throughout.
 pub type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
@@ -223,6 +224,8 @@ pub struct Panel {
     pub hlines: Vec<(String, f64)>,
     pub annotations: Vec<Annotation>,
     pub legend: LegendPos,
+    /// What the panel says when it has no drawable point; `None` = "no data (y vs x)".
+    pub empty_message: Option<String>,
 }
 
 impl Panel {
@@ -236,6 +239,7 @@ impl Panel {
             hlines: Vec::new(),
             annotations: Vec::new(),
             legend: LegendPos::Auto,
+            empty_message: None,
         }
     }
     /// Add a series.
@@ -307,11 +311,8 @@ pub fn render_svg(fig: &Figure) -> Result<String, FigureError> {
     let cols = fig.cols.max(1);
     let rows = fig.panels.len().div_ceil(cols).max(1) as u32;
     let title_h = 40u32;
-    let tpr = fig.thumbnails_per_row.max(1);
-    let thumb_rows = fig.thumbnails.len().div_ceil(tpr) as u32;
-    let thumb_label_h = 24u32;
-    let legend_h = if fig.thumbnails.is_empty() || fig.thumbnail_palette.is_empty() { 0 } else { 34 };
-    let thumbs_h = thumb_rows * (fig.thumbnail_height + thumb_label_h) + legend_h;
+    let strip = ThumbnailLayout::new(fig);
+    let thumbs_h = strip.height();
     let height = title_h + rows * fig.panel_height + thumbs_h;
     let mut out = String::new();
     {
@@ -331,7 +332,7 @@ pub fn render_svg(fig: &Figure) -> Result<String, FigureError> {
             draw_panel(area, panel, &fig.id)?;
         }
         if !fig.thumbnails.is_empty() {
-            draw_thumbnails(&thumbs_area, fig, thumb_rows as usize, thumb_label_h, legend_h)?;
+            draw_thumbnails(&thumbs_area, fig, &strip)?;
         }
         root.present().map_err(|e| derr(&e))?;
     }
@@ -457,7 +458,8 @@ impl Ranged for TickAxis {
 /// Tick positions (bold, light) in plot coordinates and the bold step of a linear axis.
 /// Linear: steps of 1, 2 or 5 × 10^k, about six ticks, light ticks at half steps. Log: the
 /// powers of ten in range (thinned to at most 8), light ticks at 2..9 × 10^k; when fewer than
-/// two powers of ten fall in range, 1, 2, 5 × 10^k instead.
+/// three powers of ten fall in range (two labels would leave the axis unreadable),
+/// 1, 2, 5 × 10^k instead, light ticks at the other integers.
 pub fn ticks(r: (f64, f64), scale: Scale) -> (Vec<f64>, Vec<f64>, f64) {
     let (lo, hi) = r;
     if !(lo.is_finite() && hi.is_finite() && hi > lo) {
@@ -482,7 +484,7 @@ pub fn ticks(r: (f64, f64), scale: Scale) -> (Vec<f64>, Vec<f64>, f64) {
         Scale::Log => {
             let (k0, k1) = (lo.ceil() as i64, hi.floor() as i64);
             let inside = |v: &f64| *v >= lo && *v <= hi;
-            if k1 - k0 >= 1 {
+            if k1 - k0 >= 2 {
                 let every = ((k1 - k0 + 1) as usize).div_ceil(8).max(1) as i64;
                 let bold = (k0..=k1).filter(|k| (k - k0) % every == 0).map(|k| k as f64).collect();
                 let light = (lo.floor() as i64..=k1)
@@ -495,8 +497,12 @@ pub fn ticks(r: (f64, f64), scale: Scale) -> (Vec<f64>, Vec<f64>, f64) {
                     .flat_map(|k| [1.0f64, 2.0, 5.0].map(|m| k as f64 + m.log10()))
                     .filter(inside)
                     .collect();
+                let light: Vec<f64> = (lo.floor() as i64..=hi.ceil() as i64)
+                    .flat_map(|k| [3.0f64, 4.0, 6.0, 7.0, 8.0, 9.0].map(|m| k as f64 + m.log10()))
+                    .filter(inside)
+                    .collect();
                 if bold.len() >= 2 {
-                    (bold, vec![], 1.0)
+                    (bold, light, 1.0)
                 } else {
                     // Less than a factor 2.5 in range: linear ticks of the values, mapped back.
                     let (b, l, _) = nice(10f64.powf(lo), 10f64.powf(hi));
@@ -584,6 +590,50 @@ fn corner(i: usize) -> SeriesLabelPosition {
     }
 }
 
+/// Font size (SVG px) of a legend drawn beside the plot, and where its labels start, px.
+const SIDE_LEGEND_FONT_PX: f64 = 13.0 / SVG_FONT_SCALE;
+const SIDE_LEGEND_TEXT_X: f64 = 36.0;
+
+/// Legend labels in drawing order: labelled reference lines, then labelled series.
+fn legend_labels(panel: &Panel) -> Vec<String> {
+    panel.hlines.iter().map(|(l, _)| l.clone()).filter(|l| !l.is_empty()).chain(panel.series.iter().filter_map(|s| s.label.clone())).collect()
+}
+
+/// The legend as a column beside the plot: per entry a sample (line, and marker if the series
+/// has one; grey dashed for reference lines) and the label, 20 px apart from below the title.
+fn draw_side_legend(area: &Area, panel: &Panel, figure: &str) -> Result<(), FigureError> {
+    let derr = |e: &dyn std::fmt::Display| FigureError::Draw { figure: figure.to_string(), message: e.to_string() };
+    let style = TextStyle::from((FONT, SIDE_LEGEND_FONT_PX * SVG_FONT_SCALE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+    let mut y = 56;
+    let grey = ShapeStyle::from(RGBColor(128, 128, 128)).stroke_width(1);
+    for (label, _) in panel.hlines.iter().filter(|(l, _)| !l.is_empty()) {
+        area.draw(&PathElement::new(vec![(6, y), (12, y)], grey)).map_err(|e| derr(&e))?;
+        area.draw(&PathElement::new(vec![(18, y), (26, y)], grey)).map_err(|e| derr(&e))?;
+        area.draw(&Text::new(label.clone(), (SIDE_LEGEND_TEXT_X as i32, y), style.clone())).map_err(|e| derr(&e))?;
+        y += 20;
+    }
+    for s in panel.series.iter().filter(|s| s.label.is_some()) {
+        let rgb = s.colour.rgb();
+        let line = ShapeStyle::from(rgb).stroke_width(2);
+        match s.line {
+            LineKind::Solid => area.draw(&PathElement::new(vec![(6, y), (26, y)], line)).map_err(|e| derr(&e))?,
+            LineKind::Dashed => {
+                area.draw(&PathElement::new(vec![(6, y), (12, y)], line)).map_err(|e| derr(&e))?;
+                area.draw(&PathElement::new(vec![(20, y), (26, y)], line)).map_err(|e| derr(&e))?;
+            }
+            LineKind::None => {}
+        }
+        match s.marker {
+            Marker::Filled => area.draw(&Circle::new((16, y), 4, ShapeStyle::from(rgb).filled())).map_err(|e| derr(&e))?,
+            Marker::Hollow => area.draw(&Circle::new((16, y), 4, ShapeStyle::from(rgb).stroke_width(2))).map_err(|e| derr(&e))?,
+            Marker::None => {}
+        }
+        area.draw(&Text::new(s.label.clone().unwrap_or_default(), (SIDE_LEGEND_TEXT_X as i32, y), style.clone())).map_err(|e| derr(&e))?;
+        y += 20;
+    }
+    Ok(())
+}
+
 /// Draw one panel into `area`.
 pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), FigureError> {
     let derr = |e: &dyn std::fmt::Display| FigureError::Draw {
@@ -616,7 +666,7 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         .map_err(|e| derr(&e))?;
         area.draw(&Rectangle::new([(70, 44), (w as i32 - 20, h as i32 - 50)], BLACK.mix(0.4)))
             .map_err(|e| derr(&e))?;
-        let msg = format!("no data ({} vs {})", panel.y.description(), panel.x.description());
+        let msg = panel.empty_message.clone().unwrap_or_else(|| format!("no data ({} vs {})", panel.y.description(), panel.x.description()));
         area.draw(&Text::new(msg, (w as i32 / 2, h as i32 / 2), text_style(16, Pos::new(HPos::Center, VPos::Center))))
             .map_err(|e| derr(&e))?;
         return Ok(());
@@ -661,16 +711,28 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         // The emptiest corner, ties in the order UR, UL, LR, LL.
         LegendPos::Auto => corner((0..4).min_by_key(|&i| (counts[i], i)).unwrap_or(0)),
     };
-    if panel.legend == LegendPos::Auto && n_entries > 0 && panel.y.range.is_none() && counts.iter().all(|&c| c > 0) {
-        // Every corner holds data: raise the top of the axis so the legend sits above it.
+    // Every corner holds data: the legend goes beside the plot (a column at the right of the
+    // panel, measured text) when that leaves the plot most of the width; otherwise the top of
+    // a fitted axis is raised so that the legend sits above the data.
+    let crowded = panel.legend == LegendPos::Auto && n_entries > 0 && counts.iter().all(|&c| c > 0);
+    let labels = legend_labels(panel);
+    let side_w = if crowded {
+        let widest = labels.iter().map(|l| text_width(l, SIDE_LEGEND_FONT_PX)).fold(0.0, f64::max);
+        (SIDE_LEGEND_TEXT_X + widest + 10.0).ceil() as u32
+    } else {
+        0
+    };
+    let side_w = if side_w as f64 <= 0.4 * w as f64 { side_w } else { 0 };
+    if crowded && side_w == 0 && panel.y.range.is_none() {
         let span = yr.1 - yr.0;
         yr.1 += span * band.1 / (1.0 - band.1);
         legend_pos = SeriesLabelPosition::UpperRight;
     }
+    let (plot_area, side_area) = area.split_horizontally(w - side_w);
 
     let (x_ticks, x_light, x_step) = ticks(xr, panel.x.scale);
     let (y_ticks, y_light, y_step) = ticks(yr, panel.y.scale);
-    let mut chart = ChartBuilder::on(area)
+    let mut chart = ChartBuilder::on(&plot_area)
         .caption(panel.title.clone(), (FONT, 17))
         .margin(12)
         .margin_right(24)
@@ -684,7 +746,8 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
     let mut x_desc = panel.x.description();
     if dropped > 0 {
         let why = if panel.x.scale == Scale::Log || panel.y.scale == Scale::Log { "non-finite or ≤ 0 on a log axis" } else { "non-finite" };
-        x_desc.push_str(&format!("   ({dropped} points {why}, not shown)"));
+        let noun = if dropped == 1 { "point" } else { "points" };
+        x_desc.push_str(&format!("   ({dropped} {noun} {why}, not shown)"));
     }
     let (xs_scale, ys_scale) = (panel.x.scale, panel.y.scale);
     let x_mag = xr.0.abs().max(xr.1.abs());
@@ -780,7 +843,9 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
                 .map_err(|e| derr(&e))?;
         }
     }
-    if any_label {
+    if any_label && side_w > 0 {
+        draw_side_legend(&side_area, panel, figure)?;
+    } else if any_label {
         chart
             .configure_series_labels()
             .position(legend_pos)
@@ -794,37 +859,103 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
     Ok(())
 }
 
-fn draw_thumbnails(area: &Area, fig: &Figure, rows: usize, label_h: u32, legend_h: u32) -> Result<(), FigureError> {
+/// Where the thumbnail strip puts its captions and its colour legend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThumbnailLayout {
+    /// Thumbnails per row and rows.
+    pub per_row: usize,
+    pub rows: usize,
+    /// Captions wrapped to the cell width ([`layout_captions`]).
+    pub captions: CaptionLayout,
+    /// Legend: x of the title and of each palette entry's swatch, and the legend row of each.
+    pub legend_x: Vec<(f64, usize)>,
+    /// Height of the legend (0 without a palette), px.
+    pub legend_h: u32,
+    /// Height of one thumbnail row including its caption band, px.
+    pub row_h: u32,
+}
+
+/// Legend geometry: row height and padding, px; font sizes in SVG px.
+const LEGEND_ROW_PX: f64 = 24.0;
+const LEGEND_PAD_PX: f64 = 20.0;
+const LEGEND_TITLE_PX: f64 = 14.0 / SVG_FONT_SCALE;
+const LEGEND_LABEL_PX: f64 = 13.0 / SVG_FONT_SCALE;
+/// Swatch side, swatch-to-label gap and gap after a label, px.
+const SWATCH_PX: f64 = 14.0;
+const SWATCH_GAP_PX: f64 = 6.0;
+const ENTRY_GAP_PX: f64 = 18.0;
+
+impl ThumbnailLayout {
+    /// Lay out `fig`'s thumbnail strip: captions wrapped (or shrunk) to the cell width, legend
+    /// entries flowed into as many rows as the width needs. Widths are measured with
+    /// [`text_width`], so no two texts of the strip overlap (tested below).
+    pub fn new(fig: &Figure) -> Self {
+        let per_row = fig.thumbnails_per_row.max(1);
+        let rows = fig.thumbnails.len().div_ceil(per_row);
+        // split_evenly rounds cell edges to whole pixels: one pixel of slack.
+        let cell_w = (fig.width as f64 / per_row as f64).floor() - 1.0;
+        let labels: Vec<String> = fig.thumbnails.iter().map(|t| t.label.clone()).collect();
+        let captions = layout_captions(&labels, cell_w, &CaptionStyle::default());
+        let mut legend_x = Vec::new();
+        let mut legend_h = 0;
+        if !fig.thumbnails.is_empty() && !fig.thumbnail_palette.is_empty() {
+            let right = fig.width as f64 - LEGEND_PAD_PX;
+            let (mut x, mut row) = (LEGEND_PAD_PX, 0usize);
+            legend_x.push((x, row));
+            x += text_width(&fig.thumbnail_legend_title, LEGEND_TITLE_PX) + ENTRY_GAP_PX;
+            for (_, label) in &fig.thumbnail_palette {
+                let w = SWATCH_PX + SWATCH_GAP_PX + text_width(label, LEGEND_LABEL_PX);
+                if x + w > right && x > LEGEND_PAD_PX {
+                    row += 1;
+                    x = LEGEND_PAD_PX;
+                }
+                legend_x.push((x, row));
+                x += w + ENTRY_GAP_PX;
+            }
+            legend_h = ((row + 1) as f64 * LEGEND_ROW_PX + 10.0).ceil() as u32;
+        }
+        let row_h = fig.thumbnail_height + captions.height_px;
+        ThumbnailLayout { per_row, rows, captions, legend_x, legend_h, row_h }
+    }
+
+    /// Total height of the strip, px.
+    pub fn height(&self) -> u32 {
+        self.rows as u32 * self.row_h + self.legend_h
+    }
+}
+
+fn draw_thumbnails(area: &Area, fig: &Figure, lay: &ThumbnailLayout) -> Result<(), FigureError> {
     let derr = |e: &dyn std::fmt::Display| FigureError::Draw { figure: fig.id.clone(), message: e.to_string() };
-    let (w, h) = area.dim_in_pixel();
-    let (grid, legend) = area.split_vertically(h - legend_h);
-    let tpr = fig.thumbnails_per_row.max(1);
-    let cells = grid.split_evenly((rows.max(1), tpr));
-    for (t, cell) in fig.thumbnails.iter().zip(cells.iter()) {
+    let (_, h) = area.dim_in_pixel();
+    let (grid, legend) = area.split_vertically(h - lay.legend_h);
+    let cells = grid.split_evenly((lay.rows.max(1), lay.per_row));
+    let palette: Vec<RGBColor> = fig.thumbnail_palette.iter().map(|(c, _)| *c).collect();
+    let cap = &lay.captions;
+    let pad = CaptionStyle::default().pad_px;
+    let caption_style = TextStyle::from((FONT, cap.font_px * SVG_FONT_SCALE).into_font()).color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top));
+    for ((t, cell), lines) in fig.thumbnails.iter().zip(cells.iter()).zip(&cap.lines) {
         let (cw, _) = cell.dim_in_pixel();
-        cell.draw(&Text::new(t.label.clone(), (cw as i32 / 2, 4), text_style(14, Pos::new(HPos::Center, VPos::Top))))
-            .map_err(|e| derr(&e))?;
-        let (_, body) = cell.split_vertically(label_h);
-        let palette: Vec<RGBColor> = fig.thumbnail_palette.iter().map(|(c, _)| *c).collect();
+        for (j, line) in lines.iter().enumerate() {
+            let y = (pad + j as f64 * cap.line_px).round() as i32;
+            cell.draw(&Text::new(line.clone(), (cw as i32 / 2, y), caption_style.clone())).map_err(|e| derr(&e))?;
+        }
+        let (_, body) = cell.split_vertically(cap.height_px);
         draw_scene(&body.margin(2, 6, 6, 6), &t.scene, &palette, &fig.view, &fig.id)?;
     }
-    if legend_h > 0 {
-        let mut x = 20i32;
-        let y = legend_h as i32 / 2;
-        legend
-            .draw(&Text::new(fig.thumbnail_legend_title.clone(), (x, y), text_style(14, Pos::new(HPos::Left, VPos::Center))))
-            .map_err(|e| derr(&e))?;
-        x += 16 + 7 * fig.thumbnail_legend_title.chars().count() as i32;
-        for (c, label) in &fig.thumbnail_palette {
-            legend.draw(&Rectangle::new([(x, y - 7), (x + 14, y + 7)], c.filled())).map_err(|e| derr(&e))?;
-            legend.draw(&Rectangle::new([(x, y - 7), (x + 14, y + 7)], BLACK.stroke_width(1))).map_err(|e| derr(&e))?;
+    if lay.legend_h > 0 {
+        let y_of = |row: usize| (LEGEND_ROW_PX / 2.0 + row as f64 * LEGEND_ROW_PX).round() as i32;
+        let title_style = TextStyle::from((FONT, LEGEND_TITLE_PX * SVG_FONT_SCALE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+        let label_style = TextStyle::from((FONT, LEGEND_LABEL_PX * SVG_FONT_SCALE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+        let (tx, trow) = lay.legend_x[0];
+        legend.draw(&Text::new(fig.thumbnail_legend_title.clone(), (tx.round() as i32, y_of(trow)), title_style)).map_err(|e| derr(&e))?;
+        for ((c, label), &(x, row)) in fig.thumbnail_palette.iter().zip(&lay.legend_x[1..]) {
+            let (x, y) = (x.round() as i32, y_of(row));
+            let s = SWATCH_PX as i32;
+            legend.draw(&Rectangle::new([(x, y - s / 2), (x + s, y + s / 2)], c.filled())).map_err(|e| derr(&e))?;
+            legend.draw(&Rectangle::new([(x, y - s / 2), (x + s, y + s / 2)], BLACK.stroke_width(1))).map_err(|e| derr(&e))?;
             legend
-                .draw(&Text::new(label.clone(), (x + 20, y), text_style(13, Pos::new(HPos::Left, VPos::Center))))
+                .draw(&Text::new(label.clone(), (x + s + SWATCH_GAP_PX as i32, y), label_style.clone()))
                 .map_err(|e| derr(&e))?;
-            x += 34 + 7 * label.chars().count() as i32;
-            if x > w as i32 - 40 {
-                break;
-            }
         }
     }
     Ok(())
@@ -923,5 +1054,122 @@ mod tests {
         let p = Panel::new("E", Axis::linear("x", ""), Axis::linear("y", "")).with(Series::scatter("s", vec![(1.0, 1.0)]).y_err(vec![]));
         let e = render_svg(&Figure::new("t", "T", vec![p], 1)).unwrap_err();
         assert!(matches!(e, FigureError::LengthMismatch { expected: 1, got: 0, .. }), "{e}");
+    }
+
+    use crate::scene::SceneGrain;
+    use crate::text::{svg_texts, Rect};
+
+    /// Numbers in `attr="..."` of every element named `tag`.
+    fn attr_values(svg: &str, tag: &str, attr: &str) -> Vec<String> {
+        let mut out = Vec::new();
+        for part in svg.split(&format!("<{tag} ")).skip(1) {
+            let head = &part[..part.find('>').unwrap_or(part.len())];
+            if let Some(i) = head.find(&format!("{attr}=\"")) {
+                let rest = &head[i + attr.len() + 2..];
+                out.push(rest[..rest.find('"').unwrap()].to_string());
+            }
+        }
+        out
+    }
+
+    fn polygon_points(svg: &str) -> Vec<(f64, f64)> {
+        attr_values(svg, "polygon", "points")
+            .iter()
+            .flat_map(|p| p.split_whitespace().map(str::to_string).collect::<Vec<_>>())
+            .filter_map(|xy| xy.split_once(',').and_then(|(x, y)| Some((x.parse().ok()?, y.parse().ok()?))))
+            .collect()
+    }
+
+    fn thumb_scene(k: usize) -> Scene {
+        let grains = (0..3).map(|i| crate::scene::tests::cube([1.3 * i as f64, 0.2 * k as f64, 0.0], i)).collect();
+        Scene { grains, lattice: Some([[4.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]), origin: [-0.5, -0.5, -0.5] }
+    }
+
+    /// The caption band of every thumbnail: no two texts of the strip (captions, legend) overlap,
+    /// none leaves the figure, and no face of a scene reaches into a caption — at every
+    /// caption length from empty to far longer than a cell, unbreakable words included.
+    #[test]
+    fn thumbnail_captions_never_overlap() {
+        let words = "tetrahedron N = 1600 seed 12 variable cell φ_J = 0.6852 ";
+        for (width, per_row) in [(800u32, 4usize), (800, 3), (1200, 6), (1400, 4), (400, 5)] {
+            for len in [0usize, 5, 20, 48, 90, 200, 400] {
+                let thumbs: Vec<Thumbnail> = (0..per_row + 1)
+                    .map(|k| {
+                        let label = if k % 3 == 2 { "x".repeat(len) } else { words.repeat(8).chars().take(len + 7 * k).collect() };
+                        Thumbnail { label, scene: thumb_scene(k) }
+                    })
+                    .collect();
+                let mut f = Figure::new("t", "T", vec![], 1);
+                f.width = width;
+                f.panel_height = 0;
+                f.thumbnails_per_row = per_row;
+                f.thumbnails = thumbs;
+                f.thumbnail_palette = (0..9).map(|i| (PALETTE[i % 8], format!("bin {i} with a label"))).collect();
+                f.thumbnail_legend_title = "face-face cluster size:".into();
+                let svg = render_svg(&f).unwrap();
+                let texts: Vec<_> = svg_texts(&svg).into_iter().filter(|t| t.text != "T").collect();
+                for (i, a) in texts.iter().enumerate() {
+                    assert!(a.rect.x0 >= 0.0 && a.rect.x1 <= width as f64, "{width}/{per_row}/{len}: {:?} leaves the figure", a.text);
+                    for b in &texts[i + 1..] {
+                        assert!(!a.rect.intersects(&b.rect), "{width}/{per_row}/{len}: {:?} {:?} overlaps {:?} {:?}", a.text, a.rect, b.text, b.rect);
+                    }
+                }
+                let pts = polygon_points(&svg);
+                assert!(!pts.is_empty());
+                for t in &texts {
+                    let r: &Rect = &t.rect;
+                    assert!(pts.iter().all(|&(x, y)| !r.contains(x, y)), "{width}/{per_row}/{len}: a face reaches into {:?}", t.text);
+                }
+                // Every character of a caption that fits in three lines is drawn.
+                if len <= 48 && width / per_row as u32 >= 200 {
+                    let drawn: String = texts.iter().map(|t| t.text.as_str()).collect::<Vec<_>>().concat();
+                    let first: String = f.thumbnails[0].label.split_whitespace().collect();
+                    assert!(drawn.replace(' ', "").contains(&first), "{width}/{per_row}/{len}: {first:?} not drawn whole");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sphere_thumbnails_render() {
+        let grains = (0..8).map(|i| SceneGrain::sphere([(i % 2) as f64, ((i / 2) % 2) as f64, (i / 4) as f64], 0.45, 0)).collect();
+        let mut f = Figure::new("t", "T", vec![], 1);
+        f.panel_height = 0;
+        f.thumbnails = vec![Thumbnail { label: "sphere, N = 8".into(), scene: Scene { grains, lattice: Some([[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]), origin: [-0.5; 3] } }];
+        f.thumbnail_palette = vec![(PALETTE[5], "sphere".into())];
+        let svg = render_svg(&f).unwrap();
+        assert_eq!(count(&svg, "<circle"), 8 * 4, "rim, outline and two highlights per sphere");
+        assert!(svg.contains("sphere, N = 8"));
+    }
+
+    /// Data in all four corners: the legend moves beside the plot and covers no marker.
+    #[test]
+    fn crowded_legend_goes_beside_the_plot() {
+        let corners = vec![(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (0.5, 0.5)];
+        let mut p = Panel::new("P", Axis::linear("x", ""), Axis::linear("y", "").range(-0.05, 1.05));
+        for k in 0..6 {
+            p.series.push(Series::line_markers(&format!("method number {k}"), corners.clone()).colour(Colour::Palette(k)));
+        }
+        let svg = render_svg(&Figure::new("t", "T", vec![p], 1)).unwrap();
+        let cx: Vec<f64> = attr_values(&svg, "circle", "cx").iter().map(|v| v.parse().unwrap()).collect();
+        let cy: Vec<f64> = attr_values(&svg, "circle", "cy").iter().map(|v| v.parse().unwrap()).collect();
+        assert_eq!(cx.len(), 6 * 5 + 6);
+        let legend: Vec<_> = svg_texts(&svg).into_iter().filter(|t| t.text.starts_with("method number")).collect();
+        assert_eq!(legend.len(), 6);
+        let data_right = cx[..30].iter().cloned().fold(0.0, f64::max);
+        for t in &legend {
+            assert!(t.rect.x0 > data_right, "legend {:?} left of the data's right edge {data_right}", t.text);
+            assert!(cx.iter().zip(&cy).all(|(&x, &y)| !t.rect.contains(x, y)));
+            assert!(t.rect.x1 <= 800.0);
+        }
+    }
+
+    #[test]
+    fn short_log_axes_get_1_2_5_labels() {
+        // p_int / p_ext from 0.1 to 1.5: 0.1, 0.2, 0.5, 1 instead of 0.1 and 1 alone.
+        let (b, l, _) = ticks((-1.05, 0.2), Scale::Log);
+        let labels: Vec<String> = b.iter().map(|v| tick_label(*v, Scale::Log, 1.0, 1.0)).collect();
+        assert_eq!(labels, ["0.1", "0.2", "0.5", "1"]);
+        assert!(!l.is_empty());
     }
 }

@@ -330,21 +330,75 @@ pub fn fig5a(dir: &Path, d: &ScatterData, bins: &ClusterBins) -> Result<PathBuf,
     write_figure(&f, dir)
 }
 
-/// Fig. 5b: Z_ff against S2, with a second panel zoomed on S2 ≤ `small_s2_max` (the paper's
-/// inset).
-pub fn fig5b(dir: &Path, d: &ScatterData, small_s2_max: f64) -> Result<PathBuf, FigureError> {
+/// Which S2 values the detail panel of Fig. 5b shows: the paper's inset shows "the variation
+/// of Z_ff for small values of S2", small relative to the realizations at hand (S2 of a few
+/// hundred cubes is far above that of 1600, and the sorting of axes among directors raises
+/// every value), so the window is taken from the data: S2 ≤ S2_cut with
+/// S2_cut = max(S2_min + `range_fraction` (S2_max − S2_min), the ⌈`min_share` n⌉-th smallest S2),
+/// then capped at `cap` if one is given. The finite S2 values are S2_min ... S2_max, n of them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SmallS2Window {
+    /// Share of the observed S2 range from its low end, in (0, 1].
+    pub range_fraction: f64,
+    /// Share of the points the window holds at least, in (0, 1].
+    pub min_share: f64,
+    /// Absolute upper bound of the window (dimensionless S2), `None` = none.
+    pub cap: Option<f64>,
+}
+
+impl Default for SmallS2Window {
+    /// The lower half of the observed range, and at least half of the points; no cap.
+    fn default() -> Self {
+        SmallS2Window { range_fraction: 0.5, min_share: 0.5, cap: None }
+    }
+}
+
+impl SmallS2Window {
+    /// The window's upper end S2_cut for the values `s2` (non-finite ones ignored); `None`
+    /// without any finite value.
+    pub fn cut(&self, s2: &[f64]) -> Option<f64> {
+        let mut v: Vec<f64> = s2.iter().copied().filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        let (lo, hi) = (v[0], v[v.len() - 1]);
+        let by_range = lo + self.range_fraction.clamp(0.0, 1.0) * (hi - lo);
+        let k = ((self.min_share.clamp(0.0, 1.0) * v.len() as f64).ceil() as usize).clamp(1, v.len());
+        let cut = by_range.max(v[k - 1]);
+        Some(match self.cap {
+            Some(c) if c.is_finite() => cut.min(c),
+            _ => cut,
+        })
+    }
+}
+
+/// Fig. 5b: Z_ff against S2, with a second panel zoomed on small S2 (the paper's inset; the
+/// window is [`SmallS2Window`]). The detail panel says "no data at this scale" when no point
+/// falls in the window (only possible with a cap, or without data).
+pub fn fig5b(dir: &Path, d: &ScatterData, window: &SmallS2Window) -> Result<PathBuf, FigureError> {
     let full = scatter_panel("face-face contacts against nematic order", Axis::linear("S_2", ""), Axis::linear("Z_ff", ""), d);
+    let all_s2: Vec<f64> = d.groups.iter().flat_map(|g| g.points.iter().filter(|p| p.y.is_finite()).map(|p| p.x)).collect();
+    let cut = window.cut(&all_s2);
     let small = ScatterData {
         groups: d
             .groups
             .iter()
-            .map(|g| Group { label: g.label.clone(), points: g.points.iter().copied().filter(|p| p.x <= small_s2_max).collect() })
+            .map(|g| Group { label: g.label.clone(), points: g.points.iter().copied().filter(|p| cut.is_some_and(|c| p.x <= c)).collect() })
             .collect(),
         references: vec![],
         hlines: vec![],
         thumbnails: vec![],
     };
-    let zoom = scatter_panel(&format!("detail: S_2 ≤ {}", crate::chart::fmt_num(small_s2_max)), Axis::linear("S_2", ""), Axis::linear("Z_ff", ""), &small);
+    let title = match cut {
+        Some(c) => format!("detail: small S_2 (S_2 ≤ {})", crate::chart::fmt_num(c)),
+        None => "detail: small S_2".to_string(),
+    };
+    let mut zoom = scatter_panel(&title, Axis::linear("S_2", ""), Axis::linear("Z_ff", ""), &small);
+    zoom.empty_message = Some(match cut {
+        Some(c) => format!("no data at this scale (no S_2 ≤ {})", crate::chart::fmt_num(c)),
+        None => "no data at this scale".to_string(),
+    });
     write_figure(&Figure::new("5b", "Fig. 5b — Z_ff vs S_2, cubes", vec![full, zoom], 2), dir)
 }
 
@@ -409,7 +463,7 @@ pub fn fig7a(dir: &Path, shapes: &[ShapeView]) -> Result<PathBuf, FigureError> {
     for sh in shapes {
         check_len("7a", &format!("face_class of s = {}", sh.s), sh.faces.len(), sh.face_class.len())?;
         let faces = faces_from_indices(&sh.vertices, &sh.faces, "7a")?;
-        let grain = SceneGrain { faces, colour: 2, face_colours: sh.face_class.iter().map(|&c| c.min(2)).collect() };
+        let grain = SceneGrain::polyhedron_by_face(faces, sh.face_class.iter().map(|&c| c.min(2)).collect());
         thumbs.push(Thumbnail { label: format!("s = {:.2}", sh.s), scene: Scene { grains: vec![grain], lattice: None, origin: [0.0; 3] } });
     }
     let mut f = Figure::new("7a", "Fig. 7a — octahedrally symmetric grains against shape parameter s", vec![], 1);
@@ -418,11 +472,11 @@ pub fn fig7a(dir: &Path, shapes: &[ShapeView]) -> Result<PathBuf, FigureError> {
     f.thumbnail_height = 200;
     f.width = 1200;
     f.thumbnails = thumbs;
-    f.thumbnail_palette = vec![
-        (RGBColor(40, 170, 70), "{100} faces".into()),
-        (RGBColor(50, 100, 210), "{111} faces".into()),
-        (RGBColor(160, 160, 160), "other".into()),
-    ];
+    f.thumbnail_palette = vec![(RGBColor(40, 170, 70), "{100} faces".into()), (RGBColor(50, 100, 210), "{111} faces".into())];
+    // The grey class only when some face is neither {100} nor {111}.
+    if shapes.iter().any(|sh| sh.face_class.iter().any(|&c| c >= 2)) {
+        f.thumbnail_palette.push((RGBColor(160, 160, 160), "other".into()));
+    }
     f.thumbnail_legend_title = "face planes:".into();
     if shapes.is_empty() {
         f.panels.push(Panel::new("shapes", Axis::linear("s", ""), Axis::linear("", "")));
@@ -633,7 +687,7 @@ mod tests {
         };
         let s = read(&fig3b(dir.path(), &d).unwrap());
         assert!(s.contains("τ_max [Y]"));
-        assert!(s.contains("1 points non-finite or ≤ 0 on a log axis"), "τ_max = 0 is dropped and said");
+        assert!(s.contains("1 point non-finite or ≤ 0 on a log axis"), "τ_max = 0 is dropped and said");
         assert_eq!(circles(&s), 3 + 2);
     }
 
@@ -678,9 +732,42 @@ mod tests {
         assert!(s.contains("S_2") && s.contains("random orientations") && s.contains("seed 3"));
         assert_eq!(circles(&s), 3 + 1);
         let d = ScatterData { groups: vec![Group { label: "N = 1600".into(), points: vec![pt(0.2, 2.0), pt(0.05, 1.0), pt(0.22, 2.1)] }], ..Default::default() };
-        let s = read(&fig5b(dir.path(), &d, 0.1).unwrap());
-        assert!(s.contains("detail: S_2 ≤ 0.1"));
-        assert_eq!(circles(&s), (3 + 1) + (1 + 1));
+        // Window: max(0.05 + 0.5 (0.22 - 0.05), 2nd smallest 0.2) = 0.2: two points.
+        let s = read(&fig5b(dir.path(), &d, &SmallS2Window::default()).unwrap());
+        assert!(s.contains("detail: small S_2 (S_2 ≤ 0.2)"), "{s}");
+        assert_eq!(circles(&s), (3 + 1) + (2 + 1));
+    }
+
+    /// The quick profile's cubes (N = 50 and 100) have S2 between 0.72 and 0.85, far above the
+    /// fixed 0.1 the detail panel used to show: it was empty. The data-relative window shows
+    /// the smaller half.
+    #[test]
+    fn fig5b_detail_panel_follows_the_data() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = ScatterData {
+            groups: vec![
+                Group { label: "N = 50".into(), points: vec![pt(0.835, 1.44), pt(0.849, 1.76)] },
+                Group { label: "N = 100".into(), points: vec![pt(0.719, 1.44), pt(0.793, 1.68)] },
+            ],
+            ..Default::default()
+        };
+        let w = SmallS2Window::default();
+        assert_eq!(w.cut(&[0.835, 0.849, 0.719, 0.793]), Some(0.793));
+        let s = read(&fig5b(dir.path(), &d, &w).unwrap());
+        assert!(!s.contains("no data"), "the detail panel has data");
+        // Full panel: 4 points + 2 legend markers; detail: 2 points + 2 legend markers (the
+        // N = 50 group is present but empty there, its legend entry stays for the colours).
+        assert_eq!(circles(&s), (4 + 2) + (2 + 2));
+        // With a cap below every value, the panel says so inside its frame.
+        let capped = SmallS2Window { cap: Some(0.1), ..w };
+        let s = read(&fig5b(dir.path(), &d, &capped).unwrap());
+        assert!(s.contains("no data at this scale (no S_2 ≤ 0.1)"));
+        assert_eq!(circles(&s), 4 + 2);
+        // No data at all: both panels say so, neither is blank.
+        let s = read(&fig5b(dir.path(), &ScatterData::default(), &w).unwrap());
+        assert!(s.contains("no data at this scale") && s.contains("no data (Z_ff vs S_2)"));
+        assert_eq!(w.cut(&[f64::NAN]), None);
+        assert_eq!(w.cut(&[0.3]), Some(0.3));
     }
 
     #[test]
@@ -699,10 +786,9 @@ mod tests {
     #[test]
     fn fig7a_shapes() {
         let dir = tempfile::tempdir().unwrap();
-        let c = cube([0.0; 3], 0);
         let mut vertices = Vec::new();
         let mut faces = Vec::new();
-        for f in &c.faces {
+        for f in &crate::scene::unit_cube_faces([0.0; 3]) {
             faces.push((vertices.len()..vertices.len() + f.len()).collect());
             vertices.extend(f.iter().copied());
         }
@@ -729,7 +815,7 @@ mod tests {
         assert_eq!(mean_by_x(&seeds), vec![(0.0, 0.61), (0.5, 0.67), (1.0, 0.7)]);
         let d = ScatterData { groups: seeds, ..Default::default() };
         let s = read(&fig7b(dir.path(), &d).unwrap());
-        assert!(s.contains("mean over realizations") && s.contains("seed 2") && s.contains("1 points non-finite"));
+        assert!(s.contains("mean over realizations") && s.contains("seed 2") && s.contains("1 point non-finite"));
         assert_eq!(circles(&s), 5 + 2);
         let s = read(&fig8b(dir.path(), &d, &ClusterBins::default()).unwrap());
         assert!(s.contains("Z_ff"));

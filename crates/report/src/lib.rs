@@ -6,7 +6,8 @@
 //!   [`declare_table!`] (column name, type, unit, meaning); rows are written as CSV and Parquet
 //!   through polars, deterministically, with a generated data dictionary
 //!   (`reports/data/README.md`).
-//! * Figures ([`chart`], [`scene`], [`figures`]): plotters, SVG backend only, text as SVG text.
+//! * Figures ([`chart`], [`scene`], [`figures`], [`text`]): plotters, SVG backend only, text as
+//!   SVG text, laid out with estimated text extents so that labels do not overlap.
 //!
 //! Units everywhere: Y = 1, V_p = 1, lengths in V_p^(1/3), stresses in Y, compression positive.
 //!
@@ -31,6 +32,7 @@ pub mod summary;
 pub mod release;
 pub mod table;
 pub mod tables;
+pub mod text;
 
 pub use error::{FigureError, TableError};
 pub use release::{export, Format};

@@ -1,12 +1,11 @@
-//! Per-configuration means over seeds (polars lazy `group_by`): the numbers compared with the
-//! paper's (DESIGN §7), e.g. mean φ_J of tetrahedra in variable cells.
+//! Per-configuration means over seeds: the numbers compared with the paper's (DESIGN §7), e.g.
+//! mean φ_J of tetrahedra in variable cells. Grouped in plain Rust (a few hundred rows at most),
+//! so that polars needs no `lazy` feature; the result is a [`Table`] like every other.
 
-use std::path::PathBuf;
-
-use polars::prelude::*;
+use std::collections::BTreeMap;
 
 use crate::error::TableError;
-use crate::table::Table;
+use crate::table::{ColumnData, Table, Value};
 use crate::tables::PackingRow;
 
 crate::declare_table! {
@@ -33,6 +32,17 @@ crate::declare_table! {
     }
 }
 
+/// Mean of the non-null values (null when there are none; a NaN makes the mean NaN).
+fn mean(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// Sample standard deviation (divisor n − 1) of the non-null values; null for fewer than two.
+fn sample_sd(v: &[f64]) -> Option<f64> {
+    let m = mean(v)?;
+    (v.len() >= 2).then(|| (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt())
+}
+
 /// Group the `packings` table by configuration and average over seeds. Nulls (e.g. S2 of
 /// tetrahedra) are left out of the means; a NaN observable makes its mean NaN.
 pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
@@ -42,31 +52,79 @@ pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
             packings.spec().name
         )));
     }
-    let pe = |e: PolarsError| TableError::Polars {
-        path: PathBuf::from("summary"),
-        message: e.to_string(),
+    let col = |name: &str| {
+        packings
+            .column(name)
+            .ok_or_else(|| TableError::UnknownTable(format!("packings has no column `{name}`")))
     };
-    let df = packings.to_dataframe()?;
-    let keys = [col("study"), col("shape"), col("s"), col("cell"), col("n"), col("p_ext")];
-    let out = df
-        .lazy()
-        .group_by_stable(keys)
-        .agg([
-            len().cast(DataType::UInt64).alias("packings"),
-            col("phi").mean().alias("phi_mean"),
-            col("phi_j").mean().alias("phi_j_mean"),
-            col("phi_j").std(1).alias("phi_j_sd"),
-            col("t_order").mean().alias("t_order_mean"),
-            col("z").mean().alias("z_mean"),
-            col("z_ff").mean().alias("z_ff_mean"),
-            col("s2").mean().alias("s2_mean"),
-            col("tau_max").mean().alias("tau_max_mean"),
-            col("status").eq(lit("converged")).cast(DataType::UInt64).sum().alias("converged"),
-        ])
-        .collect()
-        .map_err(pe)?;
-    static SPEC: crate::table::TableSpec = SummaryRow::SPEC;
-    Ok(Table::from_dataframe(&SPEC, &out)?.sorted())
+    let str_at = |c: &ColumnData, i: usize| match c.get(i) {
+        Value::Str(s) => s,
+        _ => String::new(),
+    };
+    let f64_at = |c: &ColumnData, i: usize| match c.get(i) {
+        Value::F64(x) => Some(x),
+        _ => None,
+    };
+    let u64_at = |c: &ColumnData, i: usize| match c.get(i) {
+        Value::U64(x) => x,
+        _ => 0,
+    };
+    let (study, shape, s, cell, n, p_ext) = (col("study")?, col("shape")?, col("s")?, col("cell")?, col("n")?, col("p_ext")?);
+    let observables = ["phi", "phi_j", "t_order", "z", "z_ff", "s2", "tau_max"]
+        .into_iter()
+        .map(col)
+        .collect::<Result<Vec<_>, _>>()?;
+    let status = col("status")?;
+
+    /// The non-null values of each observable over one group, and the converged count.
+    #[derive(Default)]
+    struct Group {
+        rows: u64,
+        values: [Vec<f64>; 7],
+        converged: u64,
+    }
+    // Keyed by the configuration, floats by their bit patterns (exact grouping, as polars does).
+    let mut groups: BTreeMap<(String, String, Option<u64>, String, u64, u64), Group> = BTreeMap::new();
+    for i in 0..packings.len() {
+        let key = (
+            str_at(study, i),
+            str_at(shape, i),
+            f64_at(s, i).map(f64::to_bits),
+            str_at(cell, i),
+            u64_at(n, i),
+            f64_at(p_ext, i).map_or(0, f64::to_bits),
+        );
+        let g = groups.entry(key).or_default();
+        g.rows += 1;
+        for (k, c) in observables.iter().enumerate() {
+            if let Some(x) = f64_at(c, i) {
+                g.values[k].push(x);
+            }
+        }
+        g.converged += (str_at(status, i) == "converged") as u64;
+    }
+    let rows: Vec<SummaryRow> = groups
+        .into_iter()
+        .map(|((study, shape, s, cell, n, p_ext), g)| SummaryRow {
+            study,
+            shape,
+            s: s.map(f64::from_bits),
+            cell,
+            n,
+            p_ext: f64::from_bits(p_ext),
+            packings: g.rows,
+            phi_mean: mean(&g.values[0]),
+            phi_j_mean: mean(&g.values[1]),
+            phi_j_sd: sample_sd(&g.values[1]),
+            t_order_mean: mean(&g.values[2]),
+            z_mean: mean(&g.values[3]),
+            z_ff_mean: mean(&g.values[4]),
+            s2_mean: mean(&g.values[5]),
+            tau_max_mean: mean(&g.values[6]),
+            converged: g.converged,
+        })
+        .collect();
+    Ok(Table::from_rows(&rows).sorted())
 }
 
 #[cfg(test)]

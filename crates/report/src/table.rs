@@ -165,8 +165,44 @@ pub trait Row {
 /// assert_eq!(t.len(), 1);
 /// assert_eq!(PointRow::SPEC.columns[0].unit, "V_p^(1/3)");
 /// ```
+///
+/// A field list may start with `..realization,`: the six columns that name the realization a
+/// row belongs to (`study`, `shape`, `s`, `n`, `seed`, `cell`), declared once here for every
+/// table that has them.
+///
+/// ```
+/// report::declare_table! {
+///     /// One value per realization.
+///     pub struct ValueRow => "values", "one value per realization", sorted by ["study", "seed"] {
+///         ..realization,
+///         value: f64 ["1"] "a dimensionless value",
+///     }
+/// }
+/// let names: Vec<&str> = ValueRow::SPEC.columns.iter().map(|c| c.name).collect();
+/// assert_eq!(names, ["study", "shape", "s", "n", "seed", "cell", "value"]);
+/// ```
 #[macro_export]
 macro_rules! declare_table {
+    (
+        $(#[$meta:meta])*
+        $vis:vis struct $row:ident => $name:literal, $descr:literal, sorted by [$($key:literal),* $(,)?] {
+            ..realization,
+            $( $field:ident : $ty:ty [$unit:literal] $meaning:literal ),* $(,)?
+        }
+    ) => {
+        $crate::declare_table! {
+            $(#[$meta])*
+            $vis struct $row => $name, $descr, sorted by [$($key),*] {
+                study: String [""] "study name (file in studies/)",
+                shape: String [""] "grain shape: tetrahedron, cube, octahedral or sphere",
+                s: Option<f64> ["1"] "octahedral-family shape parameter s (0 octahedron, 1 cube); null for other shapes",
+                n: u64 [""] "number of grains N",
+                seed: u64 [""] "seed of the random initial state (ChaCha)",
+                cell: String [""] "cell mode the packing was jammed in: variable (all six g_ij) or fixed-shape (g = L^2 I)",
+                $( $field : $ty [$unit] $meaning ),*
+            }
+        }
+    };
     (
         $(#[$meta:meta])*
         $vis:vis struct $row:ident => $name:literal, $descr:literal, sorted by [$($key:literal),* $(,)?] {

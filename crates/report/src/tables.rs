@@ -6,7 +6,8 @@
 //! compression positive. Labels shared by every table: `study` (study name in `studies/`),
 //! `shape` (`tetrahedron`, `cube`, `octahedral`, `sphere`), `s` (octahedral-family shape
 //! parameter, null for other shapes), `cell` (`variable` or `fixed-shape`), `n` (grains),
-//! `seed` (the ChaCha seed of the initial state).
+//! `seed` (the ChaCha seed of the initial state); they are declared once, in
+//! [`declare_table!`](crate::declare_table)'s `..realization` columns.
 
 use crate::table::TableSpec;
 
@@ -15,12 +16,7 @@ crate::declare_table! {
     pub struct PackingRow => "packings",
         "one row per packing: a jammed state at one external pressure, with its observables",
         sorted by ["study", "shape", "s", "cell", "n", "seed", "p_ext"] {
-        study: String [""] "study name (file in studies/)",
-        shape: String [""] "grain shape: tetrahedron, cube, octahedral or sphere",
-        s: Option<f64> ["1"] "octahedral-family shape parameter s (0 octahedron, 1 cube); null for other shapes",
-        n: u64 [""] "number of grains N",
-        seed: u64 [""] "seed of the random initial state (ChaCha)",
-        cell: String [""] "cell mode: variable (all six g_ij) or fixed-shape (g = L^2 I)",
+        ..realization,
         p_ext: f64 ["Y"] "applied external pressure p_ext (compression positive)",
         phi: f64 ["1"] "packing fraction phi = N V_p / V at p_ext",
         phi_j: Option<f64> ["1"] "jamming threshold phi_J: intercept of phi against mean contact depth over the ladder's low pressures; null if not extrapolated",
@@ -49,12 +45,7 @@ crate::declare_table! {
     pub struct LadderRow => "ladder",
         "one row per step of a pressure-reduction ladder (continuation from the previous packing)",
         sorted by ["study", "shape", "s", "cell", "n", "seed", "step"] {
-        study: String [""] "study name",
-        shape: String [""] "grain shape",
-        s: Option<f64> ["1"] "octahedral-family shape parameter; null for other shapes",
-        n: u64 [""] "number of grains N",
-        seed: u64 [""] "seed of the initial state",
-        cell: String [""] "cell mode",
+        ..realization,
         step: u64 [""] "ladder step, 0 = the initial jam at the highest pressure",
         p_ext: f64 ["Y"] "external pressure of this step",
         phi: f64 ["1"] "packing fraction at this step",
@@ -72,14 +63,9 @@ crate::declare_table! {
 crate::declare_table! {
     /// One row per pseudo-time step of a shear protocol.
     pub struct ShearRow => "shear_history",
-        "one row per pseudo-time step of a shear protocol (oscillatory or ramp) from a jammed state",
+        "one row per pseudo-time step of a shear protocol (oscillatory or ramp) from a jammed state (cell: the cell mode that state was jammed in)",
         sorted by ["study", "shape", "s", "cell", "n", "seed", "protocol", "step"] {
-        study: String [""] "study name",
-        shape: String [""] "grain shape",
-        s: Option<f64> ["1"] "octahedral-family shape parameter; null for other shapes",
-        n: u64 [""] "number of grains N",
-        seed: u64 [""] "seed of the initial state",
-        cell: String [""] "cell mode of the jammed state the protocol starts from",
+        ..realization,
         protocol: String [""] "oscillatory or ramp",
         step: u64 [""] "step index in pseudo-time order",
         t: f64 ["1"] "pseudo-time t (the stress-sequencing variable)",
@@ -103,12 +89,7 @@ crate::declare_table! {
     pub struct RdfRow => "rdf",
         "radial distribution function of centroids: one row per bin per packing",
         sorted by ["study", "shape", "s", "cell", "n", "seed", "p_ext", "r"] {
-        study: String [""] "study name",
-        shape: String [""] "grain shape",
-        s: Option<f64> ["1"] "octahedral-family shape parameter; null for other shapes",
-        n: u64 [""] "number of grains N",
-        seed: u64 [""] "seed of the initial state",
-        cell: String [""] "cell mode",
+        ..realization,
         p_ext: f64 ["Y"] "external pressure of the packing",
         r: f64 ["V_p^(1/3)"] "bin centre r (centroid separation, minimum image in the triclinic cell)",
         r_over_rmin: f64 ["1"] "r / R_min, R_min = minimum centroid separation of two touching grains",
@@ -121,12 +102,7 @@ crate::declare_table! {
     pub struct ThetaFfRow => "theta_ff",
         "PDF of the face-face alignment angle theta_ff (bounded reflection KDE): one row per angle per packing",
         sorted by ["study", "shape", "s", "cell", "n", "seed", "theta_deg"] {
-        study: String [""] "study name",
-        shape: String [""] "grain shape",
-        s: Option<f64> ["1"] "octahedral-family shape parameter; null for other shapes",
-        n: u64 [""] "number of grains N",
-        seed: u64 [""] "seed of the initial state",
-        cell: String [""] "cell mode",
+        ..realization,
         theta_deg: f64 ["deg"] "theta_ff = min over face pairs of the angle between n_f and -n_f'",
         pdf: f64 ["1/deg"] "probability density of theta_ff",
         bandwidth_deg: f64 ["deg"] "KDE bandwidth",
@@ -138,12 +114,7 @@ crate::declare_table! {
     pub struct ClusterRow => "clusters",
         "face-face clusters (connected components of the face-face contact graph): one row per cluster",
         sorted by ["study", "shape", "s", "cell", "n", "seed", "cluster"] {
-        study: String [""] "study name",
-        shape: String [""] "grain shape",
-        s: Option<f64> ["1"] "octahedral-family shape parameter; null for other shapes",
-        n: u64 [""] "number of grains N",
-        seed: u64 [""] "seed of the initial state",
-        cell: String [""] "cell mode",
+        ..realization,
         cluster: u64 [""] "cluster index, 0 = largest (ties by smallest grain index)",
         size: u64 [""] "number of grains in the cluster",
         face_contacts: u64 [""] "number of face-face contacts inside the cluster",
@@ -157,12 +128,7 @@ crate::declare_table! {
     pub struct TraceRow => "trace",
         "minimization trace of a jam (Fig. 1c): one row per recorded iteration",
         sorted by ["study", "shape", "s", "cell", "n", "seed", "iteration"] {
-        study: String [""] "study name",
-        shape: String [""] "grain shape",
-        s: Option<f64> ["1"] "octahedral-family shape parameter; null for other shapes",
-        n: u64 [""] "number of grains N",
-        seed: u64 [""] "seed of the initial state",
-        cell: String [""] "cell mode",
+        ..realization,
         p_ext: f64 ["Y"] "external pressure",
         iteration: u64 [""] "minimizer iteration",
         phi: f64 ["1"] "packing fraction",

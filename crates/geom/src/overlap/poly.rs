@@ -539,12 +539,23 @@ pub(super) fn poly_poly(
     let qa_inv = posa.q.inverse();
     let rot: Matrix3<f64> = (qa_inv * posb.q).to_rotation_matrix().into_inner();
     let t: V3 = qa_inv * d_lab;
-    let r = if nf <= 8 && nv <= 8 {
-        kernel::<8, 8, 16>(pa, pb, &rot, &t, tol)
+    // Tetrahedron, cube and octahedron pairs: the exact-count instantiations (loops of known
+    // length).
+    let counts = |p: &Polyhedron| (p.planes.len(), p.vertices.len(), p.uniform_face_len);
+    let exact = if FIXED_COUNTS && counts(pa) == counts(pb) { counts(pa) } else { (0, 0, 0) };
+    debug_assert!(exact.0 == 0 || (has_counts(pa, exact.0, exact.1, exact.2) && has_counts(pb, exact.0, exact.1, exact.2)));
+    let r = if exact == (4, 4, 3) {
+        kernel::<4, 4, 7, true>(pa, pb, &rot, &t, tol)
+    } else if exact == (6, 8, 4) {
+        kernel::<6, 8, 10, true>(pa, pb, &rot, &t, tol)
+    } else if exact == (8, 6, 3) {
+        kernel::<8, 6, 11, true>(pa, pb, &rot, &t, tol)
+    } else if nf <= 8 && nv <= 8 {
+        kernel_general::<8, 8, 16>(pa, pb, &rot, &t, tol)
     } else if nf <= 16 && nv <= 24 {
-        kernel::<16, 24, 32>(pa, pb, &rot, &t, tol)
+        kernel_general::<16, 24, 32>(pa, pb, &rot, &t, tol)
     } else if nf <= MAX_FACES && nv <= MAX_VERTS {
-        kernel::<MAX_FACES, MAX_VERTS, MAX_POLY>(pa, pb, &rot, &t, tol)
+        kernel_general::<MAX_FACES, MAX_VERTS, MAX_POLY>(pa, pb, &rot, &t, tol)
     } else {
         return Err(too_big(pa, pb));
     };
@@ -561,25 +572,68 @@ pub(super) fn poly_poly(
     }))
 }
 
-/// Separation tests and clipping in A's body frame, with buffers for at most NF faces, NV
-/// vertices per grain and NP vertices per clipped polygon. `rot` maps B's body frame to A's,
-/// `t` is B's centroid in A's frame. Returns the overlap with vectors in A's frame and
-/// Σ_{f on B} A_f n_f (closure checks); `None` when I is empty or of zero volume.
-pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
+/// Switch of the exact-count kernel instantiations `kernel::<_, _, _, true>` (pairs of
+/// tetrahedra, of cubes, of octahedra); with `false` every pair takes the general
+/// instantiations. Both give bit-identical results (the same expressions in the same order;
+/// only loop bounds become constants), see `exact_count_kernels_agree_with_the_general_one`.
+const FIXED_COUNTS: bool = true;
+
+/// [`kernel`] for any counts within the buffers, as a separate function: inlining these into
+/// `poly_poly` next to the exact-count ones slowed the other shapes' rejections by ~3 %
+/// (callgrind).
+#[inline(never)]
+fn kernel_general<const NF: usize, const NV: usize, const NP: usize>(
     pa: &Polyhedron,
     pb: &Polyhedron,
     rot: &Matrix3<f64>,
     t: &V3,
     tol: &OverlapTol,
 ) -> Result<Option<(Overlap, V3)>, GeomError> {
-    let nfa = pa.planes.len();
-    let nfb = pb.planes.len();
+    kernel::<NF, NV, NP, false>(pa, pb, rot, t, tol)
+}
+
+/// Whether `p` has exactly `nf` faces, `nv` vertices and `fl` vertices on every face (its
+/// [`Polyhedron::uniform_face_len`], re-checked on the faces in debug builds).
+#[inline(always)]
+fn has_counts(p: &Polyhedron, nf: usize, nv: usize, fl: usize) -> bool {
+    let r = p.planes.len() == nf && p.vertices.len() == nv && p.uniform_face_len == fl;
+    debug_assert!(!r || (p.faces.len() == nf && p.faces.iter().all(|f| f.len() == fl)));
+    r
+}
+
+/// Separation tests and clipping in A's body frame, with buffers for at most NF faces, NV
+/// vertices per grain and NP vertices per clipped polygon. `rot` maps B's body frame to A's,
+/// `t` is B's centroid in A's frame. Returns the overlap with vectors in A's frame and
+/// Σ_{f on B} A_f n_f (closure checks); `None` when I is empty or of zero volume.
+///
+/// With `EXACT` both grains have exactly NF faces, NV vertices and NP - NF vertices on every
+/// face (checked by the caller): the counts are then compile-time constants and the loops
+/// over planes, vertices and face vertices unroll.
+// Inlined into `poly_poly` for the exact-count pairs (a call costs the tetrahedron 5 % of an
+// overlapping pair, 15 % of a rejected one: callgrind);
+// the general instantiations go through the non-inlined [`kernel_general`].
+#[inline(always)]
+pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EXACT: bool>(
+    pa: &Polyhedron,
+    pb: &Polyhedron,
+    rot: &Matrix3<f64>,
+    t: &V3,
+    tol: &OverlapTol,
+) -> Result<Option<(Overlap, V3)>, GeomError> {
+    debug_assert!(!EXACT || (has_counts(pa, NF, NV, NP - NF) && has_counts(pb, NF, NV, NP - NF)));
+    let nfa = if EXACT { NF } else { pa.planes.len() };
+    let nfb = if EXACT { NF } else { pb.planes.len() };
+    let nva = if EXACT { NV } else { pa.vertices.len() };
+    let nvb = if EXACT { NV } else { pb.vertices.len() };
+    let planes_a = &pa.planes[..nfa];
+    let planes_b = &pb.planes[..nfb];
+    let verts_a = &pa.vertices[..nva];
     let scale = pa.circumradius.max(pb.circumradius);
 
     // The separating-axis search pays off only where the vertex masks below are costly.
     // (NF > 8 is implied, as 2 · 8 · 8 < GJK_MIN_MASK_WORK; stated so that the small-buffer
     // instantiation compiles without the search.)
-    let search = NF > 8 && pa.vertices.len() * nfb + pb.vertices.len() * nfa >= GJK_MIN_MASK_WORK;
+    let search = NF > 8 && nva * nfb + nvb * nfa >= GJK_MIN_MASK_WORK;
     // Near-round shapes: the centre-line axis first (two O(1) support evaluations), the
     // separating axis of most of their rejected pairs.
     if search {
@@ -598,7 +652,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     // test of B's planes needs only these, and the rotated normals only when it fails.
     let u = V3::new(rot.column(0).dot(t), rot.column(1).dot(t), rot.column(2).dot(t));
     let mut db = [0.0; NF];
-    for (j, p) in pb.planes.iter().enumerate() {
+    for (j, p) in planes_b.iter().enumerate() {
         db[j] = p.d + p.n.dot(&u);
     }
     let qb = quick_separated_b(pa, pb, rot, t, &db[..nfb], search);
@@ -615,7 +669,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
         return Ok(None);
     }
     let mut nb = [V3::zeros(); NF];
-    for (j, p) in pb.planes.iter().enumerate() {
+    for (j, p) in planes_b.iter().enumerate() {
         nb[j] = rot * p.n;
     }
 
@@ -624,7 +678,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     // faces nor carries a piece of ∂I). act_b: B's planes j with d'_j < R_A; act_a: A's planes
     // i with d_i - n_i·t < R_B.
     let mut act_a = 0u32;
-    for (i, p) in pa.planes.iter().enumerate() {
+    for (i, p) in planes_a.iter().enumerate() {
         act_a |= ((p.d - p.n.dot(t) < pb.circumradius) as u32) << i;
     }
     let mut act_b = 0u32;
@@ -633,10 +687,10 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     }
 
     let mut vb = [V3::zeros(); NV];
-    for (k, v) in pb.vertices.iter().enumerate() {
+    for (k, v) in pb.vertices[..nvb].iter().enumerate() {
         vb[k] = rot * v + t;
     }
-    let vb = &vb[..pb.vertices.len()];
+    let vb = &vb[..nvb];
 
     // Vertex masks against the other grain's (sphere-active) planes, with the coplanarity
     // tolerance cd = coplanar · L: bit j of out_a[v] when A's vertex v is strictly outside B's
@@ -647,7 +701,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     let cd = tol.coplanar * scale;
     let mut out_a = [0u32; NV];
     let (mut all_a, mut cut_b) = (act_b, 0u32);
-    for (v, x) in pa.vertices.iter().enumerate() {
+    for (v, x) in verts_a.iter().enumerate() {
         let (mut m, mut o) = (0u32, 0u32);
         for j in 0..nfb {
             let dist = nb[j].dot(x) - db[j];
@@ -662,7 +716,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     let (mut all_b, mut cut_a) = (act_a, 0u32);
     for (k, x) in vb.iter().enumerate() {
         let (mut m, mut o) = (0u32, 0u32);
-        for (i, p) in pa.planes.iter().enumerate() {
+        for (i, p) in planes_a.iter().enumerate() {
             let dist = p.n.dot(x) - p.d;
             m |= ((dist > 0.0) as u32) << i;
             o |= ((dist > -cd) as u32) << i;
@@ -679,7 +733,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     // point of an edge of one grain lying in the other grain, so when no edge meets the other
     // grain I has no vertex and is empty (see `edges_meet` for why this is conservative under
     // rounding, so that faces lying in each other's planes never trigger it).
-    if out_a[..pa.vertices.len()].iter().all(|&m| m != 0) && out_b[..vb.len()].iter().all(|&m| m != 0) {
+    if out_a[..nva].iter().all(|&m| m != 0) && out_b[..vb.len()].iter().all(|&m| m != 0) {
         let dist_b = |j: usize, x: &V3| nb[j].dot(x) - db[j];
         let dist_a = |i: usize, x: &V3| pa.planes[i].n.dot(x) - pa.planes[i].d;
         if !edges_meet(&pa.edges, &pa.vertices, &out_a, cd, tol.coplanar, &dist_b)
@@ -754,7 +808,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     'faces_a: while fa != 0 {
         let i = fa.trailing_zeros() as usize;
         fa &= fa - 1;
-        let face = &pa.faces[i];
+        let face = &pa.faces[i][..if EXACT { NP - NF } else { pa.faces[i].len() }];
         if face.len() + nfb > NP {
             return Err(too_big(pa, pb));
         }
@@ -806,7 +860,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize>(
     'faces_b: while fb != 0 {
         let j = fb.trailing_zeros() as usize;
         fb &= fb - 1;
-        let face = &pb.faces[j];
+        let face = &pb.faces[j][..if EXACT { NP - NF } else { pb.faces[j].len() }];
         if face.len() + nfa > NP {
             return Err(too_big(pa, pb));
         }
@@ -929,7 +983,7 @@ mod tests {
                 Rotation3::from_scaled_axis(axis * 3.0)
             };
             let t = V3::new(g.next(), g.next(), g.next()) * 0.8;
-            let Ok(Some((o, s_b))) = kernel::<8, 8, 16>(pa, pb, rot.matrix(), &t, &tol) else {
+            let Ok(Some((o, s_b))) = kernel::<8, 8, 16, false>(pa, pb, rot.matrix(), &t, &tol) else {
                 continue;
             };
             seen += 1;
@@ -978,7 +1032,7 @@ mod tests {
                 }
             }
             let sep = face_gap.max(edge_gap);
-            let got = kernel::<8, 8, 16>(pa, pb, &r, &t, &tol).unwrap();
+            let got = kernel::<8, 8, 16, false>(pa, pb, &r, &t, &tol).unwrap();
             if sep > 1e-9 {
                 assert!(got.is_none(), "k = {k}: separated by {sep} but V = {:?}", got.map(|o| o.0.volume));
                 separated += 1;
@@ -1099,7 +1153,7 @@ mod tests {
             if sep > 1e-6 {
                 sep_clear += 1;
             }
-            let got = kernel::<MAX_FACES, MAX_VERTS, MAX_POLY>(pa, pb, &r, &t, &tol).unwrap();
+            let got = kernel::<MAX_FACES, MAX_VERTS, MAX_POLY, false>(pa, pb, &r, &t, &tol).unwrap();
             if sep > 1e-9 {
                 assert!(got.is_none(), "k = {k}: separated by {sep} but V = {:?}", got.map(|o| o.0.volume));
             } else if sep < -1e-9 {
@@ -1109,6 +1163,80 @@ mod tests {
         // Each quick test alone separates a good part of the separated pairs (about a third).
         assert!(sep_clear > 1000 && quick_sep[0] > sep_clear / 5 && quick_sep[1] > sep_clear / 5 && meets > 500, "{sep_clear} {quick_sep:?} {meets}");
         assert!(gjk_hits as f64 >= 0.97 * sep_clear as f64, "search certified {gjk_hits} of {sep_clear}");
+    }
+
+    /// The exact-count instantiations (tetrahedron, cube, octahedron) against the general one,
+    /// on random poses plus near-parallel (rotation within 10^-(0..15) of the identity, or of a
+    /// half-turn that makes two faces opposite) and touching ones (such faces within
+    /// ±10^-(6..15) of contact): volume and gradients to 1e-13 relative (they are in fact
+    /// bit-identical, the same expressions in the same order), face masks and V = 0 equal.
+    #[test]
+    fn exact_count_kernels_agree_with_the_general_one() {
+        use crate::{Shape, ShapeKind};
+        let mut g = Lcg(17);
+        let tol = OverlapTol::default();
+        let oct = Shape::new(ShapeKind::Octahedral { s: 0.0 }).unwrap().polyhedron().unwrap().clone();
+        let tet = Shape::new(ShapeKind::Tetrahedron).unwrap().polyhedron().unwrap().clone();
+        let shapes = [tet, tetra(), cube(), oct];
+        assert_eq!(shapes.iter().map(|p| p.uniform_face_len).collect::<Vec<_>>(), [3, 3, 4, 3]);
+        let (mut hits, mut zero, mut touching, mut identical) = (0, 0, 0, 0);
+        let n_cases = 40000; // 20000 tetrahedron pairs (two tetrahedra), 10000 each of cube, octahedron
+        for k in 0..n_cases {
+            let p = &shapes[k % 4];
+            let axis = V3::new(g.next(), g.next(), g.next());
+            let lateral = V3::new(g.next(), g.next(), g.next()) * 0.3;
+            let (r, t) = match (k / 4) % 4 {
+                // Generic pose.
+                0 | 1 => (*Rotation3::from_scaled_axis(axis * 3.0).matrix(), V3::new(g.next(), g.next(), g.next()) * p.circumradius * 1.6),
+                // Nearly the same orientation: faces nearly parallel, same normals.
+                2 => {
+                    let tilt = 10f64.powf(-7.5 * (g.next() + 1.0));
+                    (*Rotation3::from_scaled_axis(axis.normalize() * tilt).matrix(), lateral * p.circumradius)
+                }
+                // Face 0 of B (nearly) opposite face 0 of A, nearly touching: a half-turn about
+                // an axis perpendicular to n_0, tilted by 10^-(0..15), then t along n_0 at a
+                // distance d_0 + d'_0 (1 ± 10^-(6..15)).
+                _ => {
+                    let n0 = p.planes[0].n;
+                    let perp = n0.cross(&axis).normalize();
+                    let tilt = 10f64.powf(-7.5 * (g.next() + 1.0));
+                    let r = Rotation3::from_scaled_axis(axis.normalize() * tilt) * Rotation3::from_scaled_axis(perp * std::f64::consts::PI);
+                    let r = *r.matrix();
+                    let eps = g.next().signum() * 10f64.powf(-6.0 - 4.5 * (g.next() + 1.0));
+                    // B's plane 0 (normal ≈ -n0) passes through ≈ t - d_0 n0; A's is n0·x = d_0.
+                    let lat = lateral - n0 * n0.dot(&lateral);
+                    (r, n0 * (2.0 * p.planes[0].d * (1.0 + eps)) + lat * 0.5 * p.inradius)
+                }
+            };
+            let general = kernel::<MAX_FACES, MAX_VERTS, MAX_POLY, false>(p, p, &r, &t, &tol).unwrap();
+            let exact = match (p.planes.len(), p.vertices.len()) {
+                (4, 4) => kernel::<4, 4, 7, true>(p, p, &r, &t, &tol),
+                (6, 8) => kernel::<6, 8, 10, true>(p, p, &r, &t, &tol),
+                _ => kernel::<8, 6, 11, true>(p, p, &r, &t, &tol),
+            }
+            .unwrap();
+            match (general, exact) {
+                (None, None) => zero += 1,
+                (Some((a, sa)), Some((b, sb))) => {
+                    hits += 1;
+                    // Shallow overlaps of the nearly touching faces.
+                    touching += ((k / 4) % 4 == 3 && a.volume < 1e-4 * p.volume) as usize;
+                    let close = |x: f64, y: f64, scale: f64| (x - y).abs() <= 1e-13 * scale;
+                    let vs = a.volume.abs().max(1e-300);
+                    assert!(close(a.volume, b.volume, vs), "k = {k}: V {} vs {}", a.volume, b.volume);
+                    let gs = a.dv_dr_a.norm() + a.dv_dtheta_a.norm() + a.dv_dtheta_b.norm() + 1e-300;
+                    for (x, y) in [(a.dv_dr_a, b.dv_dr_a), (a.dv_dtheta_a, b.dv_dtheta_a), (a.dv_dtheta_b, b.dv_dtheta_b), (sa, sb)] {
+                        assert!((x - y).norm() <= 1e-13 * gs, "k = {k}: gradient {x:?} vs {y:?}");
+                    }
+                    assert_eq!((a.faces_a, a.faces_b), (b.faces_a, b.faces_b), "k = {k}: face masks");
+                    identical += (a.volume.to_bits() == b.volume.to_bits() && a.dv_dr_a == b.dv_dr_a && a.dv_dtheta_a == b.dv_dtheta_a && a.dv_dtheta_b == b.dv_dtheta_b) as usize;
+                }
+                (a, b) => panic!("k = {k}: general {:?} vs exact {:?}", a.map(|o| o.0.volume), b.map(|o| o.0.volume)),
+            }
+        }
+        assert!(hits > n_cases / 4 && zero > n_cases / 10 && touching > n_cases / 20, "{hits} {zero} {touching}");
+        // Bit-identical in practice (the same operations); the tolerance above is the contract.
+        assert_eq!(identical, hits);
     }
 
     #[test]

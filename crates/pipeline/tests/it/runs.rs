@@ -2,7 +2,9 @@
 
 use std::collections::BTreeMap;
 
-use pipeline::{execute, Outcome, State, TaskKind};
+use std::time::Duration;
+
+use pipeline::{execute, ExecOptions, Outcome, State, TaskKind};
 
 use crate::support::*;
 
@@ -234,4 +236,34 @@ fn dot_output_has_every_task_and_edge() {
     assert_eq!(dot.matches(" -> ").count(), edges);
     let only = plan.dot(None, &["phi".into()]).unwrap();
     assert!(!only.contains("shear/"));
+}
+
+/// `--stop-after`: past the budget nothing new starts, what is left is deferred (exit code 3),
+/// running tasks finish and are cached, and the same command resumes without redoing them.
+#[test]
+fn time_budget_defers_the_rest_and_a_rerun_resumes() {
+    let s = Scratch::new();
+    let plan = s.plan(None);
+    // A zero budget starts nothing.
+    let none = execute(&plan, &StandIn::default(), &ExecOptions { stop_after: Some(Duration::ZERO), ..opts(2) }).unwrap();
+    assert!(none.executed().is_empty());
+    assert_eq!(none.deferred(), 24);
+    assert_eq!(none.exit_code(), 3);
+    assert!(none.render().contains("time budget reached: 24 task(s) not started"), "{}", none.render());
+
+    // 100 ms tasks on 2 cores with a 250 ms budget: the first waves run, the rest waits.
+    let slow = StandIn { sleep_ms: 100, ..StandIn::default() };
+    let part = execute(&plan, &slow, &ExecOptions { stop_after: Some(Duration::from_millis(250)), ..opts(2) }).unwrap();
+    let ran = part.executed().len();
+    assert!(ran >= 2 && ran < 24, "{}", part.render());
+    assert_eq!(ran + part.deferred(), 24, "{}", part.render());
+    assert_eq!(part.exit_code(), 3);
+
+    // The rerun does only the deferred tasks; a zero budget then finds everything cached (exit 0).
+    let rest = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
+    assert_eq!(rest.executed().len(), 24 - ran, "{}", rest.render());
+    assert_eq!(rest.exit_code(), 0);
+    let after = execute(&plan, &StandIn::default(), &ExecOptions { stop_after: Some(Duration::ZERO), ..opts(2) }).unwrap();
+    assert_eq!(after.exit_code(), 0, "{}", after.render());
+    assert!(after.tasks.iter().all(|t| t.outcome == Outcome::Cached));
 }

@@ -1,0 +1,97 @@
+//! `jamflow slurm [--profile P] [--target NAME]... [--dry-run] [--per-task] [--partition X]
+//! [--account Y] [--time-limit T] [--sbatch PATH] [--binary PATH] [-o DIR]`: submit the DAG of
+//! `pipeline.yaml` to Slurm, one batch job per realization (or per task with `--per-task`)
+//! that is not already complete in the cache, chained with `--dependency=afterok` like the
+//! DAG. Each job runs `jamflow run --target ...` on the shared file system, so keys are
+//! computed when the job starts, from the upstream outputs then in the cache. The design
+//! (grouping, locking, the submission directory) is in `pipeline::slurm`'s module doc.
+//!
+//! Exit codes: 0 submitted (or planned, with `--dry-run`), 1 sbatch failed or printed no job
+//! id (what was submitted is recorded in the submission directory), 2 bad input (the YAML, an
+//! unknown target, a malformed `--time-limit`, no sbatch).
+
+use std::path::PathBuf;
+
+use pipeline::slurm::{self, Granularity, JobCommand, Sbatch, SlurmError, SlurmOptions, Submitter};
+
+use super::run::PipelineArg;
+use super::BadInput;
+
+/// Arguments of `jamflow slurm`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub pipeline: PipelineArg,
+    /// Profile of pipeline.yaml (default: its `default_profile`).
+    #[arg(long)]
+    pub profile: Option<String>,
+    /// Submit only what this figure id, study, `tables` or task name needs (repeatable).
+    #[arg(long = "target")]
+    pub targets: Vec<String>,
+    /// Write the job scripts and print the sbatch commands without submitting.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// One job per task instead of one per realization (plus one for aggregates, figures, tables).
+    #[arg(long)]
+    pub per_task: bool,
+    /// Slurm partition of every job.
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Slurm account charged.
+    #[arg(long)]
+    pub account: Option<String>,
+    /// Time limit of every job, in a Slurm format (90, 4:00:00, 1-12:00:00).
+    #[arg(long)]
+    pub time_limit: Option<String>,
+    /// The sbatch program (default: `sbatch` on PATH).
+    #[arg(long)]
+    pub sbatch: Option<PathBuf>,
+    /// Jobs run this jamflow binary where it is (default: a copy of the running binary placed
+    /// in the submission directory, so rebuilding while jobs wait changes nothing).
+    #[arg(long)]
+    pub binary: Option<PathBuf>,
+    /// Submission directory for scripts, logs and the record (default: slurm/<UTC time>-<profile>
+    /// beside pipeline.yaml; it must be on a file system the compute nodes see).
+    #[arg(short = 'o', long = "out")]
+    pub out: Option<PathBuf>,
+}
+
+fn slurm_error(e: SlurmError) -> anyhow::Error {
+    if e.is_bad_input() {
+        anyhow::Error::new(BadInput(e.to_string()))
+    } else {
+        anyhow::Error::new(e)
+    }
+}
+
+/// Run the command.
+pub fn run(a: Args) -> anyhow::Result<i32> {
+    let path = std::path::absolute(a.pipeline.path()?)?;
+    let plan = pipeline::load(&path, a.profile.as_deref()).map_err(super::run::pipeline_error)?;
+    let mut sbatch = if a.dry_run { None } else { Some(Sbatch::locate(a.sbatch.as_deref()).map_err(slurm_error)?) };
+    let (program, copy_program) = match &a.binary {
+        Some(b) if !b.is_file() => return Err(anyhow::Error::new(BadInput(format!("--binary {}: no such file", b.display())))),
+        Some(b) => (std::path::absolute(b)?, false),
+        None => (std::env::current_exe()?, true),
+    };
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let out_dir = a.out.clone().unwrap_or_else(|| slurm::default_dir(&plan.root, &plan.profile, now));
+    let opts = SlurmOptions {
+        targets: a.targets.clone(),
+        granularity: if a.per_task { Granularity::Task } else { Granularity::Realization },
+        partition: a.partition.clone(),
+        account: a.account.clone(),
+        time_limit: a.time_limit.clone(),
+        command: JobCommand { program, prefix: Vec::new() },
+        copy_program,
+        out_dir: out_dir.clone(),
+        dry_run: a.dry_run,
+    };
+    let rec = slurm::submit(&plan, &path, &crate::tasks::Runner, &opts, sbatch.as_mut().map(|s| s as &mut dyn Submitter)).map_err(slurm_error)?;
+    let dir = std::path::absolute(&out_dir)?;
+    if a.dry_run {
+        print!("{}", std::fs::read_to_string(dir.join("submit.sh"))?);
+    }
+    print!("{}", slurm::render(&rec, &dir));
+    Ok(0)
+}
