@@ -148,3 +148,20 @@ fn check_reports_bad_yaml_with_file_and_line_and_exits_2() {
     assert_eq!(run.status.code(), Some(2), "{}", text(&run));
     assert!(!d.path().join("reports").exists());
 }
+
+#[test]
+fn jamflow_cache_dir_replaces_the_pipeline_cache_dir() {
+    let d = setup();
+    let elsewhere = d.path().join("scratch/cache");
+    let o = Command::new(env!("CARGO_BIN_EXE_jamflow"))
+        .current_dir(d.path())
+        .env("JAMFLOW_CACHE_DIR", &elsewhere)
+        .args(["plan"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains(&format!("cache {}", elsewhere.display())), "{out}");
+    assert!(elsewhere.is_dir(), "the cache was opened where the variable says");
+    assert!(!d.path().join("cache").exists(), "the pipeline's own cache_dir is not touched");
+}

@@ -252,11 +252,23 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
         profile: profile_name.unwrap_or_default(),
         profiles: profiles.keys().cloned().collect(),
         root: root.clone(),
-        cache_dir: dir(&pspec.cache_dir, "cache"),
+        cache_dir: cache_dir_override(&root, std::env::var_os(CACHE_DIR_ENV).as_deref()).unwrap_or_else(|| dir(&pspec.cache_dir, "cache")),
         reports_dir: dir(&pspec.reports_dir, "reports"),
         figures,
         studies,
     })
+}
+
+/// Environment variable that, when set and non-empty, replaces the pipeline's `cache_dir` for
+/// every command (run, plan, dag, cache, slurm — Slurm jobs inherit the submitting
+/// environment): e.g. a scratch file system on a cluster, or a cache kept outside a checkout
+/// that is re-cloned. A relative value is taken from the pipeline file's directory, like
+/// `cache_dir` itself.
+pub const CACHE_DIR_ENV: &str = "JAMFLOW_CACHE_DIR";
+
+/// The cache directory [`CACHE_DIR_ENV`] asks for, if any (`value` is the variable's value).
+pub fn cache_dir_override(root: &Path, value: Option<&std::ffi::OsStr>) -> Option<PathBuf> {
+    value.filter(|v| !v.is_empty()).map(|v| root.join(v))
 }
 
 fn list<'a>(it: impl Iterator<Item = &'a String>) -> String {
@@ -709,4 +721,19 @@ fn expand_sweep(ctx: &mut Ctx, sweep: Option<&(spec::SweepSpec, At<'_>)>, protoc
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::ffi::OsStr;
+
+    #[test]
+    fn cache_dir_override_is_taken_from_the_pipeline_directory_and_ignores_empty_values() {
+        let root = Path::new("/data/study");
+        assert_eq!(cache_dir_override(root, None), None);
+        assert_eq!(cache_dir_override(root, Some(OsStr::new(""))), None);
+        assert_eq!(cache_dir_override(root, Some(OsStr::new("scratch/c"))), Some(PathBuf::from("/data/study/scratch/c")));
+        assert_eq!(cache_dir_override(root, Some(OsStr::new("/scratch/c"))), Some(PathBuf::from("/scratch/c")));
+    }
 }
