@@ -1,44 +1,15 @@
 //! End-to-end tests of `jamflow run` on a tiny study in a temporary directory: spheres and
 //! tetrahedra with N = 20, one short ladder, the analysis, one table set and two figures.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
+use common::{text, tiny_pipeline};
+
 use report::tables::PackingRow;
 use report::Table;
-
-const PIPELINE: &str = r#"# tiny end-to-end pipeline
-version: 1
-cache_dir: cache
-reports_dir: reports
-default_profile: tiny
-studies:
-  - studies/tiny.yaml
-figures:
-  fig2b: "T against phi_J"
-  spheres: "phi_J and Z of spheres"
-defaults:
-  ladder: {p_jam: 1.0e-3, steps: [5.0e-4, 2.0e-4], fit_points: 3}
-  protocol:
-    phi_init: 0.01
-    minimizer: lbfgs
-    lbfgs_memory: 10
-    preconditioning: true
-    tolerances: {gradient: 1.0e-3, stress: 1.0e-3, energy: 1.0e-15}
-    max_iterations: 5000
-    threads: 1
-    trace_every: 0
-  analysis:
-    at: jammed
-    theta_ff_deg: 1.0
-    rdf_bins: 50
-    rdf_r_max: 4.0
-    kde_bandwidth_deg: 0.5
-    random_baseline: false
-profiles:
-  tiny:
-    description: the test scale
-"#;
 
 const STUDY: &str = r#"name: tiny
 description: spheres and tetrahedra, N = 20, down a two-step ladder
@@ -55,14 +26,10 @@ fn jamflow(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_jamflow")).current_dir(dir).args(args).output().expect("jamflow runs")
 }
 
-fn text(o: &Output) -> String {
-    format!("status {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
 fn setup() -> tempfile::TempDir {
     let d = tempfile::tempdir().unwrap();
     std::fs::create_dir_all(d.path().join("studies")).unwrap();
-    std::fs::write(d.path().join("pipeline.yaml"), PIPELINE).unwrap();
+    std::fs::write(d.path().join("pipeline.yaml"), tiny_pipeline("tiny end-to-end pipeline", "  fig2b: \"T against phi_J\"\n", "5.0e-4, 2.0e-4", 3)).unwrap();
     std::fs::write(d.path().join("studies/tiny.yaml"), STUDY).unwrap();
     d
 }

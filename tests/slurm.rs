@@ -3,46 +3,18 @@
 //! submitted, run by the fake cluster, then found complete by `jamflow run`; a dry run; and
 //! the error cases (no sbatch, sbatch failing, a malformed time limit).
 
+mod common;
+
 #[path = "../crates/pipeline/tests/fake_slurm/mod.rs"]
 mod fake_slurm;
 
 use std::path::Path;
 use std::process::{Command, Output};
 
+use common::{text, tiny_pipeline};
+
 use fake_slurm::FakeSlurm;
 use pipeline::slurm::Submission;
-
-const PIPELINE: &str = r#"# tiny Slurm pipeline
-version: 1
-cache_dir: cache
-reports_dir: reports
-default_profile: tiny
-studies:
-  - studies/tiny.yaml
-figures:
-  spheres: "phi_J and Z of spheres"
-defaults:
-  ladder: {p_jam: 1.0e-3, steps: [5.0e-4], fit_points: 2}
-  protocol:
-    phi_init: 0.01
-    minimizer: lbfgs
-    lbfgs_memory: 10
-    preconditioning: true
-    tolerances: {gradient: 1.0e-3, stress: 1.0e-3, energy: 1.0e-15}
-    max_iterations: 5000
-    threads: 1
-    trace_every: 0
-  analysis:
-    at: jammed
-    theta_ff_deg: 1.0
-    rdf_bins: 50
-    rdf_r_max: 4.0
-    kde_bandwidth_deg: 0.5
-    random_baseline: false
-profiles:
-  tiny:
-    description: the test scale
-"#;
 
 const STUDY: &str = r#"name: tiny
 description: spheres, N = 20, two seeds, one ladder step
@@ -57,7 +29,7 @@ figures: [spheres]
 fn setup() -> tempfile::TempDir {
     let d = tempfile::tempdir().unwrap();
     std::fs::create_dir_all(d.path().join("studies")).unwrap();
-    std::fs::write(d.path().join("pipeline.yaml"), PIPELINE).unwrap();
+    std::fs::write(d.path().join("pipeline.yaml"), tiny_pipeline("tiny Slurm pipeline", "", "5.0e-4", 2)).unwrap();
     std::fs::write(d.path().join("studies/tiny.yaml"), STUDY).unwrap();
     d
 }
@@ -69,10 +41,6 @@ fn jamflow(dir: &Path, args: &[&str], path_env: Option<&Path>) -> Output {
         c.env("PATH", p);
     }
     c.output().expect("jamflow runs")
-}
-
-fn text(o: &Output) -> String {
-    format!("status {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
 #[test]
