@@ -459,7 +459,8 @@ impl Ranged for TickAxis {
 /// Linear: steps of 1, 2 or 5 × 10^k, about six ticks, light ticks at half steps. Log: the
 /// powers of ten in range (thinned to at most 8), light ticks at 2..9 × 10^k; when fewer than
 /// three powers of ten fall in range (two labels would leave the axis unreadable),
-/// 1, 2, 5 × 10^k instead, light ticks at the other integers.
+/// 1, 2, 5 × 10^k instead, light ticks at the other integers; when even those give fewer
+/// than three labels, linear 1-2-5 steps of the values.
 pub fn ticks(r: (f64, f64), scale: Scale) -> (Vec<f64>, Vec<f64>, f64) {
     let (lo, hi) = r;
     if !(lo.is_finite() && hi.is_finite() && hi > lo) {
@@ -501,10 +502,11 @@ pub fn ticks(r: (f64, f64), scale: Scale) -> (Vec<f64>, Vec<f64>, f64) {
                     .flat_map(|k| [3.0f64, 4.0, 6.0, 7.0, 8.0, 9.0].map(|m| k as f64 + m.log10()))
                     .filter(inside)
                     .collect();
-                if bold.len() >= 2 {
+                if bold.len() >= 3 {
                     (bold, light, 1.0)
                 } else {
-                    // Less than a factor 2.5 in range: linear ticks of the values, mapped back.
+                    // Fewer than three of 1, 2, 5 × 10^k in range (e.g. N = 100 … 400, where
+                    // 400 would go unlabelled): linear ticks of the values, mapped back.
                     let (b, l, _) = nice(10f64.powf(lo), 10f64.powf(hi));
                     let f = |v: Vec<f64>| v.into_iter().filter(|x| *x > 0.0).map(f64::log10).collect();
                     (f(b), f(l), 1.0)
@@ -1171,5 +1173,11 @@ mod tests {
         let labels: Vec<String> = b.iter().map(|v| tick_label(*v, Scale::Log, 1.0, 1.0)).collect();
         assert_eq!(labels, ["0.1", "0.2", "0.5", "1"]);
         assert!(!l.is_empty());
+        // N from 100 to 400 (the spheres figure): 1, 2, 5 would label only 100 and 200.
+        let (b, _, _) = ticks((100f64.log10(), 400f64.log10()), Scale::Log);
+        let labels: Vec<String> = b.iter().map(|v| tick_label(*v, Scale::Log, 1.0, 1.0)).collect();
+        assert_eq!(labels.first().map(String::as_str), Some("100"), "{labels:?}");
+        assert_eq!(labels.last().map(String::as_str), Some("400"), "{labels:?}");
+        assert!(labels.len() >= 4, "{labels:?}");
     }
 }
