@@ -1007,30 +1007,7 @@ mod tests {
             let rot = Rotation3::from_scaled_axis(V3::new(g.next(), g.next(), g.next()) * 3.0);
             let r = *rot.matrix();
             let t = V3::new(g.next(), g.next(), g.next()) * (pa.circumradius + pb.circumradius) * 0.8;
-            let vb: Vec<V3> = pb.vertices.iter().map(|v| r * v + t).collect();
-            let gap = |n: &V3| {
-                let n = n.normalize();
-                let (mut a0, mut a1, mut b0, mut b1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-                for v in &pa.vertices {
-                    a0 = a0.min(n.dot(v));
-                    a1 = a1.max(n.dot(v));
-                }
-                for v in &vb {
-                    b0 = b0.min(n.dot(v));
-                    b1 = b1.max(n.dot(v));
-                }
-                (b0 - a1).max(a0 - b1)
-            };
-            let face_gap = pa.planes.iter().map(|p| gap(&p.n)).chain(pb.planes.iter().map(|p| gap(&(r * p.n)))).fold(f64::MIN, f64::max);
-            let mut edge_gap = f64::MIN;
-            for ea in &pa.edges {
-                for eb in &pb.edges {
-                    let c = (pa.vertices[ea[1]] - pa.vertices[ea[0]]).cross(&(vb[eb[1]] - vb[eb[0]]));
-                    if c.norm() > 1e-6 {
-                        edge_gap = edge_gap.max(gap(&c));
-                    }
-                }
-            }
+            let (face_gap, edge_gap) = brute_force_gaps(pa, pb, &r, &t);
             let sep = face_gap.max(edge_gap);
             let got = kernel::<8, 8, 16, false>(pa, pb, &r, &t, &tol).unwrap();
             if sep > 1e-9 {
@@ -1045,10 +1022,11 @@ mod tests {
         assert!(edge_only > 100 && overlapping > 1000 && separated > 1000, "{edge_only} {overlapping} {separated}");
     }
 
-    /// Brute-force separation of A and B' = R B + t (A's frame): the largest gap over the face
-    /// normals of both and all edge-edge cross products (exact SAT for convex polyhedra;
-    /// positive = separated by that much, negative = overlapping).
-    fn brute_force_gap(pa: &Polyhedron, pb: &Polyhedron, r: &Matrix3<f64>, t: &V3) -> f64 {
+    /// Brute-force separating axes of A and B' = R B + t (A's frame): the largest gap over the
+    /// face normals of both, and the largest over all edge-edge cross products (together the
+    /// exact SAT for convex polyhedra; positive = separated by that much, negative =
+    /// overlapping).
+    fn brute_force_gaps(pa: &Polyhedron, pb: &Polyhedron, r: &Matrix3<f64>, t: &V3) -> (f64, f64) {
         let vb: Vec<V3> = pb.vertices.iter().map(|v| r * v + t).collect();
         let gap = |n: &V3| {
             let n = n.normalize();
@@ -1063,16 +1041,23 @@ mod tests {
             }
             (b0 - a1).max(a0 - b1)
         };
-        let mut best = pa.planes.iter().map(|p| gap(&p.n)).chain(pb.planes.iter().map(|p| gap(&(r * p.n)))).fold(f64::MIN, f64::max);
+        let face = pa.planes.iter().map(|p| gap(&p.n)).chain(pb.planes.iter().map(|p| gap(&(r * p.n)))).fold(f64::MIN, f64::max);
+        let mut edge = f64::MIN;
         for ea in &pa.edges {
             for eb in &pb.edges {
                 let c = (pa.vertices[ea[1]] - pa.vertices[ea[0]]).cross(&(vb[eb[1]] - vb[eb[0]]));
                 if c.norm() > 1e-6 {
-                    best = best.max(gap(&c));
+                    edge = edge.max(gap(&c));
                 }
             }
         }
-        best
+        (face, edge)
+    }
+
+    /// The separation of [`brute_force_gaps`]: the larger of the face and edge gaps.
+    fn brute_force_gap(pa: &Polyhedron, pb: &Polyhedron, r: &Matrix3<f64>, t: &V3) -> f64 {
+        let (face, edge) = brute_force_gaps(pa, pb, r, t);
+        face.max(edge)
     }
 
     fn family() -> Vec<Polyhedron> {
