@@ -89,10 +89,16 @@ fn main() {
             }
             let close: Vec<_> = nl.pairs_in_range(&p.cell, &p.s).collect();
             let hm = p.cell.h();
-            // [eval 1T, eval 2T, evaluate_pairs 1T, evaluate_pairs 2T, kernel only]
-            let mut w: Vec<Vec<f64>> = vec![Vec::new(); 5];
+            // [eval 1T, eval 2T, evaluate_pairs 1T, evaluate_pairs 2T, kernel only, kernel only 2T]
+            let mut w: Vec<Vec<f64>> = vec![Vec::new(); 6];
+            let kernel_call = |(pr, d): &(cell::ImagePair, nalgebra::Vector3<f64>)| {
+                let ra = hm * p.s[pr.i as usize];
+                let pa = geom::Pose::new(ra, p.q[pr.i as usize]);
+                let pb = geom::Pose::new(ra + d, p.q[pr.j as usize]);
+                geom::overlap(&p.shape, &pa, &p.shape, &pb).unwrap().map_or(0.0, |o| o.volume)
+            };
             for rep in 0..repeats {
-                let order: Vec<usize> = if rep % 2 == 0 { vec![0, 1, 2, 3, 4] } else { vec![4, 3, 2, 1, 0] };
+                let order: Vec<usize> = if rep % 2 == 0 { vec![0, 1, 2, 3, 4, 5] } else { vec![5, 4, 3, 2, 1, 0] };
                 for k in order {
                     let t = Instant::now();
                     match k {
@@ -107,26 +113,32 @@ fn main() {
                                 std::hint::black_box(packing::evaluate_pairs(&p, &pairs).unwrap());
                             }
                         }),
-                        _ => {
+                        4 => {
                             for _ in 0..reps {
-                                for (pr, d) in &close {
-                                    let ra = hm * p.s[pr.i as usize];
-                                    let pa = geom::Pose::new(ra, p.q[pr.i as usize]);
-                                    let pb = geom::Pose::new(ra + d, p.q[pr.j as usize]);
-                                    std::hint::black_box(geom::overlap(&p.shape, &pa, &p.shape, &pb).unwrap());
-                                }
+                                std::hint::black_box(close.iter().map(kernel_call).sum::<f64>());
                             }
                         }
+                        // The bare kernel calls on two threads in chunks of 64 pairs, per-chunk sums
+                        // (the ideal of the parallel phase: no contact lists, no accumulation).
+                        _ => pools[1].install(|| {
+                            use rayon::prelude::*;
+                            for _ in 0..reps {
+                                std::hint::black_box(
+                                    close.par_chunks(64).map(|c| c.iter().map(kernel_call).sum::<f64>()).sum::<f64>(),
+                                );
+                            }
+                        }),
                     }
                     w[k].push(t.elapsed().as_secs_f64() / reps as f64 * 1e3);
                 }
             }
             let mut sp_eval: Vec<f64> = w[0].iter().zip(&w[1]).map(|(a, b)| a / b).collect();
             let mut sp_ep: Vec<f64> = w[2].iter().zip(&w[3]).map(|(a, b)| a / b).collect();
+            let mut sp_k: Vec<f64> = w[4].iter().zip(&w[5]).map(|(a, b)| a / b).collect();
             let mut med: Vec<f64> = w.iter().map(|v| median(&mut v.clone())).collect();
             let ld = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
             println!(
-                "{shape:>14} N={n:<5} reps={reps:<5} eval 1T {:.3} 2T {:.3} ms speedup {:.3} | evaluate_pairs 1T {:.3} 2T {:.3} speedup {:.3} | kernel {:.3} | serial eval-kernel {:.1}% | load {}",
+                "{shape:>14} N={n:<5} reps={reps:<5} eval 1T {:.3} 2T {:.3} ms speedup {:.3} | evaluate_pairs 1T {:.3} 2T {:.3} speedup {:.3} | kernel {:.3} 2T {:.3} speedup {:.3} | serial eval-kernel {:.1}% | load {}",
                 med[0],
                 med[1],
                 median(&mut sp_eval),
@@ -134,6 +146,8 @@ fn main() {
                 med[3],
                 median(&mut sp_ep),
                 med[4],
+                med[5],
+                median(&mut sp_k),
                 100.0 * (med[0] - med[4]) / med[0],
                 ld.split_whitespace().next().unwrap_or("?"),
             );
