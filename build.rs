@@ -15,10 +15,14 @@
 //! | figure | crates report, geom; src/tasks/{figures,util}.rs |
 //! | tables | crate report; src/tasks/{tables,util}.rs |
 //!
-//! So editing `crates/analysis` changes only the analysis fingerprints: analysis and what
+//! A crate's sources are what is compiled into its library: `src/` and `Cargo.toml`
+//! (`CRATE_SOURCES`), not its `tests/`, `examples/` or `benches/`, which change no task's
+//! output (editing a test must not rerun a paper-scale study).
+//! So editing `crates/analysis/src` changes only the analysis fingerprints: analysis and what
 //! reads it rerun, the jams do not. Left out on purpose: `Cargo.lock` (a dependency added
-//! anywhere would rerun everything) and the dispatch in `src/tasks/mod.rs` (it writes no
-//! output bytes).
+//! anywhere would rerun everything), the dispatch in `src/tasks/mod.rs` (it writes no
+//! output bytes) and the code-generation flags of `.cargo/config.toml` (the target CPU does
+//! not change results; see ARCHITECTURE.md).
 
 use std::path::{Path, PathBuf};
 
@@ -38,9 +42,9 @@ fn walk(base: &Path, dir: &Path, out: &mut Vec<(String, PathBuf)>) {
     }
 }
 
-fn fingerprint(root: &Path, sources: &[&str]) -> String {
+fn fingerprint(root: &Path, sources: &[String]) -> String {
     let mut h = blake3::Hasher::new();
-    for (k, src) in sources.iter().enumerate() {
+    for (k, src) in sources.iter().map(String::as_str).enumerate() {
         let path = root.join(src);
         println!("cargo:rerun-if-changed={}", path.display());
         let mut files = Vec::new();
@@ -62,13 +66,23 @@ fn fingerprint(root: &Path, sources: &[&str]) -> String {
     h.finalize().to_hex().to_string()
 }
 
+/// The parts of a library crate that are compiled into it (relative to `crates/<name>`).
+const CRATE_SOURCES: [&str; 2] = ["src", "Cargo.toml"];
+
+/// The fingerprint sources of a kind: each crate's [`CRATE_SOURCES`], then the root files.
+fn sources(crates: &[&str], files: &[&str]) -> Vec<String> {
+    let mut v: Vec<String> = crates.iter().flat_map(|c| CRATE_SOURCES.iter().map(move |s| format!("crates/{c}/{s}"))).collect();
+    v.extend(files.iter().map(|f| f.to_string()));
+    v
+}
+
 fn main() {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
-    let engine = ["crates/geom", "crates/cell", "crates/packing", "crates/sim", "src/tasks/engine.rs", "src/tasks/util.rs"];
-    let analysis = ["crates/geom", "crates/cell", "crates/packing", "crates/analysis", "src/tasks/analyze.rs", "src/tasks/util.rs"];
-    let aggregate = ["crates/report", "src/tasks/aggregate.rs", "src/tasks/util.rs"];
-    let figure = ["crates/report", "crates/geom", "src/tasks/figures.rs", "src/tasks/util.rs"];
-    let tables = ["crates/report", "src/tasks/tables.rs", "src/tasks/util.rs"];
+    let engine = sources(&["geom", "cell", "packing", "sim"], &["src/tasks/engine.rs", "src/tasks/util.rs"]);
+    let analysis = sources(&["geom", "cell", "packing", "analysis"], &["src/tasks/analyze.rs", "src/tasks/util.rs"]);
+    let aggregate = sources(&["report"], &["src/tasks/aggregate.rs", "src/tasks/util.rs"]);
+    let figure = sources(&["report", "geom"], &["src/tasks/figures.rs", "src/tasks/util.rs"]);
+    let tables = sources(&["report"], &["src/tasks/tables.rs", "src/tasks/util.rs"]);
     for (var, srcs) in [
         ("ENGINE", &engine[..]),
         ("ANALYSIS", &analysis[..]),

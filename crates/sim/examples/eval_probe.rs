@@ -74,12 +74,13 @@ fn main() {
             obj.eval(&x, &mut g);
             let reps = ((secs / t.elapsed().as_secs_f64()).ceil() as usize).clamp(1, 100_000);
             if let Some(k) = std::env::var("PROFILE").ok().and_then(|v| v.parse::<usize>().ok()) {
-                // Profile mode: one case (N = PROFILE), one thread, eval only.
+                // Profile mode: one case (N = PROFILE), eval only, on PTHREADS threads.
                 if k != n {
                     continue;
                 }
+                let threads: usize = std::env::var("PTHREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(1).clamp(1, 2);
                 let t = Instant::now();
-                pools[0].install(|| {
+                pools[threads - 1].install(|| {
                     for _ in 0..reps * repeats {
                         std::hint::black_box(obj.eval(std::hint::black_box(&x), &mut g));
                     }
