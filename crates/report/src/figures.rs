@@ -563,12 +563,25 @@ pub fn fig_speed_accuracy(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, Fig
     write_figure(&Figure::new("_speed_accuracy", "Speed against accuracy of the φ_J estimate", vec![p], 1), dir)
 }
 
+/// Sideways offset between neighbouring methods in the converged-fraction panel, in decades
+/// of p_ext (0.03 decades = 7 %: visibly apart, far less than the ladder's steps of ≥ 0.3).
+const DODGE_DECADES: f64 = 0.03;
+
 /// Where methods fail: iterations against p_ext per method (open = not converged), and the
-/// fraction of converged runs against p_ext.
+/// fraction of converged runs against p_ext (methods dodged sideways by [`DODGE_DECADES`]).
 pub fn fig_method_failure(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, FigureError> {
     let mut it = Panel::new("iterations (open: not converged)", Axis::log("p_ext", "Y"), Axis::log("iterations", ""));
-    let mut frac = Panel::new("fraction of runs converged", Axis::log("p_ext", "Y"), Axis::linear("converged fraction", "").range(-0.05, 1.05));
-    for (i, (name, rs)) in by_method(runs).into_iter().enumerate() {
+    let mut frac = Panel::new(
+        "fraction of runs converged (methods dodged sideways)",
+        Axis::log("p_ext", "Y"),
+        Axis::linear("converged fraction", "").range(-0.05, 1.05),
+    );
+    let methods = by_method(runs);
+    let m = methods.len();
+    for (i, (name, rs)) in methods.into_iter().enumerate() {
+        // Methods often share a fraction (all 0 or all 1): each is drawn shifted along log p_ext
+        // by DODGE_DECADES × its offset from the middle method, so none hides another.
+        let dodge = 10f64.powf(DODGE_DECADES * (i as f64 - (m as f64 - 1.0) / 2.0));
         it.series.extend(method_series(i, name, &rs, |r| Some((r.p_ext, r.iterations as f64))));
         let mut at: BTreeMap<u64, (f64, usize, usize)> = BTreeMap::new();
         for r in &rs {
@@ -578,7 +591,7 @@ pub fn fig_method_failure(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, Fig
                 e.2 += 1;
             }
         }
-        let mut pts: Vec<(f64, f64)> = at.into_values().map(|(p, ok, n)| (p, ok as f64 / n as f64)).collect();
+        let mut pts: Vec<(f64, f64)> = at.into_values().map(|(p, ok, n)| (p * dodge, ok as f64 / n as f64)).collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         frac.series.push(Series::line_markers(name, pts).colour(Colour::Palette(i)));
     }
