@@ -5,8 +5,15 @@
 //! `kernel_loop`, so that `valgrind --tool=callgrind --toggle-collect='*kernel_loop*'` counts
 //! only kernel work: instructions per call = collected Ir / CALLS.
 //! SHAPE: tetra, cube, oct<s> (e.g. oct0.5); CLASS: overlapping, contact, rejected.
-//! `kernel_calls time [SECONDS]` prints `time_pairs` (best-of-chunks ns per call) for every
-//! same-shape pair and for tetrahedron–cube.
+//! `kernel_calls time [SECONDS] [SHAPES]` prints `time_pairs` (best-of-chunks ns per call) for
+//! every same-shape pair and for tetrahedron–cube, or for the comma-separated SHAPES only
+//! (e.g. `tetra,cube,tetra-cube`).
+//! `kernel_calls hash` prints, per shape and class (and for tetrahedron–cube), a hash of the
+//! bits of every output field (volume, the three gradient vectors, both face masks) over the
+//! 500-pair samples: a kernel change is bit-identical when the hashes agree.
+//! `kernel_calls dump FILE` writes those outputs, and `kernel_calls compare FILE` prints the
+//! largest relative difference of volume and gradients against such a dump (for changes that
+//! alter rounding; the samples must still come out the same).
 
 use std::hint::black_box;
 
@@ -40,7 +47,9 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(String::as_str) == Some("time") {
         let secs: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0.5);
-        for name in ["tetra", "cube", "oct0", "oct0.25", "oct0.5", "oct0.75", "sphere", "tetra-cube"] {
+        let all = ["tetra", "cube", "oct0", "oct0.25", "oct0.5", "oct0.75", "sphere", "tetra-cube"];
+        let only: Option<Vec<&str>> = args.get(3).map(|s| s.split(',').collect());
+        for name in all.into_iter().filter(|n| only.as_ref().is_none_or(|o| o.contains(n))) {
             let (na, nb) = name.split_once('-').unwrap_or((name, name));
             let a = Shape::new(kind(na)).expect("shape");
             let b = Shape::new(kind(nb)).expect("shape");
@@ -50,6 +59,18 @@ fn main() {
                 t.overlapping_ns, t.contact_ns, t.rejected_ns
             );
         }
+        return;
+    }
+    if args.get(1).map(String::as_str) == Some("hash") {
+        hash();
+        return;
+    }
+    if args.get(1).map(String::as_str) == Some("dump") {
+        dump(args.get(2).expect("dump FILE"));
+        return;
+    }
+    if args.get(1).map(String::as_str) == Some("compare") {
+        compare(args.get(2).expect("compare FILE"));
         return;
     }
     if args.get(1).map(String::as_str) == Some("classify") {
@@ -109,4 +130,104 @@ fn classify() {
         }
         println!("{name:8} rejected {}: quick {quick} other face {face} centre line {line} edge-edge {edge}", s.rejected.len());
     }
+}
+
+const HASH_SHAPES: [&str; 7] = ["tetra", "cube", "oct0", "oct0.25", "oct0.5", "oct1", "tetra-cube"];
+
+/// Every output of the kernel on the 500-pair samples of every shape and class, in a fixed
+/// order: (name, class, per-pair outputs as f64 bits of volume, dV/dr_A, dV/dθ_A, dV/dθ_B
+/// and the two face masks; an empty list for V = 0).
+fn outputs() -> Vec<(String, &'static str, Vec<Vec<u64>>)> {
+    let mut res = Vec::new();
+    for name in HASH_SHAPES {
+        let (na, nb) = name.split_once('-').unwrap_or((name, name));
+        let a = Shape::new(kind(na)).expect("shape");
+        let b = Shape::new(kind(nb)).expect("shape");
+        let s = sample_pairs(&a, &b, 500, 0xBE7C).expect("sample");
+        for (class, pairs) in [("overlapping", &s.overlapping), ("contact", &s.contact), ("rejected", &s.rejected)] {
+            let mut v = Vec::new();
+            for (pa, pb) in pairs {
+                let o = geom::overlap(&a, pa, &b, pb).expect("pair");
+                v.push(match o {
+                    None => Vec::new(),
+                    Some(o) => {
+                        let mut w = vec![o.volume.to_bits()];
+                        for g in [o.dv_dr_a, o.dv_dtheta_a, o.dv_dtheta_b] {
+                            w.extend(g.iter().map(|x| x.to_bits()));
+                        }
+                        w.push(o.faces_a);
+                        w.push(o.faces_b);
+                        w
+                    }
+                });
+            }
+            res.push((name.to_string(), class, v));
+        }
+    }
+    res
+}
+
+/// FNV-1a over the output bits of each shape and class.
+fn hash() {
+    for (name, class, v) in outputs() {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        for w in &v {
+            for x in w.iter().chain(std::iter::once(&(w.len() as u64))) {
+                for b in x.to_le_bytes() {
+                    h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
+                }
+            }
+        }
+        println!("{name:10} {class:12} {} pairs  hash {h:016x}", v.len());
+    }
+}
+
+/// Write the outputs as text, one pair a line (hex bits).
+fn dump(file: &str) {
+    let mut s = String::new();
+    for (name, class, v) in outputs() {
+        for w in v {
+            s.push_str(&format!("{name} {class}"));
+            for x in w {
+                s.push_str(&format!(" {x:x}"));
+            }
+            s.push('\n');
+        }
+    }
+    std::fs::write(file, s).expect("write dump");
+}
+
+/// Largest relative difference of volume and of the gradients (relative to the norm of all
+/// three gradient vectors) against a dump, and face-mask or V = 0 disagreements.
+fn compare(file: &str) {
+    let text = std::fs::read_to_string(file).expect("read dump");
+    let mut lines = text.lines();
+    let (mut dv, mut dg, mut masks, mut zero, mut differ) = (0.0f64, 0.0f64, 0, 0, 0);
+    for (name, class, v) in outputs() {
+        for w in v {
+            let line = lines.next().expect("dump too short");
+            let f: Vec<&str> = line.split(' ').collect();
+            assert_eq!((f[0], f[1]), (name.as_str(), class), "dump out of step");
+            let old: Vec<u64> = f[2..].iter().map(|x| u64::from_str_radix(x, 16).unwrap()).collect();
+            if old != w {
+                differ += 1;
+            }
+            if old.is_empty() != w.is_empty() {
+                zero += 1;
+                continue;
+            }
+            if w.is_empty() {
+                continue;
+            }
+            let fl = |u: &[u64]| u[..10].iter().map(|&x| f64::from_bits(x)).collect::<Vec<f64>>();
+            let (a, b) = (fl(&old), fl(&w));
+            dv = dv.max((a[0] - b[0]).abs() / a[0].abs());
+            let gn = a[1..10].iter().map(|x| x * x).sum::<f64>().sqrt();
+            for k in 1..10 {
+                dg = dg.max((a[k] - b[k]).abs() / gn);
+            }
+            masks += (old[10..] != w[10..]) as usize;
+        }
+    }
+    println!("pairs differing {differ}; max rel dV {dv:.3e}, max rel gradient {dg:.3e}; face masks differ {masks}; V=0 differs {zero}");
 }

@@ -16,6 +16,9 @@ pub const MAX_POLY: usize = 48;
 
 type V3 = Vector3<f64>;
 
+mod lanes;
+use lanes::{chunk, dist_masks, gt_mask, le_mask};
+
 /// Step limit of the separating-axis search [`gjk_separated`] (it gives up, leaving the pair
 /// to the exact tests; typical searches take 1-5 steps).
 const GJK_MAX_ITER: usize = 24;
@@ -520,6 +523,50 @@ impl<const NF: usize> Acc<NF> {
     }
 }
 
+/// The face planes n·x <= d of one grain in A's frame as lanes (structure of arrays), lanes
+/// past the grain's plane count zero.
+struct Planes<const N: usize> {
+    x: [f64; N],
+    y: [f64; N],
+    z: [f64; N],
+    d: [f64; N],
+}
+
+impl<const N: usize> Planes<N> {
+    #[inline(always)]
+    fn new() -> Self {
+        Planes { x: [0.0; N], y: [0.0; N], z: [0.0; N], d: [0.0; N] }
+    }
+
+    /// Normal of plane j.
+    #[inline(always)]
+    fn n(&self, j: usize) -> V3 {
+        V3::new(self.x[j], self.y[j], self.z[j])
+    }
+
+    /// Signed distance n_j·x - d_j, the dot product summed left to right as `Vector3::dot`.
+    #[inline(always)]
+    fn dist(&self, j: usize, x: &V3) -> f64 {
+        self.x[j] * x.x + self.y[j] * x.y + self.z[j] * x.z - self.d[j]
+    }
+
+    /// Bit masks over the lanes j (four at a time; zero lanes past N, with distance 0):
+    /// (n_j·x - d_j > 0, n_j·x - d_j > -cd).
+    #[inline(always)]
+    fn outside(&self, x: &V3, cd: f64) -> (u32, u32) {
+        let (mut m, mut o) = (0u32, 0u32);
+        let mut c = 0;
+        while c < N {
+            let (nx, ny, nz, d) = (chunk(&self.x, c), chunk(&self.y, c), chunk(&self.z, c), chunk(&self.d, c));
+            let (m4, o4) = dist_masks(&nx, &ny, &nz, &d, x.x, x.y, x.z, cd);
+            m |= m4 << c;
+            o |= o4 << c;
+            c += 4;
+        }
+        (m, o)
+    }
+}
+
 /// The polyhedral kernel; see [`super::overlap`]. Dispatches on the shapes' sizes so that
 /// small shapes get small stack buffers (zeroing them is a real part of the cost).
 pub(super) fn poly_poly(
@@ -668,23 +715,49 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
     {
         return Ok(None);
     }
-    let mut nb = [V3::zeros(); NF];
+    // B's planes in A's frame, n'_j = R n_j (with d'_j), and A's planes, as lanes: the
+    // distances of one vertex to all planes of the other grain are then one vector expression.
+    // Lanes past the plane count stay zero (distance 0) and are masked off by act_a / act_b.
+    let mut pl_b = Planes::<NF>::new();
     for (j, p) in planes_b.iter().enumerate() {
-        nb[j] = rot * p.n;
+        let n = &p.n;
+        // R n as nalgebra's product computes it (row by column, summed left to right).
+        pl_b.x[j] = rot[(0, 0)] * n.x + rot[(0, 1)] * n.y + rot[(0, 2)] * n.z;
+        pl_b.y[j] = rot[(1, 0)] * n.x + rot[(1, 1)] * n.y + rot[(1, 2)] * n.z;
+        pl_b.z[j] = rot[(2, 0)] * n.x + rot[(2, 1)] * n.y + rot[(2, 2)] * n.z;
+        pl_b.d[j] = db[j];
     }
+    let mut pl_a = Planes::<NF>::new();
+    for (i, p) in planes_a.iter().enumerate() {
+        pl_a.x[i] = p.n.x;
+        pl_a.y[i] = p.n.y;
+        pl_a.z[i] = p.n.z;
+        pl_a.d[i] = p.d;
+    }
+    let lanes_a = if nfa == 32 { u32::MAX } else { (1u32 << nfa) - 1 };
+    let lanes_b = if nfb == 32 { u32::MAX } else { (1u32 << nfb) - 1 };
 
     // Active planes: those that can cut the other grain at all, i.e. meet its bounding sphere
     // (a plane with the other grain strictly inside its half-space neither cuts the other's
     // faces nor carries a piece of ∂I). act_b: B's planes j with d'_j < R_A; act_a: A's planes
     // i with d_i - n_i·t < R_B.
-    let mut act_a = 0u32;
-    for (i, p) in planes_a.iter().enumerate() {
-        act_a |= ((p.d - p.n.dot(t) < pb.circumradius) as u32) << i;
+    let (mut act_a, mut act_b) = (0u32, 0u32);
+    let mut c = 0;
+    while c < NF {
+        let (nx, ny, nz, d) = (chunk(&pl_a.x, c), chunk(&pl_a.y, c), chunk(&pl_a.z, c), chunk(&pl_a.d, c));
+        // d_i - n_i·t < R_B, i.e. -(d_i - n_i·t) > -R_B (the same comparison).
+        let mut h = [0.0; 4];
+        for l in 0..4 {
+            h[l] = -(d[l] - (nx[l] * t.x + ny[l] * t.y + nz[l] * t.z));
+        }
+        act_a |= gt_mask(&h, -pb.circumradius) << c;
+        let db4 = chunk(&pl_b.d, c);
+        // d'_j < R_A as -d'_j > -R_A.
+        act_b |= gt_mask(&db4.map(|x| -x), -pa.circumradius) << c;
+        c += 4;
     }
-    let mut act_b = 0u32;
-    for j in 0..nfb {
-        act_b |= ((db[j] < pa.circumradius) as u32) << j;
-    }
+    act_a &= lanes_a;
+    act_b &= lanes_b;
 
     let mut vb = [V3::zeros(); NV];
     for (k, v) in pb.vertices[..nvb].iter().enumerate() {
@@ -702,12 +775,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
     let mut out_a = [0u32; NV];
     let (mut all_a, mut cut_b) = (act_b, 0u32);
     for (v, x) in verts_a.iter().enumerate() {
-        let (mut m, mut o) = (0u32, 0u32);
-        for j in 0..nfb {
-            let dist = nb[j].dot(x) - db[j];
-            m |= ((dist > 0.0) as u32) << j;
-            o |= ((dist > -cd) as u32) << j;
-        }
+        let (m, o) = pl_b.outside(x, cd);
         out_a[v] = m & act_b;
         all_a &= m;
         cut_b |= o & act_b;
@@ -715,12 +783,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
     let mut out_b = [0u32; NV];
     let (mut all_b, mut cut_a) = (act_a, 0u32);
     for (k, x) in vb.iter().enumerate() {
-        let (mut m, mut o) = (0u32, 0u32);
-        for (i, p) in planes_a.iter().enumerate() {
-            let dist = p.n.dot(x) - p.d;
-            m |= ((dist > 0.0) as u32) << i;
-            o |= ((dist > -cd) as u32) << i;
-        }
+        let (m, o) = pl_a.outside(x, cd);
         out_b[k] = m & act_a;
         all_b &= m;
         cut_a |= o & act_a;
@@ -734,8 +797,8 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
     // grain I has no vertex and is empty (see `edges_meet` for why this is conservative under
     // rounding, so that faces lying in each other's planes never trigger it).
     if out_a[..nva].iter().all(|&m| m != 0) && out_b[..vb.len()].iter().all(|&m| m != 0) {
-        let dist_b = |j: usize, x: &V3| nb[j].dot(x) - db[j];
-        let dist_a = |i: usize, x: &V3| pa.planes[i].n.dot(x) - pa.planes[i].d;
+        let dist_b = |j: usize, x: &V3| pl_b.dist(j, x);
+        let dist_a = |i: usize, x: &V3| pl_a.dist(i, x);
         if !edges_meet(&pa.edges, &pa.vertices, &out_a, cd, tol.coplanar, &dist_b)
             && !edges_meet(&pb.edges, vb, &out_b, cd, tol.coplanar, &dist_a)
         {
@@ -765,11 +828,20 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
         let i = ai.trailing_zeros() as usize;
         ai &= ai - 1;
         let p = &pa.planes[i];
-        let mut bj = act_b;
+        // Screen: pair_kind is Far unless |d'_j ∓ d_i| <= reach (its first tests).
+        let mut near = 0u32;
+        let mut c = 0;
+        while c < NF {
+            let db4 = chunk(&pl_b.d, c);
+            let (ds, dop) = (db4.map(|x| (x - p.d).abs()), db4.map(|x| (x + p.d).abs()));
+            near |= (le_mask(&ds, pt.reach) | le_mask(&dop, pt.reach)) << c;
+            c += 4;
+        }
+        let mut bj = act_b & near;
         while bj != 0 {
             let j = bj.trailing_zeros() as usize;
             bj &= bj - 1;
-            match pair_kind(&p.n, p.d, &nb[j], db[j], &pt) {
+            match pair_kind(&p.n, p.d, &pl_b.n(j), pl_b.d[j], &pt) {
                 PairKind::Far => {}
                 PairKind::NearSame => {
                     same_a[i] |= 1 << j;
@@ -834,12 +906,13 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
         while bits != 0 {
             let j = bits.trailing_zeros() as usize;
             bits &= bits - 1;
+            let (nj, dj) = (pl_b.n(j), pl_b.d[j]);
             let r = if sq & (1 << j) != 0 {
-                clip(&src[..m], &(nb[j] - ni), db[j] - di, dst)
+                clip(&src[..m], &(nj - ni), dj - di, dst)
             } else if oq & (1 << j) != 0 {
-                clip(&src[..m], &(nb[j] + ni), db[j] + di, dst)
+                clip(&src[..m], &(nj + ni), dj + di, dst)
             } else {
-                clip(&src[..m], &nb[j], db[j], dst)
+                clip(&src[..m], &nj, dj, dst)
             };
             if let Some(k) = r {
                 m = k;
@@ -874,7 +947,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
         if all & !nq != 0 {
             continue;
         }
-        let (nj, dj) = (&nb[j], db[j]);
+        let (nj, dj) = (&pl_b.n(j), pl_b.d[j]);
         for (k, &v) in face.iter().enumerate() {
             buf1[k] = vb[v];
         }
