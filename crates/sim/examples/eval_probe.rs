@@ -91,7 +91,7 @@ fn main() {
             let close: Vec<_> = nl.pairs_in_range(&p.cell, &p.s).collect();
             let hm = p.cell.h();
             // [eval 1T, eval 2T, evaluate_pairs 1T, evaluate_pairs 2T, kernel only, kernel only 2T]
-            let mut w: Vec<Vec<f64>> = vec![Vec::new(); 6];
+            let mut w: Vec<Vec<f64>> = vec![Vec::new(); 7];
             let kernel_call = |(pr, d): &(cell::ImagePair, nalgebra::Vector3<f64>)| {
                 let ra = hm * p.s[pr.i as usize];
                 let pa = geom::Pose::new(ra, p.q[pr.i as usize]);
@@ -99,7 +99,7 @@ fn main() {
                 geom::overlap(&p.shape, &pa, &p.shape, &pb).unwrap().map_or(0.0, |o| o.volume)
             };
             for rep in 0..repeats {
-                let order: Vec<usize> = if rep % 2 == 0 { vec![0, 1, 2, 3, 4, 5] } else { vec![5, 4, 3, 2, 1, 0] };
+                let order: Vec<usize> = if rep % 2 == 0 { vec![0, 1, 2, 3, 4, 5, 6] } else { vec![6, 5, 4, 3, 2, 1, 0] };
                 for k in order {
                     let t = Instant::now();
                     match k {
@@ -119,6 +119,17 @@ fn main() {
                                 std::hint::black_box(close.iter().map(kernel_call).sum::<f64>());
                             }
                         }
+                        // The bare kernel calls split once into two halves (rayon::join): no
+                        // scheduling beyond one fork.
+                        6 => pools[1].install(|| {
+                            for _ in 0..reps {
+                                let (a, b) = close.split_at(close.len() / 2);
+                                std::hint::black_box(rayon::join(
+                                    || a.iter().map(kernel_call).sum::<f64>(),
+                                    || b.iter().map(kernel_call).sum::<f64>(),
+                                ));
+                            }
+                        }),
                         // The bare kernel calls on two threads in chunks of 64 pairs, per-chunk sums
                         // (the ideal of the parallel phase: no contact lists, no accumulation).
                         _ => pools[1].install(|| {
@@ -136,10 +147,11 @@ fn main() {
             let mut sp_eval: Vec<f64> = w[0].iter().zip(&w[1]).map(|(a, b)| a / b).collect();
             let mut sp_ep: Vec<f64> = w[2].iter().zip(&w[3]).map(|(a, b)| a / b).collect();
             let mut sp_k: Vec<f64> = w[4].iter().zip(&w[5]).map(|(a, b)| a / b).collect();
+            let mut sp_j: Vec<f64> = w[4].iter().zip(&w[6]).map(|(a, b)| a / b).collect();
             let mut med: Vec<f64> = w.iter().map(|v| median(&mut v.clone())).collect();
             let ld = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
             println!(
-                "{shape:>14} N={n:<5} reps={reps:<5} eval 1T {:.3} 2T {:.3} ms speedup {:.3} | evaluate_pairs 1T {:.3} 2T {:.3} speedup {:.3} | kernel {:.3} 2T {:.3} speedup {:.3} | serial eval-kernel {:.1}% | load {}",
+                "{shape:>14} N={n:<5} reps={reps:<5} eval 1T {:.3} 2T {:.3} ms speedup {:.3} | evaluate_pairs 1T {:.3} 2T {:.3} speedup {:.3} | kernel {:.3} 2T {:.3} speedup {:.3} join2 {:.3} | serial eval-kernel {:.1}% | load {}",
                 med[0],
                 med[1],
                 median(&mut sp_eval),
@@ -149,6 +161,7 @@ fn main() {
                 med[4],
                 med[5],
                 median(&mut sp_k),
+                median(&mut sp_j),
                 100.0 * (med[0] - med[4]) / med[0],
                 ld.split_whitespace().next().unwrap_or("?"),
             );
