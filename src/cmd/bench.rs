@@ -309,12 +309,10 @@ fn git_commit() -> Option<String> {
     Some(c)
 }
 
-/// Current UTC date and time, `YYYY-MM-DD HH:MM:SS UTC` (civil date from days since 1970-01-01
-/// by the proleptic Gregorian era arithmetic: 400-year eras of 146097 days).
+/// Current UTC date and time, `YYYY-MM-DD HH:MM:SS UTC`.
 fn utc_now() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-    let [y, m, d, hh, mm, ss] = pipeline::slurm::utc_civil(secs);
-    format!("{y:04}-{m:02}-{d:02} {hh:02}:{mm:02}:{ss:02} UTC")
+    let stamp = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
+    format!("{} UTC", stamp.trim_end_matches('Z').replace('T', " "))
 }
 
 fn nproc() -> usize {

@@ -603,8 +603,10 @@ impl Submitter for Sbatch {
 /// A default submission directory: `<root>/slurm/<UTC yyyymmdd-HHMMSS>-<profile>`, with
 /// `-2`, `-3`, ... appended if taken.
 pub fn default_dir(root: &Path, profile: &str, unix_seconds: u64) -> PathBuf {
-    let [y, m, d, hh, mm, ss] = utc_civil(unix_seconds);
-    let base = format!("{y:04}{m:02}{d:02}-{hh:02}{mm:02}{ss:02}-{}", slug(profile));
+    // RFC 3339 "YYYY-MM-DDTHH:MM:SSZ" (humantime) without its separators.
+    let stamp = humantime::format_rfc3339_seconds(std::time::UNIX_EPOCH + std::time::Duration::from_secs(unix_seconds)).to_string();
+    let stamp: String = stamp.chars().filter(|c| c.is_ascii_digit() || *c == 'T').map(|c| if c == 'T' { '-' } else { c }).collect();
+    let base = format!("{stamp}-{}", slug(profile));
     let mut p = root.join("slurm").join(&base);
     let mut k = 2;
     while p.exists() {
@@ -612,23 +614,6 @@ pub fn default_dir(root: &Path, profile: &str, unix_seconds: u64) -> PathBuf {
         k += 1;
     }
     p
-}
-
-/// UTC calendar date and time `[year, month, day, hour, minute, second]` of `unix_seconds`
-/// (proleptic Gregorian, from days since 1970-01-01 in eras of 400 years).
-pub fn utc_civil(unix_seconds: u64) -> [i64; 6] {
-    let days = (unix_seconds / 86_400) as i64;
-    let secs = (unix_seconds % 86_400) as i64;
-    let z = days + 719_468; // days since 0000-03-01
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    [y, m, d, secs / 3600, secs % 3600 / 60, secs % 60]
 }
 
 fn absolute(p: &Path) -> Result<PathBuf, SlurmError> {
