@@ -16,7 +16,11 @@ fn main() {
         _ => ShapeKind::Tetrahedron,
     };
     let n: usize = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(50);
-    let method = Method::from_name(a.get(3).map(String::as_str).unwrap_or("lbfgs")).expect("method");
+    let mut method = Method::from_name(a.get(3).map(String::as_str).unwrap_or("lbfgs")).expect("method");
+    // LBFGS_M: L-BFGS memory (number of stored pairs).
+    if let (Method::Lbfgs(l), Some(m)) = (&mut method, std::env::var("LBFGS_M").ok().and_then(|v| v.parse().ok())) {
+        l.memory = m;
+    }
     let mode = CellMode::from_name(a.get(4).map(String::as_str).unwrap_or("variable")).expect("mode");
     let p_ext: f64 = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(1e-4);
     let seed: u64 = a.get(6).and_then(|s| s.parse().ok()).unwrap_or(1);
@@ -25,6 +29,10 @@ fn main() {
     let spec = JamSpec { shape, n, seed, p_ext, mode, precompress: pre, ..JamSpec::default() };
     let mut opts = RelaxOptions { method, criterion: Criterion { max_iterations: std::env::var("MAXIT").ok().and_then(|v| v.parse().ok()).unwrap_or(20_000), ..Criterion::default() }, trace_every: 100, ..RelaxOptions::default() };
     opts.enthalpy.cell_weight = w;
+    // GN_EVERY: refresh interval of the Gauss-Newton preconditioner (0: geometric only).
+    if let Some(k) = std::env::var("GN_EVERY").ok().and_then(|v| v.parse().ok()) {
+        opts.enthalpy.gauss_newton_every = k;
+    }
     let mut mon = |p: &sim::minimize::Progress| {
         if p.iteration % 500 == 0 {
             eprintln!("it {} ev {} H {:.6e} {:?}", p.iteration, p.evaluations, p.value, p.residuals);
@@ -38,8 +46,8 @@ fn main() {
     let r = j.relaxed;
     let rep = &r.report;
     println!(
-        "{:?} N={n} {} {:?}: status {} it {} ev {} restarts {} rebases {} wall {:.2}s cpu {:?}",
-        shape, rep.method, mode, rep.status.as_str(), rep.iterations, rep.evaluations, rep.restarts, rep.rebases, rep.wall_seconds, rep.cpu_seconds
+        "{:?} N={n} {} {:?}: status {} it {} ev {} restarts {} rebases {} capped {} wall {:.2}s cpu {:?}",
+        shape, rep.method, mode, rep.status.as_str(), rep.iterations, rep.evaluations, rep.restarts, rep.rebases, rep.capped_steps, rep.wall_seconds, rep.cpu_seconds
     );
     println!("  residuals {:?}", rep.residuals);
     let s = &r.summary;
