@@ -39,7 +39,14 @@ fn main() {
         }
         true
     };
-    let j = jam(&spec, &opts, Some(&mut mon)).expect("jam");
+    // INSTALL=1: run the minimization on a thread of a 2-thread pool (`ThreadPool::install`)
+    // rather than injecting every evaluation's parallel region from the main thread.
+    let j = if std::env::var("INSTALL").is_ok_and(|v| v == "1") {
+        let pool = rayon::ThreadPoolBuilder::new().build().expect("pool");
+        pool.install(|| jam(&spec, &opts, Some(&mut mon))).expect("jam")
+    } else {
+        jam(&spec, &opts, Some(&mut mon)).expect("jam")
+    };
     if let Some(p) = &j.precompression {
         println!("  precompression: {} it {} ev {} wall {:.2}s", p.status.as_str(), p.iterations, p.evaluations, p.wall_seconds);
     }
