@@ -4,7 +4,8 @@
 //! `bench_support::sample_pairs` (500 pairs per class) inside the non-inlined function
 //! `kernel_loop`, so that `valgrind --tool=callgrind --toggle-collect='*kernel_loop*'` counts
 //! only kernel work: instructions per call = collected Ir / CALLS.
-//! SHAPE: tetra, cube, oct<s> (e.g. oct0.5); CLASS: overlapping, contact, rejected.
+//! SHAPE: tetra, cube, oct<s> (e.g. oct0.5), or a mixed pair A-B (e.g. tetra-cube);
+//! CLASS: overlapping, contact, rejected.
 //! `kernel_calls time [SECONDS] [SHAPES]` prints `time_pairs` (best-of-chunks ns per call) for
 //! every same-shape pair and for tetrahedron–cube, or for the comma-separated SHAPES only
 //! (e.g. `tetra,cube,tetra-cube`).
@@ -30,12 +31,12 @@ fn kind(name: &str) -> ShapeKind {
 }
 
 #[inline(never)]
-fn kernel_loop(a: &Shape, pairs: &[(Pose, Pose)], calls: usize) -> (f64, usize) {
+fn kernel_loop(a: &Shape, b: &Shape, pairs: &[(Pose, Pose)], calls: usize) -> (f64, usize) {
     let mut acc = 0.0;
     let mut hits = 0;
     for k in 0..calls {
         let (pa, pb) = &pairs[k % pairs.len()];
-        if let Some(o) = geom::overlap(black_box(a), black_box(pa), black_box(a), black_box(pb)).expect("pair") {
+        if let Some(o) = geom::overlap(black_box(a), black_box(pa), black_box(b), black_box(pb)).expect("pair") {
             acc += o.volume + o.dv_dr_a.x + o.dv_dtheta_a.y + o.dv_dtheta_b.z;
             hits += 1;
         }
@@ -80,14 +81,16 @@ fn main() {
     let shape = args.get(1).map(String::as_str).unwrap_or("cube");
     let class = args.get(2).map(String::as_str).unwrap_or("overlapping");
     let calls: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(10_000);
-    let a = Shape::new(kind(shape)).expect("shape");
-    let s = sample_pairs(&a, &a, 500, 0xBE7C).expect("sample");
+    let (na, nb) = shape.split_once('-').unwrap_or((shape, shape));
+    let a = Shape::new(kind(na)).expect("shape");
+    let b = Shape::new(kind(nb)).expect("shape");
+    let s = sample_pairs(&a, &b, 500, 0xBE7C).expect("sample");
     let pairs = match class {
         "overlapping" => &s.overlapping,
         "contact" => &s.contact,
         _ => &s.rejected,
     };
-    let (acc, hits) = kernel_loop(&a, pairs, calls);
+    let (acc, hits) = kernel_loop(&a, &b, pairs, calls);
     println!("{shape} {class}: {calls} calls over {} pairs, {hits} overlapping, checksum {acc:.17e}", pairs.len());
 }
 

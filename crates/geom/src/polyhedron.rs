@@ -263,6 +263,25 @@ impl Polyhedron {
         }
     }
 
+    /// The support value h(u) alone (body frame, length × |u|), with the same bound
+    /// [`Polyhedron::support_slack`] on its difference from the exact maximum over the stored
+    /// vertices. For [`Support::Orbit`] the sorted absolute components come from min/max
+    /// (no ranking, no point), so the sum runs in descending order of |u_k| rather than in
+    /// axis order: it may differ from `support_point(u).0` by rounding (within the slack).
+    #[inline(always)]
+    pub fn support_value(&self, u: &Vector3<f64>) -> f64 {
+        match self.support {
+            Support::Orbit { c, .. } => {
+                let (ax, ay, az) = (u.x.abs(), u.y.abs(), u.z.abs());
+                let (lo, hi) = (ax.min(ay), ax.max(ay));
+                let (s1, s3) = (hi.max(az), lo.min(az));
+                let s2 = lo.max(hi.min(az));
+                s1 * c[0] + s2 * c[1] + s3 * c[2]
+            }
+            Support::Vertices => self.support_point(u).0,
+        }
+    }
+
     /// Upper bound (per unit |u|) on `true h(u) - support_point(u).0`, the true h being the
     /// maximum of u·v over the stored vertices: the orbit slack, 0 for [`Support::Vertices`].
     #[inline(always)]

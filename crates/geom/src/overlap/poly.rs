@@ -152,7 +152,7 @@ fn quick_separated_a(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V
         // Small shapes: a loop over B's vertices with an early exit (measured faster than the
         // closed form, whose data-dependent ranking costs more than a few dot products).
         let m = rot.tr_mul(n);
-        return if pb.vertices.iter().all(|v| sa + m.dot(v) > 0.0) { Quick::Separated } else { Quick::Unknown };
+        return if all_of(&pb.vertices, |v| sa + m.dot(v) > 0.0) { Quick::Separated } else { Quick::Unknown };
     }
     let m = -rot.tr_mul(n);
     let (h, y) = pb.support_point(&m);
@@ -166,6 +166,18 @@ fn quick_separated_a(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V
     } else {
         Quick::Unknown
     }
+}
+
+/// Whether `f(v)` holds for every vertex v, without an early exit (every vertex evaluated,
+/// the results combined with `&`): the loop then has no data-dependent branch, cheaper than
+/// stopping early for the small vertex counts of the quick tests without `probe`.
+#[inline(always)]
+fn all_of(verts: &[V3], f: impl Fn(&V3) -> bool) -> bool {
+    let mut ok = true;
+    for v in verts {
+        ok &= f(v);
+    }
+    ok
 }
 
 /// The same test with the plane of B with A's centroid farthest outside; `db` are B's plane
@@ -189,7 +201,7 @@ fn quick_separated_b(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V
     // A's points x have n·x - d'_j >= -h_A(-n) - d'_j, n = R n_j; separated when that is > 0.
     let n = rot * pb.planes[jb].n;
     if !probe {
-        return if pa.vertices.iter().all(|v| n.dot(v) > db[jb]) { Quick::Separated } else { Quick::Unknown };
+        return if all_of(&pa.vertices, |v| n.dot(v) > db[jb]) { Quick::Separated } else { Quick::Unknown };
     }
     let (h, x) = pa.support_point(&(-n));
     if -h - db[jb] > pa.support_slack() {
@@ -385,33 +397,30 @@ fn triangle_step(s: &mut [V3; 4], n: &mut usize, i: usize, j: usize, k: usize) -
 
 /// Whether some edge of a grain may meet the other grain (closed), given each vertex's mask
 /// `out[v]` of the other grain's planes it is strictly outside of (planes that cannot reach
-/// the grain left out) and `dist(plane, x)`, the signed distance from a plane of the other
-/// grain (positive outside). An edge misses when both its ends are outside one plane by more
-/// than `cd` (the coplanarity margin: an edge lying in a plane of the other grain does not
-/// count). Otherwise the segment x(s) = p + s (q - p), s in [0, 1], is cut to [lo, hi] by the
-/// planes with exactly one end outside, and it misses only when lo > hi + `margin`. Leaving
-/// planes out only widens the interval, so every decision errs towards "meets" (the caller
-/// then clips, which is always exact); the interval ends move continuously with the distances.
+/// the grain left out), its mask `deep[v]` of those it is outside of by more than `cd`, and
+/// `dist(plane, x)`, the signed distance from a plane of the other grain (positive outside).
+/// An edge misses when both its ends are outside one plane by more than `cd` (the coplanarity
+/// margin: an edge lying in a plane of the other grain does not count), i.e. when the `deep`
+/// masks of its ends share a bit. Otherwise the segment x(s) = p + s (q - p), s in [0, 1], is
+/// cut to [lo, hi] by the planes with exactly one end outside, and it misses only when
+/// lo > hi + `margin`. Leaving planes out only widens the interval, so every decision errs
+/// towards "meets" (the caller then clips, which is always exact); the interval ends move
+/// continuously with the distances.
 #[inline]
 fn edges_meet(
     edges: &[[usize; 2]],
     verts: &[V3],
     out: &[u32],
-    cd: f64,
+    deep: &[u32],
     margin: f64,
     dist: &impl Fn(usize, &V3) -> f64,
 ) -> bool {
-    'edges: for &[v1, v2] in edges {
+    for &[v1, v2] in edges {
+        if deep[v1] & deep[v2] != 0 {
+            continue;
+        }
         let (m1, m2) = (out[v1], out[v2]);
         let (p, q) = (&verts[v1], &verts[v2]);
-        let mut common = m1 & m2;
-        while common != 0 {
-            let k = common.trailing_zeros() as usize;
-            common &= common - 1;
-            if dist(k, p) > cd && dist(k, q) > cd {
-                continue 'edges;
-            }
-        }
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
         let mut bits = m1 ^ m2;
         while bits != 0 {
@@ -434,12 +443,81 @@ fn edges_meet(
 }
 
 /// Clip the convex polygon `src` by the half-space n·x - d ≤ 0 into `dst`; returns the vertex
-/// count, or `None` when no vertex is outside (`src` is then the result; `dst` holds a copy).
-/// A vertex with n·x - d = 0 counts as inside. The crossing point of an edge is computed by a
-/// formula symmetric in its end points, so an edge shared by two faces is cut at the same
-/// point from both sides.
+/// count, or `None` when no vertex is outside (`src` is then the result; `dst` is left
+/// unspecified). A vertex with n·x - d = 0 counts as inside. The crossing point of an edge is
+/// computed by a formula symmetric in its end points, so an edge shared by two faces is cut at
+/// the same point from both sides.
+///
+/// Branch-free in the common case (the classification of the vertices is data-dependent and
+/// mispredicts as a branch): every edge's crossing point is computed and written, and the
+/// output count advances only where the edge changes side; likewise each vertex is written and
+/// counted only when inside. The results are those of [`clip_branchy`] bit for bit (the same
+/// expressions, the same output order). Sign patterns with more than two side changes (only
+/// possible through rounding on nearly degenerate polygons) and polygons without room for the
+/// unconditional writes go to [`clip_branchy`].
 #[inline(always)]
 fn clip<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> Option<usize> {
+    // Fixed lengths unroll completely (distances in registers); the dispatch replaces the
+    // loop-exit branch of a variable-length loop. Written as nested conditionals rather than
+    // a `match`, which compiles to a jump table whose indirect branch predicts worse
+    // (measured: s = 0.5 overlapping pairs 12-14 % faster, the others within noise).
+    let m = src.len();
+    if m <= 4 {
+        if m == 3 && NP > 4 {
+            return clip_fixed::<3, NP>(src.try_into().unwrap(), n, d, dst);
+        }
+        if m == 4 && NP > 5 {
+            return clip_fixed::<4, NP>(src.try_into().unwrap(), n, d, dst);
+        }
+    } else {
+        if m == 5 && NP > 6 {
+            return clip_fixed::<5, NP>(src.try_into().unwrap(), n, d, dst);
+        }
+        if m == 6 && NP > 7 {
+            return clip_fixed::<6, NP>(src.try_into().unwrap(), n, d, dst);
+        }
+    }
+    clip_branchy(src, n, d, dst)
+}
+
+/// [`clip`] for an M-gon, M + 1 < NP.
+#[inline(always)]
+fn clip_fixed<const M: usize, const NP: usize>(src: &[V3; M], n: &V3, d: f64, dst: &mut [V3; NP]) -> Option<usize> {
+    // dist[k] = n·x_k - d; bit k of `ins` when vertex k is inside (NaN counts as outside, as
+    // in the branchy version).
+    let mut dist = [0.0f64; M];
+    let mut ins = 0u32;
+    for k in 0..M {
+        let dk = n.dot(&src[k]) - d;
+        dist[k] = dk;
+        ins |= ((dk <= 0.0) as u32) << k;
+    }
+    let full = (1u32 << M) - 1;
+    if ins == full {
+        return None;
+    }
+    // Side changes between vertex k-1 (cyclically) and vertex k.
+    let chg = (ins ^ ((ins << 1) | (ins >> (M - 1)))) & full;
+    if chg.count_ones() > 2 {
+        return clip_branchy(src, n, d, dst);
+    }
+    let mut out = 0;
+    for k in 0..M {
+        let (prev, dprev) = (src[(k + M - 1) % M], dist[(k + M - 1) % M]);
+        let (cur, dcur) = (src[k], dist[k]);
+        // Written always, kept (out advances) only where the edge changes side; index
+        // out <= M + 1 < NP as at most two crossings are kept.
+        dst[out] = (prev * dcur - cur * dprev) * (1.0 / (dcur - dprev));
+        out += (chg >> k) as usize & 1;
+        dst[out] = cur;
+        out += (ins >> k) as usize & 1;
+    }
+    Some(out)
+}
+
+/// [`clip`] with branches on each vertex's side (any sign pattern, any length that fits).
+#[inline(never)]
+fn clip_branchy<const NP: usize>(src: &[V3], n: &V3, d: f64, dst: &mut [V3; NP]) -> Option<usize> {
     let m = src.len();
     let mut out = 0;
     let mut outside = false;
@@ -551,19 +629,20 @@ impl<const N: usize> Planes<N> {
     }
 
     /// Bit masks over the lanes j (four at a time; zero lanes past N, with distance 0):
-    /// (n_j·x - d_j > 0, n_j·x - d_j > -cd).
+    /// (n_j·x - d_j > 0, n_j·x - d_j > -cd, n_j·x - d_j > cd).
     #[inline(always)]
-    fn outside(&self, x: &V3, cd: f64) -> (u32, u32) {
-        let (mut m, mut o) = (0u32, 0u32);
+    fn outside(&self, x: &V3, cd: f64) -> (u32, u32, u32) {
+        let (mut m, mut o, mut e) = (0u32, 0u32, 0u32);
         let mut c = 0;
         while c < N {
             let (nx, ny, nz, d) = (chunk(&self.x, c), chunk(&self.y, c), chunk(&self.z, c), chunk(&self.d, c));
-            let (m4, o4) = dist_masks(&nx, &ny, &nz, &d, x.x, x.y, x.z, cd);
+            let (m4, o4, e4) = dist_masks(&nx, &ny, &nz, &d, x.x, x.y, x.z, cd);
             m |= m4 << c;
             o |= o4 << c;
+            e |= e4 << c;
             c += 4;
         }
-        (m, o)
+        (m, o, e)
     }
 }
 
@@ -584,27 +663,49 @@ pub(super) fn poly_poly(
     let nf = pa.planes.len().max(pb.planes.len());
     let nv = pa.vertices.len().max(pb.vertices.len());
     let qa_inv = posa.q.inverse();
-    let rot: Matrix3<f64> = (qa_inv * posb.q).to_rotation_matrix().into_inner();
     let t: V3 = qa_inv * d_lab;
     // Tetrahedron, cube and octahedron pairs: the exact-count instantiations (loops of known
     // length).
     let counts = |p: &Polyhedron| (p.planes.len(), p.vertices.len(), p.uniform_face_len);
     let exact = if FIXED_COUNTS && counts(pa) == counts(pb) { counts(pa) } else { (0, 0, 0) };
     debug_assert!(exact.0 == 0 || (has_counts(pa, exact.0, exact.1, exact.2) && has_counts(pb, exact.0, exact.1, exact.2)));
+    let rotation = || -> Matrix3<f64> { (qa_inv * posb.q).to_rotation_matrix().into_inner() };
     let r = if exact == (4, 4, 3) {
-        kernel::<4, 4, 7, true>(pa, pb, &rot, &t, tol)
+        kernel::<4, 4, 7, true>(pa, pb, &rotation(), &t, tol)
     } else if exact == (6, 8, 4) {
-        kernel::<6, 8, 10, true>(pa, pb, &rot, &t, tol)
+        kernel::<6, 8, 10, true>(pa, pb, &rotation(), &t, tol)
     } else if exact == (8, 6, 3) {
-        kernel::<8, 6, 11, true>(pa, pb, &rot, &t, tol)
-    } else if nf <= 8 && nv <= 8 {
-        kernel_general::<8, 8, 16>(pa, pb, &rot, &t, tol)
-    } else if nf <= 16 && nv <= 24 {
-        kernel_general::<16, 24, 32>(pa, pb, &rot, &t, tol)
-    } else if nf <= MAX_FACES && nv <= MAX_VERTS {
-        kernel_general::<MAX_FACES, MAX_VERTS, MAX_POLY>(pa, pb, &rot, &t, tol)
+        kernel::<8, 6, 11, true>(pa, pb, &rotation(), &t, tol)
     } else {
-        return Err(too_big(pa, pb));
+        // Near-round shapes (those that run the separating-axis search in `kernel`; never the
+        // exact-count ones): the centre-line axis first, before the rotation matrix is built,
+        // as it rejects about 2/3 of their rejected pairs. Along d = -t (A's frame) the
+        // Minkowski difference D = B' - A reaches at most d·w = h_B(u_B) + h_A(t) - |t|²,
+        // u_B = -Rᵀ t the same direction in B's frame, here rotated from the lab frame
+        // directly; it is a certificate with the margin of `gjk_separated` (slacks of the
+        // support functions plus coplanar · L, far above the rounding of u_B and of the sum).
+        // As `kernel` decides it for the instantiation chosen below (never the small one).
+        let search = !(nf <= 8 && nv <= 8)
+            && pa.vertices.len() * pb.planes.len() + pb.vertices.len() * pa.planes.len() >= GJK_MIN_MASK_WORK;
+        if search {
+            let scale = pa.circumradius.max(pb.circumradius);
+            let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
+            let u_b: V3 = posb.q.inverse() * (-d_lab);
+            let dw = pb.support_value(&u_b) + pa.support_value(&t) - t.norm_squared();
+            if dw < 0.0 && dw * dw > margin * margin * t.norm_squared() {
+                return Ok(None);
+            }
+        }
+        let rot = rotation();
+        if nf <= 8 && nv <= 8 {
+            kernel_general::<8, 8, 16>(pa, pb, &rot, &t, tol)
+        } else if nf <= 16 && nv <= 24 {
+            kernel_general::<16, 24, 32>(pa, pb, &rot, &t, tol)
+        } else if nf <= MAX_FACES && nv <= MAX_VERTS {
+            kernel_general::<MAX_FACES, MAX_VERTS, MAX_POLY>(pa, pb, &rot, &t, tol)
+        } else {
+            return Err(too_big(pa, pb));
+        }
     };
     Ok(r?.map(|(r, _)| {
         let q = &posa.q;
@@ -636,7 +737,8 @@ fn kernel_general<const NF: usize, const NV: usize, const NP: usize>(
     t: &V3,
     tol: &OverlapTol,
 ) -> Result<Option<(Overlap, V3)>, GeomError> {
-    kernel::<NF, NV, NP, false>(pa, pb, rot, t, tol)
+    // `poly_poly` has run the centre-line test (when the search applies).
+    kernel_impl::<NF, NV, NP, false>(pa, pb, rot, t, tol, true)
 }
 
 /// Whether `p` has exactly `nf` faces, `nv` vertices and `fl` vertices on every face (its
@@ -667,6 +769,20 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
     t: &V3,
     tol: &OverlapTol,
 ) -> Result<Option<(Overlap, V3)>, GeomError> {
+    kernel_impl::<NF, NV, NP, EXACT>(pa, pb, rot, t, tol, false)
+}
+
+/// [`kernel`]; with `centre_done` the caller has already tried the centre-line axis (see
+/// `poly_poly`), which is then skipped here.
+#[inline(always)]
+fn kernel_impl<const NF: usize, const NV: usize, const NP: usize, const EXACT: bool>(
+    pa: &Polyhedron,
+    pb: &Polyhedron,
+    rot: &Matrix3<f64>,
+    t: &V3,
+    tol: &OverlapTol,
+    centre_done: bool,
+) -> Result<Option<(Overlap, V3)>, GeomError> {
     debug_assert!(!EXACT || (has_counts(pa, NF, NV, NP - NF) && has_counts(pb, NF, NV, NP - NF)));
     let nfa = if EXACT { NF } else { pa.planes.len() };
     let nfb = if EXACT { NF } else { pb.planes.len() };
@@ -683,7 +799,7 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
     let search = NF > 8 && nva * nfb + nvb * nfa >= GJK_MIN_MASK_WORK;
     // Near-round shapes: the centre-line axis first (two O(1) support evaluations), the
     // separating axis of most of their rejected pairs.
-    if search {
+    if search && !centre_done {
         let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
         let d = -t;
         let dw = d.dot(&support_diff(pa, pb, rot, t, &d));
@@ -772,19 +888,25 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
     // other grain strictly outside separates the grains; a plane with none outside or on it
     // neither cuts the other grain nor carries a piece of ∂I.
     let cd = tol.coplanar * scale;
+    // deep_a / deep_b: outside by more than cd (d > cd, and d > 0 for any cd), for
+    // `edges_meet`.
     let mut out_a = [0u32; NV];
+    let mut deep_a = [0u32; NV];
     let (mut all_a, mut cut_b) = (act_b, 0u32);
     for (v, x) in verts_a.iter().enumerate() {
-        let (m, o) = pl_b.outside(x, cd);
+        let (m, o, e) = pl_b.outside(x, cd);
         out_a[v] = m & act_b;
+        deep_a[v] = e & m & act_b;
         all_a &= m;
         cut_b |= o & act_b;
     }
     let mut out_b = [0u32; NV];
+    let mut deep_b = [0u32; NV];
     let (mut all_b, mut cut_a) = (act_a, 0u32);
     for (k, x) in vb.iter().enumerate() {
-        let (m, o) = pl_a.outside(x, cd);
+        let (m, o, e) = pl_a.outside(x, cd);
         out_b[k] = m & act_a;
+        deep_b[k] = e & m & act_a;
         all_b &= m;
         cut_a |= o & act_a;
     }
@@ -799,8 +921,8 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
     if out_a[..nva].iter().all(|&m| m != 0) && out_b[..vb.len()].iter().all(|&m| m != 0) {
         let dist_b = |j: usize, x: &V3| pl_b.dist(j, x);
         let dist_a = |i: usize, x: &V3| pl_a.dist(i, x);
-        if !edges_meet(&pa.edges, &pa.vertices, &out_a, cd, tol.coplanar, &dist_b)
-            && !edges_meet(&pb.edges, vb, &out_b, cd, tol.coplanar, &dist_a)
+        if !edges_meet(&pa.edges, &pa.vertices, &out_a, &deep_a, tol.coplanar, &dist_b)
+            && !edges_meet(&pb.edges, vb, &out_b, &deep_b, tol.coplanar, &dist_a)
         {
             return Ok(None);
         }
@@ -1144,7 +1266,8 @@ mod tests {
     }
 
     /// The closed-form support function of the cubic shapes equals the maximum over the
-    /// vertices to within its slack, and its point is within the slack of a maximising vertex.
+    /// vertices to within its slack, and its point is within the slack of a maximising vertex;
+    /// likewise the value alone (`support_value`).
     #[test]
     fn support_matches_the_vertex_maximum() {
         let mut g = Lcg(5);
@@ -1158,6 +1281,10 @@ mod tests {
                 assert!(h >= brute - 1e-15 && h <= brute + p.support_slack() * u.norm() + 1e-15, "{h} vs {brute}");
                 assert!(p.vertices.iter().any(|v| (v - x).norm() <= p.support_slack() + 1e-15));
                 assert!((u.dot(&x) - h).abs() <= 1e-15);
+                // The value alone: within the slack of the vertex maximum (either side).
+                let hv = p.support_value(&u);
+                let tol = p.support_slack() * u.norm() + 1e-15;
+                assert!(hv >= brute - tol && hv <= brute + tol, "{hv} vs {brute}");
             }
             assert!(p.support_slack() < 1e-13);
         }
@@ -1221,6 +1348,37 @@ mod tests {
         // Each quick test alone separates a good part of the separated pairs (about a third).
         assert!(sep_clear > 1000 && quick_sep[0] > sep_clear / 5 && quick_sep[1] > sep_clear / 5 && meets > 500, "{sep_clear} {quick_sep:?} {meets}");
         assert!(gjk_hits as f64 >= 0.97 * sep_clear as f64, "search certified {gjk_hits} of {sep_clear}");
+    }
+
+    /// The whole entry point `poly_poly` (with its centre-line test on the lab-frame
+    /// quaternions before the rotation matrix is built) against the brute-force SAT on random
+    /// poses of the octahedral family and the tetrahedron: separated by more than 1e-9 gives no
+    /// overlap, overlapping by more than 1e-9 gives V > 0, and both occur often.
+    #[test]
+    fn entry_point_rejections_agree_with_brute_force_on_the_family() {
+        let mut g = Lcg(19);
+        let shapes = family();
+        let tol = OverlapTol::default();
+        let (mut separated, mut overlapping) = (0, 0);
+        for k in 0..3000 {
+            let (pa, pb) = (&shapes[k % 6], &shapes[(k / 6) % 6]);
+            let qa = UnitQuaternion::from_scaled_axis(V3::new(g.next(), g.next(), g.next()) * 3.0);
+            let qb = UnitQuaternion::from_scaled_axis(V3::new(g.next(), g.next(), g.next()) * 3.0);
+            let ra = V3::new(g.next(), g.next(), g.next());
+            let d = V3::new(g.next(), g.next(), g.next()) * (pa.circumradius + pb.circumradius) * 0.75;
+            let (posa, posb) = (Pose::new(ra, qa), Pose::new(ra + d, qb));
+            let r = *(qa.inverse() * qb).to_rotation_matrix().matrix();
+            let sep = brute_force_gap(pa, pb, &r, &(qa.inverse() * d));
+            let got = poly_poly(pa, &posa, pb, &posb, &tol).unwrap();
+            if sep > 1e-9 {
+                assert!(got.is_none(), "k = {k}: separated by {sep} but V = {:?}", got.map(|o| o.volume));
+                separated += 1;
+            } else if sep < -1e-9 {
+                assert!(got.is_some_and(|o| o.volume > 0.0), "k = {k}: overlapping by {} but no overlap", -sep);
+                overlapping += 1;
+            }
+        }
+        assert!(separated > 500 && overlapping > 500, "{separated} {overlapping}");
     }
 
     /// The exact-count instantiations (tetrahedron, cube, octahedron) against the general one,

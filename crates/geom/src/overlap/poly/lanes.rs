@@ -53,10 +53,10 @@ pub(super) fn chunk<const N: usize>(a: &[f64; N], c: usize) -> [f64; 4] {
 
 /// Masks of the signed distances dist_l = (nx_l x + ny_l y + nz_l z) - d_l of the point
 /// (x, y, z) to four planes (summed left to right, as `Vector3::dot` then the offset):
-/// (bits dist_l > 0, bits dist_l > -cd).
+/// (bits dist_l > 0, bits dist_l > -cd, bits dist_l > cd).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(super) fn dist_masks(nx: &[f64; 4], ny: &[f64; 4], nz: &[f64; 4], d: &[f64; 4], x: f64, y: f64, z: f64, cd: f64) -> (u32, u32) {
+pub(super) fn dist_masks(nx: &[f64; 4], ny: &[f64; 4], nz: &[f64; 4], d: &[f64; 4], x: f64, y: f64, z: f64, cd: f64) -> (u32, u32, u32) {
     #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
     {
         use std::arch::x86_64::*;
@@ -71,17 +71,19 @@ pub(super) fn dist_masks(nx: &[f64; 4], ny: &[f64; 4], nz: &[f64; 4], d: &[f64; 
             let dist = _mm256_sub_pd(s, _mm256_loadu_pd(d.as_ptr()));
             let m = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(dist, _mm256_setzero_pd())) as u32;
             let o = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(dist, _mm256_set1_pd(-cd))) as u32;
-            (m, o)
+            let e = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(dist, _mm256_set1_pd(cd))) as u32;
+            (m, o, e)
         }
     }
     #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
     {
-        let (mut m, mut o) = (0, 0);
+        let (mut m, mut o, mut e) = (0, 0, 0);
         for l in 0..4 {
             let dist = nx[l] * x + ny[l] * y + nz[l] * z - d[l];
             m |= ((dist > 0.0) as u32) << l;
             o |= ((dist > -cd) as u32) << l;
+            e |= ((dist > cd) as u32) << l;
         }
-        (m, o)
+        (m, o, e)
     }
 }
