@@ -69,11 +69,99 @@ impl Contact {
     }
 }
 
+/// The contacts of an [`Evaluation`], in the order of the pair list: the parallel phase's
+/// per-chunk lists, read in chunk order, rather than one vector. Why: copying them into one
+/// vector was ~20 % of an evaluation's serial time at N = 1600 (1.6 MB per call, main thread
+/// only, while the other threads wait). Iterate with [`Contacts::iter`] (or `for c in &ev.contacts`);
+/// `ev.contacts[k]` indexes in pair order.
+#[derive(Clone, Debug, Default)]
+pub struct Contacts {
+    /// Per-chunk lists; only the first `used` belong to the evaluation (the rest keep their
+    /// capacity for the next one).
+    chunks: Vec<Vec<Contact>>,
+    used: usize,
+    /// Index of each used chunk's first contact in pair order (`starts[k]` for chunk k).
+    starts: Vec<usize>,
+    len: usize,
+}
+
+impl Contacts {
+    /// Number of contacts N_c.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there is no contact.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The contacts in pair order.
+    pub fn iter(&self) -> std::iter::Flatten<std::slice::Iter<'_, Vec<Contact>>> {
+        self.chunks[..self.used].iter().flatten()
+    }
+
+    /// Contact `k` in pair order, if `k < len()`.
+    pub fn get(&self, k: usize) -> Option<&Contact> {
+        if k >= self.len {
+            return None;
+        }
+        // The last chunk starting at or before k holds it: an empty chunk shares its start
+        // with the next one, so it is never the last such chunk while k < len.
+        let c = self.starts[..self.used].partition_point(|&s| s <= k) - 1;
+        self.chunks[c].get(k - self.starts[c])
+    }
+
+    /// The contacts as one vector (a copy).
+    pub fn to_vec(&self) -> Vec<Contact> {
+        self.iter().copied().collect()
+    }
+
+    /// Mark the first `used` chunk lists as the contacts and index them.
+    fn set_used(&mut self, used: usize) {
+        self.used = used;
+        self.starts.clear();
+        let mut total = 0;
+        for c in &self.chunks[..used] {
+            self.starts.push(total);
+            total += c.len();
+        }
+        self.len = total;
+    }
+}
+
+impl PartialEq for Contacts {
+    /// The same contacts in the same order (however they are split into chunks).
+    fn eq(&self, other: &Self) -> bool {
+        self.len == other.len && self.iter().eq(other.iter())
+    }
+}
+
+impl std::ops::Index<usize> for Contacts {
+    type Output = Contact;
+
+    fn index(&self, k: usize) -> &Contact {
+        match self.get(k) {
+            Some(c) => c,
+            None => panic!("contact index {k} out of range ({} contacts)", self.len),
+        }
+    }
+}
+
+impl<'a> IntoIterator for &'a Contacts {
+    type Item = &'a Contact;
+    type IntoIter = std::iter::Flatten<std::slice::Iter<'a, Vec<Contact>>>;
+
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
 /// Everything [`evaluate`] computes. Lab frame; units Y = 1, V_p = 1, lengths V_p^(1/3).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Evaluation {
     /// The overlapping image pairs, in the order of the pair list.
-    pub contacts: Vec<Contact>,
+    pub contacts: Contacts,
     /// Total energy U = Σ 0.25 Y V_ab² / V_p (unit Y V_p).
     pub energy: f64,
     /// Net contact force on each grain, F_i = Σ_b F_{i<-b} = -dU/dr_i (unit Y V_p^(2/3)).
@@ -108,6 +196,9 @@ pub struct Evaluation {
 /// (the same products in the same order, hence the same bits as computing them serially).
 #[derive(Clone, Copy, Debug)]
 struct Terms {
+    /// The contact's grains (copied from it so that the serial phase reads the terms alone).
+    i: u32,
+    j: u32,
     energy: f64,
     force_a: Vector3<f64>,
     torque_a: Vector3<f64>,
@@ -116,10 +207,9 @@ struct Terms {
     depth: f64,
 }
 
-/// One contact list and its terms per chunk of pairs.
+/// The terms of each chunk's contacts (the contacts themselves live in [`Contacts`]).
 #[derive(Default)]
 struct ChunkBuffers {
-    contacts: Vec<Vec<Contact>>,
     terms: Vec<Vec<Terms>>,
 }
 
@@ -217,6 +307,8 @@ impl Evaluation {
                         let c = Contact { i, j, shift: pr.shift, branch: -d, overlap };
                         let f = c.force_on_a(y, vp);
                         terms.push(Terms {
+                            i: i as u32,
+                            j: j as u32,
                             energy: c.energy(y, vp),
                             force_a: f,
                             torque_a: c.torque_on_a(y, vp),
@@ -234,11 +326,14 @@ impl Evaluation {
 
         let nchunks = pairs.len().div_ceil(CHUNK);
         let mut b = std::mem::take(&mut self.buffers);
-        if b.contacts.len() < nchunks {
-            b.contacts.resize_with(nchunks, Vec::new);
+        let mut cs = std::mem::take(&mut self.contacts.chunks);
+        if cs.len() < nchunks {
+            cs.resize_with(nchunks, Vec::new);
+        }
+        if b.terms.len() < nchunks {
             b.terms.resize_with(nchunks, Vec::new);
         }
-        let (bufs, terms) = (&mut b.contacts[..nchunks], &mut b.terms[..nchunks]);
+        let (bufs, terms) = (&mut cs[..nchunks], &mut b.terms[..nchunks]);
         let first_error = if rayon::current_num_threads() <= 1 {
             pairs.chunks(CHUNK).zip(bufs.iter_mut()).zip(terms.iter_mut()).find_map(|((chunk, buf), t)| chunk_contacts(chunk, buf, t))
         } else {
@@ -250,11 +345,14 @@ impl Evaluation {
                 .zip(terms.par_iter_mut())
                 .find_map_first(|((chunk, buf), t)| chunk_contacts(chunk, buf, t))
         };
+        self.contacts.chunks = cs;
         if let Some(e) = first_error {
+            self.contacts.set_used(0);
             self.buffers = b;
             return Err(e);
         }
-        accumulate(p, &b.contacts[..nchunks], &b.terms[..nchunks], self);
+        self.contacts.set_used(nchunks);
+        accumulate(p, &b.terms[..nchunks], self);
         self.buffers = b;
         Ok(())
     }
@@ -264,7 +362,7 @@ impl Default for Evaluation {
     /// No contacts, no grains, zero stress (the state before any evaluation).
     fn default() -> Self {
         Evaluation {
-            contacts: Vec::new(),
+            contacts: Contacts::default(),
             energy: 0.0,
             forces: Vec::new(),
             torques: Vec::new(),
@@ -281,32 +379,29 @@ impl Default for Evaluation {
     }
 }
 
-/// Copy the chunks' contacts into `out.contacts` and add up their terms serially, in contact
-/// order: `U = Σ E`, `F_i += F_{a<-b}`, `F_j -= F_{a<-b}`, torques, `Σ F ⊗ (r_a - r_b)`, `Σ δ`.
+/// Add up the contacts' terms serially, in contact order: `U = Σ E`, `F_i += F_{a<-b}`,
+/// `F_j -= F_{a<-b}`, torques, `Σ F ⊗ (r_a - r_b)`, `Σ δ` (`terms[k]` are the terms of chunk
+/// k's contacts, in order).
 #[inline(never)]
-fn accumulate(p: &Packing, chunks: &[Vec<Contact>], terms: &[Vec<Terms>], out: &mut Evaluation) {
+fn accumulate(p: &Packing, terms: &[Vec<Terms>], out: &mut Evaluation) {
     let n = p.n();
     let mut energy = 0.0;
     out.forces.clear();
     out.forces.resize(n, Vector3::zeros());
     out.torques.clear();
     out.torques.resize(n, Vector3::zeros());
-    out.contacts.clear();
-    out.contacts.reserve(chunks.iter().map(Vec::len).sum());
     let (forces, torques) = (&mut out.forces, &mut out.torques);
     let mut virial = Matrix3::zeros();
     let mut depth_sum = 0.0;
-    for (c, t) in chunks.iter().flatten().zip(terms.iter().flatten()) {
+    for t in terms.iter().flatten() {
+        let (i, j) = (t.i as usize, t.j as usize);
         energy += t.energy;
-        forces[c.i] += t.force_a;
-        forces[c.j] -= t.force_a;
-        torques[c.i] += t.torque_a;
-        torques[c.j] += t.torque_b;
+        forces[i] += t.force_a;
+        forces[j] -= t.force_a;
+        torques[i] += t.torque_a;
+        torques[j] += t.torque_b;
         virial += t.virial;
         depth_sum += t.depth;
-    }
-    for chunk in chunks {
-        out.contacts.extend_from_slice(chunk);
     }
     let stress = virial / p.cell.volume();
     let stress_sym = (stress + stress.transpose()) * 0.5;
