@@ -112,11 +112,6 @@ impl Contacts {
         self.chunks[c].get(k - self.starts[c])
     }
 
-    /// The contacts as one vector (a copy).
-    pub fn to_vec(&self) -> Vec<Contact> {
-        self.iter().copied().collect()
-    }
-
     /// Mark the first `used` chunk lists as the contacts and index them.
     fn set_used(&mut self, used: usize) {
         self.used = used;

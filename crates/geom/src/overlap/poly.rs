@@ -31,6 +31,16 @@ const GJK_MAX_ITER: usize = 24;
 const GJK_MIN_MASK_WORK: usize = 200;
 const _: () = assert!(2 * 8 * 8 < GJK_MIN_MASK_WORK);
 
+/// Whether a pair runs the separating-axis search (and, first, the centre-line axis): only
+/// where the vertex masks cost at least `GJK_MIN_MASK_WORK` plane distances. Never for grains
+/// of at most 8 faces and vertices (the assertion above), hence never for the exact-count
+/// instantiations. One decision for `poly_poly` (which tries the centre line before building
+/// the rotation) and `kernel` (which then skips it).
+#[inline(always)]
+fn runs_search(pa: &Polyhedron, pb: &Polyhedron) -> bool {
+    pa.vertices.len() * pb.planes.len() + pb.vertices.len() * pa.planes.len() >= GJK_MIN_MASK_WORK
+}
+
 /// How a face plane i of A and a face plane j of B (in A's frame) relate; see the module doc
 /// of [`super`]. Evaluated by the same expressions for A's face i and for B's face j, so both
 /// sides take bit-identical decisions and split along the same plane Q.
@@ -684,10 +694,8 @@ pub(super) fn poly_poly(
         // u_B = -Rᵀ t the same direction in B's frame, here rotated from the lab frame
         // directly; it is a certificate with the margin of `gjk_separated` (slacks of the
         // support functions plus coplanar · L, far above the rounding of u_B and of the sum).
-        // As `kernel` decides it for the instantiation chosen below (never the small one).
-        let search = !(nf <= 8 && nv <= 8)
-            && pa.vertices.len() * pb.planes.len() + pb.vertices.len() * pa.planes.len() >= GJK_MIN_MASK_WORK;
-        if search {
+        // The same decision as `kernel` makes (`runs_search`).
+        if runs_search(pa, pb) {
             let scale = pa.circumradius.max(pb.circumradius);
             let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
             let u_b: V3 = posb.q.inverse() * (-d_lab);
@@ -796,7 +804,7 @@ fn kernel_impl<const NF: usize, const NV: usize, const NP: usize, const EXACT: b
     // The separating-axis search pays off only where the vertex masks below are costly.
     // (NF > 8 is implied, as 2 · 8 · 8 < GJK_MIN_MASK_WORK; stated so that the small-buffer
     // instantiation compiles without the search.)
-    let search = NF > 8 && nva * nfb + nvb * nfa >= GJK_MIN_MASK_WORK;
+    let search = NF > 8 && runs_search(pa, pb);
     // Near-round shapes: the centre-line axis first (two O(1) support evaluations), the
     // separating axis of most of their rejected pairs.
     if search && !centre_done {
