@@ -10,7 +10,7 @@ pub mod polyhedron;
 pub mod shape;
 
 pub use overlap::{overlap, overlap_with, Overlap, OverlapTol};
-pub use polyhedron::{Plane, Polyhedron, Support};
+pub use polyhedron::{Plane, PlaneOrbit, Polyhedron, Support};
 pub use shape::{Body, Shape, ShapeKind, ShapeParseError, ShapeTolerances};
 
 use nalgebra::{UnitQuaternion, Vector3};

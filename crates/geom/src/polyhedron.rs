@@ -54,6 +54,139 @@ pub enum Support {
     Vertices,
 }
 
+/// 1/√3 (the f64 nearest), the component of a {111} unit normal.
+pub const INV_SQRT3: f64 = 0.577_350_269_189_625_8;
+
+/// The face planes of a polyhedron with the cube's symmetry, as orbits of the 48 signed axis
+/// permutations: the six {100} planes n = ±e_k at offset `d100` and/or the eight {111} planes
+/// n = (±1, ±1, ±1)/√3 at offset `d111` (the cube, the octahedron and the octahedral family).
+/// With these the overlap kernel finds the face plane farthest from a point, tests
+/// containment and cuts a ray from the centroid in O(1) instead of a loop over the faces.
+/// Chosen once by [`Polyhedron::from_planes`]; the planes meant are the ideal ones (exact
+/// normals, one offset per class), whose deviation from the stored solid `slack` bounds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaneOrbit {
+    /// Offset of the {100} planes (length unit of the shape), `+∞` when the shape has none.
+    pub d100: f64,
+    /// Offset of the {111} planes (length unit of the shape), `+∞` when the shape has none.
+    pub d111: f64,
+    /// Every stored vertex v satisfies n·v <= d + `slack` for every ideal plane (n, d) of
+    /// the orbits (length unit; includes a rounding allowance for the closed forms).
+    pub slack: f64,
+}
+
+impl PlaneOrbit {
+    /// The largest n·x - d over the ideal planes (positive: `x` outside that plane, body
+    /// frame, length unit) and that plane's unit normal n. Exact up to a few ulps of |x|: the
+    /// same products as n·x for the plane of x's signs, summed in axis order.
+    #[inline(always)]
+    pub fn farthest(&self, x: &Vector3<f64>) -> (f64, Vector3<f64>) {
+        let (ax, ay, az) = (x.x.abs(), x.y.abs(), x.z.abs());
+        let s111 = (INV_SQRT3 * ax + INV_SQRT3 * ay) + INV_SQRT3 * az - self.d111;
+        let (k, m) = if ax >= ay && ax >= az {
+            (0, ax)
+        } else if ay >= az {
+            (1, ay)
+        } else {
+            (2, az)
+        };
+        let s100 = m - self.d100;
+        if s100 >= s111 {
+            let mut n = Vector3::zeros();
+            n[k] = 1.0f64.copysign(x[k]);
+            (s100, n)
+        } else {
+            (s111, Vector3::new(INV_SQRT3.copysign(x.x), INV_SQRT3.copysign(x.y), INV_SQRT3.copysign(x.z)))
+        }
+    }
+
+    /// Whether `x` (body frame) lies in the ideal solid: max |x_k| <= d100 and
+    /// (|x| + |y| + |z|)/√3 <= d111.
+    #[inline(always)]
+    pub fn contains(&self, x: &Vector3<f64>) -> bool {
+        let (ax, ay, az) = (x.x.abs(), x.y.abs(), x.z.abs());
+        ax.max(ay).max(az) <= self.d100 && (ax + ay + az) * INV_SQRT3 <= self.d111
+    }
+
+    /// The fraction λ at which the ray λ x (λ >= 0) from the centroid leaves the ideal solid:
+    /// min over the ideal planes with n·x > 0 of d / (n·x); `+∞` for x = 0.
+    #[inline(always)]
+    pub fn exit_fraction(&self, x: &Vector3<f64>) -> f64 {
+        let (ax, ay, az) = (x.x.abs(), x.y.abs(), x.z.abs());
+        (self.d100 / ax.max(ay).max(az)).min(self.d111 / ((ax + ay + az) * INV_SQRT3))
+    }
+
+    /// The ideal planes of the orbits present (for tests and the slack): (unit normal, offset).
+    pub fn planes(&self) -> Vec<Plane> {
+        let mut v = Vec::with_capacity(14);
+        if self.d100.is_finite() {
+            for k in 0..3 {
+                for sign in [-1.0, 1.0] {
+                    let mut n = Vector3::zeros();
+                    n[k] = sign;
+                    v.push(Plane { n, d: self.d100 });
+                }
+            }
+        }
+        if self.d111.is_finite() {
+            for bits in 0..8u32 {
+                let c = |b: u32| if bits & (1 << b) != 0 { -INV_SQRT3 } else { INV_SQRT3 };
+                v.push(Plane { n: Vector3::new(c(0), c(1), c(2)), d: self.d111 });
+            }
+        }
+        v
+    }
+}
+
+/// [`PlaneOrbit`] when every plane is, to 1e-9, a {100} or {111} plane, each class present is
+/// complete (6 or 8 planes of one offset, to 1e-9 `rmax`), and the vertices lie within
+/// 1e-9 `rmax` of the ideal solid; else `None`.
+fn detect_plane_orbit(planes: &[Plane], verts: &[Vector3<f64>], rmax: f64) -> Option<PlaneOrbit> {
+    const TOL: f64 = 1e-9;
+    let (mut n100, mut n111) = (0u32, 0u32); // bit masks of the signed axes / sign patterns seen
+    let (mut d100, mut d111): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+    for p in planes {
+        let a = [p.n.x.abs(), p.n.y.abs(), p.n.z.abs()];
+        let signs = (p.n.x < 0.0) as u32 | ((p.n.y < 0.0) as u32) << 1 | ((p.n.z < 0.0) as u32) << 2;
+        if let Some(k) = (0..3).find(|&k| (a[k] - 1.0).abs() <= TOL) {
+            if (0..3).any(|j| j != k && a[j] > TOL) {
+                return None;
+            }
+            n100 |= 1 << (2 * k + (signs >> k & 1) as usize);
+            d100.push(p.d);
+        } else if a.iter().all(|&c| (c - INV_SQRT3).abs() <= TOL) {
+            n111 |= 1 << signs;
+            d111.push(p.d);
+        } else {
+            return None;
+        }
+    }
+    let class = |mask: u32, full: u32, ds: &[f64], count: usize| -> Option<f64> {
+        if ds.is_empty() {
+            return Some(f64::INFINITY);
+        }
+        let hi = ds.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let lo = ds.iter().copied().fold(f64::INFINITY, f64::min);
+        (mask == full && ds.len() == count && hi - lo <= TOL * rmax).then_some(hi)
+    };
+    let d100 = class(n100, 0b11_1111, &d100, 6)?;
+    let d111 = class(n111, 0xFF, &d111, 8)?;
+    let mut orbit = PlaneOrbit { d100, d111, slack: 0.0 };
+    let mut dev = 0.0f64;
+    for p in orbit.planes() {
+        for v in verts {
+            dev = dev.max(p.signed_distance(v));
+        }
+    }
+    if dev > TOL * rmax {
+        return None;
+    }
+    // Rounding of the closed forms (three-term sums of magnitude <= |x|) is covered by the
+    // callers' margins; the slack adds the same allowance for the vertex test itself.
+    orbit.slack = dev + 16.0 * f64::EPSILON * rmax;
+    Some(orbit)
+}
+
 /// A convex polyhedron in its body frame with its centroid at the origin.
 ///
 /// Invariants (established by [`Polyhedron::from_planes`]): `faces[f]` lies on `planes[f]`;
@@ -84,6 +217,8 @@ pub struct Polyhedron {
     /// tetrahedron, 4 for the cube), else 0; lets the overlap kernel pick its exact-count
     /// instantiation without scanning the faces.
     pub uniform_face_len: usize,
+    /// The planes as orbits of the cubic group, when they are (see [`PlaneOrbit`]).
+    pub plane_orbit: Option<PlaneOrbit>,
 }
 
 impl Polyhedron {
@@ -218,6 +353,7 @@ impl Polyhedron {
         let support = detect_orbit(&verts, circumradius);
         let fl = faces[0].len();
         let uniform_face_len = if faces.iter().all(|f| f.len() == fl) { fl } else { 0 };
+        let plane_orbit = detect_plane_orbit(&pl, &verts, circumradius);
         Ok(Polyhedron {
             planes: pl,
             vertices: verts,
@@ -229,6 +365,7 @@ impl Polyhedron {
             circumradius,
             support,
             uniform_face_len,
+            plane_orbit,
         })
     }
 
@@ -306,6 +443,7 @@ impl Polyhedron {
         p.circumradius *= factor;
         // Re-detect rather than scale, so that the slack covers the rounding of the scaling.
         p.support = detect_orbit(&p.vertices, p.circumradius);
+        p.plane_orbit = detect_plane_orbit(&p.planes, &p.vertices, p.circumradius);
         p
     }
 
@@ -413,5 +551,61 @@ mod tests {
         let mut pl = cube_planes(0.5);
         pl[0].n = Vector3::zeros();
         assert!(Polyhedron::from_planes(&pl).is_err());
+    }
+
+    /// The plane orbits: found for the cube, the octahedron and the family (with the right
+    /// classes), not for the tetrahedron or an off-axis solid; `farthest`, `contains` and
+    /// `exit_fraction` against loops over the stored planes at random points.
+    #[test]
+    fn plane_orbits_match_the_stored_planes() {
+        use crate::{Shape, ShapeKind};
+        assert_eq!(INV_SQRT3, 1.0 / 3f64.sqrt());
+        let tetra = Shape::new(ShapeKind::Tetrahedron).unwrap();
+        assert!(tetra.polyhedron().unwrap().plane_orbit.is_none());
+        // A box: {100} normals, but not one offset.
+        let mut slab = cube_planes(0.5);
+        slab[0].d = 0.6;
+        slab[1].d = 0.6;
+        assert!(Polyhedron::from_planes(&slab).unwrap().plane_orbit.is_none());
+        assert!(Polyhedron::from_planes(&cube_planes(0.5)).unwrap().plane_orbit.is_some());
+        let mut state = 5u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        for s in [0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0] {
+            let shape = Shape::new(ShapeKind::Octahedral { s }).unwrap();
+            let p = shape.polyhedron().unwrap();
+            let o = p.plane_orbit.unwrap_or_else(|| panic!("s = {s}: no plane orbit"));
+            assert_eq!(o.d100.is_finite(), s > 0.0, "s = {s}");
+            assert_eq!(o.d111.is_finite(), s < 1.0, "s = {s}");
+            assert!(o.slack < 1e-14, "s = {s}: slack {}", o.slack);
+            assert_eq!(o.planes().len(), p.planes.len());
+            for _ in 0..2000 {
+                let x = Vector3::new(next(), next(), next()) * 1.5 * p.circumradius;
+                let (far, n) = o.farthest(&x);
+                let brute = p.planes.iter().map(|q| q.signed_distance(&x)).fold(f64::NEG_INFINITY, f64::max);
+                assert!((far - brute).abs() < 1e-14, "s = {s}: {far} vs {brute}");
+                // The normal returned is a stored plane's, one at that distance.
+                let q = p.planes.iter().find(|q| (q.n - n).norm() < 1e-9).expect("a stored normal");
+                assert!((q.signed_distance(&x) - far).abs() < 1e-14, "s = {s}");
+                let margin = 1e-12;
+                if brute < -margin {
+                    assert!(o.contains(&x));
+                } else if brute > margin {
+                    assert!(!o.contains(&x));
+                }
+                // Exit fraction: the ray λ x leaves the solid at λ*, where the farthest plane
+                // of λ* x is at distance 0.
+                let lam = o.exit_fraction(&x);
+                let brute_lam = p
+                    .planes
+                    .iter()
+                    .filter(|q| q.n.dot(&x) > 0.0)
+                    .map(|q| q.d / q.n.dot(&x))
+                    .fold(f64::INFINITY, f64::min);
+                assert!((lam - brute_lam).abs() <= 1e-12 * brute_lam, "s = {s}: {lam} vs {brute_lam}");
+            }
+        }
     }
 }

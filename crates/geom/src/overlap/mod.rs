@@ -30,7 +30,14 @@
 //! search on the Minkowski difference follows, started on the centre line; it rejects only
 //! with a certificate (an axis with a gap above the support slack plus
 //! [`OverlapTol::coplanar`] L), so it never rejects an overlapping pair, and it is skipped
-//! when a point of one grain is found inside the other. Then every face plane of either grain, from bit masks of
+//! when a point of one grain is found inside the other. For those shapes the centre-line axis
+//! is tried first, on the lab-frame poses, and when both grains' planes are orbits of the
+//! cubic group ([`crate::PlaneOrbit`]: the {100} and {111} planes) the two face-plane tests,
+//! the inside-point hints and the search run in `orbit_screen` with O(1) plane tests (the
+//! farthest plane from a point is max(max_k |x_k| - d_100, (|x|+|y|+|z|)/√3 - d_111)) instead
+//! of loops over the 14 planes; their certificates add the orbit's slack to the margin, so
+//! the pairs they reject are the same up to pairs within ~1e-14 L of touching, which the exact
+//! stages then reject. Then every face plane of either grain, from bit masks of
 //! which vertices of the other grain lie outside which plane (the masks then also drive the
 //! clipping: a face with all vertices outside one plane is dropped, one with all vertices
 //! inside is kept whole, and only planes that cut a face are clipped against). Only planes

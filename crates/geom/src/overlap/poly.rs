@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::{Overlap, OverlapTol};
-use crate::{GeomError, Polyhedron, Pose};
+use crate::{GeomError, PlaneOrbit, Polyhedron, Pose};
 
 /// Largest number of faces (planes) of a polyhedron the kernel accepts (bit masks are u32).
 pub const MAX_FACES: usize = 32;
@@ -224,6 +224,67 @@ fn quick_separated_b(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V
     } else {
         Quick::Unknown
     }
+}
+
+/// The quick tests and the separating-axis search of [`kernel_impl`] for grains whose planes
+/// are orbits of the cubic group ([`PlaneOrbit`]), each plane test O(1): true when the pair
+/// is certainly separated. `u_b` is A's centroid seen from B's, in B's body frame (≈ -Rᵀ t);
+/// `margin` that of the centre-line test (support slacks + coplanar · L).
+///
+/// 1. The plane of A farthest from B's centroid, n_a·t - d = s_a: separated when B's bounding
+///    sphere is beyond it (s_a > R_B) or B's lowest point along n_a is (s_a > h_B(-Rᵀ n_a));
+///    likewise the plane of B farthest from A's centroid.
+/// 2. Otherwise, unless a point of one grain lies in the other (a centroid; the deepest
+///    support point of the tests above; a point of the centre segment), GJK.
+///
+/// The ideal planes bound each grain to within its orbit slack, which is added to every
+/// certificate with `margin`; a certificate is therefore a gap along a plane normal larger
+/// than every rounding involved, and a wrong hint costs only time.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn orbit_screen(
+    pa: &Polyhedron,
+    pb: &Polyhedron,
+    oa: &PlaneOrbit,
+    ob: &PlaneOrbit,
+    rot: &Matrix3<f64>,
+    t: &V3,
+    u_b: &V3,
+    margin: f64,
+) -> bool {
+    let (sa, na) = oa.farthest(t);
+    let ma = margin + oa.slack;
+    if sa - ma > pb.circumradius {
+        return true;
+    }
+    let (sb, nb) = ob.farthest(u_b);
+    let mb = margin + ob.slack;
+    if sb - mb > pa.circumradius {
+        return true;
+    }
+    // A centroid inside the other grain: they overlap.
+    let mut meets = sa <= 0.0 || sb <= 0.0;
+    // B's lowest point along n_a (B's frame direction -Rᵀ n_a).
+    let (h, y) = pb.support_point(&(-rot.tr_mul(&na)));
+    if sa - h > ma {
+        return true;
+    }
+    // A's lowest point along B's normal n_b (A's frame R n_b).
+    let nb_a = rot * nb;
+    let (h, x) = pa.support_point(&(-nb_a));
+    if sb - h > mb {
+        return true;
+    }
+    if meets {
+        return false;
+    }
+    // The deepest points inside the other grain, or the centre segment meeting both: the
+    // segment λ t is in A for λ <= λ_A and in B for λ >= λ_B = 1 - (B's exit fraction of u_b).
+    meets = oa.contains(&(rot * y + t))
+        || ob.contains(&rot.tr_mul(&(x - t)))
+        || oa.exit_fraction(t).min(1.0) > (1.0 - ob.exit_fraction(u_b)).max(0.0);
+    // (Starting the search from n_a or R n_b instead of -t changed its cost by < 2 %.)
+    !meets && gjk_separated(pa, pb, rot, t, margin, GJK_MAX_ITER)
 }
 
 /// Whether the centre segment x(λ) = λ t, λ in [0, 1], has a point in both grains (then they
@@ -670,52 +731,54 @@ pub(super) fn poly_poly(
     if !(d_lab.norm_squared() < rsum * rsum) {
         return Ok(None);
     }
-    let nf = pa.planes.len().max(pb.planes.len());
-    let nv = pa.vertices.len().max(pb.vertices.len());
     let qa_inv = posa.q.inverse();
     let t: V3 = qa_inv * d_lab;
-    // Tetrahedron, cube and octahedron pairs: the exact-count instantiations (loops of known
-    // length).
-    let counts = |p: &Polyhedron| (p.planes.len(), p.vertices.len(), p.uniform_face_len);
-    let exact = if FIXED_COUNTS && counts(pa) == counts(pb) { counts(pa) } else { (0, 0, 0) };
-    debug_assert!(exact.0 == 0 || (has_counts(pa, exact.0, exact.1, exact.2) && has_counts(pb, exact.0, exact.1, exact.2)));
     let rotation = || -> Matrix3<f64> { (qa_inv * posb.q).to_rotation_matrix().into_inner() };
-    let r = if exact == (4, 4, 3) {
-        kernel::<4, 4, 7, true>(pa, pb, &rotation(), &t, tol)
-    } else if exact == (6, 8, 4) {
-        kernel::<6, 8, 10, true>(pa, pb, &rotation(), &t, tol)
-    } else if exact == (8, 6, 3) {
-        kernel::<8, 6, 11, true>(pa, pb, &rotation(), &t, tol)
-    } else {
-        // Near-round shapes (those that run the separating-axis search in `kernel`; never the
-        // exact-count ones): the centre-line axis first, before the rotation matrix is built,
-        // as it rejects about 2/3 of their rejected pairs. Along d = -t (A's frame) the
-        // Minkowski difference D = B' - A reaches at most d·w = h_B(u_B) + h_A(t) - |t|²,
-        // u_B = -Rᵀ t the same direction in B's frame, here rotated from the lab frame
-        // directly; it is a certificate with the margin of `gjk_separated` (slacks of the
-        // support functions plus coplanar · L, far above the rounding of u_B and of the sum).
-        // The same decision as `kernel` makes (`runs_search`).
-        if runs_search(pa, pb) {
-            let scale = pa.circumradius.max(pb.circumradius);
-            let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
-            let u_b: V3 = posb.q.inverse() * (-d_lab);
-            let dw = pb.support_value(&u_b) + pa.support_value(&t) - t.norm_squared();
-            if dw < 0.0 && dw * dw > margin * margin * t.norm_squared() {
-                return Ok(None);
-            }
+    let r = if runs_search(pa, pb) {
+        // Near-round shapes (those that run the separating-axis search; never the exact-count
+        // ones): the centre-line axis first, before the rotation matrix is built, as it
+        // rejects about 2/3 of their rejected pairs. Along d = -t (A's frame) the Minkowski
+        // difference D = B' - A reaches at most d·w = h_B(u_B) + h_A(t) - |t|², u_B = -Rᵀ t
+        // the same direction in B's frame, here rotated from the lab frame directly; it is a
+        // certificate with the margin of `gjk_separated` (slacks of the support functions
+        // plus coplanar · L, far above the rounding of u_B and of the sum).
+        let scale = pa.circumradius.max(pb.circumradius);
+        let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
+        let u_b: V3 = posb.q.inverse() * (-d_lab);
+        let dw = pb.support_value(&u_b) + pa.support_value(&t) - t.norm_squared();
+        if dw < 0.0 && dw * dw > margin * margin * t.norm_squared() {
+            return Ok(None);
         }
         let rot = rotation();
-        if nf <= 8 && nv <= 8 {
-            kernel_general::<8, 8, 16>(pa, pb, &rot, &t, tol)
-        } else if nf <= 16 && nv <= 24 {
-            kernel_general::<16, 24, 32>(pa, pb, &rot, &t, tol)
-        } else if nf <= MAX_FACES && nv <= MAX_VERTS {
-            kernel_general::<MAX_FACES, MAX_VERTS, MAX_POLY>(pa, pb, &rot, &t, tol)
+        // Grains whose planes are orbits of the cubic group: the rest of the search in O(1)
+        // per plane test (`orbit_screen`), then the exact stages only.
+        let screened = match (&pa.plane_orbit, &pb.plane_orbit) {
+            (Some(oa), Some(ob)) => {
+                if orbit_screen(pa, pb, oa, ob, &rot, &t, &u_b, margin) {
+                    return Ok(None);
+                }
+                true
+            }
+            _ => false,
+        };
+        general(pa, pb, &rot, &t, tol, screened)?
+    } else {
+        // Tetrahedron, cube and octahedron pairs: the exact-count instantiations (loops of
+        // known length).
+        let counts = |p: &Polyhedron| (p.planes.len(), p.vertices.len(), p.uniform_face_len);
+        let exact = if FIXED_COUNTS && counts(pa) == counts(pb) { counts(pa) } else { (0, 0, 0) };
+        debug_assert!(exact.0 == 0 || (has_counts(pa, exact.0, exact.1, exact.2) && has_counts(pb, exact.0, exact.1, exact.2)));
+        if exact == (4, 4, 3) {
+            kernel::<4, 4, 7, true>(pa, pb, &rotation(), &t, tol)?
+        } else if exact == (6, 8, 4) {
+            kernel::<6, 8, 10, true>(pa, pb, &rotation(), &t, tol)?
+        } else if exact == (8, 6, 3) {
+            kernel::<8, 6, 11, true>(pa, pb, &rotation(), &t, tol)?
         } else {
-            return Err(too_big(pa, pb));
+            general(pa, pb, &rotation(), &t, tol, false)?
         }
     };
-    Ok(r?.map(|(r, _)| {
+    Ok(r.map(|(r, _)| {
         let q = &posa.q;
         Overlap {
             volume: r.volume,
@@ -734,6 +797,30 @@ pub(super) fn poly_poly(
 /// only loop bounds become constants), see `exact_count_kernels_agree_with_the_general_one`.
 const FIXED_COUNTS: bool = true;
 
+/// The general (runtime-count) kernel instantiation with buffers large enough for the pair.
+/// `screened`: [`orbit_screen`] has run (see [`kernel_impl`]).
+#[inline(always)]
+fn general(
+    pa: &Polyhedron,
+    pb: &Polyhedron,
+    rot: &Matrix3<f64>,
+    t: &V3,
+    tol: &OverlapTol,
+    screened: bool,
+) -> Result<Option<(Overlap, V3)>, GeomError> {
+    let nf = pa.planes.len().max(pb.planes.len());
+    let nv = pa.vertices.len().max(pb.vertices.len());
+    if nf <= 8 && nv <= 8 {
+        kernel_general::<8, 8, 16>(pa, pb, rot, t, tol, screened)
+    } else if nf <= 16 && nv <= 24 {
+        kernel_general::<16, 24, 32>(pa, pb, rot, t, tol, screened)
+    } else if nf <= MAX_FACES && nv <= MAX_VERTS {
+        kernel_general::<MAX_FACES, MAX_VERTS, MAX_POLY>(pa, pb, rot, t, tol, screened)
+    } else {
+        Err(too_big(pa, pb))
+    }
+}
+
 /// [`kernel`] for any counts within the buffers, as a separate function: inlining these into
 /// `poly_poly` next to the exact-count ones slowed the other shapes' rejections by ~3 %
 /// (callgrind).
@@ -744,9 +831,10 @@ fn kernel_general<const NF: usize, const NV: usize, const NP: usize>(
     rot: &Matrix3<f64>,
     t: &V3,
     tol: &OverlapTol,
+    screened: bool,
 ) -> Result<Option<(Overlap, V3)>, GeomError> {
     // `poly_poly` has run the centre-line test (when the search applies).
-    kernel_impl::<NF, NV, NP, false>(pa, pb, rot, t, tol, true)
+    kernel_impl::<NF, NV, NP, false>(pa, pb, rot, t, tol, true, screened)
 }
 
 /// Whether `p` has exactly `nf` faces, `nv` vertices and `fl` vertices on every face (its
@@ -777,11 +865,12 @@ pub(super) fn kernel<const NF: usize, const NV: usize, const NP: usize, const EX
     t: &V3,
     tol: &OverlapTol,
 ) -> Result<Option<(Overlap, V3)>, GeomError> {
-    kernel_impl::<NF, NV, NP, EXACT>(pa, pb, rot, t, tol, false)
+    kernel_impl::<NF, NV, NP, EXACT>(pa, pb, rot, t, tol, false, false)
 }
 
 /// [`kernel`]; with `centre_done` the caller has already tried the centre-line axis (see
-/// `poly_poly`), which is then skipped here.
+/// `poly_poly`), which is then skipped here; with `screened` it has also run the quick tests
+/// and the separating-axis search ([`orbit_screen`]), and only the exact stages run.
 #[inline(always)]
 fn kernel_impl<const NF: usize, const NV: usize, const NP: usize, const EXACT: bool>(
     pa: &Polyhedron,
@@ -790,6 +879,7 @@ fn kernel_impl<const NF: usize, const NV: usize, const NP: usize, const EXACT: b
     t: &V3,
     tol: &OverlapTol,
     centre_done: bool,
+    screened: bool,
 ) -> Result<Option<(Overlap, V3)>, GeomError> {
     debug_assert!(!EXACT || (has_counts(pa, NF, NV, NP - NF) && has_counts(pb, NF, NV, NP - NF)));
     let nfa = if EXACT { NF } else { pa.planes.len() };
@@ -815,29 +905,38 @@ fn kernel_impl<const NF: usize, const NV: usize, const NP: usize, const EXACT: b
             return Ok(None);
         }
     }
-    let qa = quick_separated_a(pa, pb, rot, t, search);
-    if qa == Quick::Separated {
-        return Ok(None);
-    }
     // B's plane offsets in A's frame, d'_j = d_j + (R n_j)·t = d_j + n_j·(Rᵀ t): the quick
     // test of B's planes needs only these, and the rotated normals only when it fails.
-    let u = V3::new(rot.column(0).dot(t), rot.column(1).dot(t), rot.column(2).dot(t));
+    // Computed after A's quick test (it rejects ~2/3 of the pairs it sees), or at once when
+    // the pair has been screened.
     let mut db = [0.0; NF];
-    for (j, p) in planes_b.iter().enumerate() {
-        db[j] = p.d + p.n.dot(&u);
-    }
-    let qb = quick_separated_b(pa, pb, rot, t, &db[..nfb], search);
-    if qb == Quick::Separated {
-        return Ok(None);
-    }
-    // A separating-axis search unless a point of one grain lies in the other.
-    if search
-        && qa == Quick::Unknown
-        && qb == Quick::Unknown
-        && !centre_segment_meets(pa, pb, t, &db[..nfb])
-        && gjk_separated(pa, pb, rot, t, pa.support_slack() + pb.support_slack() + tol.coplanar * scale, GJK_MAX_ITER)
-    {
-        return Ok(None);
+    let offsets_b = |db: &mut [f64; NF]| {
+        let u = V3::new(rot.column(0).dot(t), rot.column(1).dot(t), rot.column(2).dot(t));
+        for (j, p) in planes_b.iter().enumerate() {
+            db[j] = p.d + p.n.dot(&u);
+        }
+    };
+    if screened {
+        offsets_b(&mut db);
+    } else {
+        let qa = quick_separated_a(pa, pb, rot, t, search);
+        if qa == Quick::Separated {
+            return Ok(None);
+        }
+        offsets_b(&mut db);
+        let qb = quick_separated_b(pa, pb, rot, t, &db[..nfb], search);
+        if qb == Quick::Separated {
+            return Ok(None);
+        }
+        // A separating-axis search unless a point of one grain lies in the other.
+        if search
+            && qa == Quick::Unknown
+            && qb == Quick::Unknown
+            && !centre_segment_meets(pa, pb, t, &db[..nfb])
+            && gjk_separated(pa, pb, rot, t, pa.support_slack() + pb.support_slack() + tol.coplanar * scale, GJK_MAX_ITER)
+        {
+            return Ok(None);
+        }
     }
     // B's planes in A's frame, n'_j = R n_j (with d'_j), and A's planes, as lanes: the
     // distances of one vertex to all planes of the other grain are then one vector expression.
@@ -1356,6 +1455,58 @@ mod tests {
         // Each quick test alone separates a good part of the separated pairs (about a third).
         assert!(sep_clear > 1000 && quick_sep[0] > sep_clear / 5 && quick_sep[1] > sep_clear / 5 && meets > 500, "{sep_clear} {quick_sep:?} {meets}");
         assert!(gjk_hits as f64 >= 0.97 * sep_clear as f64, "search certified {gjk_hits} of {sep_clear}");
+    }
+
+    /// `orbit_screen` is sound and nearly complete: on random poses of the family pairs it
+    /// never separates a pair the brute-force SAT finds overlapping, and it certifies at
+    /// least 97 % of those separated by more than 1e-6; at poses bisected to contact and moved
+    /// by ±10^-(6..14) of the distance it never separates an overlapping pair.
+    #[test]
+    fn orbit_screen_agrees_with_brute_force_separating_axes() {
+        let mut g = Lcg(23);
+        let shapes: Vec<Polyhedron> = family().into_iter().filter(|p| p.plane_orbit.is_some()).collect();
+        assert_eq!(shapes.len(), 5);
+        let tol = OverlapTol::default();
+        let screen = |pa: &Polyhedron, pb: &Polyhedron, r: &Matrix3<f64>, t: &V3| {
+            let scale = pa.circumradius.max(pb.circumradius);
+            let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
+            let u_b = -r.tr_mul(t);
+            orbit_screen(pa, pb, pa.plane_orbit.as_ref().unwrap(), pb.plane_orbit.as_ref().unwrap(), r, t, &u_b, margin)
+        };
+        let (mut clear, mut certified, mut near) = (0, 0, 0);
+        for k in 0..6000 {
+            let (pa, pb) = (&shapes[k % 5], &shapes[(k / 5) % 5]);
+            let r = *Rotation3::from_scaled_axis(V3::new(g.next(), g.next(), g.next()) * 3.0).matrix();
+            let t = V3::new(g.next(), g.next(), g.next()) * (pa.circumradius + pb.circumradius) * 0.75;
+            let sep = brute_force_gap(pa, pb, &r, &t);
+            let hit = screen(pa, pb, &r, &t);
+            if hit {
+                assert!(sep > 0.0, "k = {k}: screen separates a pair with SAT gap {sep}");
+            }
+            if sep > 1e-6 {
+                clear += 1;
+                certified += hit as usize;
+            }
+            // Bisect the distance along t to contact, then step to either side of it.
+            if k % 10 == 0 && t.norm() > 0.0 {
+                let (mut lo, mut hi) = (0.0, 4.0 * (pa.circumradius + pb.circumradius) / t.norm());
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if brute_force_gap(pa, pb, &r, &(t * mid)) > 0.0 {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                for e in 6..=14 {
+                    let tt = t * (lo * (1.0 - 10f64.powi(-e)));
+                    assert!(!screen(pa, pb, &r, &tt), "k = {k}: separates at 1e-{e} inside contact");
+                    near += 1;
+                }
+            }
+        }
+        assert!(clear > 1000 && certified as f64 >= 0.97 * clear as f64, "certified {certified} of {clear}");
+        assert!(near > 4000, "{near}");
     }
 
     /// The whole entry point `poly_poly` (with its centre-line test on the lab-frame
