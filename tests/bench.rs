@@ -45,6 +45,11 @@ fn overlap_json_has_every_row_with_finite_medians() {
     assert_eq!(j["schema"], "jamflow.bench/1");
     assert!(j["machine"]["nproc"].as_u64().unwrap() >= 1);
     assert!(j["machine"]["date"].as_str().unwrap().ends_with("UTC"));
+    // The binary's own code fingerprints (the working directory's commit may be another one).
+    for k in ["engine_fingerprint", "analysis_fingerprint"] {
+        let fp = j["machine"][k].as_str().unwrap();
+        assert!(fp.len() == 12 && fp.chars().all(|c| c.is_ascii_hexdigit()), "{k}: {fp}");
+    }
     let rows = j["sections"]["overlap"]["rows"].as_array().unwrap();
     assert_eq!(rows.len(), PAIRS.len() * METRICS.len());
     for pair in PAIRS {

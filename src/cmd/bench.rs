@@ -293,8 +293,11 @@ fn cpu_model() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-/// `git rev-parse --short HEAD` (with `+dirty` when `git status --porcelain` lists changes),
-/// `None` outside a git checkout.
+/// `git rev-parse --short HEAD` of the working directory (with `+dirty` when
+/// `git status --porcelain` lists changes), `None` outside a git checkout. This names the
+/// checkout the bench runs in, which need not be the binary's source: the record therefore also
+/// carries the binary's build-time code fingerprints (`engine_fingerprint`, the first 12 hex
+/// digits of the jam tasks' cache fingerprint, and `analysis_fingerprint`).
 fn git_commit() -> Option<String> {
     let out = std::process::Command::new("git").args(["rev-parse", "--short", "HEAD"]).output().ok()?;
     if !out.status.success() {
@@ -835,6 +838,8 @@ fn machine_json(load_start: Option<[f64; 3]>, load_end: Option<[f64; 3]>, date: 
         "load_end": load_end,
         "date": date,
         "commit": git_commit(),
+        "engine_fingerprint": &env!("JAMFLOW_FP_ENGINE")[..12],
+        "analysis_fingerprint": &env!("JAMFLOW_FP_ANALYSIS")[..12],
         "jamflow": env!("CARGO_PKG_VERSION"),
     })
 }
@@ -846,10 +851,12 @@ fn fmt_load(l: Option<[f64; 3]>) -> String {
 fn print_table(machine: &Value, sections: &[Section]) {
     println!("jamflow bench — {}", machine["date"].as_str().unwrap_or(""));
     println!(
-        "machine: {} ({} logical CPUs); commit {}",
+        "machine: {} ({} logical CPUs); working directory at commit {}; binary's engine / analysis fingerprints {} / {}",
         machine["cpu"].as_str().unwrap_or("?"),
         machine["nproc"],
-        machine["commit"].as_str().unwrap_or("unknown")
+        machine["commit"].as_str().unwrap_or("unknown (not a git checkout)"),
+        machine["engine_fingerprint"].as_str().unwrap_or("?"),
+        machine["analysis_fingerprint"].as_str().unwrap_or("?"),
     );
     let load = |k: &str| {
         machine[k].as_array().map_or("unknown".into(), |v| v.iter().map(|x| format!("{:.2}", x.as_f64().unwrap_or(0.0))).collect::<Vec<_>>().join(" "))
