@@ -41,6 +41,14 @@ fn runs_search(pa: &Polyhedron, pb: &Polyhedron) -> bool {
     pa.vertices.len() * pb.planes.len() + pb.vertices.len() * pa.planes.len() >= GJK_MIN_MASK_WORK
 }
 
+/// Rᵀ v, column by column (each component the dot product of a column of R with v, as
+/// nalgebra's `tr_mul` computes it), always inlined: left to the compiler, `tr_mul` was
+/// called out of line once `poly_poly` grew (+10 % instructions per cube rejection).
+#[inline(always)]
+fn tr_mul(r: &Matrix3<f64>, v: &V3) -> V3 {
+    V3::new(r.column(0).dot(v), r.column(1).dot(v), r.column(2).dot(v))
+}
+
 /// How a face plane i of A and a face plane j of B (in A's frame) relate; see the module doc
 /// of [`super`]. Evaluated by the same expressions for A's face i and for B's face j, so both
 /// sides take bit-identical decisions and split along the same plane Q.
@@ -161,10 +169,10 @@ fn quick_separated_a(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V
     if !probe {
         // Small shapes: a loop over B's vertices with an early exit (measured faster than the
         // closed form, whose data-dependent ranking costs more than a few dot products).
-        let m = rot.tr_mul(n);
+        let m = tr_mul(rot, n);
         return if all_of(&pb.vertices, |v| sa + m.dot(v) > 0.0) { Quick::Separated } else { Quick::Unknown };
     }
-    let m = -rot.tr_mul(n);
+    let m = -tr_mul(rot, n);
     let (h, y) = pb.support_point(&m);
     if sa - h > pb.support_slack() {
         return Quick::Separated;
@@ -218,7 +226,7 @@ fn quick_separated_b(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V
         return Quick::Separated;
     }
     // A's deepest point along n inside B (B's body frame: y = Rᵀ (x - t)): the grains meet.
-    let y = rot.tr_mul(&(x - t));
+    let y = tr_mul(rot, &(x - t));
     if pb.planes.iter().all(|p| p.n.dot(&y) <= p.d) {
         Quick::Meets
     } else {
@@ -265,7 +273,7 @@ fn orbit_screen(
     // A centroid inside the other grain: they overlap.
     let mut meets = sa <= 0.0 || sb <= 0.0;
     // B's lowest point along n_a (B's frame direction -Rᵀ n_a).
-    let (h, y) = pb.support_point(&(-rot.tr_mul(&na)));
+    let (h, y) = pb.support_point(&(-tr_mul(rot, &na)));
     if sa - h > ma {
         return true;
     }
@@ -281,7 +289,7 @@ fn orbit_screen(
     // The deepest points inside the other grain, or the centre segment meeting both: the
     // segment λ t is in A for λ <= λ_A and in B for λ >= λ_B = 1 - (B's exit fraction of u_b).
     meets = oa.contains(&(rot * y + t))
-        || ob.contains(&rot.tr_mul(&(x - t)))
+        || ob.contains(&tr_mul(rot, &(x - t)))
         || oa.exit_fraction(t).min(1.0) > (1.0 - ob.exit_fraction(u_b)).max(0.0);
     // (Starting the search from n_a or R n_b instead of -t changed its cost by < 2 %.)
     !meets && gjk_separated(pa, pb, rot, t, margin, GJK_MAX_ITER)
@@ -317,7 +325,7 @@ fn centre_segment_meets(pa: &Polyhedron, pb: &Polyhedron, t: &V3, db: &[f64]) ->
 #[inline(always)]
 fn support_diff(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V3, d: &V3) -> V3 {
     let (_, xa) = pa.support_point(&(-d));
-    let (_, yb) = pb.support_point(&rot.tr_mul(d));
+    let (_, yb) = pb.support_point(&tr_mul(rot, d));
     rot * yb + t - xa
 }
 
