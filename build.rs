@@ -2,10 +2,10 @@
 //!
 //! Each task kind's fingerprint is blake3 over the sources of the crates it runs plus the
 //! runner file that writes its outputs, exported as `JAMFLOW_FP_<KIND>` (`cargo:rustc-env`)
-//! and read by `src/tasks/mod.rs`. Files are hashed as (root index, `/`-separated relative
-//! path, length, contents) in sorted order, the same encoding as
-//! `pipeline::fingerprint::hash_sources`, so a fingerprint depends on the sources only, not
-//! on where the checkout lives or on directory order.
+//! and read by `src/tasks/mod.rs`. The hashing is the crate `codehash` (its doc is the
+//! specification): files in sorted order under their relative paths, Rust files as their
+//! normalized text, so a fingerprint depends on what the sources compute only, not on
+//! comments, whitespace, unit tests, directory order or where the checkout lives.
 //!
 //! | kinds | sources |
 //! | --- | --- |
@@ -16,8 +16,9 @@
 //! | tables | crate report; src/tasks/{tables,util}.rs |
 //!
 //! A crate's sources are what is compiled into its library: `src/` and `Cargo.toml`
-//! (`CRATE_SOURCES`), not its `tests/`, `examples/` or `benches/`, which change no task's
-//! output (editing a test must not rerun a paper-scale study).
+//! (`CRATE_SOURCES`) without the `#[cfg(test)]` items in them, not its `tests/`, `examples/`
+//! or `benches/`, which change no task's output (editing a test or a comment must not rerun
+//! a paper-scale study).
 //! So editing `crates/analysis/src` changes only the analysis fingerprints: analysis and what
 //! reads it rerun, the jams do not. Left out on purpose: `Cargo.lock` (a dependency added
 //! anywhere would rerun everything), the dispatch in `src/tasks/mod.rs` (it writes no
@@ -26,44 +27,15 @@
 
 use std::path::{Path, PathBuf};
 
-fn walk(base: &Path, dir: &Path, out: &mut Vec<(String, PathBuf)>) {
-    let Ok(rd) = std::fs::read_dir(dir) else { return };
-    for e in rd.flatten() {
-        let p = e.path();
-        let Ok(ft) = e.file_type() else { continue };
-        if ft.is_dir() {
-            if e.file_name() != "target" {
-                walk(base, &p, out);
-            }
-        } else if p.extension().and_then(|x| x.to_str()).is_some_and(|x| x == "rs" || x == "toml") {
-            let rel: Vec<String> = p.strip_prefix(base).unwrap_or(&p).components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect();
-            out.push((rel.join("/"), p));
-        }
-    }
-}
-
+/// The fingerprint of `sources` (paths relative to the checkout `root`, directories or files),
+/// by the crate `codehash` (the same function `pipeline::fingerprint::hash_sources` exposes).
 fn fingerprint(root: &Path, sources: &[String]) -> String {
-    let mut h = blake3::Hasher::new();
-    for (k, src) in sources.iter().map(String::as_str).enumerate() {
-        let path = root.join(src);
-        println!("cargo:rerun-if-changed={}", path.display());
-        let mut files = Vec::new();
-        if path.is_dir() {
-            walk(&path, &path, &mut files);
-        } else {
-            files.push((src.rsplit('/').next().unwrap_or(src).to_string(), path.clone()));
-        }
-        files.sort();
-        for (rel, p) in files {
-            let bytes = std::fs::read(&p).unwrap_or_default();
-            h.update(&(k as u64).to_le_bytes());
-            h.update(&(rel.len() as u64).to_le_bytes());
-            h.update(rel.as_bytes());
-            h.update(&(bytes.len() as u64).to_le_bytes());
-            h.update(&bytes);
-        }
+    let paths: Vec<PathBuf> = sources.iter().map(|s| root.join(s)).collect();
+    for p in &paths {
+        println!("cargo:rerun-if-changed={}", p.display());
     }
-    h.finalize().to_hex().to_string()
+    let roots: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
+    codehash::hash_sources(&roots, &["rs", "toml"]).unwrap_or_else(|e| panic!("fingerprint sources under {}: {e}", root.display()))
 }
 
 /// The parts of a library crate that are compiled into it (relative to `crates/<name>`).
