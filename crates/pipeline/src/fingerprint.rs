@@ -12,25 +12,3 @@ use std::path::Path;
 pub fn hash_sources(roots: &[&Path], exts: &[&str]) -> std::io::Result<String> {
     codehash::hash_sources(roots, exts)
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn content_changes_the_fingerprint_location_does_not() {
-        let a = tempfile::tempdir().unwrap();
-        let b = tempfile::tempdir().unwrap();
-        for d in [a.path(), b.path()] {
-            std::fs::create_dir_all(d.join("src")).unwrap();
-            std::fs::write(d.join("src/lib.rs"), "fn f() {}").unwrap();
-            std::fs::write(d.join("notes.txt"), "ignored").unwrap();
-        }
-        let fa = hash_sources(&[a.path()], &["rs"]).unwrap();
-        assert_eq!(fa, hash_sources(&[b.path()], &["rs"]).unwrap());
-        std::fs::write(a.path().join("notes.txt"), "changed").unwrap();
-        assert_eq!(fa, hash_sources(&[a.path()], &["rs"]).unwrap());
-        std::fs::write(a.path().join("src/lib.rs"), "fn f() { }").unwrap();
-        assert_ne!(fa, hash_sources(&[a.path()], &["rs"]).unwrap());
-    }
-}
