@@ -400,21 +400,8 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
     let mut keys: Vec<Option<String>> = vec![None; n];
     let mut ready: BTreeSet<(usize, usize)> = (0..n).filter(|&i| need[i] && remaining[i] == 0).map(|i| (rank[i], i)).collect();
 
-    // Expected durations for the ETA.
-    let mut expected: Vec<Option<f64>> = plan.tasks().iter().map(|t| cache.slot(&t.name).map(|r| r.seconds)).collect();
-    let mut by_kind: BTreeMap<TaskKind, (f64, usize)> = BTreeMap::new();
-    for (t, e) in plan.tasks().iter().zip(&expected) {
-        if let Some(e) = e {
-            let k = by_kind.entry(t.kind).or_insert((0.0, 0));
-            k.0 += e;
-            k.1 += 1;
-        }
-    }
-    for (t, e) in plan.tasks().iter().zip(expected.iter_mut()) {
-        if e.is_none() {
-            *e = by_kind.get(&t.kind).map(|(s, c)| s / *c as f64);
-        }
-    }
+    // Expected durations for the ETA (`crate::estimate`).
+    let expected: Vec<Option<f64>> = crate::estimate::expected_times(plan, &cache).iter().map(|e| e.seconds).collect();
     let total = need.iter().filter(|&&x| x).count();
     let mut ui = Ui::new(opts.progress, total as u64, expected, jobs);
 

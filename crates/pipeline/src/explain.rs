@@ -118,6 +118,8 @@ pub struct TaskStatus {
 pub struct Explanation {
     /// Per task, in the plan's topological order.
     pub items: Vec<TaskStatus>,
+    /// Expected run time per task, by plan task index ([`crate::estimate`]).
+    pub expected: Vec<crate::estimate::Expected>,
 }
 
 impl Explanation {
@@ -165,6 +167,10 @@ impl Explanation {
             let _ = write!(s, " ({} not needed by the targets)", g(State::NotNeeded));
         }
         s.push('\n');
+        let todo: Vec<usize> = self.items.iter().filter(|t| matches!(t.state, State::Run | State::Waits)).map(|t| t.task).collect();
+        if !todo.is_empty() && !self.expected.is_empty() {
+            let _ = writeln!(s, "{}", crate::estimate::summary_line(&self.expected, &todo));
+        }
         s
     }
 }
@@ -320,7 +326,7 @@ impl Plan {
             state[i] = st;
             items.push(TaskStatus { task: i, name: t.name.clone(), kind: t.kind, state: st, key, reasons: why });
         }
-        Ok(Explanation { items })
+        Ok(Explanation { items, expected: crate::estimate::expected_times(self, cache) })
     }
 
     /// Graphviz of the plan (restricted to `targets` when non-empty), coloured by kind, or by

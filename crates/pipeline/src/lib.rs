@@ -43,6 +43,7 @@ pub mod cache;
 pub mod canonical;
 pub mod cli;
 pub mod error;
+pub mod estimate;
 pub mod exec;
 pub mod explain;
 pub mod fingerprint;
