@@ -395,6 +395,26 @@ mod tests {
         assert_eq!(norm("#[cfg(any(test, feature = \"x\"))] fn h() {}"), "#[cfg(any(test, feature = \"x\"))] fn h() {}");
     }
 
+    /// Every Rust file of this workspace lexes (none falls back to raw bytes), and stripping
+    /// `#[cfg(test)]` items removes every unit-test module: no `#[test]` is left.
+    #[test]
+    fn the_workspace_sources_lex_and_lose_their_tests() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let mut files = Vec::new();
+        walk(&root.join("crates"), &["rs"], &mut files).unwrap();
+        walk(&root.join("src"), &["rs"], &mut files).unwrap();
+        files.retain(|p| p.components().any(|c| c.as_os_str() == "src"));
+        assert!(files.len() > 50, "{} files", files.len());
+        for p in &files {
+            let src = std::fs::read_to_string(p).unwrap();
+            let (norm, _) = rust_normalized(&src).unwrap_or_else(|| panic!("{} does not lex", p.display()));
+            assert!(norm.len() < src.len(), "{}", p.display());
+            if !p.ends_with("testutil.rs") {
+                assert!(!norm.contains("#[test]"), "{}: a unit test survived", p.display());
+            }
+        }
+    }
+
     #[test]
     fn unreadable_sources_are_hashed_raw() {
         assert!(rust_normalized("let s = \"open").is_none());
