@@ -42,7 +42,9 @@
 //! - `inputs`: the output hashes of the upstream tasks, in input order. Keying on upstream
 //!   *outputs*, not upstream keys, gives early cutoff: a rerun that produces identical bytes
 //!   leaves every dependent's key, and so its entry, valid;
-//! - `fingerprint`: the runner's code fingerprint for the kind.
+//! - `fingerprint`: the runner's code fingerprint for the kind (for the jamflow binary: blake3
+//!   over the normalized sources of the crates the kind runs, computed at build time by the
+//!   crate `codehash`, so comments and unit tests do not count; see `build.rs`).
 //!
 //! Left out, on purpose: the task name and study (presentation; the same computation asked
 //! for by two studies is one entry), thread counts and `-j` (results must not depend on
