@@ -21,6 +21,16 @@ use std::hint::black_box;
 use geom::overlap::bench_support::{sample_pairs, time_pairs};
 use geom::{Pose, Shape, ShapeKind};
 
+/// `println!` that ends the program quietly when stdout is closed (e.g. piped into `head`).
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 fn kind(name: &str) -> ShapeKind {
     match name {
         "tetra" => ShapeKind::Tetrahedron,
@@ -55,7 +65,7 @@ fn main() {
             let a = Shape::new(kind(na)).expect("shape");
             let b = Shape::new(kind(nb)).expect("shape");
             let t = time_pairs(&a, &b, 1000, 0xBE7C, secs).expect("timing");
-            println!(
+            out!(
                 "{name:8} overlapping {:7.0} ns  contact {:7.0} ns  rejected {:5.0} ns",
                 t.overlapping_ns, t.contact_ns, t.rejected_ns
             );
@@ -91,7 +101,7 @@ fn main() {
         _ => &s.rejected,
     };
     let (acc, hits) = kernel_loop(&a, &b, pairs, calls);
-    println!("{shape} {class}: {calls} calls over {} pairs, {hits} overlapping, checksum {acc:.17e}", pairs.len());
+    out!("{shape} {class}: {calls} calls over {} pairs, {hits} overlapping, checksum {acc:.17e}", pairs.len());
 }
 
 /// How the rejected pairs of the sample are separated: by the quick two-plane test, by some
@@ -131,7 +141,7 @@ fn classify() {
                 edge += 1;
             }
         }
-        println!("{name:8} rejected {}: quick {quick} other face {face} centre line {line} edge-edge {edge}", s.rejected.len());
+        out!("{name:8} rejected {}: quick {quick} other face {face} centre line {line} edge-edge {edge}", s.rejected.len());
     }
 }
 
@@ -181,7 +191,7 @@ fn hash() {
                 }
             }
         }
-        println!("{name:10} {class:12} {} pairs  hash {h:016x}", v.len());
+        out!("{name:10} {class:12} {} pairs  hash {h:016x}", v.len());
     }
 }
 
@@ -232,5 +242,5 @@ fn compare(file: &str) {
             masks += (old[10..] != w[10..]) as usize;
         }
     }
-    println!("pairs differing {differ}; max rel dV {dv:.3e}, max rel gradient {dg:.3e}; face masks differ {masks}; V=0 differs {zero}");
+    out!("pairs differing {differ}; max rel dV {dv:.3e}, max rel gradient {dg:.3e}; face masks differ {masks}; V=0 differs {zero}");
 }

@@ -14,6 +14,16 @@ use std::time::Instant;
 
 use geom::{Pose, Shape};
 
+/// `println!` that ends the program quietly when stdout is closed (e.g. piped into `head`).
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 #[inline(never)]
 fn contact_loop(s: &Shape, pairs: &[(Pose, Pose)], calls: usize) -> (f64, usize) {
     let mut acc = 0.0;
@@ -62,14 +72,14 @@ fn main() {
     }
     match a.get(2).map(String::as_str) {
         None => {
-            println!("{}: N {} pairs within 2 R_c {} contacts {} rejected {}", a[1], p.n(), pairs.len(), contacts.len(), rejected.len());
-            println!("best ns per call: contacts {:.0}  rejected {:.0}", best_ns(&p.shape, &contacts), best_ns(&p.shape, &rejected));
+            out!("{}: N {} pairs within 2 R_c {} contacts {} rejected {}", a[1], p.n(), pairs.len(), contacts.len(), rejected.len());
+            out!("best ns per call: contacts {:.0}  rejected {:.0}", best_ns(&p.shape, &contacts), best_ns(&p.shape, &rejected));
         }
         Some(class) => {
             let calls: usize = a.get(3).and_then(|s| s.parse().ok()).unwrap_or(10_000);
             let set = if class == "contacts" { &contacts } else { &rejected };
             let (acc, hits) = contact_loop(&p.shape, set, calls);
-            println!("{class}: {calls} calls, {hits} overlapping, checksum {acc:e}");
+            out!("{class}: {calls} calls, {hits} overlapping, checksum {acc:e}");
         }
     }
 }
