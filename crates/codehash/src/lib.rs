@@ -91,10 +91,9 @@ fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
             space = true;
             continue;
         }
-        // Raw strings: r"..", r#".."#, br.., cr.. (the prefix ends the preceding run only if it
-        // starts one: `r` must not be the tail of an identifier such as `bar`).
-        let prefix_start = run.is_none() || !src[..i].chars().next_back().is_some_and(is_ident_char);
-        if prefix_start || run == Some(i) {
+        // Raw strings: r"..", r#".."#, br.., cr.. (a prefix only where an identifier cannot
+        // continue: `r` must not be the tail of an identifier such as `bar`).
+        if !src[..i].chars().next_back().is_some_and(is_ident_char) {
             let plen = if c == b'r' {
                 1
             } else if (c == b'b' || c == b'c') && i + 1 < n && b[i + 1] == b'r' {
@@ -150,12 +149,9 @@ fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
                     let after = rest.get(2..)?;
                     Some(i + 1 + 2 + after.find('\'')? + 1)
                 }
-                Some((_, ch)) => match chars.next() {
+                Some(_) => match chars.next() {
                     Some((k, '\'')) => Some(i + 1 + k + 1),
-                    _ => {
-                        let _ = ch;
-                        None
-                    }
+                    _ => None,
                 },
                 None => return None,
             };

@@ -90,10 +90,9 @@ pub fn expected_times(plan: &Plan, cache: &Cache) -> Vec<Expected> {
         .map(|(t, s)| match s {
             Some(s) => Expected { seconds: Some(*s), basis: Basis::Slot },
             None => {
-                let size = size_of(&t.name).and_then(|n| by_size.get(&(t.kind, n.to_string())));
                 if let Some(c) = by_class.get(&class_of(&t.name)) {
                     Expected { seconds: Some(mean(c)), basis: Basis::Like }
-                } else if let Some(z) = size {
+                } else if let Some(z) = size_of(&t.name).and_then(|n| by_size.get(&(t.kind, n.to_string()))) {
                     Expected { seconds: Some(mean(z)), basis: Basis::Size }
                 } else if let Some(k) = by_kind.get(&t.kind) {
                     Expected { seconds: Some(mean(k)), basis: Basis::Kind }

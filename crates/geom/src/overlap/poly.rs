@@ -919,7 +919,7 @@ fn kernel_impl<const NF: usize, const NV: usize, const NP: usize, const EXACT: b
     // the pair has been screened.
     let mut db = [0.0; NF];
     let offsets_b = |db: &mut [f64; NF]| {
-        let u = V3::new(rot.column(0).dot(t), rot.column(1).dot(t), rot.column(2).dot(t));
+        let u = tr_mul(rot, t);
         for (j, p) in planes_b.iter().enumerate() {
             db[j] = p.d + p.n.dot(&u);
         }
