@@ -100,6 +100,9 @@ impl Ctx {
     }
 }
 
+/// Largest accepted `protocol.lbfgs_memory` (pairs; the memory held grows with it, see there).
+const MAX_LBFGS_MEMORY: u64 = 1024;
+
 const DEFAULTS_HINT: &str = " or in `defaults` of pipeline.yaml";
 
 fn is_name(s: &str) -> bool {
@@ -592,7 +595,14 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
         v
     });
     let minimizer = req!(layers, minimizer, "protocol.minimizer").map(|(v, _)| v);
-    let lbfgs_memory = req!(layers, lbfgs_memory, "protocol.lbfgs_memory").map(|(v, at)| ctx.at_least(v, 1, &at, "`lbfgs_memory`"));
+    let lbfgs_memory = req!(layers, lbfgs_memory, "protocol.lbfgs_memory").map(|(v, at)| {
+        ctx.at_least(v, 1, &at, "`lbfgs_memory`");
+        // Each stored pair holds 2 (6N + 6) floats: 1024 pairs of 1600 grains are 157 MB.
+        if v > MAX_LBFGS_MEMORY {
+            ctx.push(at.diag(format!("`lbfgs_memory` must be at most {MAX_LBFGS_MEMORY} (stored pairs), found {v}")));
+        }
+        v
+    });
     let preconditioning = req!(layers, preconditioning, "protocol.preconditioning").map(|(v, _)| v);
     let max_iterations = req!(layers, max_iterations, "protocol.max_iterations").map(|(v, at)| ctx.at_least(v, 1, &at, "`max_iterations`"));
     let threads = req!(layers, threads, "protocol.threads").map(|(v, at)| ctx.at_least(v, 1, &at, "`threads`"));

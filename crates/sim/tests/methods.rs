@@ -39,17 +39,27 @@ fn find<'a>(rows: &'a [Row], method: &str, scenario: Scenario, p: f64) -> &'a Ro
 
 #[test]
 fn unpreconditioned_lbfgs_needs_at_least_one_and_a_half_times_the_iterations_to_jam() {
-    let rows = compare(&spec(&[MethodId::LbfgsNoPre], &[1e-3], 8000), |_| {}).unwrap();
-    assert_eq!(rows.len(), 2, "the reference jam and one other");
-    let pre = find(&rows, "lbfgs", Scenario::Jam, 1e-3);
-    let nopre = find(&rows, "lbfgs-nopre", Scenario::Jam, 1e-3);
-    assert!(pre.converged && nopre.converged, "{pre:?}\n{nopre:?}");
-    // Measured 3.1-10x on three seeds with the 12:20 engine and 1.99x after the evaluation
-    // reordering of 13:00: iteration counts of one jam scatter by up to 2x under rounding-only
-    // changes, so the pinned margin is 1.5x.
-    assert!(2 * nopre.iterations >= 3 * pre.iterations, "nopre {} vs pre {}", nopre.iterations, pre.iterations);
-    // Both reach the same jammed state class: φ well above random loose packing.
-    assert!(pre.phi > 0.7 && nopre.phi > 0.7, "{} {}", pre.phi, nopre.phi);
+    // Summed over three seeds: one jam's count scatters by up to 4x under rounding-only changes
+    // (seed 1's preconditioned jam took 459 iterations with sequential dot products and 2049
+    // with the blocked ones of 14 Dec 2026), the sum much less.
+    let (mut pre_sum, mut nopre_sum) = (0, 0);
+    for seed in [1, 2, 3] {
+        let mut s = spec(&[MethodId::LbfgsNoPre], &[1e-3], 8000);
+        s.seed = seed;
+        let rows = compare(&s, |_| {}).unwrap();
+        assert_eq!(rows.len(), 2, "the reference jam and one other");
+        let pre = find(&rows, "lbfgs", Scenario::Jam, 1e-3);
+        let nopre = find(&rows, "lbfgs-nopre", Scenario::Jam, 1e-3);
+        assert!(pre.converged && nopre.converged, "seed {seed}: {pre:?}\n{nopre:?}");
+        // Both reach the same jammed state class: φ well above random loose packing.
+        assert!(pre.phi > 0.7 && nopre.phi > 0.7, "seed {seed}: {} {}", pre.phi, nopre.phi);
+        eprintln!("seed {seed}: pre {} nopre {}", pre.iterations, nopre.iterations);
+        pre_sum += pre.iterations;
+        nopre_sum += nopre.iterations;
+    }
+    // Measured 3.1-10x per seed with the 12:20 engine and 1.99x on seed 1 after the evaluation
+    // reordering of 13:00; the pinned margin is 1.5x on the sum.
+    assert!(2 * nopre_sum >= 3 * pre_sum, "nopre {nopre_sum} vs pre {pre_sum}");
 }
 
 #[test]

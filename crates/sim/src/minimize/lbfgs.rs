@@ -37,6 +37,9 @@ impl Default for Lbfgs {
     }
 }
 
+/// Pairs whose slots are reserved up front (see `minimize`).
+const MAX_PREALLOCATED_PAIRS: usize = 1024;
+
 struct Pair {
     s: Vec<f64>,
     y: Vec<f64>,
@@ -51,6 +54,13 @@ fn apply_p(obj: &dyn Objective, block: bool, p: &[f64], v: &mut [f64]) {
 }
 
 /// `d = -H g` by the two-loop recursion with `H_0 = γ P` (`P` = [`apply_p`]); `work` is scratch.
+///
+/// First loop, newest pair to oldest: `α_i = ρ_i s_i·q`, `q ← q - α_i y_i`; second loop,
+/// oldest to newest: `β_i = ρ_i y_i·r`, `r ← r + (α_i - β_i) s_i`. Cost: two passes over the
+/// stored pairs, 32 m (6N + 6) bytes read per iteration: beyond the caches (m = 250 pairs of
+/// N = 400 grains are 9.6 MB) memory bandwidth, not arithmetic, sets it. Fusing each update with
+/// the next dot product (one pass over the work vector fewer) measured within the host's noise
+/// (0.7–1.3×), so the plain form is kept.
 #[allow(clippy::too_many_arguments)]
 fn direction(obj: &dyn Objective, block: bool, g: &[f64], hist: &VecDeque<Pair>, p: &[f64], d: &mut [f64], alpha: &mut Vec<f64>, work: &mut Vec<f64>) {
     d.copy_from_slice(g);
@@ -98,11 +108,14 @@ impl Minimizer for Lbfgs {
             Ok(o) => o,
             Err(report) => return report,
         };
-        let mut hist: VecDeque<Pair> = VecDeque::with_capacity(self.memory + 1);
+        // Capacities bounded so that an absurd `memory` cannot abort on allocation here; the
+        // history grows as pairs arrive (each pair holds 2n floats, allocated when it enters).
+        let cap = self.memory.min(MAX_PREALLOCATED_PAIRS);
+        let mut hist: VecDeque<Pair> = VecDeque::with_capacity(cap + 1);
         let mut d = vec![0.0; n];
         let mut xn = vec![0.0; n];
         let mut gn = vec![0.0; n];
-        let mut alpha_buf = Vec::with_capacity(self.memory);
+        let mut alpha_buf = Vec::with_capacity(cap);
         let mut work = Vec::with_capacity(n);
         let mut spare: Option<Pair> = None;
         let mut failed_in_row = 0usize;
@@ -182,6 +195,92 @@ impl Minimizer for Lbfgs {
             if stop {
                 return drv.finish(obj, x, f, res, Status::Interrupted);
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// No objective behaviour is used by `direction` without a block preconditioner.
+    struct Dummy;
+    impl Objective for Dummy {
+        fn dim(&self) -> usize {
+            0
+        }
+        fn eval(&mut self, _: &[f64], _: &mut [f64]) -> f64 {
+            0.0
+        }
+    }
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+
+    /// The recursion against the textbook two-loop recursion (Nocedal & Wright, Alg.
+    /// 7.4) written out plainly, with H_0 = γ diag(p); and on a quadratic with n exact,
+    /// A-conjugate pairs s_i, y_i = A s_i, -H g must be the Newton step -A⁻¹ g.
+    #[test]
+    fn direction_matches_the_two_loop_recursion_and_inverts_a_quadratic() {
+        let n = 13;
+        let mut st = 11u64;
+        // A = diag(a) + u uᵀ (symmetric positive definite).
+        let a: Vec<f64> = (0..n).map(|k| 1.0 + k as f64).collect();
+        let u: Vec<f64> = (0..n).map(|_| lcg(&mut st)).collect();
+        let apply = |x: &[f64]| -> Vec<f64> {
+            let ux: f64 = u.iter().zip(x).map(|(p, q)| p * q).sum();
+            (0..n).map(|k| a[k] * x[k] + u[k] * ux).collect()
+        };
+        // A-conjugate steps (Gram–Schmidt in the A inner product), as exact line searches on the
+        // quadratic would give: BFGS then keeps every secant condition H y_i = s_i.
+        let mut hist: VecDeque<Pair> = VecDeque::new();
+        for _ in 0..n {
+            let mut s: Vec<f64> = (0..n).map(|_| lcg(&mut st)).collect();
+            for q in hist.iter() {
+                let c = s.iter().zip(&q.y).map(|(p, r)| p * r).sum::<f64>() * q.rho;
+                for k in 0..n {
+                    s[k] -= c * q.s[k];
+                }
+            }
+            let y = apply(&s);
+            let sy: f64 = s.iter().zip(&y).map(|(p, q)| p * q).sum();
+            hist.push_back(Pair { s, y, rho: 1.0 / sy });
+        }
+        let p: Vec<f64> = (0..n).map(|k| 1.0 / (1.0 + k as f64)).collect();
+        let g: Vec<f64> = (0..n).map(|_| lcg(&mut st)).collect();
+        let mut d = vec![0.0; n];
+        direction(&Dummy, false, &g, &hist, &p, &mut d, &mut Vec::new(), &mut Vec::new());
+
+        // Textbook recursion.
+        let dotp = |x: &[f64], y: &[f64]| -> f64 { x.iter().zip(y).map(|(p, q)| p * q).sum() };
+        let mut q = g.clone();
+        let mut al = vec![0.0; n];
+        for i in (0..n).rev() {
+            al[i] = hist[i].rho * dotp(&hist[i].s, &q);
+            for k in 0..n {
+                q[k] -= al[i] * hist[i].y[k];
+            }
+        }
+        let last = &hist[n - 1];
+        let py: Vec<f64> = (0..n).map(|k| p[k] * last.y[k]).collect();
+        let gamma = dotp(&last.s, &last.y) / dotp(&last.y, &py);
+        let mut r: Vec<f64> = (0..n).map(|k| gamma * p[k] * q[k]).collect();
+        for i in 0..n {
+            let b = hist[i].rho * dotp(&hist[i].y, &r);
+            for k in 0..n {
+                r[k] += (al[i] - b) * hist[i].s[k];
+            }
+        }
+        let scale = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for k in 0..n {
+            assert!((d[k] + r[k]).abs() <= 1e-12 * scale, "k = {k}: {} vs {}", d[k], -r[k]);
+        }
+        // With n conjugate exact pairs BFGS reproduces A⁻¹: A d = -g.
+        let ad = apply(&d);
+        for k in 0..n {
+            assert!((ad[k] + g[k]).abs() <= 1e-8, "k = {k}: (A d)_k = {} vs -g_k = {}", ad[k], -g[k]);
         }
     }
 }

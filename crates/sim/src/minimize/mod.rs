@@ -374,9 +374,28 @@ pub fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, a| if a.abs() > m || a.is_nan() { a.abs() } else { m })
 }
 
+/// `a · b` over `min(len)` elements, in a fixed order: eight running sums, element k going to
+/// sum k mod 8 (the remainder after the last full block of eight to the first sums), combined
+/// pairwise at the end. The order depends on the length only, so the result is deterministic;
+/// the eight independent chains vectorize and hide the addition's latency, where a single
+/// running sum is one dependent chain (measured: the L-BFGS two-loop recursion, ~4m dot products of length
+/// 6N + 6 per iteration, cost as much as a tenth of a 100-grain evaluation at m = 30).
 #[inline]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 8];
+    let mut ca = a.chunks_exact(8);
+    let mut cb = b.chunks_exact(8);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for l in 0..8 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    for (l, (x, y)) in ca.remainder().iter().zip(cb.remainder()).enumerate() {
+        acc[l] += x * y;
+    }
+    ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
 }
 
 /// Shared bookkeeping of a run: counts, caps, timing, trace, monitor, final report.
@@ -562,6 +581,27 @@ mod tests {
         assert!(!r.meets(&c));
         let r = Residuals { force: Some(f64::NAN), ..Residuals::default() };
         assert!(!r.meets(&c), "NaN never meets a tolerance");
+    }
+
+    /// Every length up to three blocks, remainders included, against the exact value (small
+    /// integers: every partial sum is exact); and the documented order on a case where the order
+    /// shows: 1e16 and -1e16 in sums 0 and 4 cancel before the 1.0s in other sums are added.
+    #[test]
+    fn dot_is_exact_on_integers_and_sums_in_the_documented_order() {
+        for n in 0..=24usize {
+            let a: Vec<f64> = (0..n).map(|k| (k % 7) as f64 - 3.0).collect();
+            let b: Vec<f64> = (0..n).map(|k| (k % 5) as f64 + 1.0).collect();
+            let exact: f64 = (0..n).map(|k| a[k] * b[k]).sum();
+            assert_eq!(dot(&a, &b), exact, "n = {n}");
+        }
+        let mut a = vec![1.0; 8];
+        a[0] = 1e16;
+        a[4] = -1e16;
+        let ones = vec![1.0; 8];
+        // A single running sum loses the ones after 1e16 to rounding (1e16 + 1 = 1e16); here
+        // sums 0 and 4 cancel first and all six ones survive.
+        assert_eq!(dot(&a, &ones), 6.0);
+        assert_ne!(a.iter().sum::<f64>(), 6.0);
     }
 
     #[test]

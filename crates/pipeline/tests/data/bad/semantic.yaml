@@ -14,6 +14,7 @@ ladder:
   fit_points: 7
 protocol:
   phi_init: 1.5
+  lbfgs_memory: 5000
   tolerances: {gradient: 0.0}
 analysis: {theta_ff_deg: 120}
 figures: [phi, fig99]
