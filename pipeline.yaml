@@ -37,7 +37,7 @@ figures:
   fig8b: "Z_ff against s per seed, with cluster thumbnails"
   fig8c: "Z_ff against l_e/l_f and against S2"
   spheres: "validation: phi_J and Z of frictionless spheres against the literature"
-  speed: "speed against accuracy: phi_J error against CPU time over minimizers, tolerances, ladder lengths, N"
+  speed: "speed against accuracy: phi_J error against CPU time over minimizers, tolerances, ladder lengths, L-BFGS memories, N"
   failure: "where the methods fail: non-converged minimizations and iteration caps over the same sweep"
 
 defaults:
@@ -82,6 +82,6 @@ profiles:
       speed:
         sizes: [50]
         seeds: [1]
-        sweep: {minimizer: [lbfgs, fire, cg], gradient_tolerance: [1.0e-2, 1.0e-3], ladder_length: [1, 3]}
+        sweep: {minimizer: [lbfgs, fire, cg], gradient_tolerance: [1.0e-2, 1.0e-3], ladder_length: [1, 3], lbfgs_memory: [10, 250]}
   paper:
     description: "the paper's sizes and seeds (DESIGN §6); hours to days on 2 cores, resumable from the cache"

@@ -1,5 +1,5 @@
 name: speed
-description: "Speed against accuracy: phi_J and its error against CPU time over minimizers, tolerances and ladder lengths"
+description: "Speed against accuracy: phi_J and its error against CPU time over minimizers, tolerances, ladder lengths and L-BFGS memories"
 shapes:
   - kind: tetrahedron
 sizes: [100, 400]
@@ -9,4 +9,5 @@ sweep:
   minimizer: [lbfgs, fire, cg]
   gradient_tolerance: [1.0e-3, 1.0e-4, 1.0e-5]   # force residual over p_ext d^2 (the engine stops on residuals)
   ladder_length: [2, 4, 6]     # the first k steps of the ladder
+  lbfgs_memory: [10, 250]      # stored pairs (L-BFGS variants only); BENCHMARKS.md "L-BFGS memory"
 figures: [speed, failure]

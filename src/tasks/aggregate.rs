@@ -317,14 +317,16 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 cell: l.cell.clone(),
                 minimizer: minimizer.into(),
                 settings: format!(
-                    "gradient={:e};stress={:e};ladder={};fit_points={};max_iterations={};preconditioning={}",
+                    "gradient={:e};stress={:e};ladder={};fit_points={};max_iterations={};preconditioning={};lbfgs_memory={}",
                     pr.tolerances.gradient,
                     pr.tolerances.stress,
                     p.pressures.len(),
                     p.fit["fit_points"],
                     pr.max_iterations,
-                    pr.preconditioning
+                    pr.preconditioning,
+                    pr.lbfgs_memory
                 ),
+                lbfgs_memory: (pr.minimizer == Minimizer::Lbfgs).then_some(pr.lbfgs_memory),
                 tolerance: pr.tolerances.gradient,
                 ladder_len: p.pressures.len() as u64,
                 p_ext: p.pressures.iter().copied().fold(f64::INFINITY, f64::min),
@@ -338,19 +340,20 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         ));
     }
     // Reference of each packing (shape, s, N, seed, cell): its tightest run — smallest
-    // gradient tolerance, then the longest ladder, then L-BFGS first.
+    // gradient tolerance, then the longest ladder, then L-BFGS first, then the smallest L-BFGS
+    // memory (the default, 10, where a sweep compares memories).
     let refs: BTreeMap<String, f64> = {
-        let mut best: BTreeMap<String, (f64, i64, u8, f64)> = BTreeMap::new();
+        let mut best: BTreeMap<String, (f64, i64, u8, u64, f64)> = BTreeMap::new();
         for (p, m) in &methods {
             let Some(phi) = m.phi_j else { continue };
             let k = packing_key(&p.real);
-            let rank = (m.tolerance, -(m.ladder_len as i64), u8::from(m.minimizer != "lbfgs"), phi);
+            let rank = (m.tolerance, -(m.ladder_len as i64), u8::from(m.minimizer != "lbfgs"), m.lbfgs_memory.unwrap_or(0), phi);
             let e = best.entry(k).or_insert(rank);
-            if (rank.0, rank.1, rank.2) < (e.0, e.1, e.2) {
+            if (rank.0, rank.1, rank.2, rank.3) < (e.0, e.1, e.2, e.3) {
                 *e = rank;
             }
         }
-        best.into_iter().map(|(k, v)| (k, v.3)).collect()
+        best.into_iter().map(|(k, v)| (k, v.4)).collect()
     };
     let methods: Vec<MethodRow> = methods
         .into_iter()

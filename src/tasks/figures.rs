@@ -58,6 +58,12 @@ impl Rows {
             _ => 0,
         }
     }
+    fn ou(&self, c: &str, i: usize) -> Option<u64> {
+        match self.get(c, i) {
+            Cell::U64(v) => Some(v),
+            _ => None,
+        }
+    }
     fn b(&self, c: &str, i: usize) -> bool {
         matches!(self.get(c, i), Cell::Bool(true))
     }
@@ -380,7 +386,10 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             let m = Rows(load_table(inputs, &MethodRow::SPEC)?);
             let runs: Vec<MethodRun> = (0..m.len())
                 .map(|i| MethodRun {
-                    method: format!("{} tol {:e}", m.s("minimizer", i), m.f("tolerance", i)),
+                    method: match m.ou("lbfgs_memory", i) {
+                        Some(k) => format!("{} m{k} tol {:e}", m.s("minimizer", i), m.f("tolerance", i)),
+                        None => format!("{} tol {:e}", m.s("minimizer", i), m.f("tolerance", i)),
+                    },
                     p_ext: m.f("p_ext", i),
                     iterations: m.u("iterations", i),
                     cpu_s: m.f("cpu_s", i),

@@ -706,27 +706,50 @@ fn expand_sweep(ctx: &mut Ctx, sweep: Option<&(spec::SweepSpec, At<'_>)>, protoc
         }
         None => vec![None],
     };
+    let mems: Vec<Option<u64>> = match &sw.lbfgs_memory {
+        Some(v) => {
+            distinct(ctx, v, &key("lbfgs_memory"), "`lbfgs_memory`");
+            for (i, &k) in v.iter().enumerate() {
+                if !(1..=MAX_LBFGS_MEMORY).contains(&k) {
+                    ctx.push(key("lbfgs_memory").item(i).diag(format!(
+                        "an L-BFGS memory must lie in 1..={MAX_LBFGS_MEMORY} (stored pairs), found {k}"
+                    )));
+                }
+            }
+            v.iter().map(|k| Some(*k)).collect()
+        }
+        None => vec![None],
+    };
     let mut out = Vec::new();
     for m in &mins {
+        // FIRE and CG have no memory: one variant each, whatever the memory list.
+        let lbfgs = m.unwrap_or(protocol.minimizer) == spec::Minimizer::Lbfgs;
+        let mems_here: &[Option<u64>] = if lbfgs { &mems } else { &[None] };
         for t in &tols {
             for l in &lens {
-                let mut p = protocol.clone();
-                let mut lad = ladder.clone();
-                let mut label = Vec::new();
-                if let Some(m) = m {
-                    p.minimizer = *m;
-                    label.push(m.as_str().to_string());
+                for k in mems_here {
+                    let mut p = protocol.clone();
+                    let mut lad = ladder.clone();
+                    let mut label = Vec::new();
+                    if let Some(m) = m {
+                        p.minimizer = *m;
+                        label.push(m.as_str().to_string());
+                    }
+                    if let Some(t) = t {
+                        p.tolerances.gradient = *t;
+                        label.push(format!("g{t:e}"));
+                    }
+                    if let Some(l) = l {
+                        lad.steps.truncate(*l);
+                        lad.fit_points = lad.fit_points.min(l + 1);
+                        label.push(format!("L{l}"));
+                    }
+                    if let Some(k) = k {
+                        p.lbfgs_memory = *k;
+                        label.push(format!("m{k}"));
+                    }
+                    out.push(Variant { label: label.join("-"), protocol: p, ladder: lad });
                 }
-                if let Some(t) = t {
-                    p.tolerances.gradient = *t;
-                    label.push(format!("g{t:e}"));
-                }
-                if let Some(l) = l {
-                    lad.steps.truncate(*l);
-                    lad.fit_points = lad.fit_points.min(l + 1);
-                    label.push(format!("L{l}"));
-                }
-                out.push(Variant { label: label.join("-"), protocol: p, ladder: lad });
             }
         }
     }

@@ -323,6 +323,9 @@ pub struct SweepSpec {
     pub gradient_tolerance: Option<Vec<f64>>,
     /// Ladder lengths: use the first k steps of the ladder.
     pub ladder_length: Option<Vec<u64>>,
+    /// L-BFGS memories (stored pairs) to compare; they multiply the L-BFGS variants only
+    /// (FIRE and CG have no memory).
+    pub lbfgs_memory: Option<Vec<u64>>,
 }
 
 /// A loaded file: its name, its text and the outline that locates paths in it.

@@ -149,6 +149,7 @@ crate::declare_table! {
         seed: u64 [""] "seed of the initial state",
         cell: String [""] "cell mode",
         minimizer: String [""] "lbfgs, fire or cg",
+        lbfgs_memory: Option<u64> [""] "L-BFGS memory (stored pairs); null for FIRE and CG",
         settings: String [""] "canonical settings of the run (tolerance, ladder length, caps), key=value joined by ';'",
         tolerance: f64 ["Y V_p"] "convergence tolerance on the gradient residual",
         ladder_len: u64 [""] "number of ladder pressures used for phi_J",
