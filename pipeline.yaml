@@ -48,7 +48,7 @@ defaults:
   protocol:
     phi_init: 0.001                                      # dilute random start (paper)
     minimizer: lbfgs                                     # preconditioned L-BFGS (paper)
-    lbfgs_memory: 10
+    lbfgs_memory: 120                                  # stored pairs; BENCHMARKS.md "L-BFGS memory" (10 until 14 Dec 2026)
     preconditioning: true
     tolerances:
       gradient: 1.0e-4                                   # max net grain force / (p_ext V_p^(2/3)), torque alike
@@ -82,6 +82,6 @@ profiles:
       speed:
         sizes: [50]
         seeds: [1]
-        sweep: {minimizer: [lbfgs, fire, cg], gradient_tolerance: [1.0e-2, 1.0e-3], ladder_length: [1, 3], lbfgs_memory: [10, 250]}
+        sweep: {minimizer: [lbfgs, fire, cg], gradient_tolerance: [1.0e-2, 1.0e-3], ladder_length: [1, 3], lbfgs_memory: [10, 120, 250]}
   paper:
     description: "the paper's sizes and seeds (DESIGN §6); hours to days on 2 cores, resumable from the cache"

@@ -9,5 +9,5 @@ sweep:
   minimizer: [lbfgs, fire, cg]
   gradient_tolerance: [1.0e-3, 1.0e-4, 1.0e-5]   # force residual over p_ext d^2 (the engine stops on residuals)
   ladder_length: [2, 4, 6]     # the first k steps of the ladder
-  lbfgs_memory: [10, 250]      # stored pairs (L-BFGS variants only); BENCHMARKS.md "L-BFGS memory"
+  lbfgs_memory: [10, 120, 250] # stored pairs (L-BFGS variants only); BENCHMARKS.md "L-BFGS memory"
 figures: [speed, failure]

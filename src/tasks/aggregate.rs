@@ -341,7 +341,8 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     }
     // Reference of each packing (shape, s, N, seed, cell): its tightest run — smallest
     // gradient tolerance, then the longest ladder, then L-BFGS first, then the smallest L-BFGS
-    // memory (the default, 10, where a sweep compares memories).
+    // memory (a fixed choice among memories, which reach different jammed states: the table's
+    // φ_J errors between memories measure that protocol dependence, not an inaccuracy).
     let refs: BTreeMap<String, f64> = {
         let mut best: BTreeMap<String, (f64, i64, u8, u64, f64)> = BTreeMap::new();
         for (p, m) in &methods {

@@ -130,11 +130,17 @@ fn where_methods_differ_on_a_variable_cell_jam() {
     // steps: its inertial cell dynamics drift the cell's shape (g's eigenvalues spread 19x)
     // and it stalls with force residual ~0.9, while L-BFGS converges in ~300 iterations.
     // Pinned: the quasi-Newton methods converge, dropping the preconditioner costs >= 1.5x
-    // the iterations, and FIRE needs > 10x L-BFGS's iterations or stalls.
+    // the iterations, and FIRE needs > 10x L-BFGS's iterations or stalls. All measured with
+    // L-BFGS memory 10, pinned here: with the default 120 the unpreconditioned L-BFGS learns
+    // much of the scaling itself from its longer history (385 against 550 iterations, 1.43x).
     let spec = JamSpec { shape: ShapeKind::Sphere, n: 60, seed: 3, ..JamSpec::default() };
     let mut it = std::collections::BTreeMap::new();
     for m in ["lbfgs", "lbfgs-nopre", "fire", "cg"] {
-        let j = jam(&spec, &opts(m), None).unwrap();
+        let mut o = opts(m);
+        if let Method::Lbfgs(l) = &mut o.method {
+            l.memory = 10;
+        }
+        let j = jam(&spec, &o, None).unwrap();
         if m != "fire" {
             assert_eq!(j.relaxed.report.status, Status::Converged, "{m}");
         }

@@ -73,16 +73,17 @@ fn the_repository_pipeline_validates_in_every_profile() {
     // Paper: tetrahedra N = 100, 400, 1600 x 4 seeds x {variable, fixed} jams, each with a phi_J.
     let tet_phij = paper.tasks().iter().filter(|t| t.kind == TaskKind::PhiJ && t.studies.contains(&"tetrahedra".to_string())).count();
     assert_eq!(tet_phij, 3 * 4 * 2);
-    // Quick speed sweep: L-BFGS at 2 tolerances x 2 ladder lengths x 2 memories, FIRE and CG
-    // at 2 x 2 without a memory axis: 16 phi_J estimates of its one realization.
+    // Quick speed sweep: L-BFGS at 2 tolerances x 2 ladder lengths x 3 memories, FIRE and CG
+    // at 2 x 2 without a memory axis: 20 phi_J estimates of its one realization.
     let speed: Vec<&str> = quick.tasks().iter().filter(|t| t.kind == TaskKind::PhiJ && t.studies.contains(&"speed".to_string())).map(|t| t.name.as_str()).collect();
-    assert_eq!(speed.len(), 16, "{speed:?}");
-    // (One m10 variant equals the profile's defaults and shares the tetrahedra study's task
-    // and name.)
-    let m250: Vec<&&str> = speed.iter().filter(|n| n.ends_with("-m250")).collect();
-    assert_eq!(m250.len(), 4, "{m250:?}");
-    assert!(m250.iter().all(|n| n.contains("/lbfgs-")), "{m250:?}");
-    assert_eq!(speed.iter().filter(|n| n.ends_with("-m10")).count(), 3, "{speed:?}");
+    assert_eq!(speed.len(), 20, "{speed:?}");
+    // (The m120 variant at the profile's tolerance and ladder equals its defaults and shares
+    // the tetrahedra study's task and name.)
+    for (m, named) in [("m10", 4), ("m120", 3), ("m250", 4)] {
+        let with: Vec<&&str> = speed.iter().filter(|n| n.ends_with(&format!("-{m}"))).collect();
+        assert_eq!(with.len(), named, "{m}: {with:?}");
+        assert!(with.iter().all(|n| n.contains("/lbfgs-")), "{with:?}");
+    }
     // The shear study's N = 100 jams are the tetrahedra study's (same computation, one task).
     let shared = paper.tasks().iter().filter(|t| t.kind == TaskKind::Jam && t.studies.len() > 1).count();
     assert!(shared >= 2, "{shared}");

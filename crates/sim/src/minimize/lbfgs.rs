@@ -21,7 +21,9 @@ use super::{dot, open, precond, Opening, Criterion, Driver, LineSearch, LineSear
 /// Settings of L-BFGS.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Lbfgs {
-    /// Number of stored pairs `m`. Default 10.
+    /// Number of stored pairs `m`. Default 120: against 10 it needs ~0.6 of the iterations
+    /// on tetrahedra's ladder steps and costs ~10 % more per iteration at N = 1600
+    /// (BENCHMARKS.md, "L-BFGS memory"); it also changes the jammed state reached (φ_J).
     pub memory: usize,
     /// Use the objective's diagonal preconditioner (`false`: `P = I`). Default true.
     pub precondition: bool,
@@ -33,7 +35,7 @@ pub struct Lbfgs {
 
 impl Default for Lbfgs {
     fn default() -> Self {
-        Lbfgs { memory: 10, precondition: true, line_search: LineSearch::default(), curvature_eps: 1e-10 }
+        Lbfgs { memory: 120, precondition: true, line_search: LineSearch::default(), curvature_eps: 1e-10 }
     }
 }
 
