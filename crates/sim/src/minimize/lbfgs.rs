@@ -22,7 +22,7 @@ use super::{dot, open, precond, Opening, Criterion, Driver, LineSearch, LineSear
 #[derive(Clone, Debug, PartialEq)]
 pub struct Lbfgs {
     /// Number of stored pairs `m`. Default 120: against 10 it needs ~0.6 of the iterations
-    /// on tetrahedra's ladder steps and costs ~10 % more per iteration at N = 1600
+    /// on tetrahedra's ladder steps and costs 10–30 % more per iteration at N = 1600
     /// (BENCHMARKS.md, "L-BFGS memory"); it also changes the jammed state reached (φ_J).
     pub memory: usize,
     /// Use the objective's diagonal preconditioner (`false`: `P = I`). Default true.
