@@ -597,7 +597,7 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
     let minimizer = req!(layers, minimizer, "protocol.minimizer").map(|(v, _)| v);
     let lbfgs_memory = req!(layers, lbfgs_memory, "protocol.lbfgs_memory").map(|(v, at)| {
         ctx.at_least(v, 1, &at, "`lbfgs_memory`");
-        // Each stored pair holds 2 (6N + 6) floats: 1024 pairs of 1600 grains are 157 MB.
+        // Each stored pair holds 2 (6N + 6) f32: 1024 pairs of 1600 grains are 79 MB.
         if v > MAX_LBFGS_MEMORY {
             ctx.push(at.diag(format!("`lbfgs_memory` must be at most {MAX_LBFGS_MEMORY} (stored pairs), found {v}")));
         }

@@ -42,10 +42,36 @@ impl Default for Lbfgs {
 /// Pairs whose slots are reserved up front (see `minimize`).
 const MAX_PREALLOCATED_PAIRS: usize = 1024;
 
+/// A curvature pair, stored in f32: half the bytes of f64, and the two-loop recursion streams
+/// every stored pair twice per iteration, so beyond the caches its cost is the bytes read
+/// (at N = 1600, memory 120: 20 % more per iteration than memory 10 in f32 against 30 % in
+/// f64, with the same iteration counts: BENCHMARKS.md, "L-BFGS memory"). `rho` = 1 / (s·y)
+/// of the stored (rounded) vectors, and all sums are in f64, so H stays symmetric positive
+/// definite; rounding s and y only perturbs H, which is an estimate anyway, and every
+/// direction is still checked for descent.
 struct Pair {
-    s: Vec<f64>,
-    y: Vec<f64>,
+    s: Vec<f32>,
+    y: Vec<f32>,
     rho: f64,
+}
+
+/// `a · b` in f64 for f32 or f64 slices, summed in the order of [`dot`] (element k into
+/// running sum k mod 8, combined pairwise), so that on two f64 slices it equals `dot`.
+fn dotm<A: Copy + Into<f64>, B: Copy + Into<f64>>(a: &[A], b: &[B]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 8];
+    let mut ca = a.chunks_exact(8);
+    let mut cb = b.chunks_exact(8);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for l in 0..8 {
+            acc[l] += x[l].into() * y[l].into();
+        }
+    }
+    for (l, (x, y)) in ca.remainder().iter().zip(cb.remainder()).enumerate() {
+        acc[l] += (*x).into() * (*y).into();
+    }
+    ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
 }
 
 /// `P v` in place: the objective's block preconditioner when `block`, else `diag(p) v`.
@@ -59,8 +85,8 @@ fn apply_p(obj: &dyn Objective, block: bool, p: &[f64], v: &mut [f64]) {
 ///
 /// First loop, newest pair to oldest: `α_i = ρ_i s_i·q`, `q ← q - α_i y_i`; second loop,
 /// oldest to newest: `β_i = ρ_i y_i·r`, `r ← r + (α_i - β_i) s_i`. Cost: two passes over the
-/// stored pairs, 32 m (6N + 6) bytes read per iteration: beyond the caches (m = 250 pairs of
-/// N = 400 grains are 9.6 MB) memory bandwidth, not arithmetic, sets it. Fusing each update with
+/// stored pairs, 16 m (6N + 6) bytes read per iteration (f32 pairs): beyond the caches
+/// (m = 250 pairs of N = 400 grains are 4.8 MB) memory bandwidth, not arithmetic, sets it. Fusing each update with
 /// the next dot product (one pass over the work vector fewer) measured within the host's noise
 /// (0.7–1.3×), so the plain form is kept.
 #[allow(clippy::too_many_arguments)]
@@ -68,18 +94,18 @@ fn direction(obj: &dyn Objective, block: bool, g: &[f64], hist: &VecDeque<Pair>,
     d.copy_from_slice(g);
     alpha.clear();
     for pair in hist.iter().rev() {
-        let a = pair.rho * dot(&pair.s, d);
-        for (dk, yk) in d.iter_mut().zip(&pair.y) {
-            *dk -= a * yk;
+        let a = pair.rho * dotm(&pair.s, d);
+        for (dk, &yk) in d.iter_mut().zip(&pair.y) {
+            *dk -= a * f64::from(yk);
         }
         alpha.push(a);
     }
     let gamma = match hist.back() {
         Some(last) => {
             work.clear();
-            work.extend_from_slice(&last.y);
+            work.extend(last.y.iter().map(|&v| f64::from(v)));
             apply_p(obj, block, p, work);
-            (1.0 / last.rho) / dot(&last.y, work)
+            (1.0 / last.rho) / dotm(&last.y, work)
         }
         None => 1.0,
     };
@@ -89,9 +115,9 @@ fn direction(obj: &dyn Objective, block: bool, g: &[f64], hist: &VecDeque<Pair>,
         d.iter_mut().for_each(|dk| *dk *= gamma);
     }
     for (pair, a) in hist.iter().zip(alpha.iter().rev()) {
-        let b = pair.rho * dot(&pair.y, d);
-        for (dk, sk) in d.iter_mut().zip(&pair.s) {
-            *dk += (a - b) * sk;
+        let b = pair.rho * dotm(&pair.y, d);
+        for (dk, &sk) in d.iter_mut().zip(&pair.s) {
+            *dk += (a - b) * f64::from(sk);
         }
     }
     d.iter_mut().for_each(|v| *v = -*v);
@@ -160,14 +186,14 @@ impl Minimizer for Lbfgs {
             // Curvature pair, in the buffers of the pair it evicts when the history is full.
             let (mut s, mut y) = match spare.take() {
                 Some(p) => (p.s, p.y),
-                None => (vec![0.0; n], vec![0.0; n]),
+                None => (vec![0.0f32; n], vec![0.0f32; n]),
             };
             for k in 0..n {
-                s[k] = xn[k] - x[k];
-                y[k] = gn[k] - g[k];
+                s[k] = (xn[k] - x[k]) as f32;
+                y[k] = (gn[k] - g[k]) as f32;
             }
-            let sy = dot(&s, &y);
-            let (ss, yy) = (dot(&s, &s), dot(&y, &y));
+            let sy = dotm(&s, &y);
+            let (ss, yy) = (dotm(&s, &s), dotm(&y, &y));
             if sy > self.curvature_eps * (ss * yy).sqrt() && sy.is_finite() {
                 if hist.len() >= self.memory {
                     spare = hist.pop_front();
@@ -237,52 +263,62 @@ mod tests {
         };
         // A-conjugate steps (Gram–Schmidt in the A inner product), as exact line searches on the
         // quadratic would give: BFGS then keeps every secant condition H y_i = s_i.
+        // The exact pairs in f64; the history stores them rounded to f32 (as `minimize` does).
+        let mut exact: Vec<(Vec<f64>, Vec<f64>, f64)> = Vec::new();
         let mut hist: VecDeque<Pair> = VecDeque::new();
         for _ in 0..n {
             let mut s: Vec<f64> = (0..n).map(|_| lcg(&mut st)).collect();
-            for q in hist.iter() {
-                let c = s.iter().zip(&q.y).map(|(p, r)| p * r).sum::<f64>() * q.rho;
+            for (qs, qy, qrho) in &exact {
+                let c = s.iter().zip(qy).map(|(p, r)| p * r).sum::<f64>() * qrho;
                 for k in 0..n {
-                    s[k] -= c * q.s[k];
+                    s[k] -= c * qs[k];
                 }
             }
             let y = apply(&s);
             let sy: f64 = s.iter().zip(&y).map(|(p, q)| p * q).sum();
-            hist.push_back(Pair { s, y, rho: 1.0 / sy });
+            let (s32, y32): (Vec<f32>, Vec<f32>) = (s.iter().map(|&v| v as f32).collect(), y.iter().map(|&v| v as f32).collect());
+            hist.push_back(Pair { rho: 1.0 / dotm(&s32, &y32), s: s32, y: y32 });
+            exact.push((s, y, 1.0 / sy));
         }
         let p: Vec<f64> = (0..n).map(|k| 1.0 / (1.0 + k as f64)).collect();
         let g: Vec<f64> = (0..n).map(|_| lcg(&mut st)).collect();
         let mut d = vec![0.0; n];
         direction(&Dummy, false, &g, &hist, &p, &mut d, &mut Vec::new(), &mut Vec::new());
 
-        // Textbook recursion.
+        // Textbook recursion on the stored (rounded) pairs, widened to f64 exactly.
         let dotp = |x: &[f64], y: &[f64]| -> f64 { x.iter().zip(y).map(|(p, q)| p * q).sum() };
+        let wide: Vec<(Vec<f64>, Vec<f64>)> = hist.iter().map(|q| (q.s.iter().map(|&v| f64::from(v)).collect(), q.y.iter().map(|&v| f64::from(v)).collect())).collect();
         let mut q = g.clone();
         let mut al = vec![0.0; n];
         for i in (0..n).rev() {
-            al[i] = hist[i].rho * dotp(&hist[i].s, &q);
+            al[i] = hist[i].rho * dotp(&wide[i].0, &q);
             for k in 0..n {
-                q[k] -= al[i] * hist[i].y[k];
+                q[k] -= al[i] * wide[i].1[k];
             }
         }
-        let last = &hist[n - 1];
-        let py: Vec<f64> = (0..n).map(|k| p[k] * last.y[k]).collect();
-        let gamma = dotp(&last.s, &last.y) / dotp(&last.y, &py);
+        let last = &wide[n - 1];
+        let py: Vec<f64> = (0..n).map(|k| p[k] * last.1[k]).collect();
+        let gamma = dotp(&last.0, &last.1) / dotp(&last.1, &py);
         let mut r: Vec<f64> = (0..n).map(|k| gamma * p[k] * q[k]).collect();
         for i in 0..n {
-            let b = hist[i].rho * dotp(&hist[i].y, &r);
+            let b = hist[i].rho * dotp(&wide[i].1, &r);
             for k in 0..n {
-                r[k] += (al[i] - b) * hist[i].s[k];
+                r[k] += (al[i] - b) * wide[i].0[k];
             }
         }
         let scale = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for k in 0..n {
             assert!((d[k] + r[k]).abs() <= 1e-12 * scale, "k = {k}: {} vs {}", d[k], -r[k]);
         }
-        // With n conjugate exact pairs BFGS reproduces A⁻¹: A d = -g.
+        // With n conjugate exact pairs BFGS reproduces A⁻¹: A d = -g, here up to the pairs'
+        // rounding to f32 (relative 6e-8 per entry, amplified by A's condition number ~40).
         let ad = apply(&d);
         for k in 0..n {
-            assert!((ad[k] + g[k]).abs() <= 1e-8, "k = {k}: (A d)_k = {} vs -g_k = {}", ad[k], -g[k]);
+            assert!((ad[k] + g[k]).abs() <= 1e-5, "k = {k}: (A d)_k = {} vs -g_k = {}", ad[k], -g[k]);
         }
+        // And the mixed-precision dot product is `dot` on widened f32 data, bit for bit.
+        let (s0, y0) = &wide[0];
+        assert_eq!(dotm(&hist[0].s, &hist[0].y).to_bits(), dot(s0, y0).to_bits());
+        assert_eq!(dotm(&hist[0].s, &g).to_bits(), dot(s0, &g).to_bits());
     }
 }
