@@ -16,7 +16,7 @@
 
 use std::collections::VecDeque;
 
-use super::{dot, open, precond, Opening, Criterion, Driver, LineSearch, LineSearchOutcome, Minimizer, Monitor, Objective, Report, RunOptions, Status};
+use super::{dot, dot_mixed, open, precond, Opening, Criterion, Driver, LineSearch, LineSearchOutcome, Minimizer, Monitor, Objective, Report, RunOptions, Status};
 
 /// Settings of L-BFGS.
 #[derive(Clone, Debug, PartialEq)]
@@ -55,24 +55,6 @@ struct Pair {
     rho: f64,
 }
 
-/// `a · b` in f64 for f32 or f64 slices, summed in the order of [`dot`] (element k into
-/// running sum k mod 8, combined pairwise), so that on two f64 slices it equals `dot`.
-fn dotm<A: Copy + Into<f64>, B: Copy + Into<f64>>(a: &[A], b: &[B]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0f64; 8];
-    let mut ca = a.chunks_exact(8);
-    let mut cb = b.chunks_exact(8);
-    for (x, y) in (&mut ca).zip(&mut cb) {
-        for l in 0..8 {
-            acc[l] += x[l].into() * y[l].into();
-        }
-    }
-    for (l, (x, y)) in ca.remainder().iter().zip(cb.remainder()).enumerate() {
-        acc[l] += (*x).into() * (*y).into();
-    }
-    ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
-}
 
 /// `P v` in place: the objective's block preconditioner when `block`, else `diag(p) v`.
 fn apply_p(obj: &dyn Objective, block: bool, p: &[f64], v: &mut [f64]) {
@@ -94,7 +76,7 @@ fn direction(obj: &dyn Objective, block: bool, g: &[f64], hist: &VecDeque<Pair>,
     d.copy_from_slice(g);
     alpha.clear();
     for pair in hist.iter().rev() {
-        let a = pair.rho * dotm(&pair.s, d);
+        let a = pair.rho * dot_mixed(&pair.s, d);
         for (dk, &yk) in d.iter_mut().zip(&pair.y) {
             *dk -= a * f64::from(yk);
         }
@@ -105,7 +87,7 @@ fn direction(obj: &dyn Objective, block: bool, g: &[f64], hist: &VecDeque<Pair>,
             work.clear();
             work.extend(last.y.iter().map(|&v| f64::from(v)));
             apply_p(obj, block, p, work);
-            (1.0 / last.rho) / dotm(&last.y, work)
+            (1.0 / last.rho) / dot_mixed(&last.y, work)
         }
         None => 1.0,
     };
@@ -115,7 +97,7 @@ fn direction(obj: &dyn Objective, block: bool, g: &[f64], hist: &VecDeque<Pair>,
         d.iter_mut().for_each(|dk| *dk *= gamma);
     }
     for (pair, a) in hist.iter().zip(alpha.iter().rev()) {
-        let b = pair.rho * dotm(&pair.y, d);
+        let b = pair.rho * dot_mixed(&pair.y, d);
         for (dk, &sk) in d.iter_mut().zip(&pair.s) {
             *dk += (a - b) * f64::from(sk);
         }
@@ -192,8 +174,8 @@ impl Minimizer for Lbfgs {
                 s[k] = (xn[k] - x[k]) as f32;
                 y[k] = (gn[k] - g[k]) as f32;
             }
-            let sy = dotm(&s, &y);
-            let (ss, yy) = (dotm(&s, &s), dotm(&y, &y));
+            let sy = dot_mixed(&s, &y);
+            let (ss, yy) = (dot_mixed(&s, &s), dot_mixed(&y, &y));
             if sy > self.curvature_eps * (ss * yy).sqrt() && sy.is_finite() {
                 if hist.len() >= self.memory {
                     spare = hist.pop_front();
@@ -277,7 +259,7 @@ mod tests {
             let y = apply(&s);
             let sy: f64 = s.iter().zip(&y).map(|(p, q)| p * q).sum();
             let (s32, y32): (Vec<f32>, Vec<f32>) = (s.iter().map(|&v| v as f32).collect(), y.iter().map(|&v| v as f32).collect());
-            hist.push_back(Pair { rho: 1.0 / dotm(&s32, &y32), s: s32, y: y32 });
+            hist.push_back(Pair { rho: 1.0 / dot_mixed(&s32, &y32), s: s32, y: y32 });
             exact.push((s, y, 1.0 / sy));
         }
         let p: Vec<f64> = (0..n).map(|k| 1.0 / (1.0 + k as f64)).collect();
@@ -318,7 +300,7 @@ mod tests {
         }
         // And the mixed-precision dot product is `dot` on widened f32 data, bit for bit.
         let (s0, y0) = &wide[0];
-        assert_eq!(dotm(&hist[0].s, &hist[0].y).to_bits(), dot(s0, y0).to_bits());
-        assert_eq!(dotm(&hist[0].s, &g).to_bits(), dot(s0, &g).to_bits());
+        assert_eq!(dot_mixed(&hist[0].s, &hist[0].y).to_bits(), dot(s0, y0).to_bits());
+        assert_eq!(dot_mixed(&hist[0].s, &g).to_bits(), dot(s0, &g).to_bits());
     }
 }

@@ -382,6 +382,13 @@ pub fn inf_norm(v: &[f64]) -> f64 {
 /// 6N + 6 per iteration, cost as much as a tenth of a 100-grain evaluation at m = 30).
 #[inline]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    dot_mixed(a, b)
+}
+
+/// [`dot`] for f32 or f64 slices, in f64 and in the same order (so on two f64 slices it is
+/// `dot`): L-BFGS stores its pairs in f32.
+#[inline]
+pub(crate) fn dot_mixed<A: Copy + Into<f64>, B: Copy + Into<f64>>(a: &[A], b: &[B]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f64; 8];
@@ -389,11 +396,11 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut cb = b.chunks_exact(8);
     for (x, y) in (&mut ca).zip(&mut cb) {
         for l in 0..8 {
-            acc[l] += x[l] * y[l];
+            acc[l] += x[l].into() * y[l].into();
         }
     }
     for (l, (x, y)) in ca.remainder().iter().zip(cb.remainder()).enumerate() {
-        acc[l] += x * y;
+        acc[l] += (*x).into() * (*y).into();
     }
     ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
 }
