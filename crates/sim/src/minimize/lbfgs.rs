@@ -55,7 +55,6 @@ struct Pair {
     rho: f64,
 }
 
-
 /// `P v` in place: the objective's block preconditioner when `block`, else `diag(p) v`.
 fn apply_p(obj: &dyn Objective, block: bool, p: &[f64], v: &mut [f64]) {
     if !(block && obj.apply_preconditioner(v)) {
@@ -68,9 +67,9 @@ fn apply_p(obj: &dyn Objective, block: bool, p: &[f64], v: &mut [f64]) {
 /// First loop, newest pair to oldest: `α_i = ρ_i s_i·q`, `q ← q - α_i y_i`; second loop,
 /// oldest to newest: `β_i = ρ_i y_i·r`, `r ← r + (α_i - β_i) s_i`. Cost: two passes over the
 /// stored pairs, 16 m (6N + 6) bytes read per iteration (f32 pairs): beyond the caches
-/// (m = 250 pairs of N = 400 grains are 4.8 MB) memory bandwidth, not arithmetic, sets it. Fusing each update with
-/// the next dot product (one pass over the work vector fewer) measured within the host's noise
-/// (0.7–1.3×), so the plain form is kept.
+/// (m = 250 pairs of N = 400 grains are 4.8 MB) memory bandwidth, not arithmetic, sets it.
+/// Fusing each update with the next dot product (one pass over the work vector fewer)
+/// measured within the host's noise (0.7–1.3×), so the plain form is kept.
 #[allow(clippy::too_many_arguments)]
 fn direction(obj: &dyn Objective, block: bool, g: &[f64], hist: &VecDeque<Pair>, p: &[f64], d: &mut [f64], alpha: &mut Vec<f64>, work: &mut Vec<f64>) {
     d.copy_from_slice(g);
