@@ -53,10 +53,7 @@ impl Rows {
         }
     }
     fn u(&self, c: &str, i: usize) -> u64 {
-        match self.get(c, i) {
-            Cell::U64(v) => v,
-            _ => 0,
-        }
+        self.ou(c, i).unwrap_or(0)
     }
     fn ou(&self, c: &str, i: usize) -> Option<u64> {
         match self.get(c, i) {
@@ -386,10 +383,12 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             let m = Rows(load_table(inputs, &MethodRow::SPEC)?);
             let runs: Vec<MethodRun> = (0..m.len())
                 .map(|i| MethodRun {
-                    method: match m.ou("lbfgs_memory", i) {
-                        Some(k) => format!("{} m{k} tol {:e}", m.s("minimizer", i), m.f("tolerance", i)),
-                        None => format!("{} tol {:e}", m.s("minimizer", i), m.f("tolerance", i)),
-                    },
+                    method: format!(
+                        "{}{} tol {:e}",
+                        m.s("minimizer", i),
+                        m.ou("lbfgs_memory", i).map(|k| format!(" m{k}")).unwrap_or_default(),
+                        m.f("tolerance", i)
+                    ),
                     p_ext: m.f("p_ext", i),
                     iterations: m.u("iterations", i),
                     cpu_s: m.f("cpu_s", i),
