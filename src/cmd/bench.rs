@@ -19,7 +19,7 @@
 //! Timing on a shared, noisy machine: every number is a median over `--repeats` samples, the
 //! variants being compared are interleaved within each repeat (so a burst of load hits all of
 //! them alike), and ratios (thread speedups) are medians of per-repeat ratios. Single-thread
-//! rows also report the thread's CPU time from `/proc/thread-self/schedstat` (ns on the CPU),
+//! rows also report the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`, `pipeline::cputime`),
 //! which other processes inflate less than wall time. Nothing here asserts on a timing: each row
 //! is compared with its target and reported as met or not met.
 //!
@@ -43,6 +43,7 @@ use super::BadInput;
 use geom::overlap::bench_support::{sample_pairs, time_list, PairSample};
 use geom::{Shape, ShapeKind};
 use packing::Packing;
+use pipeline::cputime::thread_cpu_seconds;
 use sim::minimize::Objective;
 use sim::protocol::{jam, JamSpec, RelaxOptions};
 use sim::{Enthalpy, EnthalpyConfig, ExternalStress};
@@ -265,14 +266,6 @@ fn num(v: f64) -> String {
 
 // ---------------------------------------------------------------------------------------------
 // Machine facts and clocks
-
-/// CPU time of the calling thread in seconds, from `/proc/thread-self/schedstat` (first field:
-/// ns spent on the CPU). `None` where the file is missing (not Linux, or no schedstats).
-fn thread_cpu_seconds() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
-    Some(ns * 1e-9)
-}
 
 /// The 1-, 5- and 15-minute load averages from `/proc/loadavg`.
 fn load_average() -> Option<[f64; 3]> {
@@ -668,7 +661,7 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
             "{} list pairs, {} contacts, {} evals/sample",
             c.nl_pairs, c.contacts, c.reps
         )));
-        rows.push(Row::new(&c.label, "CPU time (1st thread count)", &cpu_ms, "ms").note("/proc/thread-self/schedstat"));
+        rows.push(Row::new(&c.label, "CPU time (1st thread count)", &cpu_ms, "ms").note("CLOCK_THREAD_CPUTIME_ID"));
         let cpu_pair: Vec<f64> = cpu[k].iter().map(|v| v * 1e9 / c.nl_pairs.max(1) as f64).collect();
         let cpu_contact: Vec<f64> = cpu[k].iter().map(|v| v * 1e9 / c.contacts.max(1) as f64).collect();
         rows.push(Row::new(&c.label, "per list pair", &per_pair, "ns"));

@@ -11,7 +11,7 @@
 //!
 //! Determinism: every output depends only on the task's parameters and input files, never on
 //! time, paths or thread counts, so a rerun is byte-identical and early cutoff works. Timings
-//! are not in any output: the executor records each task's wall time in the cache manifest,
+//! are not in any output: the executor records each task's wall and CPU time in the cache manifest,
 //! and the aggregate reads them from there into the `cpu_s` columns (a side channel, see
 //! [`aggregate`]).
 //!

@@ -8,13 +8,13 @@
 //!   entries/<key>/                one finished task; <key> = 64 hex chars (see Key)
 //!     key.json                    the key's ingredients, readable (plus name and identity)
 //!     manifest.json               output files with their blake3 and size, the output hash,
-//!                                 the run time in seconds
+//!                                 the run's wall seconds and the CPU seconds of its threads
 //!     out/...                     the task's output files
 //!     COMPLETE                    the output hash; written last
 //!   tmp/<key>.<pid>.<n>/          staging of an entry while its task runs
 //!   locks/<key>.lock              per-task lock (flock): one process runs a key at a time
 //!   slots/<hash of name>.json     per task name, the ingredients, key, output hash and run
-//!                                 time of the last completion in that slot
+//!                                 times (wall, CPU) of the last completion in that slot
 //! ```
 //!
 //! # Atomicity
@@ -132,6 +132,18 @@ pub struct Manifest {
     pub files: Vec<FileRecord>,
     /// Wall time of the run, seconds.
     pub seconds: f64,
+    /// CPU time of the task's threads during the run, seconds
+    /// ([`crate::cputime::thread_cpu_seconds`] summed over the task's pool). Absent in entries
+    /// written before 2026-12-14 and where the clock is missing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_seconds: Option<f64>,
+}
+
+impl Manifest {
+    /// The run's CPU seconds when recorded, else its wall seconds.
+    pub fn task_seconds(&self) -> f64 {
+        self.cpu_seconds.unwrap_or(self.seconds)
+    }
 }
 
 /// `slots/<hash>.json`: the last completion in a task slot (by name), for explaining misses
@@ -146,6 +158,16 @@ pub struct SlotRecord {
     pub output_hash: String,
     /// Its run time, seconds (of the run that made the entry).
     pub seconds: f64,
+    /// Its CPU seconds (see [`Manifest::cpu_seconds`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_seconds: Option<f64>,
+}
+
+impl SlotRecord {
+    /// The run's CPU seconds when recorded, else its wall seconds.
+    pub fn task_seconds(&self) -> f64 {
+        self.cpu_seconds.unwrap_or(self.seconds)
+    }
 }
 
 /// A cache directory.
@@ -358,9 +380,9 @@ impl Cache {
 
     /// Hash the staged outputs, write key.json, manifest.json and COMPLETE, and move the
     /// staging directory into place. Returns the manifest.
-    pub fn commit(&self, staging: Staging, ing: &KeyIngredients, seconds: f64) -> Result<Manifest> {
+    pub fn commit(&self, staging: Staging, ing: &KeyIngredients, seconds: f64, cpu_seconds: Option<f64>) -> Result<Manifest> {
         let files = hash_outputs(&staging.out_dir())?;
-        let m = Manifest { key: staging.key.clone(), output_hash: output_hash(&files), files, seconds };
+        let m = Manifest { key: staging.key.clone(), output_hash: output_hash(&files), files, seconds, cpu_seconds };
         write_synced(&staging.dir.join("key.json"), &pretty(ing))?;
         write_synced(&staging.dir.join("manifest.json"), &pretty(&m))?;
         write_synced(&staging.dir.join("COMPLETE"), format!("{}\n", m.output_hash).as_bytes())?;
@@ -573,8 +595,13 @@ mod tests {
         let st = cache.stage(&key, &lock).unwrap();
         fs::create_dir_all(st.out_dir().join("sub")).unwrap();
         fs::write(st.out_dir().join("sub/x.txt"), b"hello").unwrap();
-        let m = cache.commit(st, &i, 0.5).unwrap();
+        let m = cache.commit(st, &i, 0.5, Some(0.25)).unwrap();
         drop(lock);
+        assert_eq!((m.seconds, m.cpu_seconds, m.task_seconds()), (0.5, Some(0.25), 0.25));
+        // A manifest written before CPU seconds were recorded still reads, with wall time as
+        // its task time.
+        let old: Manifest = serde_json::from_str(r#"{"key": "k", "output_hash": "h", "files": [], "seconds": 2.5}"#).unwrap();
+        assert_eq!((old.cpu_seconds, old.task_seconds()), (None, 2.5));
         assert_eq!(cache.lookup(&key), Some(m.clone()));
         assert_eq!(m.files[0].path, "sub/x.txt");
         assert_eq!(m.files[0].blake3, blake3::hash(b"hello").to_hex().to_string());
@@ -598,7 +625,7 @@ mod tests {
             let lock = cache.lock_task(&i.key()).unwrap();
             let st = cache.stage(&i.key(), &lock).unwrap();
             fs::write(st.out_dir().join("o"), format!("{p}")).unwrap();
-            cache.commit(st, &i, 0.0).unwrap();
+            cache.commit(st, &i, 0.0, None).unwrap();
             keys.push(i.key());
         }
         let keep: HashSet<String> = [keys[0].clone()].into();

@@ -1,9 +1,16 @@
-//! The executor: runs a plan's needed tasks on a rayon pool of `-j` threads, in dependency
-//! order, using and filling the cache.
+//! The executor: runs a plan's needed tasks, at most `-j` cores' worth at a time, in
+//! dependency order, using and filling the cache.
 //!
 //! - A task starts when its inputs are done and enough of the `-j` cores are free for its
-//!   thread demand ([`TaskRunner::thread_demand`], capped at `-j`); tasks run on the pool, so
-//!   rayon parallelism inside a task shares the same `-j` threads and nothing oversubscribes.
+//!   thread demand ([`TaskRunner::thread_demand`], capped at `-j`). It runs on its own rayon
+//!   pool of exactly that many threads (started from a plain dispatch thread that waits for
+//!   it), so rayon parallelism inside a task uses the cores reserved for it and no others:
+//!   nothing oversubscribes, and tasks do not steal each other's work. A one-thread task that
+//!   runs alone therefore leaves the other cores idle (before 2026-12-14 the tasks shared one
+//!   pool and a lone task's parallel loops spread over every core).
+//! - Each run records its wall seconds and the CPU seconds of its pool's threads
+//!   ([`crate::cputime`]) in the manifest and the slot: CPU time does not count waiting for a
+//!   core on a loaded host or a suspended process, so it is the measure of what a task costs.
 //! - A task's key is computed when its inputs are done (it contains their output hashes); if
 //!   the entry exists the task is a hit and does not run.
 //! - A failing (or panicking) task does not stop the others: its dependents are skipped, and
@@ -85,6 +92,8 @@ pub enum Outcome {
     Ran {
         /// Wall time, seconds.
         seconds: f64,
+        /// CPU time of its threads, seconds (`None` where the clock is missing).
+        cpu_seconds: Option<f64>,
     },
     /// It failed with this error.
     Failed {
@@ -173,12 +182,14 @@ impl Summary {
         let mut other = 0;
         let mut failed = 0;
         let mut skipped: BTreeMap<&str, usize> = BTreeMap::new();
+        let mut wall = 0.0;
         let mut cpu = 0.0;
         for t in &self.tasks {
             match &t.outcome {
-                Outcome::Ran { seconds } => {
+                Outcome::Ran { seconds, cpu_seconds } => {
                     ran += 1;
-                    cpu += seconds;
+                    wall += seconds;
+                    cpu += cpu_seconds.unwrap_or(*seconds);
                 }
                 Outcome::Cached => cached += 1,
                 Outcome::CachedByOther => other += 1,
@@ -188,7 +199,7 @@ impl Summary {
             }
         }
         let mut s = format!(
-            "{ran} ran ({cpu:.1} s of task time), {cached} cached, {other} completed by another run, {failed} failed, {} skipped; {:.1} s wall\n",
+            "{ran} ran ({wall:.1} s of task time, {cpu:.1} CPU s), {cached} cached, {other} completed by another run, {failed} failed, {} skipped; {:.1} s wall\n",
             skipped.values().sum::<usize>(),
             self.seconds
         );
@@ -214,7 +225,7 @@ enum Msg {
 }
 
 enum Done {
-    Ran(Manifest, f64),
+    Ran(Manifest, f64, Option<f64>),
     ByOther(Manifest),
     Failed(String),
 }
@@ -256,12 +267,23 @@ fn run_one(cache: &Cache, plan: &Plan, runner: &dyn TaskRunner, i: usize, ing: &
         Err(e) => return Done::Failed(format!("cannot stage the cache entry: {e}")),
     };
     let task = &plan.tasks()[i];
+    // The task's own pool: its rayon parallelism runs on exactly the threads reserved for it.
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).thread_name(move |k| format!("jamflow-task-{i}-{k}")).build() {
+        Ok(p) => p,
+        Err(e) => {
+            cache.abandon(staging);
+            return Done::Failed(format!("cannot start the task's {threads} thread(s): {e}"));
+        }
+    };
     let t0 = Instant::now();
-    let r = catch_unwind(AssertUnwindSafe(|| runner.run(task, inputs, &staging.out_dir(), &RunContext { threads })));
+    let cpu0 = pool.broadcast(|_| crate::cputime::thread_cpu_seconds());
+    let r = pool.install(|| catch_unwind(AssertUnwindSafe(|| runner.run(task, inputs, &staging.out_dir(), &RunContext { threads }))));
+    let cpu1 = pool.broadcast(|_| crate::cputime::thread_cpu_seconds());
     let secs = t0.elapsed().as_secs_f64();
+    let cpu: Option<f64> = cpu0.iter().zip(&cpu1).map(|(a, b)| Some(b.as_ref()? - a.as_ref()?)).sum();
     match r {
-        Ok(Ok(())) => match cache.commit(staging, ing, secs) {
-            Ok(m) => Done::Ran(m, secs),
+        Ok(Ok(())) => match cache.commit(staging, ing, secs, cpu) {
+            Ok(m) => Done::Ran(m, secs, cpu),
             Err(e) => Done::Failed(format!("storing outputs: {e}")),
         },
         Ok(Err(e)) => {
@@ -405,11 +427,6 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
     let total = need.iter().filter(|&&x| x).count();
     let mut ui = Ui::new(opts.progress, total as u64, expected, jobs);
 
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .thread_name(|i| format!("jamflow-task-{i}"))
-        .build()
-        .map_err(|e| Error::io(cache.root(), std::io::Error::other(e)))?;
     let (tx, rx) = mpsc::channel::<Msg>();
     let mut running: HashMap<usize, Instant> = HashMap::new();
     let mut demand_of: HashMap<usize, usize> = HashMap::new();
@@ -429,7 +446,7 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                     ing: &KeyIngredients| {
         let t = &plan.tasks()[i];
         let mut oc = oc;
-        let rec = SlotRecord { ingredients: ing.clone(), key: key.clone(), output_hash: m.output_hash.clone(), seconds: m.seconds };
+        let rec = SlotRecord { ingredients: ing.clone(), key: key.clone(), output_hash: m.output_hash.clone(), seconds: m.seconds, cpu_seconds: m.cpu_seconds };
         // The slot record only explains misses and times runs; failing to write it loses no result.
         let _ = cache.record_slot(&rec);
         if let (true, Some(sub)) = (opts.publish, &t.publish) {
@@ -465,7 +482,8 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
         k
     };
 
-    pool.in_place_scope(|scope| loop {
+    // One dispatch thread per running task; it waits while the task runs on its own pool.
+    std::thread::scope(|scope| loop {
         let mut deferred = Vec::new();
         while let Some((r, i)) = ready.pop_first() {
             let hashes: Vec<String> = plan.deps(i).iter().map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone()).collect();
@@ -511,12 +529,16 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                     }
                 })
                 .collect();
-            let tx = tx.clone();
+            let (tx, tx_spawn, key_spawn) = (tx.clone(), tx.clone(), key.clone());
             let cache = &cache;
-            scope.spawn(move |_| {
+            let spawned = std::thread::Builder::new().name(format!("jamflow-dispatch-{i}")).spawn_scoped(scope, move || {
                 let result = run_one(cache, plan, runner, i, &ing, &inputs, demand);
                 let _ = tx.send(Msg::Done { task: i, key, result });
             });
+            if let Err(e) = spawned {
+                // Reported like any failure: its dependents are skipped, the others go on.
+                let _ = tx_spawn.send(Msg::Done { task: i, key: key_spawn, result: Done::Failed(format!("cannot start a thread for the task: {e}")) });
+            }
         }
         ready.extend(deferred);
         let left: Vec<usize> = (0..n).filter(|&i| need[i] && outcome[i].is_none()).collect();
@@ -534,7 +556,7 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                 let hashes: Vec<String> = plan.deps(i).iter().map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone()).collect();
                 let ing = ingredients(plan, i, &fps[&plan.tasks()[i].kind], &hashes);
                 let ok = match result {
-                    Done::Ran(m, secs) => complete(i, key, m, Outcome::Ran { seconds: secs }, &mut done, &mut outcome, &mut remaining, &mut ready, &ing),
+                    Done::Ran(m, secs, cpu) => complete(i, key, m, Outcome::Ran { seconds: secs, cpu_seconds: cpu }, &mut done, &mut outcome, &mut remaining, &mut ready, &ing),
                     Done::ByOther(m) => complete(i, key, m, Outcome::CachedByOther, &mut done, &mut outcome, &mut remaining, &mut ready, &ing),
                     Done::Failed(error) => {
                         outcome[i] = Some(Outcome::Failed { error });

@@ -41,6 +41,7 @@
 
 pub mod cache;
 pub mod canonical;
+pub mod cputime;
 pub mod cli;
 pub mod error;
 pub mod estimate;

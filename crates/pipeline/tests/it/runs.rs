@@ -173,6 +173,36 @@ fn thread_demand_keeps_the_cores_within_jobs() {
     assert_eq!(r.peak.load(std::sync::atomic::Ordering::SeqCst), 1);
 }
 
+/// Each task runs on a rayon pool of exactly its thread demand, and the cache records the CPU
+/// seconds of that pool beside the wall seconds: a task that sleeps 60 ms costs almost no CPU.
+#[test]
+fn tasks_run_on_pools_of_their_demand_and_record_cpu_seconds() {
+    let s = Scratch::new();
+    s.edit("pipeline.yaml", "threads: 1", "threads: 2");
+    let plan = s.plan(None);
+    let r = StandIn { sleep_ms: 60, ..Default::default() };
+    let sum = execute(&plan, &r, &opts(2)).unwrap();
+    let pools = r.pools.lock().unwrap().clone();
+    assert_eq!(pools.len(), plan.tasks().len());
+    for (name, threads) in &pools {
+        let t = plan.tasks().iter().find(|t| &t.name == name).unwrap();
+        assert_eq!(*threads, t.threads.min(2), "{name}");
+    }
+    assert!(pools.iter().any(|(_, n)| *n == 2) && pools.iter().any(|(_, n)| *n == 1), "{pools:?}");
+    let cache = s.cache();
+    for t in &sum.tasks {
+        let Outcome::Ran { seconds, cpu_seconds } = t.outcome else { panic!("{} did not run", t.name) };
+        let cpu = cpu_seconds.expect("CLOCK_THREAD_CPUTIME_ID on the test platforms");
+        assert!(seconds >= 0.06 && cpu >= 0.0 && cpu < 0.5 * seconds, "{}: {seconds} s wall, {cpu} s CPU", t.name);
+        // Read back through JSON (serde_json parses floats to within an ulp).
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+        let m = cache.lookup(t.key.as_ref().unwrap()).unwrap();
+        assert!(close(m.seconds, seconds) && close(m.task_seconds(), cpu), "{}: {m:?}", t.name);
+        assert!(close(cache.slot(&t.name).unwrap().cpu_seconds.unwrap(), cpu), "{}", t.name);
+    }
+    assert!(sum.render().contains(" CPU s), "), "{}", sum.render());
+}
+
 #[test]
 fn a_damaged_entry_is_found_removed_and_rerun_with_early_cutoff() {
     let s = Scratch::new();

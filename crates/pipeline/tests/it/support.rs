@@ -32,6 +32,8 @@ pub struct StandIn {
     pub busy: AtomicUsize,
     /// The most cores in use at once.
     pub peak: AtomicUsize,
+    /// Per run, the task's name and the number of threads of the rayon pool it ran on.
+    pub pools: Mutex<Vec<(String, usize)>>,
 }
 
 impl Default for StandIn {
@@ -46,6 +48,7 @@ impl Default for StandIn {
             runs: Mutex::new(Vec::new()),
             busy: AtomicUsize::new(0),
             peak: AtomicUsize::new(0),
+            pools: Mutex::new(Vec::new()),
         }
     }
 }
@@ -71,6 +74,7 @@ impl TaskRunner for StandIn {
     fn run(&self, task: &TaskSpec, inputs: &[InputArtifact], out: &Path, ctx: &RunContext) -> Result<(), TaskError> {
         let now = self.busy.fetch_add(ctx.threads, Ordering::SeqCst) + ctx.threads;
         self.peak.fetch_max(now, Ordering::SeqCst);
+        self.pools.lock().unwrap().push((task.name.clone(), rayon::current_num_threads()));
         let r = self.compute(task, inputs, out);
         self.busy.fetch_sub(ctx.threads, Ordering::SeqCst);
         r?;

@@ -1,0 +1,38 @@
+//! CPU time of the calling thread, for the time a task's threads spent computing.
+//!
+//! Unlike wall time it does not count the time a task waited for a core (a loaded host) or
+//! was stopped (`SIGSTOP`, a suspended job): a task's recorded time should describe the task,
+//! not the machine's other load. The clock is POSIX `CLOCK_THREAD_CPUTIME_ID` (Linux, macOS,
+//! the BSDs); where it is missing the reading is `None` and callers fall back to wall time.
+
+/// CPU seconds the calling thread has run since it started, `None` where the clock is missing.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `clock_gettime` writes one `timespec` through the pointer, which is valid and
+    // exclusive for the call; it has no other effect.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, Instant};
+
+    /// A thread that sleeps accrues (almost) no CPU time; one that spins accrues about its
+    /// wall time. Bounds are loose: this checks the clock's meaning, not the host's speed.
+    #[test]
+    fn sleeping_costs_no_cpu_and_spinning_does() {
+        let t0 = thread_cpu_seconds().expect("CLOCK_THREAD_CPUTIME_ID on the test platforms");
+        std::thread::sleep(Duration::from_millis(200));
+        let slept = thread_cpu_seconds().unwrap() - t0;
+        assert!((0.0..0.05).contains(&slept), "{slept} s of CPU while sleeping 0.2 s");
+        let w = Instant::now();
+        let mut x = 0u64;
+        while w.elapsed() < Duration::from_millis(200) {
+            x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+        }
+        let spun = thread_cpu_seconds().unwrap() - t0 - slept;
+        assert!(spun > 0.02 && spun <= w.elapsed().as_secs_f64() + 0.01, "{spun} s of CPU while spinning 0.2 s");
+    }
+}
