@@ -93,11 +93,18 @@ pub fn factors_of(name: &str) -> Option<(String, String, String)> {
 /// after [`FactorModel::SWEEPS`] sweeps or when no level moves by more than 1e-9. Times are
 /// floored at [`FactorModel::FLOOR_S`] before the logarithm (tasks that take no measurable
 /// time). The fit is deterministic: levels are kept in sorted maps and tasks in input order.
-#[derive(Debug, Clone, Default)]
+///
+/// The exponential of a least-squares fit in `ln t` is a geometric mean, which undercounts a
+/// sum over tasks whose times scatter (seeds of one task differ by up to 10×): predictions
+/// are multiplied by the smearing factor, the mean of `exp(residual)` over the fitted tasks,
+/// so that they estimate arithmetic means.
+#[derive(Debug, Clone)]
 pub struct FactorModel {
     shape: BTreeMap<String, f64>,
     size: BTreeMap<String, f64>,
     rest: BTreeMap<String, f64>,
+    /// The smearing factor (1 for an empty or exact fit).
+    smear: f64,
 }
 
 impl FactorModel {
@@ -112,7 +119,7 @@ impl FactorModel {
             .into_iter()
             .filter_map(|(name, t)| factors_of(name).map(|f| (f, t.max(Self::FLOOR_S).ln())))
             .collect();
-        let mut m = FactorModel::default();
+        let mut m = FactorModel { shape: BTreeMap::new(), size: BTreeMap::new(), rest: BTreeMap::new(), smear: 1.0 };
         for ((a, b, c), _) in &rows {
             m.shape.insert(a.clone(), 0.0);
             m.size.insert(b.clone(), 0.0);
@@ -148,13 +155,16 @@ impl FactorModel {
                 break;
             }
         }
+        if !rows.is_empty() {
+            m.smear = rows.iter().map(|((a, b, c), y)| (y - m.shape[a] - m.size[b] - m.rest[c]).exp()).sum::<f64>() / rows.len() as f64;
+        }
         m
     }
 
     /// The model's time for `name`, seconds, if each of its factors was seen in the fit.
     pub fn predict(&self, name: &str) -> Option<f64> {
         let (a, b, c) = factors_of(name)?;
-        Some((self.shape.get(&a)? + self.size.get(&b)? + self.rest.get(&c)?).exp())
+        Some((self.shape.get(&a)? + self.size.get(&b)? + self.rest.get(&c)?).exp() * self.smear)
     }
 }
 
@@ -308,6 +318,10 @@ mod tests {
                 }
             }
         }
+        // Two seeds at 1 s and 4 s of one task: the geometric mean is 2 s, the arithmetic 2.5 s.
+        let two = FactorModel::fit([("jam/cube/N100/seed1/fixed", 1.0), ("jam/cube/N100/seed2/fixed", 4.0)]);
+        let p = two.predict("jam/cube/N100/seed3/fixed").unwrap();
+        assert!((p - 2.5).abs() < 1e-9, "{p}");
         assert_eq!(m.predict(&name("sphere", "N100", "jam", 1)), None);
         assert_eq!(m.predict(&name("cube", "N6400", "jam", 1)), None);
         assert_eq!(m.predict("figure/fig2b"), None);
