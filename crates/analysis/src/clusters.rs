@@ -259,6 +259,44 @@ mod tests {
         assert_eq!(cl.winding_basis, vec![[1, 1, 0], [0, 2, 0], [0, 0, 2]]);
     }
 
+    /// Pins rank 2 (a layer), worked by hand. Cluster A: four grains on a 2 x 2 periodic square
+    /// grid in the (a_0, a_1) plane (0 at (0, 0), 1 at (1/2, 0), 2 at (0, 1/2), 3 at (1/2, 1/2)),
+    /// each joined to its right and upper neighbour, wrapping through the cell faces: 8 edges, 3
+    /// in the BFS tree, 5 cycles winding (1,0,0) twice, (0,1,0) twice and one plaquette 0; basis
+    /// (1,0,0), (0,1,0). Cluster B: grains 4, 5 with windings (1,0,1) (the 4-5-4 cycle) and
+    /// (0,0,2) (4 touching its own image): the lattice they generate has echelon basis
+    /// (1,0,1), (0,0,2), rank 2, along a_0 and a_2 only. Grain 6 is isolated.
+    #[test]
+    fn layers_have_rank_two() {
+        let edges = vec![
+            (0, 1, [0, 0, 0]),
+            (1, 0, [1, 0, 0]),
+            (2, 3, [0, 0, 0]),
+            (3, 2, [1, 0, 0]),
+            (0, 2, [0, 0, 0]),
+            (2, 0, [0, 1, 0]),
+            (1, 3, [0, 0, 0]),
+            (3, 1, [0, 1, 0]),
+            (4, 5, [0, 0, 0]),
+            (5, 4, [1, 0, 1]),
+            (4, 4, [0, 0, 2]),
+        ];
+        let c = clusters(&face_face_graph(7, &edges));
+        assert_eq!(c.clusters.len(), 2);
+        let a = &c.clusters[0];
+        assert_eq!((a.size, a.n_edges, a.winding_rank), (4, 8, 2));
+        assert_eq!(a.winding_basis, vec![[1, 0, 0], [0, 1, 0]]);
+        assert_eq!(a.percolates_along, [true, true, false]);
+        let b = &c.clusters[1];
+        assert_eq!((b.size, b.n_edges, b.winding_rank), (2, 3, 2));
+        assert_eq!(b.winding_basis, vec![[1, 0, 1], [0, 0, 2]]);
+        assert_eq!(b.percolates_along, [true, false, true]);
+        assert_eq!(c.cluster_of, vec![Some(0), Some(0), Some(0), Some(0), Some(1), Some(1), None]);
+        assert_eq!(c.size_counts, vec![(1, 1), (2, 1), (4, 1)]);
+        assert_eq!((c.n_percolating, c.max_winding_rank, c.largest), (2, 2, 4));
+        assert!((c.largest_fraction - 4.0 / 7.0).abs() < 1e-15);
+    }
+
     #[test]
     fn basis_of_dependent_windings() {
         assert_eq!(lattice_basis(&[[2, 0, 0], [3, 0, 0]]), vec![[1, 0, 0]]);

@@ -331,6 +331,45 @@ mod tests {
         assert_eq!(r, vec![false]);
     }
 
+    /// Pins Z without rattlers where it is neither 0 nor Z, counted by hand. Seven cubes: a
+    /// tetrahedral core 0..3 (6 contacts), grain 4 touching all four (4), grain 0 touching its
+    /// own image once (1, counting twice for grain 0), grain 5 hanging on 4 (1), grain 6
+    /// touching 5, 0, 1, 2 (4), and a zero-volume pair 6-3 that is no contact (if it counted,
+    /// 6 would keep 4 contacts after 5 goes and stay). N_c = 16, Z = 32/7. Rattlers: 5 (two
+    /// contacts, with 4 and 6), then 6 (three left), N' = 5; the contacts among the rest are
+    /// the core's 6, grain 4's 4 and the own-image one, N_c' = 11, Z' = 22/5 (not
+    /// 2 N_c'/N = 22/7 nor 2 N_c/N' = 32/5).
+    #[test]
+    fn z_without_rattlers_by_hand() {
+        let geo = GrainGeometry { name: "cube".into(), face_normals: cube_normals(), axes_100: None, r_min: 1.0 };
+        let q = vec![UnitQuaternion::identity(); 7];
+        let c = |i, j, shift, v| Contact { i, j, shift, faces_a: 1, faces_b: 2, volume: v };
+        let mut contacts = Vec::new();
+        for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3), (4, 0), (4, 1), (4, 2), (4, 3), (5, 4), (6, 5), (6, 0), (6, 1), (6, 2)] {
+            contacts.push(c(i, j, [0, 0, 0], 1e-3));
+        }
+        contacts.push(c(0, 0, [1, 0, 0], 2e-3));
+        contacts.push(c(6, 3, [0, 0, 0], 0.0));
+        let st = contact_stats(&geo, &q, &contacts, &ContactSettings::default()).unwrap();
+        assert_eq!(st.n_contacts, 16);
+        assert!((st.z - 32.0 / 7.0).abs() < 1e-15, "Z = {}", st.z);
+        assert_eq!(st.rattler, vec![false, false, false, false, false, true, true]);
+        assert_eq!(st.n_rattlers, 2);
+        assert!((st.z_no_rattlers - 22.0 / 5.0).abs() < 1e-15, "Z' = {}", st.z_no_rattlers);
+        // A volume threshold of 1.5e-3 keeps only the own-image contact (2e-3): grain 0 then
+        // has 2 < 4 contacts, so every grain is a rattler and Z' = 0.
+        let high = ContactSettings { min_volume: 1.5e-3, ..Default::default() };
+        let st = contact_stats(&geo, &q, &contacts, &high).unwrap();
+        assert_eq!((st.n_contacts, st.n_rattlers, st.z_no_rattlers), (1, 7, 0.0));
+        assert!((st.z - 2.0 / 7.0).abs() < 1e-15);
+        // With the threshold at 3 instead of 4, grain 6 keeps 0, 1, 2 after 5 goes (5 still has
+        // only 1): N' = 6, N_c' = 11 + 3 = 14, Z' = 28/6.
+        let three = ContactSettings { rattler_min_contacts: 3, ..Default::default() };
+        let st = contact_stats(&geo, &q, &contacts, &three).unwrap();
+        assert_eq!(st.n_rattlers, 1);
+        assert!((st.z_no_rattlers - 28.0 / 6.0).abs() < 1e-15, "Z' = {}", st.z_no_rattlers);
+    }
+
     #[test]
     fn stats_of_a_small_contact_list() {
         let geo = GrainGeometry { name: "cube".into(), face_normals: cube_normals(), axes_100: None, r_min: 1.0 };

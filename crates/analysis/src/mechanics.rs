@@ -235,6 +235,25 @@ mod tests {
         assert!(shear_modulus(&vec![1.0; 5], &vec![1.0; 5], 0..5).is_err());
     }
 
+    /// Pins the least-squares standard error with three points worked by hand (the φ_J
+    /// extrapolation itself is `sim::protocol::ladder::fit_phi_j`; this is the analysis
+    /// crate's own fit, used for G). (0, 0), (1, 1), (2, 3): x̄ = 1, ȳ = 4/3, Sxx = 2, Sxy = 3,
+    /// slope 3/2, intercept -1/6, residuals 1/6, -1/3, 1/6, RSS = 1/6, s² = RSS/(n - 2) = 1/6,
+    /// SE(slope) = sqrt(s²/Sxx) = sqrt(1/12); Syy = 14/3, R² = 1 - RSS/Syy = 27/28. Two points
+    /// have no residual degree of freedom: SE reported 0.
+    #[test]
+    fn three_point_fit_by_hand() {
+        let f = linear_fit(&[0.0, 1.0, 2.0], &[0.0, 1.0, 3.0], 0..3).unwrap();
+        assert!((f.slope - 1.5).abs() < 1e-15 && (f.intercept + 1.0 / 6.0).abs() < 1e-15);
+        assert!((f.slope_stderr - (1.0f64 / 12.0).sqrt()).abs() < 1e-15, "SE = {}", f.slope_stderr);
+        assert!((f.r_squared - 27.0 / 28.0).abs() < 1e-15);
+        // the window selects samples: the same three points inside a longer series
+        let g = linear_fit(&[9.0, 0.0, 1.0, 2.0, -4.0], &[7.0, 0.0, 1.0, 3.0, 5.0], 1..4).unwrap();
+        assert_eq!((g.slope, g.slope_stderr, g.n), (f.slope, f.slope_stderr, 3));
+        let two = linear_fit(&[0.0, 1.0], &[0.0, 3.0], 0..2).unwrap();
+        assert_eq!((two.slope, two.slope_stderr), (3.0, 0.0));
+    }
+
     #[test]
     fn loop_area_of_an_ellipse() {
         // x = a cos t, y = b cos(t + δ): area π a b sin δ; y (stress) leads x (strain), the

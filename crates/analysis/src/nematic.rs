@@ -363,6 +363,127 @@ mod tests {
         assert_eq!(random_baseline_cached(n, &set).unwrap(), b);
     }
 
+    /// splitmix64 (Steele, Lea & Flood 2014): a generator independent of the crate's ChaCha8
+    /// stream and of `crate::random`, for reference Monte Carlo in these tests.
+    struct SplitMix(u64);
+
+    impl SplitMix {
+        fn next_u64(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        }
+
+        /// Uniform on (0, 1].
+        fn uniform(&mut self) -> f64 {
+            ((self.next_u64() >> 11) + 1) as f64 / (1u64 << 53) as f64
+        }
+
+        /// Standard normal by Box-Muller (one of the pair).
+        fn gauss(&mut self) -> f64 {
+            let (u1, u2) = (self.uniform(), self.uniform());
+            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        }
+
+        /// Haar-random rotation: a normalised 4D Gaussian is uniform on the unit 3-sphere, and
+        /// the double cover S^3 -> SO(3) carries that measure to the Haar measure.
+        fn haar(&mut self) -> UnitQuaternion<f64> {
+            loop {
+                let v = nalgebra::Vector4::new(self.gauss(), self.gauss(), self.gauss(), self.gauss());
+                let r = v.norm();
+                if r > 1e-6 {
+                    return UnitQuaternion::new_unchecked(nalgebra::Quaternion::from(v / r));
+                }
+            }
+        }
+    }
+
+    fn mean_sd(v: &[f64]) -> (f64, f64) {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt())
+    }
+
+    /// S2 of `draws` sets of `n` Haar-random orientations from the test's own sampler.
+    fn reference_s2(rng: &mut SplitMix, n: usize, draws: usize, set: &NematicSettings) -> Vec<f64> {
+        (0..draws)
+            .map(|_| {
+                let q: Vec<_> = (0..n).map(|_| rng.haar()).collect();
+                nematic_order(&lab_axes(&q, &E), set).unwrap().s2
+            })
+            .collect()
+    }
+
+    /// Pins the random baseline (mean and spread of S2 over fixed-seed ChaCha8/Shoemake draws)
+    /// against a plain Monte Carlo of the same statistic on rotations from an independent
+    /// sampler (splitmix64 -> Box-Muller -> normalised 4D Gaussian quaternion, Haar by the
+    /// rotation invariance of the Gaussian). Both estimate the same expectation, so the means
+    /// agree within 4 combined standard errors of the mean (per-draw spread: the larger of
+    /// the two sample values): at N = 100 and N = 1600, for the default 12 draws and for a
+    /// wider library sample. The three conventions are affine in λ_max, so the baseline's S2'
+    /// and S2_literal means and spreads must be (4 m - 1)/3, 2 m - 1 and 4/3, 2 times S2's.
+    #[test]
+    fn random_baseline_agrees_with_an_independent_haar_monte_carlo() {
+        let set = NematicSettings::default();
+        let mut rng = SplitMix(0x5eed_2026);
+        for (n, lib_draws, mc_draws) in [(100usize, 200usize, 400usize), (1600, 24, 36)] {
+            let v = reference_s2(&mut rng, n, mc_draws, &set);
+            let (m_mc, sd_mc) = mean_sd(&v);
+            let wide = random_baseline(n, &NematicSettings { baseline_draws: lib_draws, ..set.clone() }).unwrap();
+            for b in [random_baseline_cached(n, &set).unwrap(), wide] {
+                let se = sd_mc.max(b.s2_std) * (1.0 / b.draws as f64 + 1.0 / mc_draws as f64).sqrt();
+                assert!((b.s2_mean - m_mc).abs() < 4.0 * se, "N = {n}, {} draws: {} vs reference {m_mc} ± {se}", b.draws, b.s2_mean);
+                // 12 draws: the sample sd is within a factor ~2 of the true one (chi², 11 dof)
+                let ratio = b.s2_std / sd_mc;
+                assert!(ratio > 0.4 && ratio < 2.0, "N = {n}: sd {} vs reference {sd_mc}", b.s2_std);
+                assert!((b.s2_prime_mean - (4.0 * b.s2_mean - 1.0) / 3.0).abs() < 1e-12);
+                assert!((b.s2_literal_mean - (2.0 * b.s2_mean - 1.0)).abs() < 1e-12);
+                assert!((b.s2_prime_std - 4.0 / 3.0 * b.s2_std).abs() < 1e-12);
+                assert!((b.s2_literal_std - 2.0 * b.s2_std).abs() < 1e-12);
+            }
+        }
+    }
+
+    /// Pins the baseline's large-N behaviour and the numbers ARCHITECTURE.md quotes. For
+    /// N -> ∞ with Haar orientations every director frame is a fixed point of the sorting (the
+    /// lab frame by symmetry), each grain's axes go to the directors by the best permutation,
+    /// and Q'_k tends to its expectation, diagonal with leading entry
+    /// a = E[(1/3) max_π Σ_k R_kπ(k)²]; so S2 -> 1.5 a - 0.5. a is computed here by plain Monte
+    /// Carlo (2·10^5 independent Haar matrices, no sorting code; a ≈ 0.697, S2_∞ ≈ 0.546). At
+    /// finite N the reported S2 exceeds it by the fitting bias of choosing the frame and the
+    /// largest of three noisy directors, O(N^-1/2): positive, and about 4 times larger at
+    /// N = 100 than at N = 1600. The N = 1600 baseline rounds to the quoted 0.560 / 0.414 /
+    /// 0.121 (S2 / S2' / S2_literal).
+    #[test]
+    fn random_baseline_tends_to_the_unsorted_limit_and_matches_the_quoted_values() {
+        let mut rng = SplitMix(1600);
+        let m = 200_000;
+        let mut sum = 0.0;
+        for _ in 0..m {
+            let r = rng.haar().to_rotation_matrix().into_inner();
+            let best = PERMS.iter().map(|p| (0..3).map(|k| r[(k, p[k])].powi(2)).sum::<f64>()).fold(0.0, f64::max);
+            sum += best / 3.0;
+        }
+        let a = sum / m as f64;
+        // per-sample spread of best/3 is < 0.15, so the SE of a is < 4e-4
+        assert!(a > 2.0 / 3.0 && a < 0.72, "a = {a}");
+        let s2_inf = 1.5 * a - 0.5;
+        let set = NematicSettings::default();
+        let b100 = random_baseline_cached(100, &set).unwrap();
+        let b1600 = random_baseline_cached(1600, &set).unwrap();
+        let (e100, e1600) = (b100.s2_mean - s2_inf, b1600.s2_mean - s2_inf);
+        assert!(e1600 > 0.0 && e1600 < 0.03, "excess at N = 1600: {e1600} (S2_inf = {s2_inf})");
+        let ratio = e100 / e1600;
+        assert!(ratio > 2.5 && ratio < 6.5, "excess ratio N = 100 / 1600: {ratio} (1/sqrt(N) gives 4)");
+        let milli = |x: f64| (1000.0 * x).round() as i64;
+        assert_eq!(
+            (milli(b1600.s2_mean), milli(b1600.s2_prime_mean), milli(b1600.s2_literal_mean)),
+            (560, 414, 121),
+            "{b1600:?}"
+        );
+    }
+
     #[test]
     fn bad_input() {
         assert!(nematic_order(&[], &NematicSettings::default()).is_err());

@@ -234,6 +234,66 @@ mod tests {
         assert!(g.counts[..((0.95 * a / rmin) / g.bin_width) as usize].iter().all(|&c| c == 0));
     }
 
+    /// Pins T and T_literal of a perfect simple cubic lattice against a computation that uses
+    /// no pair search: the infinite sc lattice (any whole number of unit cells per side is the
+    /// same periodic system) has r3(m) neighbours at distance a√m, r3(m) the number of integer
+    /// triples with x² + y² + z² = m (6, 12, 8, 6, 24, 24, 0, 12, ... counted here by brute
+    /// force). With the module's definition, a shell of z neighbours alone in bin k gives
+    /// g_k = z / (ρ ΔV_k), ρ = 1/a³, ΔV_k = (4π/3)((k+1)³ - k³) Δ³, Δ = 0.02 R_min, and every
+    /// other bin has g = 0, |g - 1| = 1; [1, 4] and [0.5, 2] are whole bins, so
+    /// T = (1/(b - a)) [(b - a) - n_shells Δr + Σ_shells |g_k - 1| Δr], Δr = 0.02. R_min = 0.97 a
+    /// keeps every shell at least 1e-3 bins from a bin edge (checked). A factor 2 in the pair
+    /// counts, a shell in the wrong bin or a misplaced range would move T by far more than
+    /// the 1e-9 tolerance.
+    #[test]
+    fn t_of_simple_cubic_from_its_shells() {
+        let a = 1.3;
+        let rmin = 0.97 * a;
+        let set = RdfSettings::default();
+        let r3 = |m: i64| {
+            let mut c = 0;
+            for x in -4i64..=4 {
+                for y in -4i64..=4 {
+                    for z in -4i64..=4 {
+                        c += usize::from(x * x + y * y + z * z == m);
+                    }
+                }
+            }
+            c
+        };
+        assert_eq!((1..=5).map(r3).collect::<Vec<_>>(), vec![6, 12, 8, 6, 24]);
+        assert_eq!(r3(7), 0);
+        let reference = |lo: f64, hi: f64| {
+            let dr = set.bin_width;
+            let mut sum = hi - lo;
+            for m in 1..=16i64 {
+                let z = r3(m);
+                let x = (m as f64).sqrt() * a / rmin / dr; // position in bins
+                let k = x.floor();
+                assert!(x - k > 1e-3 && k + 1.0 - x > 1e-3, "shell {m} too close to a bin edge");
+                let r = (k + 0.5) * dr;
+                if z == 0 || r < lo || r > hi {
+                    continue;
+                }
+                let d = dr * rmin;
+                let shell = 4.0 / 3.0 * std::f64::consts::PI * (((k + 1.0) * d).powi(3) - (k * d).powi(3));
+                let g = z as f64 / (shell / a.powi(3));
+                sum += (g - 1.0).abs() * dr - dr;
+            }
+            sum / (hi - lo)
+        };
+        // √16 / 0.97 > 4: the shells m <= 16 include every one of [1, 4]
+        assert!(16f64.sqrt() / 0.97 > 4.0);
+        let (t_ref, tl_ref) = (reference(1.0, 4.0), reference(0.5, 2.0));
+        for cells in [2usize, 3] {
+            let cell = CellGeom::new(Matrix3::identity() * (cells as f64 * a)).unwrap();
+            let g = rdf(&cell, &lattice(&[[0.0; 3]], cells), rmin, &set).unwrap();
+            let t = translational_orders(&g, &set);
+            assert!((t.t - t_ref).abs() < 1e-9, "{cells}^3 cells: T = {} vs {t_ref}", t.t);
+            assert!((t.t_literal - tl_ref).abs() < 1e-9, "T_literal = {} vs {tl_ref}", t.t_literal);
+        }
+    }
+
     #[test]
     fn fcc_peaks_and_coordination() {
         let (m, a) = (3, 1.0);
