@@ -1,5 +1,5 @@
 //! Code fingerprints of source trees, the code ingredient of the content-hash cache's task keys
-//! (ARCHITECTURE.md, "Cache"). Used by the root crate's build script and by `pipeline`.
+//! (the key is specified in `pipeline::cache`; ARCHITECTURE.md, "Data flow"). Used by the root crate's build script and by `pipeline`.
 //!
 //! A fingerprint is blake3 over the files below some roots, in sorted order, each hashed as
 //! (root index, `/`-separated path relative to its root, length, bytes), so it depends on the
