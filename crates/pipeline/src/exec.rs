@@ -5,9 +5,9 @@
 //!   thread demand ([`TaskRunner::thread_demand`], capped at `-j`). It runs on its own rayon
 //!   pool of exactly that many threads (started from a plain dispatch thread that waits for
 //!   it), so rayon parallelism inside a task uses the cores reserved for it and no others:
-//!   nothing oversubscribes, and tasks do not steal each other's work. A one-thread task that
-//!   runs alone therefore leaves the other cores idle (before 2026-12-14 the tasks shared one
-//!   pool and a lone task's parallel loops spread over every core).
+//!   nothing oversubscribes, and tasks do not steal each other's work. A task that
+//!   would run alone (nothing else running or ready: the tail of a chain of ladder steps, the
+//!   final tables) gets all `-j` cores, since nothing can become ready before it finishes.
 //! - Each run records its wall seconds and the CPU seconds of its pool's threads
 //!   ([`crate::cputime`]) in the manifest and the slot: CPU time does not count waiting for a
 //!   core on a loaded host or a suspended process, so it is the measure of what a task costs.
@@ -509,6 +509,10 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                 deferred.push((r, i));
                 continue;
             }
+            // A task that would run alone (nothing else running, ready or waiting for cores)
+            // gets every core: nothing can become ready before it finishes, so no other task
+            // waits for them. Results do not depend on the thread count.
+            let demand = if running.is_empty() && ready.is_empty() && deferred.is_empty() { jobs } else { demand };
             free -= demand;
             demand_of.insert(i, demand);
             running.insert(i, Instant::now());

@@ -173,22 +173,30 @@ fn thread_demand_keeps_the_cores_within_jobs() {
     assert_eq!(r.peak.load(std::sync::atomic::Ordering::SeqCst), 1);
 }
 
-/// Each task runs on a rayon pool of exactly its thread demand, and the cache records the CPU
-/// seconds of that pool beside the wall seconds: a task that sleeps 60 ms costs almost no CPU.
+/// Each task runs on a rayon pool of exactly the threads granted to it: its demand, or all
+/// `-j` when it runs alone. The cache records the CPU seconds of that pool beside the wall
+/// seconds: a task that sleeps 60 ms costs almost no CPU.
 #[test]
 fn tasks_run_on_pools_of_their_demand_and_record_cpu_seconds() {
     let s = Scratch::new();
-    s.edit("pipeline.yaml", "threads: 1", "threads: 2");
     let plan = s.plan(None);
     let r = StandIn { sleep_ms: 60, ..Default::default() };
     let sum = execute(&plan, &r, &opts(2)).unwrap();
     let pools = r.pools.lock().unwrap().clone();
     assert_eq!(pools.len(), plan.tasks().len());
-    for (name, threads) in &pools {
+    for (name, threads, granted, alone) in &pools {
         let t = plan.tasks().iter().find(|t| &t.name == name).unwrap();
-        assert_eq!(*threads, t.threads.min(2), "{name}");
+        assert_eq!(threads, granted, "{name}");
+        assert!(*granted == t.threads || (*alone && *granted == 2), "{name}: granted {granted}, demand {}, alone {alone}", t.threads);
     }
-    assert!(pools.iter().any(|(_, n)| *n == 2) && pools.iter().any(|(_, n)| *n == 1), "{pools:?}");
+    assert!(pools.iter().any(|p| p.2 == 1), "{pools:?}");
+    // A task that runs alone (here the only one needed) gets both cores.
+    let alone = Scratch::new();
+    let r1 = StandIn::default();
+    let one = format!("jam/{SEED1}");
+    let o = ExecOptions { targets: vec![one.clone()], ..opts(2) };
+    execute(&alone.plan(None), &r1, &o).unwrap();
+    assert_eq!(*r1.pools.lock().unwrap(), vec![(one, 2, 2, true)]);
     let cache = s.cache();
     for t in &sum.tasks {
         let Outcome::Ran { seconds, cpu_seconds } = t.outcome else { panic!("{} did not run", t.name) };

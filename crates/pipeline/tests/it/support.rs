@@ -32,8 +32,9 @@ pub struct StandIn {
     pub busy: AtomicUsize,
     /// The most cores in use at once.
     pub peak: AtomicUsize,
-    /// Per run, the task's name and the number of threads of the rayon pool it ran on.
-    pub pools: Mutex<Vec<(String, usize)>>,
+    /// Per run: the task's name, the number of threads of the rayon pool it ran on, the
+    /// threads its context granted, and whether no other task was running when it started.
+    pub pools: Mutex<Vec<(String, usize, usize, bool)>>,
 }
 
 impl Default for StandIn {
@@ -72,9 +73,10 @@ impl TaskRunner for StandIn {
     }
 
     fn run(&self, task: &TaskSpec, inputs: &[InputArtifact], out: &Path, ctx: &RunContext) -> Result<(), TaskError> {
-        let now = self.busy.fetch_add(ctx.threads, Ordering::SeqCst) + ctx.threads;
+        let before = self.busy.fetch_add(ctx.threads, Ordering::SeqCst);
+        let now = before + ctx.threads;
         self.peak.fetch_max(now, Ordering::SeqCst);
-        self.pools.lock().unwrap().push((task.name.clone(), rayon::current_num_threads()));
+        self.pools.lock().unwrap().push((task.name.clone(), rayon::current_num_threads(), ctx.threads, before == 0));
         let r = self.compute(task, inputs, out);
         self.busy.fetch_sub(ctx.threads, Ordering::SeqCst);
         r?;
