@@ -603,6 +603,123 @@ mod tests {
         }
     }
 
+    /// Torques (and forces) are -dU/dθ (-dU/dr) when a grain overlaps its own periodic images,
+    /// which `forces_and_torques_are_minus_the_energy_gradient` never meets: the thin sheared
+    /// 4-tetrahedron cell of `thin_cell_agrees_with_its_supercell` (that test checks forces,
+    /// σ and U against a supercell, not torques). An own-image contact's two torques both act
+    /// on grain i (rotating i rotates its image too), so a torque that dropped or doubled
+    /// either half fails the finite difference of U. The own-image torque must be non-trivial
+    /// (at least 1 % of the largest grain torque) for the check to mean anything.
+    #[test]
+    fn torques_are_minus_the_energy_gradient_with_own_image_contacts() {
+        let mut lat = sheared(2.6, 0.3);
+        lat.set_column(0, &Vector3::new(0.85, 0.1, 0.0));
+        let p = random_packing(ShapeKind::Tetrahedron, 4, lat, 21);
+        let ev = evaluate(&p).unwrap();
+        let own: Vec<&Contact> = ev.contacts.iter().filter(|c| c.i == c.j).collect();
+        assert!(!own.is_empty(), "the thin cell must have an own-image contact");
+        let tmax = ev.torques.iter().map(|t| t.norm()).fold(0.0, f64::max);
+        let town = own.iter().map(|c| (c.torque_on_a(p.y, p.vp) + c.torque_on_b(p.y, p.vp)).norm()).fold(0.0, f64::max);
+        assert!(town >= 0.01 * tmax && town > 0.0, "own-image torque {town:e} vs largest grain torque {tmax:e}");
+        check_gradients(&p);
+    }
+
+    /// One rotated cube in a cell whose first lattice vector a is 0.9 long (the others about
+    /// 3): its only contact is with its own images ±a (i == j). Both are the same cube
+    /// translated, so in the body frame I is the box of sides 1 - |t_k|, t = Rᵀ a:
+    /// V = Π_k (1 - |t_k|). Rotating the grain by θ turns both copies, t -> Rᵀ exp(-θ) a, so
+    /// dV/dθ = (R G) × a with G_k = ∂V/∂t_k = -sign(t_k) V / (1 - |t_k|), and the net torque is
+    /// T = -(V/2) (R G) × a; the net force is zero. Checked in closed form and against the
+    /// finite difference of U = 0.25 V².
+    #[test]
+    fn torque_of_a_cube_on_its_own_images_in_a_thin_cell() {
+        let lat = Matrix3::from_columns(&[Vector3::new(1.0, 0.3, -0.2).normalize() * 0.9, Vector3::new(0.4, 3.0, 0.0), Vector3::new(-0.3, 0.5, 3.1)]);
+        let cell = cell::Cell::from_lattice_vectors(lat).unwrap();
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(77);
+        let q = crate::testutil::random_rotation(&mut rng);
+        let p = packing_at(ShapeKind::Cube, cell, vec![Vector3::new(0.3, 0.6, 0.2)], vec![q]);
+        let ev = evaluate(&p).unwrap();
+        assert_eq!(ev.n_contacts, 1);
+        let c = &ev.contacts[0];
+        assert_eq!((c.i, c.j), (0, 0), "an own-image contact");
+        assert_eq!((c.shift[0].abs(), c.shift[1], c.shift[2]), (1, 0, 0));
+        let a = p.cell.h().column(0).into_owned();
+        assert!((a.norm() - 0.9).abs() < 1e-14);
+        let rot = q.to_rotation_matrix().into_inner();
+        let t = rot.transpose() * a;
+        // No face pair of the two copies is coincident (V would have a kink there).
+        assert!(t.iter().all(|x| x.abs() > 0.05), "t = {t}");
+        let v: f64 = t.iter().map(|x| 1.0 - x.abs()).product();
+        let g = t.map(|x| -x.signum() * v / (1.0 - x.abs()));
+        let torque = -(0.5 * v) * (rot * g).cross(&a);
+        assert!((c.overlap.volume - v).abs() < 1e-14, "V {} vs {v}", c.overlap.volume);
+        assert!((ev.energy - 0.25 * v * v).abs() < 1e-15);
+        assert!(ev.forces[0].norm() < 1e-15);
+        assert!(torque.norm() > 1e-3, "a non-trivial torque: {torque}");
+        assert!((ev.torques[0] - torque).norm() < 1e-13, "{} vs {torque}", ev.torques[0]);
+        check_gradients(&p);
+    }
+
+    /// τ_max and ⟨δ⟩ for a non-trivial σ: two unit spheres at distance d, σ = c u uᵀ with
+    /// c = |F| d / L³ (see `stress_of_two_spheres_matches_the_lens_formula`), whose eigenvalues
+    /// are c, 0, 0, so τ_max = (λ_max - λ_min) / 2 = c / 2; σ is symmetric (antisymmetric
+    /// norm 0). ⟨δ⟩ = V / |S| with |S| = π a² the lens's circle, a² = R² - (d/2)².
+    #[test]
+    fn tau_max_and_mean_depth_of_two_spheres() {
+        let r = (3.0 / (4.0 * std::f64::consts::PI)).cbrt();
+        let pi = std::f64::consts::PI;
+        for (d, l) in [(1.1, 4.0), (0.7, 3.5)] {
+            let u = Vector3::new(-0.2, 0.9, 0.4).normalize();
+            let sa = Vector3::new(0.3, 0.4, 0.6);
+            let p = packing_at(ShapeKind::Sphere, cell::Cell::cubic(l), vec![sa, sa + u * (d / l)], vec![UnitQuaternion::identity(); 2]);
+            let ev = evaluate(&p).unwrap();
+            assert_eq!(ev.n_contacts, 1);
+            let vol = pi * (4.0 * r + d) * (2.0 * r - d).powi(2) / 12.0;
+            let a2 = r * r - 0.25 * d * d;
+            let c = 0.5 * vol * pi * a2 * d / l.powi(3);
+            assert!((ev.tau_max - 0.5 * c).abs() <= 1e-13 * c, "τ_max {} vs {}", ev.tau_max, 0.5 * c);
+            assert!(ev.stress_antisym_norm <= 1e-15 * c);
+            let depth = vol / (pi * a2);
+            assert!((ev.mean_depth - depth).abs() <= 1e-13 * depth, "⟨δ⟩ {} vs {depth}", ev.mean_depth);
+        }
+    }
+
+    /// The antisymmetric part of σ for an off-axis vertex-into-face pair: a vertex of cube B
+    /// pushed a depth d into the top face of cube A at lateral offset (p_x, p_y)
+    /// (closed form in geom's tests/overlap/closed_forms.rs: S = (3√3/2) d² e_z,
+    /// dV/dθ_A = |S| (p_y, -p_x, 0), dV/dθ_B = 0, V = (√3/2) d³). σ = F ⊗ b / V_c with
+    /// b = r_a - r_b, so W = (σ - σᵀ)/2 = (F bᵀ - b Fᵀ) / (2 V_c) has |W|_F = |F × b| / (√2 V_c);
+    /// per contact T_a + T_b + b × F = 0 (angular momentum), so
+    /// |W|_F = |T_a + T_b| / (√2 V_c): checked against the torques the evaluation returns and
+    /// against the closed form (V/2) |S| |p| / (√2 L³).
+    #[test]
+    fn antisymmetric_stress_of_an_off_axis_vertex_in_a_face() {
+        let l = 5.0;
+        let diag = Vector3::new(1.0, 1.0, 1.0).normalize();
+        let qb = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3) * UnitQuaternion::rotation_between(&diag, &Vector3::z()).unwrap();
+        for (d, px, py) in [(0.1, 0.1, -0.07), (0.05, -0.2, 0.15)] {
+            let sa = Vector3::new(0.4, 0.5, 0.3);
+            let off = Vector3::new(px, py, 0.5 + 0.75f64.sqrt() - d);
+            let p = packing_at(ShapeKind::Cube, cell::Cell::cubic(l), vec![sa, sa + off / l], vec![UnitQuaternion::identity(), qb]);
+            let ev = evaluate(&p).unwrap();
+            assert_eq!(ev.n_contacts, 1);
+            let vol = 3f64.sqrt() / 2.0 * d * d * d;
+            let area = 1.5 * 3f64.sqrt() * d * d;
+            // The closed-form torques (B's vanishes: its cap's net force passes its centroid).
+            let ta = -(0.5 * vol) * area * Vector3::new(py, -px, 0.0);
+            let (i, j) = (ev.contacts[0].i, ev.contacts[0].j);
+            assert_eq!((i, j), (0, 1));
+            assert!((ev.torques[0] - ta).norm() <= 1e-12 * ta.norm(), "T_a {} vs {ta}", ev.torques[0]);
+            assert!(ev.torques[1].norm() <= 1e-12 * ta.norm(), "T_b {}", ev.torques[1]);
+            let vc = l * l * l;
+            let from_torques = (ev.torques[0] + ev.torques[1]).norm() / (2f64.sqrt() * vc);
+            let closed = 0.5 * vol * area * (px * px + py * py).sqrt() / (2f64.sqrt() * vc);
+            assert!(ev.stress_antisym_norm > 0.0);
+            assert!((ev.stress_antisym_norm - from_torques).abs() <= 1e-12 * from_torques, "|W| {} vs |T_a + T_b| / (√2 V) {from_torques}", ev.stress_antisym_norm);
+            assert!((ev.stress_antisym_norm - closed).abs() <= 1e-12 * closed, "|W| {} vs closed form {closed}", ev.stress_antisym_norm);
+        }
+    }
+
     #[test]
     fn bit_identical_for_one_and_two_threads() {
         let p = random_packing(ShapeKind::Octahedral { s: 0.5 }, 64, sheared(4.6, 0.5), 5);
