@@ -908,8 +908,156 @@ mod tests {
         }
     }
 
-    /// The block preconditioner is symmetric positive definite and its diagonal blocks invert
-    /// the floored Gauss–Newton blocks (so `P v` of a block-local vector solves the block).
+    /// Every contact's ∂V_c/∂x_k by central differences (step `h`), one map per variable k;
+    /// contacts that exist at only one end (opening within ±h, V ~ 0) are left out.
+    fn volume_jacobian(e: &mut Enthalpy, x: &[f64], h: f64) -> Vec<HashMap<(usize, usize, [i32; 3]), f64>> {
+        let base = volumes(e, x);
+        (0..x.len())
+            .map(|var| {
+                let mut xp = x.to_vec();
+                xp[var] += h;
+                let vp = volumes(e, &xp);
+                let mut xm = x.to_vec();
+                xm[var] -= h;
+                let vm = volumes(e, &xm);
+                base.keys().filter_map(|c| Some((*c, (vp.get(c)? - vm.get(c)?) / (2.0 * h)))).collect()
+            })
+            .collect()
+    }
+
+    /// The off-diagonal entries of the Gauss–Newton blocks, not only their diagonal: each
+    /// grain's 6×6 block over (s_i, θ_i) (the translation–rotation coupling included; θ rows
+    /// and columns zero for spheres) and the cell block (6×6 in variable mode, 1×1 in fixed
+    /// shape, zero elsewhere) equal `Σ_c (Y/2V_p) ∂V_c/∂x_k ∂V_c/∂x_l` for k, l in the block,
+    /// with ∂V_c/∂x_k from central differences of every contact's volume (the documented
+    /// definition, independent of the kernel's area vectors and of the Sylvester chain rule).
+    /// Cauchy–Schwarz bounds each entry by `sqrt(K_kk K_ll)`, which scales the tolerance.
+    #[test]
+    fn gauss_newton_blocks_match_finite_differences_off_the_diagonal() {
+        for (kind, mode, seed) in [
+            (geom::ShapeKind::Tetrahedron, CellMode::Variable, 1),
+            (geom::ShapeKind::Cube, CellMode::FixedShape, 2),
+            (geom::ShapeKind::Octahedral { s: 0.5 }, CellMode::Variable, 7),
+            (geom::ShapeKind::Sphere, CellMode::Variable, 3),
+        ] {
+            let p = packing(kind, 8, 2.6, seed);
+            let mut e = Enthalpy::new(p, ExternalStress::hydrostatic(1e-3), EnthalpyConfig { mode, ..EnthalpyConfig::default() }).unwrap();
+            let mut x = e.initial_x();
+            if e.has_rotations() {
+                let ot = e.off_theta();
+                for (k, v) in x[ot..e.off_cell()].iter_mut().enumerate() {
+                    *v = 0.2 * ((k as f64) * 0.7).sin();
+                }
+            }
+            let jac = volume_jacobian(&mut e, &x, 1e-6);
+            // The cache must hold x itself for the stiffness.
+            volumes(&mut e, &x);
+            let gn = e.gauss_newton_stiffness(&x).unwrap();
+            let w = 0.5 * e.packing.y / e.packing.vp;
+            let fd = |k: usize, l: usize| -> f64 { jac[k].iter().filter_map(|(c, dk)| Some(w * dk * jac[l].get(c)?)).sum() };
+            let check = |what: &str, m: &Matrix6<f64>, idx: &[Option<usize>]| {
+                for a in 0..6 {
+                    for b in 0..6 {
+                        match (idx[a], idx[b]) {
+                            (Some(k), Some(l)) => {
+                                let want = fd(k, l);
+                                let bound = (gn.diag[k] * gn.diag[l]).sqrt();
+                                assert!(
+                                    (m[(a, b)] - want).abs() <= 1e-6 * bound + 1e-4 * want.abs() + 1e-300,
+                                    "{kind:?} {mode:?} {what} ({a}, {b}): {} vs FD {want} (bound {bound})",
+                                    m[(a, b)]
+                                );
+                            }
+                            _ => assert_eq!(m[(a, b)], 0.0, "{kind:?} {what} ({a}, {b}) is not a variable"),
+                        }
+                    }
+                }
+            };
+            let (ot, oc) = (e.off_theta(), e.off_cell());
+            let mut coupled = 0.0f64;
+            for (i, blk) in gn.grain.iter().enumerate() {
+                let idx: Vec<Option<usize>> =
+                    (0..6).map(|a| if a < 3 { Some(3 * i + a) } else { e.rotations.then_some(ot + 3 * i + a - 3) }).collect();
+                check(&format!("grain {i}"), blk, &idx);
+                coupled = coupled.max(blk.fixed_view::<3, 3>(0, 3).amax() / blk.amax());
+            }
+            let idx: Vec<Option<usize>> = (0..6).map(|r| (oc + r < x.len()).then_some(oc + r)).collect();
+            check("cell", &gn.cell, &idx);
+            // The coupling blocks are not trivially zero where grains rotate.
+            if e.rotations {
+                assert!(coupled > 1e-3, "{kind:?}: largest (s, θ) coupling relative to its block {coupled}");
+            }
+            assert!(gn.cell.amax() > 0.0);
+        }
+    }
+
+    /// The block preconditioner inverts the floored Gauss–Newton blocks: for a unit vector e_k
+    /// of grain i's (s_i, θ_i) or of the cell, `P e_k` is zero outside that block and the floored
+    /// block times it is e_k. The floor is recomputed here from its documented definition
+    /// (`P_k = 1/(K_k + f κ̄ / P_geo,k)`, κ̄ = mean over translations of `K_k P_geo,k`), which the
+    /// returned diagonal is checked against too. Rotations and a variable cell (tetrahedra),
+    /// spheres (no θ: their padded rows must not leak) and a fixed-shape cell (1×1 block).
+    #[test]
+    fn block_preconditioner_inverts_the_floored_gauss_newton_blocks() {
+        for (kind, mode, seed) in [
+            (geom::ShapeKind::Tetrahedron, CellMode::Variable, 4),
+            (geom::ShapeKind::Sphere, CellMode::FixedShape, 6),
+            (geom::ShapeKind::Cube, CellMode::Variable, 8),
+        ] {
+            let p = packing(kind, 8, 2.6, seed);
+            let cfg = EnthalpyConfig { mode, gauss_newton_every: 1, ..EnthalpyConfig::default() };
+            let mut e = Enthalpy::new(p, ExternalStress::hydrostatic(1e-3), cfg).unwrap();
+            let mut x = e.initial_x();
+            if e.has_rotations() {
+                let ot = e.off_theta();
+                for (k, v) in x[ot..e.off_cell()].iter_mut().enumerate() {
+                    *v = 0.3 * ((k as f64) * 1.3).cos();
+                }
+            }
+            let dim = x.len();
+            let mut g = vec![0.0; dim];
+            assert!(e.eval(&x, &mut g).is_finite());
+            let mut diag = vec![0.0; dim];
+            assert!(e.preconditioner(&x, &mut diag));
+            let mut pgeo = vec![0.0; dim];
+            assert!(e.geometric_preconditioner(&x, &mut pgeo));
+            let gn = e.gauss_newton_stiffness(&x).unwrap();
+            let (n, ot, oc) = (e.n(), e.off_theta(), e.off_cell());
+            let kbar = (0..3 * n).map(|k| gn.diag[k] * pgeo[k]).sum::<f64>() / (3 * n) as f64;
+            let fl: Vec<f64> = pgeo.iter().map(|pg| cfg.gauss_newton_floor * kbar / pg).collect();
+            for k in 0..dim {
+                let want = 1.0 / (gn.diag[k] + fl[k]);
+                assert!((diag[k] - want).abs() <= 1e-12 * want, "{kind:?} diagonal {k}: {} vs {want}", diag[k]);
+            }
+            // (indices of the block's variables, the floored block over them)
+            let mut blocks: Vec<(Vec<usize>, nalgebra::DMatrix<f64>)> = Vec::new();
+            for i in 0..n {
+                let idx: Vec<usize> = (0..3).map(|a| 3 * i + a).chain((0..if e.rotations { 3 } else { 0 }).map(|a| ot + 3 * i + a)).collect();
+                let m = nalgebra::DMatrix::from_fn(idx.len(), idx.len(), |a, b| gn.grain[i][(a, b)] + if a == b { fl[idx[a]] } else { 0.0 });
+                blocks.push((idx, m));
+            }
+            let idx: Vec<usize> = (oc..dim).collect();
+            let m = nalgebra::DMatrix::from_fn(idx.len(), idx.len(), |a, b| gn.cell[(a, b)] + if a == b { fl[idx[a]] } else { 0.0 });
+            blocks.push((idx, m));
+            for (idx, m) in &blocks {
+                for (a, &k) in idx.iter().enumerate() {
+                    let mut v = vec![0.0; dim];
+                    v[k] = 1.0;
+                    assert!(e.apply_preconditioner(&mut v));
+                    for (j, vj) in v.iter().enumerate() {
+                        assert!(idx.contains(&j) || *vj == 0.0, "{kind:?}: P e_{k} leaks into variable {j} ({vj})");
+                    }
+                    let r = nalgebra::DVector::from_iterator(idx.len(), idx.iter().map(|&j| v[j]));
+                    let res = m * &r - nalgebra::DVector::from_fn(idx.len(), |b, _| if b == a { 1.0 } else { 0.0 });
+                    assert!(res.amax() <= 1e-10 * m.amax() * r.amax() * idx.len() as f64, "{kind:?} block of {k}: residual {}", res.amax());
+                }
+            }
+        }
+    }
+
+    /// The block preconditioner is symmetric positive definite (that its diagonal blocks invert
+    /// the floored Gauss–Newton blocks is pinned by
+    /// `block_preconditioner_inverts_the_floored_gauss_newton_blocks`).
     #[test]
     fn block_preconditioner_is_spd() {
         let p = packing(geom::ShapeKind::Tetrahedron, 8, 2.6, 4);
