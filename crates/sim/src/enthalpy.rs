@@ -862,6 +862,21 @@ mod tests {
         e.evaluation().unwrap().contacts.iter().map(|c| ((c.i, c.j, c.shift), c.overlap.volume)).collect()
     }
 
+    /// An 8-grain enthalpy at p_ext = 1e-3 and a start with rotation vectors away from θ = 0
+    /// (so J_l matters), for the Gauss–Newton tests.
+    fn rotated_start(kind: geom::ShapeKind, mode: CellMode, seed: u64) -> (Enthalpy, Vec<f64>) {
+        let p = packing(kind, 8, 2.6, seed);
+        let e = Enthalpy::new(p, ExternalStress::hydrostatic(1e-3), EnthalpyConfig { mode, ..EnthalpyConfig::default() }).unwrap();
+        let mut x = e.initial_x();
+        if e.has_rotations() {
+            let ot = e.off_theta();
+            for (k, v) in x[ot..e.off_cell()].iter_mut().enumerate() {
+                *v = 0.2 * ((k as f64) * 0.7).sin();
+            }
+        }
+        (e, x)
+    }
+
     /// The Gauss–Newton stiffness K_k = Σ_c (Y/2V_p)(∂V_c/∂x_k)² against central differences of
     /// every contact's volume, for translations, rotation vectors (away from θ = 0, so J_l
     /// matters) and the cell variables of both modes.
@@ -872,15 +887,7 @@ mod tests {
             (geom::ShapeKind::Cube, CellMode::FixedShape, 2),
             (geom::ShapeKind::Sphere, CellMode::Variable, 3),
         ] {
-            let p = packing(kind, 8, 2.6, seed);
-            let mut e = Enthalpy::new(p, ExternalStress::hydrostatic(1e-3), EnthalpyConfig { mode, ..EnthalpyConfig::default() }).unwrap();
-            let mut x = e.initial_x();
-            if e.has_rotations() {
-                let ot = e.off_theta();
-                for (k, v) in x[ot..e.off_cell()].iter_mut().enumerate() {
-                    *v = 0.2 * ((k as f64) * 0.7).sin();
-                }
-            }
+            let (mut e, x) = rotated_start(kind, mode, seed);
             let base = volumes(&mut e, &x);
             assert!(base.len() >= 6, "{kind:?}: {} contacts", base.len());
             let gn = e.gauss_newton_stiffness(&x).unwrap();
@@ -940,15 +947,7 @@ mod tests {
             (geom::ShapeKind::Octahedral { s: 0.5 }, CellMode::Variable, 7),
             (geom::ShapeKind::Sphere, CellMode::Variable, 3),
         ] {
-            let p = packing(kind, 8, 2.6, seed);
-            let mut e = Enthalpy::new(p, ExternalStress::hydrostatic(1e-3), EnthalpyConfig { mode, ..EnthalpyConfig::default() }).unwrap();
-            let mut x = e.initial_x();
-            if e.has_rotations() {
-                let ot = e.off_theta();
-                for (k, v) in x[ot..e.off_cell()].iter_mut().enumerate() {
-                    *v = 0.2 * ((k as f64) * 0.7).sin();
-                }
-            }
+            let (mut e, x) = rotated_start(kind, mode, seed);
             let jac = volume_jacobian(&mut e, &x, 1e-6);
             // The cache must hold x itself for the stiffness.
             volumes(&mut e, &x);
