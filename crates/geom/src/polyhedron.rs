@@ -405,14 +405,16 @@ impl Polyhedron {
     /// vertices. For [`Support::Orbit`] the sorted absolute components come from min/max
     /// (no ranking, no point), so the sum runs in descending order of |u_k| rather than in
     /// axis order: it may differ from `support_point(u).0` by rounding (within the slack).
+    /// The min/max are plain comparisons (one instruction each; `f64::min`'s NaN handling
+    /// took three): the same values for every u without NaN, and NaN for some u with one.
     #[inline(always)]
     pub fn support_value(&self, u: &Vector3<f64>) -> f64 {
         match self.support {
             Support::Orbit { c, .. } => {
                 let (ax, ay, az) = (u.x.abs(), u.y.abs(), u.z.abs());
-                let (lo, hi) = (ax.min(ay), ax.max(ay));
-                let (s1, s3) = (hi.max(az), lo.min(az));
-                let s2 = lo.max(hi.min(az));
+                let (lo, hi) = (min_cmp(ax, ay), max_cmp(ax, ay));
+                let (s1, s3) = (max_cmp(hi, az), min_cmp(lo, az));
+                let s2 = max_cmp(lo, min_cmp(hi, az));
                 s1 * c[0] + s2 * c[1] + s3 * c[2]
             }
             Support::Vertices => self.support_point(u).0,
@@ -455,6 +457,27 @@ impl Polyhedron {
     /// Whether `x` (body frame) lies inside or on the boundary.
     pub fn contains(&self, x: &Vector3<f64>) -> bool {
         self.planes.iter().all(|p| p.signed_distance(x) <= 0.0)
+    }
+}
+
+/// min(a, b) by one comparison: `f64::min` for a, b not NaN (its NaN rule costs two more
+/// instructions on x86).
+#[inline(always)]
+pub(crate) fn min_cmp(a: f64, b: f64) -> f64 {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+/// max(a, b) by one comparison: `f64::max` for a, b not NaN.
+#[inline(always)]
+pub(crate) fn max_cmp(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
     }
 }
 

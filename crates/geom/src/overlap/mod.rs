@@ -203,6 +203,15 @@ pub fn overlap_with(
 ) -> Result<Option<Overlap>, GeomError> {
     match (&a.body, &b.body) {
         (Body::Polyhedron(ha), Body::Polyhedron(hb)) => poly::poly_poly(ha, pa, hb, pb, tol),
+        _ => not_poly_poly(a, pa, b, pb),
+    }
+}
+
+/// [`overlap_with`] for pairs that are not two polyhedra, out of line: the polyhedron path then
+/// needs no stack frame of its own (its calls become tail calls).
+#[inline(never)]
+fn not_poly_poly(a: &Shape, pa: &Pose, b: &Shape, pb: &Pose) -> Result<Option<Overlap>, GeomError> {
+    match (&a.body, &b.body) {
         (Body::Sphere { radius: ra }, Body::Sphere { radius: rb }) => {
             Ok(sphere::sphere_sphere(*ra, pa, *rb, pb))
         }

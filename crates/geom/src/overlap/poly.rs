@@ -1,9 +1,10 @@
 //! Polyhedron–polyhedron kernel: face clipping in A's body frame (see the module doc of
 //! [`super`] for the method, the near-parallel split and the coincident-plane tie rule).
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use super::{Overlap, OverlapTol};
+use crate::polyhedron::max_cmp;
 use crate::{GeomError, PlaneOrbit, Polyhedron, Pose};
 
 /// Largest number of faces (planes) of a polyhedron the kernel accepts (bit masks are u32).
@@ -726,7 +727,11 @@ impl<const N: usize> Planes<N> {
 }
 
 /// The polyhedral kernel; see [`super::overlap`]. Dispatches on the shapes' sizes so that
-/// small shapes get small stack buffers (zeroing them is a real part of the cost).
+/// small shapes get small stack buffers (zeroing them is a real part of the cost). Only the
+/// bounding-sphere test and the dispatch are inlined into the caller: the two paths are
+/// separate functions, so that the near-round shapes' centre-line test runs in a small frame
+/// (in one function with the exact-count kernels it paid their prologue and spills).
+#[inline(always)]
 pub(super) fn poly_poly(
     pa: &Polyhedron,
     posa: &Pose,
@@ -739,54 +744,19 @@ pub(super) fn poly_poly(
     if !(d_lab.norm_squared() < rsum * rsum) {
         return Ok(None);
     }
-    let qa_inv = posa.q.inverse();
-    let t: V3 = qa_inv * d_lab;
-    let rotation = || -> Matrix3<f64> { (qa_inv * posb.q).to_rotation_matrix().into_inner() };
-    let r = if runs_search(pa, pb) {
-        // Near-round shapes (those that run the separating-axis search; never the exact-count
-        // ones): the centre-line axis first, before the rotation matrix is built, as it
-        // rejects about 2/3 of their rejected pairs. Along d = -t (A's frame) the Minkowski
-        // difference D = B' - A reaches at most d·w = h_B(u_B) + h_A(t) - |t|², u_B = -Rᵀ t
-        // the same direction in B's frame, here rotated from the lab frame directly; it is a
-        // certificate with the margin of `gjk_separated` (slacks of the support functions
-        // plus coplanar · L, far above the rounding of u_B and of the sum).
-        let scale = pa.circumradius.max(pb.circumradius);
-        let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
-        let u_b: V3 = posb.q.inverse() * (-d_lab);
-        let dw = pb.support_value(&u_b) + pa.support_value(&t) - t.norm_squared();
-        if dw < 0.0 && dw * dw > margin * margin * t.norm_squared() {
-            return Ok(None);
-        }
-        let rot = rotation();
-        // Grains whose planes are orbits of the cubic group: the rest of the search in O(1)
-        // per plane test (`orbit_screen`), then the exact stages only.
-        let screened = match (&pa.plane_orbit, &pb.plane_orbit) {
-            (Some(oa), Some(ob)) => {
-                if orbit_screen(pa, pb, oa, ob, &rot, &t, &u_b, margin) {
-                    return Ok(None);
-                }
-                true
-            }
-            _ => false,
-        };
-        general(pa, pb, &rot, &t, tol, screened)?
+    // The two paths recompute d_lab (a subtraction) rather than take it: with the caller's
+    // own arguments only, the calls can be tail calls.
+    if runs_search(pa, pb) {
+        poly_search(pa, posa, pb, posb, tol)
     } else {
-        // Tetrahedron, cube and octahedron pairs: the exact-count instantiations (loops of
-        // known length).
-        let counts = |p: &Polyhedron| (p.planes.len(), p.vertices.len(), p.uniform_face_len);
-        let exact = if FIXED_COUNTS && counts(pa) == counts(pb) { counts(pa) } else { (0, 0, 0) };
-        debug_assert!(exact.0 == 0 || (has_counts(pa, exact.0, exact.1, exact.2) && has_counts(pb, exact.0, exact.1, exact.2)));
-        if exact == (4, 4, 3) {
-            kernel::<4, 4, 7, true>(pa, pb, &rotation(), &t, tol)?
-        } else if exact == (6, 8, 4) {
-            kernel::<6, 8, 10, true>(pa, pb, &rotation(), &t, tol)?
-        } else if exact == (8, 6, 3) {
-            kernel::<8, 6, 11, true>(pa, pb, &rotation(), &t, tol)?
-        } else {
-            general(pa, pb, &rotation(), &t, tol, false)?
-        }
-    };
-    Ok(r.map(|(r, _)| {
+        poly_small(pa, posa, pb, posb, tol)
+    }
+}
+
+/// The lab-frame result of a kernel's A-frame one.
+#[inline(always)]
+fn to_lab(r: Option<(Overlap, V3)>, posa: &Pose) -> Option<Overlap> {
+    r.map(|(r, _)| {
         let q = &posa.q;
         Overlap {
             volume: r.volume,
@@ -796,7 +766,99 @@ pub(super) fn poly_poly(
             faces_a: r.faces_a,
             faces_b: r.faces_b,
         }
-    }))
+    })
+}
+
+/// B's centroid seen from A's: the lab-frame difference d = r_B - r_A, A's inverse orientation
+/// and t = q_A⁻¹ d (A's body frame).
+#[inline(always)]
+fn centre_line(posa: &Pose, posb: &Pose) -> (V3, UnitQuaternion<f64>, V3) {
+    let d_lab = posb.r - posa.r;
+    let qa_inv = posa.q.inverse();
+    (d_lab, qa_inv, qa_inv * d_lab)
+}
+
+/// [`poly_poly`] for near-round shapes (those that run the separating-axis search; never the
+/// exact-count ones), bounding spheres overlapping: the centre-line axis first, before the
+/// rotation matrix is built, as it rejects about 2/3 of their rejected pairs. Along d = -t
+/// (A's frame) the Minkowski difference D = B' - A reaches at most
+/// d·w = h_B(u_B) + h_A(t) - |t|², u_B = -Rᵀ t the same direction in B's frame, here rotated
+/// from the lab frame directly; it is a certificate with the margin of `gjk_separated`
+/// (slacks of the support functions plus coplanar · L, far above the rounding of u_B and of
+/// the sum).
+#[inline(never)]
+fn poly_search(
+    pa: &Polyhedron,
+    posa: &Pose,
+    pb: &Polyhedron,
+    posb: &Pose,
+    tol: &OverlapTol,
+) -> Result<Option<Overlap>, GeomError> {
+    let (d_lab, _, t) = centre_line(posa, posb);
+    let scale = max_cmp(pa.circumradius, pb.circumradius);
+    let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
+    let u_b: V3 = posb.q.inverse() * (-d_lab);
+    let dw = pb.support_value(&u_b) + pa.support_value(&t) - t.norm_squared();
+    if dw < 0.0 && dw * dw > margin * margin * t.norm_squared() {
+        return Ok(None);
+    }
+    poly_screened(pa, posa, pb, posb, tol, &t, &u_b, margin)
+}
+
+/// [`poly_search`] past the centre-line test: the rest of the screening, then the exact
+/// stages.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn poly_screened(
+    pa: &Polyhedron,
+    posa: &Pose,
+    pb: &Polyhedron,
+    posb: &Pose,
+    tol: &OverlapTol,
+    t: &V3,
+    u_b: &V3,
+    margin: f64,
+) -> Result<Option<Overlap>, GeomError> {
+    let rot = (posa.q.inverse() * posb.q).to_rotation_matrix().into_inner();
+    // Grains whose planes are orbits of the cubic group: the rest of the search in O(1)
+    // per plane test (`orbit_screen`), then the exact stages only.
+    let screened = match (&pa.plane_orbit, &pb.plane_orbit) {
+        (Some(oa), Some(ob)) => {
+            if orbit_screen(pa, pb, oa, ob, &rot, t, u_b, margin) {
+                return Ok(None);
+            }
+            true
+        }
+        _ => false,
+    };
+    Ok(to_lab(general(pa, pb, &rot, t, tol, screened)?, posa))
+}
+
+/// [`poly_poly`] for the other shapes (bounding spheres overlapping): tetrahedron, cube and
+/// octahedron pairs take the exact-count instantiations (loops of known length).
+#[inline(never)]
+fn poly_small(
+    pa: &Polyhedron,
+    posa: &Pose,
+    pb: &Polyhedron,
+    posb: &Pose,
+    tol: &OverlapTol,
+) -> Result<Option<Overlap>, GeomError> {
+    let (_, qa_inv, t) = centre_line(posa, posb);
+    let rotation = || -> Matrix3<f64> { (qa_inv * posb.q).to_rotation_matrix().into_inner() };
+    let counts = |p: &Polyhedron| (p.planes.len(), p.vertices.len(), p.uniform_face_len);
+    let exact = if FIXED_COUNTS && counts(pa) == counts(pb) { counts(pa) } else { (0, 0, 0) };
+    debug_assert!(exact.0 == 0 || (has_counts(pa, exact.0, exact.1, exact.2) && has_counts(pb, exact.0, exact.1, exact.2)));
+    let r = if exact == (4, 4, 3) {
+        kernel::<4, 4, 7, true>(pa, pb, &rotation(), &t, tol)?
+    } else if exact == (6, 8, 4) {
+        kernel::<6, 8, 10, true>(pa, pb, &rotation(), &t, tol)?
+    } else if exact == (8, 6, 3) {
+        kernel::<8, 6, 11, true>(pa, pb, &rotation(), &t, tol)?
+    } else {
+        general(pa, pb, &rotation(), &t, tol, false)?
+    };
+    Ok(to_lab(r, posa))
 }
 
 /// Switch of the exact-count kernel instantiations `kernel::<_, _, _, true>` (pairs of
