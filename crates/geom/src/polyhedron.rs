@@ -375,7 +375,8 @@ impl Polyhedron {
     /// bound on the difference from the exact maximum over the stored vertices.
     #[inline(always)]
     pub fn support_point(&self, u: &Vector3<f64>) -> (f64, Vector3<f64>) {
-        match self.support {
+        // By reference: indexing a copy of `c` stored it to the stack on every call.
+        match &self.support {
             Support::Orbit { c, .. } => {
                 let (ax, ay, az) = (u.x.abs(), u.y.abs(), u.z.abs());
                 // Rank of each axis by |u_i| (descending, ties broken by index).

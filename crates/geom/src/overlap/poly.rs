@@ -237,8 +237,10 @@ fn quick_separated_b(pa: &Polyhedron, pb: &Polyhedron, rot: &Matrix3<f64>, t: &V
 
 /// The quick tests and the separating-axis search of [`kernel_impl`] for grains whose planes
 /// are orbits of the cubic group ([`PlaneOrbit`]), each plane test O(1): true when the pair
-/// is certainly separated. `u_b` is A's centroid seen from B's, in B's body frame (≈ -Rᵀ t);
-/// `margin` that of the centre-line test (support slacks + coplanar · L).
+/// is certainly separated (`None`), else `Some(R)`. `rotation` builds R (B's body frame to
+/// A's), called only after the two bounding-sphere tests (which need none). `u_b` is A's
+/// centroid seen from B's, in B's body frame (≈ -Rᵀ t); `margin` that of the centre-line
+/// test (support slacks + coplanar · L).
 ///
 /// 1. The plane of A farthest from B's centroid, n_a·t - d = s_a: separated when B's bounding
 ///    sphere is beyond it (s_a > R_B) or B's lowest point along n_a is (s_a > h_B(-Rᵀ n_a));
@@ -256,25 +258,46 @@ fn orbit_screen(
     pb: &Polyhedron,
     oa: &PlaneOrbit,
     ob: &PlaneOrbit,
-    rot: &Matrix3<f64>,
+    rotation: impl FnOnce() -> Matrix3<f64>,
     t: &V3,
     u_b: &V3,
     margin: f64,
-) -> bool {
+) -> Option<Matrix3<f64>> {
     let (sa, na) = oa.farthest(t);
     let ma = margin + oa.slack;
     if sa - ma > pb.circumradius {
-        return true;
+        return None;
     }
     let (sb, nb) = ob.farthest(u_b);
     let mb = margin + ob.slack;
     if sb - mb > pa.circumradius {
-        return true;
+        return None;
     }
+    let rot = rotation();
+    let sep = orbit_screen_rest(pa, pb, oa, ob, &rot, t, (sa, &na, ma), (sb, &nb, mb), u_b, margin);
+    (!sep).then_some(rot)
+}
+
+/// [`orbit_screen`] past the bounding-sphere tests: `(s, n, m)` are each plane test's
+/// farthest-plane distance, normal and margin.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn orbit_screen_rest(
+    pa: &Polyhedron,
+    pb: &Polyhedron,
+    oa: &PlaneOrbit,
+    ob: &PlaneOrbit,
+    rot: &Matrix3<f64>,
+    t: &V3,
+    (sa, na, ma): (f64, &V3, f64),
+    (sb, nb, mb): (f64, &V3, f64),
+    u_b: &V3,
+    margin: f64,
+) -> bool {
     // A centroid inside the other grain: they overlap.
     let mut meets = sa <= 0.0 || sb <= 0.0;
     // B's lowest point along n_a (B's frame direction -Rᵀ n_a).
-    let (h, y) = pb.support_point(&(-tr_mul(rot, &na)));
+    let (h, y) = pb.support_point(&(-tr_mul(rot, na)));
     if sa - h > ma {
         return true;
     }
@@ -819,17 +842,15 @@ fn poly_screened(
     u_b: &V3,
     margin: f64,
 ) -> Result<Option<Overlap>, GeomError> {
-    let rot = (posa.q.inverse() * posb.q).to_rotation_matrix().into_inner();
+    let rotation = || (posa.q.inverse() * posb.q).to_rotation_matrix().into_inner();
     // Grains whose planes are orbits of the cubic group: the rest of the search in O(1)
     // per plane test (`orbit_screen`), then the exact stages only.
-    let screened = match (&pa.plane_orbit, &pb.plane_orbit) {
-        (Some(oa), Some(ob)) => {
-            if orbit_screen(pa, pb, oa, ob, &rot, t, u_b, margin) {
-                return Ok(None);
-            }
-            true
-        }
-        _ => false,
+    let (rot, screened) = match (&pa.plane_orbit, &pb.plane_orbit) {
+        (Some(oa), Some(ob)) => match orbit_screen(pa, pb, oa, ob, rotation, t, u_b, margin) {
+            Some(rot) => (rot, true),
+            None => return Ok(None),
+        },
+        _ => (rotation(), false),
     };
     Ok(to_lab(general(pa, pb, &rot, t, tol, screened)?, posa))
 }
@@ -1541,7 +1562,8 @@ mod tests {
             let scale = pa.circumradius.max(pb.circumradius);
             let margin = pa.support_slack() + pb.support_slack() + tol.coplanar * scale;
             let u_b = -r.tr_mul(t);
-            orbit_screen(pa, pb, pa.plane_orbit.as_ref().unwrap(), pb.plane_orbit.as_ref().unwrap(), r, t, &u_b, margin)
+            orbit_screen(pa, pb, pa.plane_orbit.as_ref().unwrap(), pb.plane_orbit.as_ref().unwrap(), || *r, t, &u_b, margin)
+                .is_none()
         };
         let (mut clear, mut certified, mut near) = (0, 0, 0);
         for k in 0..6000 {
