@@ -64,7 +64,7 @@ pub enum ShapeParseError {
     #[error("unknown shape `{0}` (expected tetrahedron, cube, octahedral or sphere)")]
     UnknownName(String),
     /// `octahedral` was given without its parameter `s`.
-    #[error("shape `octahedral` needs a shape parameter s in [0, 1] (e.g. `octahedral:0.5`)")]
+    #[error("shape `octahedral` needs a shape parameter s in [0, 1] (0 octahedron, 0.5 cuboctahedron, 1 cube); none was given")]
     MissingS,
     /// A shape parameter was given for a shape that has none.
     #[error("shape `{0}` takes no shape parameter s (got s = {1})")]
@@ -465,6 +465,9 @@ mod tests {
         assert_eq!(ShapeKind::parse("octahedral", Some(0.5)), Ok(ShapeKind::Octahedral { s: 0.5 }));
         assert_eq!(ShapeKind::parse(" Cube ", None), Ok(ShapeKind::Cube));
         assert_eq!(ShapeKind::parse("octahedral", None), Err(ShapeParseError::MissingS));
+        // The hint names no syntax: callers give s in their own way (`--s 0.5`, `octahedral:0.5`).
+        let msg = ShapeParseError::MissingS.to_string();
+        assert!(msg.contains("s in [0, 1]") && !msg.contains("octahedral:"), "{msg}");
         assert!(matches!(ShapeKind::parse("cube", Some(1.0)), Err(ShapeParseError::UnexpectedS(..))));
         assert!(matches!(ShapeKind::parse("dodecahedron", None), Err(ShapeParseError::UnknownName(_))));
         assert!(matches!(
