@@ -63,9 +63,16 @@ pub enum AnalysisError {
         /// Given.
         got: usize,
     },
-    /// Evaluating the packing's contacts failed.
+    /// Evaluating the packing's contacts failed. Its message is part of this one and not also
+    /// the `source()`, so that a cause chain printed with `{:#}` names it once.
     #[error("evaluating the packing: {0}")]
-    Packing(#[from] packing::PackingError),
+    Packing(packing::PackingError),
+}
+
+impl From<packing::PackingError> for AnalysisError {
+    fn from(e: packing::PackingError) -> Self {
+        AnalysisError::Packing(e)
+    }
 }
 
 /// Result alias of this crate.
@@ -76,5 +83,19 @@ pub(crate) fn check_finite(what: &'static str, xs: &[f64]) -> Result<()> {
     match xs.iter().position(|x| !x.is_finite()) {
         Some(index) => Err(AnalysisError::NonFinite { what, index }),
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::error::Error;
+
+    #[test]
+    fn a_wrapped_packing_error_is_printed_once() {
+        let inner = packing::PackingError::NonFinite { grain: 3 };
+        let e = AnalysisError::from(inner.clone());
+        assert_eq!(e.to_string(), format!("evaluating the packing: {inner}"));
+        assert!(e.source().is_none());
     }
 }

@@ -313,7 +313,7 @@ impl Evaluation {
                         });
                         buf.push(c);
                     }
-                    Err(source) => return Some(PackingError::Kernel { i, j, shift: pr.shift, source }),
+                    Err(error) => return Some(PackingError::Kernel { i, j, shift: pr.shift, error }),
                 }
             }
             None

@@ -81,8 +81,9 @@ pub enum PackingError {
     /// The pair search failed (e.g. a cell far too small for the cutoff).
     #[error("pair search: {0}")]
     Cell(cell::CellError),
-    /// The overlap kernel failed on a pair.
-    #[error("overlap of grains {i} and {j} (image shift {shift:?}): {source}")]
+    /// The overlap kernel failed on a pair. (The kernel's error is part of the message, not a
+    /// `source()`: a cause chain printed with `{:#}` names it once.)
+    #[error("overlap of grains {i} and {j} (image shift {shift:?}): {error}")]
     Kernel {
         /// Grain a.
         i: usize,
@@ -91,9 +92,23 @@ pub enum PackingError {
         /// Lattice shift of b's image.
         shift: [i32; 3],
         /// The kernel's error.
-        source: geom::GeomError,
+        error: geom::GeomError,
     },
 }
 
 #[cfg(test)]
 mod testutil;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::error::Error;
+
+    #[test]
+    fn a_kernel_error_is_printed_once() {
+        let error = geom::GeomError::UnsupportedPair("Sphere".into(), "Cube".into());
+        let e = PackingError::Kernel { i: 1, j: 2, shift: [0, 0, 1], error: error.clone() };
+        assert_eq!(e.to_string(), format!("overlap of grains 1 and 2 (image shift [0, 0, 1]): {error}"));
+        assert!(e.source().is_none());
+    }
+}
