@@ -34,6 +34,12 @@ pub mod xyz;
 pub use evaluate::{candidate_pairs, evaluate, evaluate_pairs, Contact, Evaluation};
 pub use state::{CellMode, Meta, Packing};
 
+/// The largest number of grains N a packing file may declare and a jam may be asked for
+/// (`sim::protocol::initial_state`). Why a bound: N comes from user input and sizes
+/// allocations before any grain is read; the studies use N <= 1600, and a jam of 10^6 grains
+/// is already days of work.
+pub const MAX_GRAINS: usize = 1_000_000;
+
 /// Errors of packing construction and evaluation.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PackingError {

@@ -9,7 +9,7 @@
 //! X x y z qx qy qz qw s1 s2 s3
 //! ```
 //!
-//! - Line 1: the number of grains N.
+//! - Line 1: the number of grains N (at most [`crate::MAX_GRAINS`]).
 //! - Line 2: `key=value` pairs (values with blanks in double quotes). `Lattice` lists the three
 //!   lattice vectors of the symmetric cell matrix h~ = g^(1/2) (columns of h~), each vector's
 //!   components consecutively. `metric` holds the six independent entries of g (upper
@@ -32,14 +32,14 @@
 //! takes g = h^T h from `Lattice`. If that lattice h is not symmetric, the lab frame of the
 //! file is rotated with respect to ours (h = R h~, R a rotation), and positions and
 //! orientations are rotated by R^T into the frame of h~. Columns may come in any order
-//! `Properties` lists; unknown columns are skipped. Missing `Y` and `V_p` default to 1,
+//! `Properties` lists (at most [`MAX_COLUMNS`] in all); unknown columns are skipped. Missing `Y` and `V_p` default to 1,
 //! `p_ext` to 0, `cell_mode` to `variable`, `seed` to 0, `code_version` to `unknown`;
 //! `shape` is required.
 
 mod read;
 mod write;
 
-pub use read::{from_xyz, from_xyz_with, ReadTolerances, XyzError, XyzErrorKind};
+pub use read::{from_xyz, from_xyz_with, ReadTolerances, XyzError, XyzErrorKind, MAX_COLUMNS};
 pub use write::{format_f64, to_xyz, XyzWriteError};
 
 /// Keys of the comment line with a meaning in this format; they cannot be extras.
@@ -198,6 +198,17 @@ mod tests {
             (edit(&good, 2, |l| l.replace("cell_mode=fixed-shape", "cell_mode=wobbly")), 2, |k| matches!(k, XyzErrorKind::BadValue { .. })),
             (edit(&good, 2, |l| l.replace("pbc=\"T T T\"", "pbc=\"T T F\"")), 2, |k| matches!(k, XyzErrorKind::BadValue { .. })),
             (edit(&good, 2, |l| l.replace("orientation:R:4", "orientation:R:3")), 2, |k| matches!(k, XyzErrorKind::Properties(_))),
+            // Column counts that overflow or would size huge buffers (MAX_COLUMNS).
+            (edit(&good, 2, |l| l.replace("species:S:1", "species:S:18446744073709551615")), 2, |k| matches!(k, XyzErrorKind::Properties(_))),
+            (edit(&good, 2, |l| l.replace(":frac:R:3", ":frac:R:3:junk:R:18446744073709551615")), 2, |k| matches!(k, XyzErrorKind::Properties(_))),
+            (edit(&good, 2, |l| l.replace(":frac:R:3", ":frac:R:3:junk:R:100000000000")), 2, |k| matches!(k, XyzErrorKind::Properties(_))),
+            (edit(&good, 2, |l| l.replace(":frac:R:3", ":frac:R:3:a:R:600:b:R:600")), 2, |k| matches!(k, XyzErrorKind::Properties(_))),
+            // N beyond MAX_GRAINS, or beyond usize; N = MAX_GRAINS is only a count mismatch.
+            (edit(&good, 1, |_| "18446744073709551615".into()), 1, |k| matches!(k, XyzErrorKind::TooManyGrains { declared: usize::MAX, .. })),
+            (edit(&good, 1, |_| "100000000000".into()), 1, |k| matches!(k, XyzErrorKind::TooManyGrains { declared: 100000000000, max: crate::MAX_GRAINS })),
+            (edit(&good, 1, |_| (crate::MAX_GRAINS + 1).to_string()), 1, |k| matches!(k, XyzErrorKind::TooManyGrains { .. })),
+            (edit(&good, 1, |_| "184467440737095516150".into()), 1, |k| matches!(k, XyzErrorKind::BadCount { .. })),
+            (edit(&good, 1, |_| crate::MAX_GRAINS.to_string()), 10, |k| matches!(k, XyzErrorKind::CountMismatch { declared: crate::MAX_GRAINS, found: 7 })),
             (edit(&good, 2, |l| l.replace("Lattice=\"", "Lattice=\"1 ")), 2, |k| matches!(k, XyzErrorKind::BadValue { .. })),
             (edit(&good, 2, |l| format!("{l} seed=3")), 2, |k| matches!(k, XyzErrorKind::DuplicateKey(_))),
             (edit(&good, 2, |l| format!("{l} note=\"open")), 2, |k| matches!(k, XyzErrorKind::Syntax(_))),
@@ -221,6 +232,26 @@ mod tests {
             let msg = from_xyz(text).unwrap_err().to_string();
             assert!(msg.starts_with(&format!("line {line}: ")), "{msg}");
         }
+    }
+
+    #[test]
+    fn column_counts_up_to_the_cap_are_read() {
+        // 11 columns of ours plus unknown ones up to MAX_COLUMNS in all: skipped, as before.
+        let good = to_xyz(&sample()).unwrap();
+        let extra = MAX_COLUMNS - 11;
+        let text: String = good
+            .lines()
+            .enumerate()
+            .map(|(i, l)| match i {
+                0 => l.to_string(),
+                1 => l.replace(":frac:R:3", &format!(":frac:R:3:junk:R:{extra}")),
+                _ => format!("{l}{}", " 0".repeat(extra)),
+            } + "\n")
+            .collect();
+        bits_equal(&sample(), &from_xyz(&text).unwrap());
+        let over = edit(&text, 2, |l| l.replace(&format!("junk:R:{extra}"), &format!("junk:R:{}", extra + 1)));
+        let (line, k) = kind_at(&over);
+        assert!(line == 2 && matches!(&k, XyzErrorKind::Properties(m) if m.contains("1000")), "{line}: {k}");
     }
 
     #[test]

@@ -5,7 +5,12 @@ use std::collections::BTreeMap;
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
 use crate::xyz::is_reserved;
-use crate::{CellMode, Meta, Packing, PackingError};
+use crate::{CellMode, Meta, Packing, PackingError, MAX_GRAINS};
+
+/// The largest number of columns `Properties` may declare for a grain line (all properties
+/// together). Why a bound: the widths come from the file and size the reader's buffers; ASE
+/// and OVITO files have a few dozen columns at most, ours have 11.
+pub const MAX_COLUMNS: usize = 1000;
 
 /// Tolerances of the reader. Each compares numbers read from a file that may have been
 /// written by another program with fewer digits.
@@ -59,6 +64,14 @@ pub enum XyzErrorKind {
     BadCount {
         /// The line's text.
         found: String,
+    },
+    /// Line 1 declares more grains than [`MAX_GRAINS`](crate::MAX_GRAINS).
+    #[error("N = {declared} grains exceeds the largest supported N = {max}")]
+    TooManyGrains {
+        /// N from line 1.
+        declared: usize,
+        /// The largest accepted N.
+        max: usize,
     },
     /// The comment line cannot be split into key=value pairs.
     #[error("malformed comment line: {0}")]
@@ -265,7 +278,7 @@ fn parse_properties(v: &str) -> Result<Layout, String> {
     }
     let mut props = Vec::new();
     let (mut pos, mut orientation, mut frac) = (None, None, None);
-    let mut col = 0;
+    let mut col: usize = 0;
     for t in parts.chunks(3) {
         let (name, ty) = (t[0], t[1]);
         let width: usize = t[2]
@@ -273,6 +286,9 @@ fn parse_properties(v: &str) -> Result<Layout, String> {
             .ok()
             .filter(|&w| w > 0)
             .ok_or_else(|| format!("property {name}: expected a positive column count, found {:?}", t[2]))?;
+        let end = col.checked_add(width).filter(|&e| e <= MAX_COLUMNS).ok_or_else(|| {
+            format!("property {name}: {width} columns after {col} exceed the largest supported total of {MAX_COLUMNS} columns")
+        })?;
         if !matches!(ty, "S" | "R" | "I" | "L") {
             return Err(format!("property {name}: expected type S, R, I or L, found {ty:?}"));
         }
@@ -295,7 +311,7 @@ fn parse_properties(v: &str) -> Result<Layout, String> {
             *slot = Some(col);
         }
         props.push((name.to_string(), col, width));
-        col += width;
+        col = end;
     }
     Ok(Layout {
         ncols: col,
@@ -326,6 +342,9 @@ pub fn from_xyz_with(text: &str, tol: &ReadTolerances) -> Result<Packing, XyzErr
         .ok()
         .filter(|&n| n > 0)
         .ok_or_else(|| err(ln, XyzErrorKind::BadCount { found: first.to_string() }))?;
+    if n > MAX_GRAINS {
+        return Err(err(ln, XyzErrorKind::TooManyGrains { declared: n, max: MAX_GRAINS }));
+    }
     let (cl, comment) =
         lines.next().ok_or(err(2, XyzErrorKind::UnexpectedEof { expected: "the comment line with Lattice and Properties" }))?;
     let e2 = |kind| err(cl, kind);
@@ -433,9 +452,11 @@ pub fn from_xyz_with(text: &str, tol: &ReadTolerances) -> Result<Packing, XyzErr
     let code_version = kv.get("code_version").cloned().unwrap_or_else(|| "unknown".to_string());
     let extras: BTreeMap<String, String> = kv.iter().filter(|(k, _)| !is_reserved(k)).map(|(k, v)| (k.clone(), v.clone())).collect();
 
-    // Grain lines.
-    let mut s = Vec::with_capacity(n);
-    let mut q = Vec::with_capacity(n);
+    // Grain lines. Room for no more grains than there are lines left: a file that declares
+    // more than it holds is then the count mismatch below, whatever N says.
+    let room = n.min(lines.clone().count());
+    let mut s = Vec::with_capacity(room);
+    let mut q = Vec::with_capacity(room);
     let mut last = cl;
     let mut vals = vec![0.0; layout.ncols];
     let mut is_num = vec![false; layout.ncols];
