@@ -33,7 +33,7 @@ use crate::{ExternalStress, SimError};
 pub struct JamSpec {
     /// Grain shape.
     pub shape: ShapeKind,
-    /// Number of grains N (≥ 1).
+    /// Number of grains N (1 ≤ N ≤ [`packing::MAX_GRAINS`]).
     pub n: usize,
     /// Seed of the ChaCha8 stream.
     pub seed: u64,
@@ -74,6 +74,9 @@ pub fn random_rotation(u1: f64, u2: f64, u3: f64) -> UnitQuaternion<f64> {
 pub fn initial_state(spec: &JamSpec) -> Result<Packing, SimError> {
     if spec.n == 0 {
         return Err(SimError::InvalidInput("N must be at least 1".into()));
+    }
+    if spec.n > packing::MAX_GRAINS {
+        return Err(SimError::InvalidInput(format!("N = {} exceeds the largest supported N = {}", spec.n, packing::MAX_GRAINS)));
     }
     if !(spec.phi0 > 0.0 && spec.phi0 < 0.5) {
         return Err(SimError::InvalidInput(format!("initial packing fraction {} must be in (0, 0.5)", spec.phi0)));
@@ -203,6 +206,20 @@ mod tests {
             JamSpec { shape: ShapeKind::Octahedral { s: 1.5 }, ..JamSpec::default() },
         ] {
             assert!(initial_state(&spec).is_err(), "{spec:?}");
+        }
+    }
+
+    #[test]
+    fn n_beyond_the_maximum_is_an_error_before_any_allocation() {
+        // 1e11 grains would abort on allocation, u64::MAX overflow the capacity.
+        for n in [packing::MAX_GRAINS + 1, 100_000_000_000, usize::MAX] {
+            let spec = JamSpec { n, ..JamSpec::default() };
+            match initial_state(&spec) {
+                Err(SimError::InvalidInput(m)) => assert!(m.contains("exceeds the largest supported N = 1000000"), "{m}"),
+                other => panic!("N = {n}: {other:?}"),
+            }
+            let e = jam(&spec, &RelaxOptions::default(), None).unwrap_err();
+            assert!(matches!(e, SimError::InvalidInput(_)), "{e}");
         }
     }
 }
