@@ -33,14 +33,15 @@ pub struct LadderStep {
 pub struct PhiJFit {
     /// Intercept φ_J (dimensionless).
     pub phi_j: f64,
-    /// Standard error of φ_J (from the residual variance, n - 2 degrees of freedom; 0 for
-    /// two points, where the line is exact and the error unknown).
+    /// Standard error of φ_J, s sqrt(Σx² / (n S_xx)) with s² = SSE / (n - 2) the residual
+    /// variance. NaN for two points: the line passes through both, so the residual variance
+    /// (0 / 0 degrees of freedom) and the error are undefined (JSON writers print null).
     pub phi_j_stderr: f64,
     /// Slope b = dφ/d⟨δ⟩ (V_p^(-1/3)).
     pub slope: f64,
-    /// Standard error of the slope.
+    /// Standard error of the slope, s / sqrt(S_xx); NaN for two points (as `phi_j_stderr`).
     pub slope_stderr: f64,
-    /// Coefficient of determination R².
+    /// Coefficient of determination R²; NaN for two points (it would be 1 for any two).
     pub r2: f64,
     /// Root-mean-square residual of φ.
     pub rms_residual: f64,
@@ -69,14 +70,15 @@ pub fn fit_phi_j(points: &[(f64, f64)]) -> Option<PhiJFit> {
     let b = sxy / sxx;
     let a = my - b * mx;
     let sse: f64 = points.iter().map(|p| (p.1 - a - b * p.0).powi(2)).sum();
-    let s2 = if n > 2 { sse / (nf - 2.0) } else { 0.0 };
+    // Two points leave no degree of freedom for the residual variance: undefined, not 0.
+    let s2 = if n > 2 { sse / (nf - 2.0) } else { f64::NAN };
     let sxx_sum_sq: f64 = points.iter().map(|p| p.0 * p.0).sum();
     Some(PhiJFit {
         phi_j: a,
         phi_j_stderr: (s2 * sxx_sum_sq / (nf * sxx)).sqrt(),
         slope: b,
         slope_stderr: (s2 / sxx).sqrt(),
-        r2: if syy > 0.0 { 1.0 - sse / syy } else { 1.0 },
+        r2: if n == 2 { f64::NAN } else if syy > 0.0 { 1.0 - sse / syy } else { 1.0 },
         rms_residual: (sse / nf).sqrt(),
         n_points: n,
         points: points.to_vec(),
@@ -148,5 +150,32 @@ mod tests {
     fn fit_needs_two_distinct_depths() {
         assert!(fit_phi_j(&[(1e-3, 0.6)]).is_none());
         assert!(fit_phi_j(&[(1e-3, 0.6), (1e-3, 0.61)]).is_none());
+    }
+
+    #[test]
+    fn three_point_standard_errors_by_hand() {
+        // x = 1, 2, 3; y = 1, 3, 2: mean x = y = 2, S_xx = 2, S_xy = 1, so b = 1/2 and a = 1;
+        // residuals -1/2, 1, -1/2: SSE = 3/2, s² = SSE / (n - 2) = 3/2, Σx² = 14, S_yy = 2.
+        // stderr(a) = s sqrt(Σx² / (n S_xx)) = sqrt(3/2 · 14 / 6) = sqrt(3.5),
+        // stderr(b) = s / sqrt(S_xx) = sqrt(0.75), R² = 1 - SSE / S_yy = 1/4, rms = sqrt(1/2).
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-14 * b.abs().max(1.0);
+        let f = fit_phi_j(&[(1.0, 1.0), (2.0, 3.0), (3.0, 2.0)]).unwrap();
+        assert!(close(f.phi_j, 1.0) && close(f.slope, 0.5), "{f:?}");
+        assert!(close(f.phi_j_stderr, 3.5f64.sqrt()) && close(f.slope_stderr, 0.75f64.sqrt()), "{f:?}");
+        assert!(close(f.r2, 0.25) && close(f.rms_residual, 0.5f64.sqrt()) && f.n_points == 3, "{f:?}");
+        // The same at the scale of a ladder: x in 1e-3, φ = 0.6 + 1e-3 y. a = 0.601, b = 1/2,
+        // s² = 1.5e-6, stderr(a) = sqrt(1.5e-6 · 14e-6 / 6e-6) = 1e-3 sqrt(3.5), stderr(b) as above.
+        let g = fit_phi_j(&[(1e-3, 0.601), (2e-3, 0.603), (3e-3, 0.602)]).unwrap();
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
+        assert!(near(g.phi_j, 0.601) && near(g.slope, 0.5) && near(g.phi_j_stderr, 1e-3 * 3.5f64.sqrt()), "{g:?}");
+        assert!(near(g.slope_stderr, 0.75f64.sqrt()) && near(g.r2, 0.25), "{g:?}");
+    }
+
+    #[test]
+    fn two_points_give_the_line_but_no_errors() {
+        let f = fit_phi_j(&[(1e-3, 0.65), (3e-3, 0.67)]).unwrap();
+        assert!((f.phi_j - 0.64).abs() < 1e-12 && (f.slope - 10.0).abs() < 1e-9, "{f:?}");
+        assert!(f.phi_j_stderr.is_nan() && f.slope_stderr.is_nan() && f.r2.is_nan(), "{f:?}");
+        assert_eq!((f.n_points, f.rms_residual < 1e-12), (2, true));
     }
 }
