@@ -32,9 +32,10 @@
 //! takes g = h^T h from `Lattice`. If that lattice h is not symmetric, the lab frame of the
 //! file is rotated with respect to ours (h = R h~, R a rotation), and positions and
 //! orientations are rotated by R^T into the frame of h~. Columns may come in any order
-//! `Properties` lists (at most [`MAX_COLUMNS`] in all); unknown columns are skipped. Missing `Y` and `V_p` default to 1,
-//! `p_ext` to 0, `cell_mode` to `variable`, `seed` to 0, `code_version` to `unknown`;
-//! `shape` is required.
+//! `Properties` lists (at most [`MAX_COLUMNS`] in all); unknown columns are skipped.
+//! Missing `Y` and `V_p` default to 1, `p_ext` to 0, `cell_mode` to `variable`, `seed` to 0,
+//! `code_version` to `unknown`; `shape` is required. `V_p` must be 1 (every shape has unit
+//! volume; [`ReadTolerances::grain_volume`]).
 
 mod read;
 mod write;
@@ -195,6 +196,9 @@ mod tests {
             (edit(&good, 2, |l| l.replace(" s=0.5 ", " s=1.5 ")), 2, |k| matches!(k, XyzErrorKind::Shape(_))),
             (edit(&good, 2, |l| l.replace(" s=0.5 ", " ")), 2, |k| matches!(k, XyzErrorKind::MissingKey("s"))),
             (edit(&good, 2, |l| l.replace("Y=1", "Y=one")), 2, |k| matches!(k, XyzErrorKind::BadValue { .. })),
+            // Shapes have unit volume: V_p = 2 would double φ.
+            (edit(&good, 2, |l| l.replace("V_p=1", "V_p=2")), 2, |k| matches!(k, XyzErrorKind::BadValue { key, .. } if key == "V_p")),
+            (edit(&good, 2, |l| l.replace("V_p=1", "V_p=0.999")), 2, |k| matches!(k, XyzErrorKind::BadValue { key, .. } if key == "V_p")),
             (edit(&good, 2, |l| l.replace("cell_mode=fixed-shape", "cell_mode=wobbly")), 2, |k| matches!(k, XyzErrorKind::BadValue { .. })),
             (edit(&good, 2, |l| l.replace("pbc=\"T T T\"", "pbc=\"T T F\"")), 2, |k| matches!(k, XyzErrorKind::BadValue { .. })),
             (edit(&good, 2, |l| l.replace("orientation:R:4", "orientation:R:3")), 2, |k| matches!(k, XyzErrorKind::Properties(_))),
@@ -232,6 +236,17 @@ mod tests {
             let msg = from_xyz(text).unwrap_err().to_string();
             assert!(msg.starts_with(&format!("line {line}: ")), "{msg}");
         }
+    }
+
+    #[test]
+    fn v_p_within_the_tolerance_is_read_as_one() {
+        let good = to_xyz(&sample()).unwrap();
+        for v in ["1.0000004", "0.9999996", "1.0", "1e0"] {
+            let p = from_xyz(&edit(&good, 2, |l| l.replace("V_p=1", &format!("V_p={v}")))).unwrap();
+            assert_eq!(p.vp.to_bits(), 1f64.to_bits(), "{v}");
+        }
+        let msg = from_xyz(&edit(&good, 2, |l| l.replace("V_p=1", "V_p=2"))).unwrap_err().to_string();
+        assert!(msg.starts_with("line 2: key V_p: expected 1 (every shape has unit volume") && msg.ends_with("found \"2\""), "{msg}");
     }
 
     #[test]

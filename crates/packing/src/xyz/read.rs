@@ -32,11 +32,16 @@ pub struct ReadTolerances {
     /// `Lattice` and the h~ built from `metric` when both are present. Default 1e-7 (the
     /// same 8-decimal writers on cells of size ~10).
     pub lattice_metric: f64,
+    /// Largest accepted |V_p - 1| (dimensionless, absolute). Every shape has unit volume and
+    /// lengths are in V_p^(1/3), so `V_p` records the unit and is not a free parameter: within
+    /// this tolerance it is read as 1 exactly, beyond it the file is rejected (a V_p = 2 would
+    /// double φ = N V_p / V). Default 1e-6: a 1 printed with six significant digits.
+    pub grain_volume: f64,
 }
 
 impl Default for ReadTolerances {
     fn default() -> Self {
-        ReadTolerances { quaternion_norm: 1e-5, quaternion_exact: 1e-14, pos_frac: 1e-6, lattice_metric: 1e-7 }
+        ReadTolerances { quaternion_norm: 1e-5, quaternion_exact: 1e-14, pos_frac: 1e-6, lattice_metric: 1e-7, grain_volume: 1e-6 }
     }
 }
 
@@ -436,6 +441,14 @@ pub fn from_xyz_with(text: &str, tol: &ReadTolerances) -> Result<Packing, XyzErr
     let shape = geom::Shape::new(kind).map_err(|e| e2(XyzErrorKind::Shape(e)))?;
     let y = float_key("Y", 1.0)?;
     let vp = float_key("V_p", 1.0)?;
+    if !((vp - 1.0).abs() <= tol.grain_volume) {
+        return Err(e2(XyzErrorKind::BadValue {
+            key: "V_p".into(),
+            expected: "1 (every shape has unit volume; lengths are in units of V_p^(1/3))",
+            found: kv.get("V_p").cloned().unwrap_or_default(),
+        }));
+    }
+    let vp = 1.0;
     let p_ext = float_key("p_ext", 0.0)?;
     let cell_mode = match kv.get("cell_mode") {
         None => CellMode::Variable,
