@@ -46,7 +46,7 @@ pub use error::CellError;
 pub use linalg::{min_singular_value, spectral_norm, sym_eigen, SymEigen};
 pub use neighbor::{NeighborList, NeighborListConfig};
 pub use pairs::{
-    brute_force, is_lexicographically_positive, pairs_brute_force, pairs_brute_force_radii,
+    brute_force, check_images, is_lexicographically_positive, pairs_brute_force, pairs_brute_force_radii,
     pairs_within, pairs_within_radii, pairs_within_with, try_pairs_within, ImagePair, PairCutoff,
     PairSearchConfig, PairSearchStats,
 };

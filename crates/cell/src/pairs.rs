@@ -405,6 +405,21 @@ pub fn pairs_within_with(
     ))
 }
 
+/// Whether [`pairs_within_with`] accepts `cell` for a pair cutoff `cutoff` (V_p^(1/3)): the
+/// number of image cells a grain visits must not exceed `config.max_images_per_grain`
+/// ([`CellError::TooManyImages`] otherwise; a cutoff that is negative or not finite is
+/// [`CellError::InvalidLength`]). The count depends only on the cell's perpendicular widths and
+/// the cutoff, not on N or the positions (bins thinner than the cutoff exist only along a
+/// direction narrower than it, and there is one bin along it whatever N), so a reader can
+/// check a cell before it has any grain.
+pub fn check_images(cell: &Cell, cutoff: f64, config: &PairSearchConfig) -> Result<(), CellError> {
+    PairCutoff::Uniform(cutoff).validate(1)?;
+    if !(cutoff > 0.0) {
+        return Ok(());
+    }
+    Grid::new(cell, 1, cutoff, config).map(|_| ())
+}
+
 /// Bin layout for one search.
 struct Grid {
     n: [usize; 3],
@@ -567,6 +582,42 @@ mod tests {
             "cell list differs from brute force"
         );
         bf
+    }
+
+    #[test]
+    fn check_images_agrees_with_the_search_whatever_n() {
+        let config = PairSearchConfig::default();
+        let sheared = Cell::from_lattice_vectors(Matrix3::new(
+            0.3, 0.25, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 8.0,
+        ))
+        .unwrap();
+        for (cell, c) in [
+            (Cell::cubic(0.05), 2.5),
+            (Cell::cubic(0.07), 1.7),
+            (Cell::cubic(10.0), 2.5),
+            (sheared.clone(), 2.5),
+            (sheared, 12.0),
+        ] {
+            let check = check_images(&cell, c, &config);
+            for n in [1, 3] {
+                let frac: Vec<Vector3<f64>> = (0..n)
+                    .map(|k| Vector3::new(0.37 * k as f64, 0.61 * k as f64, 0.13 * k as f64))
+                    .collect();
+                let search = pairs_within_with(&cell, &frac, &PairCutoff::Uniform(c), &config);
+                assert_eq!(check.clone().err(), search.err(), "n = {n}, cutoff {c}");
+            }
+        }
+        // about a unit-volume tetrahedron's 2 R_c in a cell of edge 0.05: (2 * 51 + 1)^3 images
+        // (51 = ceil(2.5 (1 + reach_margin) / 0.05))
+        match check_images(&Cell::cubic(0.05), 2.5, &config) {
+            Err(CellError::TooManyImages { images, .. }) => assert_eq!(images, 103f64.powi(3)),
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            check_images(&Cell::cubic(1.0), f64::NAN, &config),
+            Err(CellError::InvalidLength { .. })
+        ));
+        assert_eq!(check_images(&Cell::cubic(1.0), 0.0, &config), Ok(()));
     }
 
     #[test]
