@@ -226,10 +226,16 @@ impl std::fmt::Debug for ChunkBuffers {
     }
 }
 
+/// The centroid distance below which two grains of `shape` may overlap: 2 × circumradius
+/// (V_p^(1/3)), the cutoff of [`candidate_pairs`].
+pub(crate) fn pair_cutoff(shape: &geom::Shape) -> f64 {
+    2.0 * shape.circumradius()
+}
+
 /// Every pair of periodic images whose centroids are closer than 2 × circumradius (the only
 /// pairs that can overlap), own images included; each unordered image pair once.
 pub fn candidate_pairs(p: &Packing) -> Result<Vec<ImagePair>, PackingError> {
-    cell::try_pairs_within(&p.cell, &p.s, 2.0 * p.shape.circumradius()).map_err(PackingError::Cell)
+    cell::try_pairs_within(&p.cell, &p.s, pair_cutoff(&p.shape)).map_err(PackingError::Cell)
 }
 
 /// Evaluate the packing over all image pairs within 2 × circumradius (see the module doc).

@@ -239,6 +239,68 @@ mod tests {
     }
 
     #[test]
+    fn coordinates_beyond_the_pair_search_are_located_errors() {
+        let limit = cell::PairSearchConfig::default().max_abs_fractional;
+        // Positions without `frac` (s = h~^-1 r): x = 1e10 in a cell of edge ~2.8.
+        let p = random_packing(ShapeKind::Tetrahedron, 6, sheared(2.8, 0.5), 17);
+        let text = foreign_file(&p, &UnitQuaternion::identity());
+        let far = edit(&text, 5, |l| {
+            let mut t: Vec<String> = l.split_whitespace().map(String::from).collect();
+            t[6] = "1e10".into();
+            t.join(" ")
+        });
+        let (line, k) = kind_at(&far);
+        assert!(line == 5 && matches!(k, XyzErrorKind::CoordinateRange { axis: 1, value, limit: l } if value > 1e9 && l == limit), "{line}: {k}");
+        // `frac` and `pos` that agree but lie 2e6 cell lengths out, along s3.
+        let good = to_xyz(&sample()).unwrap();
+        let mut q = sample();
+        q.s[4].z = -2e6;
+        let out = edit(&good, 7, |_| to_xyz(&q).unwrap().lines().nth(6).unwrap().to_string());
+        let (line, k) = kind_at(&out);
+        assert!(line == 7 && matches!(k, XyzErrorKind::CoordinateRange { axis: 3, value: -2e6, .. }), "{line}: {k}");
+        assert!(from_xyz(&out).unwrap_err().to_string().starts_with("line 7: fractional coordinate s3 = -2e6 is out of range: expected |s3| <= 1e6"));
+        // Exactly at the limit is still read.
+        q.s[4].z = limit;
+        assert_eq!(from_xyz(&to_xyz(&q).unwrap()).unwrap().s[4].z, limit);
+    }
+
+    #[test]
+    fn cells_too_small_for_the_pair_search_are_located_errors() {
+        // Cuboctahedra (2 R_c = 1.50) in a cubic cell of edge 0.02: (2 * 76 + 1)^3 = 3.6e6 images
+        // per grain, beyond the pair search's limit of 1e6. Edge 0.05 (63^3) is still searchable.
+        let good = to_xyz(&sample()).unwrap();
+        let cubic = |a: f64| {
+            edit(&good, 2, move |l| {
+                let set = |l: &str, key: &str, v: String| {
+                    let i = l.find(key).unwrap() + key.len();
+                    let j = i + l[i..].find('"').unwrap();
+                    format!("{}{v}{}", &l[..i], &l[j..])
+                };
+                let l = set(l, "Lattice=\"", format!("{a} 0 0 0 {a} 0 0 0 {a}"));
+                set(&l, "metric=\"", format!("{0} 0 0 {0} 0 {0}", a * a))
+            })
+        };
+        let (line, k) = kind_at(&cubic(0.02));
+        assert!(line == 2 && matches!(&k, XyzErrorKind::Cell(m) if m.contains("periodic images") && m.contains("circumradius")), "{line}: {k}");
+        // Edge 0.05 passes the cell check (and then fails on the first grain: pos and frac).
+        assert!(matches!(kind_at(&cubic(0.05)), (3, XyzErrorKind::PosFracMismatch { .. })));
+    }
+
+    #[test]
+    fn the_example_packings_still_read() {
+        for text in [
+            include_str!("../../../../examples/packings/cubes-8-sheared.xyz"),
+            include_str!("../../../../examples/packings/cubes-8-thin.xyz"),
+            include_str!("../../../../examples/packings/cuboctahedra-27.xyz"),
+            include_str!("../../../../examples/packings/spheres-64.xyz"),
+            include_str!("../../../../examples/packings/tetrahedra-27-triclinic.xyz"),
+        ] {
+            let p = from_xyz(text).unwrap();
+            assert_eq!(to_xyz(&p).unwrap(), text);
+        }
+    }
+
+    #[test]
     fn v_p_within_the_tolerance_is_read_as_one() {
         let good = to_xyz(&sample()).unwrap();
         for v in ["1.0000004", "0.9999996", "1.0", "1e0"] {

@@ -153,6 +153,17 @@ pub enum XyzErrorKind {
         /// The tolerance on | |q| - 1 |.
         tolerance: f64,
     },
+    /// A fractional coordinate is beyond what the pair search handles exactly
+    /// ([`cell::PairSearchConfig::max_abs_fractional`]).
+    #[error("fractional coordinate s{axis} = {value:e} is out of range: expected |s{axis}| <= {limit:e} (lattice units)")]
+    CoordinateRange {
+        /// 1, 2 or 3: which fractional coordinate.
+        axis: usize,
+        /// Its value.
+        value: f64,
+        /// The largest accepted |s_k|.
+        limit: f64,
+    },
     /// `pos` and `frac` disagree.
     #[error("pos and frac disagree: |h~ s - r| = {distance:e} exceeds {tolerance:e}")]
     PosFracMismatch {
@@ -439,6 +450,11 @@ pub fn from_xyz_with(text: &str, tol: &ReadTolerances) -> Result<Packing, XyzErr
         other => return Err(e2(XyzErrorKind::UnknownShape(other.to_string()))),
     };
     let shape = geom::Shape::new(kind).map_err(|e| e2(XyzErrorKind::Shape(e)))?;
+    // A cell the pair search refuses for this shape (far too small for its cutoff).
+    let search = cell::PairSearchConfig::default();
+    cell::check_images(&cell, crate::evaluate::pair_cutoff(&shape), &search).map_err(|e| {
+        e2(XyzErrorKind::Cell(format!("{e} (the pair cutoff is twice the shape's circumradius)")))
+    })?;
     let y = float_key("Y", 1.0)?;
     let vp = float_key("V_p", 1.0)?;
     if !((vp - 1.0).abs() <= tol.grain_volume) {
@@ -529,6 +545,10 @@ pub fn from_xyz_with(text: &str, tol: &ReadTolerances) -> Result<Packing, XyzErr
             }
             None => cell.to_fractional(&r),
         };
+        let limit = search.max_abs_fractional;
+        if let Some((k, &value)) = si.iter().enumerate().find(|(_, v)| !(v.abs() <= limit)) {
+            return Err(err(ln, XyzErrorKind::CoordinateRange { axis: k + 1, value, limit }));
+        }
         s.push(si);
         q.push(qi);
     }
