@@ -86,8 +86,9 @@ pub struct LinearFit {
     pub slope: f64,
     /// Intercept (unit of y).
     pub intercept: f64,
-    /// Standard error of the slope from the residual variance (0 for two points).
-    pub slope_stderr: f64,
+    /// Standard error of the slope from the residual variance; `None` for two points, where
+    /// the line passes through both and the residual variance is undefined (not zero).
+    pub slope_stderr: Option<f64>,
     /// Coefficient of determination R² (1 when y has no spread).
     pub r_squared: f64,
     /// Number of samples fitted.
@@ -120,7 +121,7 @@ pub fn linear_fit(x: &[f64], y: &[f64], window: Range<usize>) -> Result<LinearFi
     let slope = sxy / sxx;
     let intercept = my - slope * mx;
     let rss: f64 = xs.iter().zip(ys).map(|(a, b)| (b - intercept - slope * a).powi(2)).sum();
-    let slope_stderr = if n > 2 { (rss / (n - 2) as f64 / sxx).sqrt() } else { 0.0 };
+    let slope_stderr = (n > 2).then(|| (rss / (n - 2) as f64 / sxx).sqrt());
     let r_squared = if syy > 0.0 { 1.0 - rss / syy } else { 1.0 };
     Ok(LinearFit { slope, intercept, slope_stderr, r_squared, n })
 }
@@ -225,7 +226,7 @@ mod tests {
         let tau: Vec<f64> = eps.iter().map(|e| 0.37 * e + 1e-5).collect();
         let f = shear_modulus(&eps, &tau, 10..40).unwrap();
         assert!((f.slope - 0.37).abs() < 1e-10 && (f.intercept - 1e-5).abs() < 1e-14);
-        assert!((f.r_squared - 1.0).abs() < 1e-12 && f.slope_stderr < 1e-9 && f.n == 30);
+        assert!((f.r_squared - 1.0).abs() < 1e-12 && f.slope_stderr.unwrap() < 1e-9 && f.n == 30);
         // Piecewise: slope 0.37 then 0.8 after sample 25; the windows see each regime.
         let tau2: Vec<f64> = eps.iter().enumerate().map(|(k, e)| if k < 25 { 0.37 * e } else { 0.37 * eps[25] + 0.8 * (e - eps[25]) }).collect();
         assert!((shear_modulus(&eps, &tau2, 0..26).unwrap().slope - 0.37).abs() < 1e-10);
@@ -245,13 +246,13 @@ mod tests {
     fn three_point_fit_by_hand() {
         let f = linear_fit(&[0.0, 1.0, 2.0], &[0.0, 1.0, 3.0], 0..3).unwrap();
         assert!((f.slope - 1.5).abs() < 1e-15 && (f.intercept + 1.0 / 6.0).abs() < 1e-15);
-        assert!((f.slope_stderr - (1.0f64 / 12.0).sqrt()).abs() < 1e-15, "SE = {}", f.slope_stderr);
+        assert!((f.slope_stderr.unwrap() - (1.0f64 / 12.0).sqrt()).abs() < 1e-15, "SE = {:?}", f.slope_stderr);
         assert!((f.r_squared - 27.0 / 28.0).abs() < 1e-15);
         // the window selects samples: the same three points inside a longer series
         let g = linear_fit(&[9.0, 0.0, 1.0, 2.0, -4.0], &[7.0, 0.0, 1.0, 3.0, 5.0], 1..4).unwrap();
         assert_eq!((g.slope, g.slope_stderr, g.n), (f.slope, f.slope_stderr, 3));
         let two = linear_fit(&[0.0, 1.0], &[0.0, 3.0], 0..2).unwrap();
-        assert_eq!((two.slope, two.slope_stderr), (3.0, 0.0));
+        assert_eq!((two.slope, two.slope_stderr), (3.0, None));
     }
 
     #[test]
