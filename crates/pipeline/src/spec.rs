@@ -16,7 +16,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::error::Diagnostic;
-use crate::yaml_loc::{Outline, YamlPath};
+use crate::yaml_loc::{Outline, YamlPath, MAX_DEPTH};
 
 /// `pipeline.yaml`: which studies exist, the figures they feed, shared defaults, profiles.
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
@@ -398,13 +398,52 @@ fn split_serde_message(e: &serde_yaml::Error) -> (Option<YamlPath>, String) {
 /// top-level fields are all optional): the error path serde_yaml reports then locates the
 /// problem in the original text through the outline. The first error keeps serde_yaml's own
 /// position.
+///
+/// A key given twice in one mapping is reported at the repeat (serde_yaml reports a repeated
+/// field at the enclosing mapping and lets a repeated map key, e.g. a profile name, silently
+/// replace the first). A file nested deeper than [`MAX_DEPTH`] lists and mappings is rejected
+/// at the first collection too deep, before serde_yaml reads it.
 pub fn parse_file<T: DeserializeOwned>(src: &Source) -> Result<T, Vec<Diagnostic>> {
+    if let Some(p) = src.outline.too_deep() {
+        return Err(vec![Diagnostic { file: src.path.clone(), line: p.line, column: p.col, message: too_deep_message() }]);
+    }
+    let dups: Vec<Diagnostic> = src
+        .outline
+        .duplicate_keys()
+        .into_iter()
+        .map(|(path, key, at, first)| {
+            let within = if path.0.is_empty() { String::new() } else { format!("{path}: ") };
+            Diagnostic {
+                file: src.path.clone(),
+                line: at.line,
+                column: at.col,
+                message: format!("{within}duplicate key `{key}` (first given at line {}, column {}): expected each key once", first.line, first.col),
+            }
+        })
+        .collect();
     let first = match serde_yaml::from_str::<T>(&src.text) {
-        Ok(t) => return Ok(t),
+        Ok(t) if dups.is_empty() => return Ok(t),
+        Ok(_) => return Err(dups),
         Err(e) => e,
     };
+    let mut out = serde_diagnostics::<T>(src, &first);
+    if !dups.is_empty() {
+        // serde_yaml's own report of a repeated field is unlocated; the outline's replaces it.
+        out.retain(|d| !d.message.contains("duplicate field `") && !d.message.contains("duplicate entry"));
+        out.extend(dups);
+    }
+    Err(out)
+}
+
+fn too_deep_message() -> String {
+    format!("nested deeper than {MAX_DEPTH} lists and mappings: expected at most {MAX_DEPTH} levels")
+}
+
+/// The diagnostics of a file whose whole-file parse failed with `first` (see [`parse_file`]).
+fn serde_diagnostics<T: DeserializeOwned>(src: &Source, first: &serde_yaml::Error) -> Vec<Diagnostic> {
     let diag_of = |e: &serde_yaml::Error, prefix: Option<&str>| -> Diagnostic {
         let (path, msg) = split_serde_message(e);
+        let msg = if msg.starts_with("recursion limit exceeded") { too_deep_message() } else { msg };
         let path = path.unwrap_or_default();
         let msg = match prefix {
             _ if path.0.is_empty() => msg,
@@ -417,15 +456,15 @@ pub fn parse_file<T: DeserializeOwned>(src: &Source) -> Result<T, Vec<Diagnostic
             _ => src.at(&path, msg),
         }
     };
-    let first_diag = diag_of(&first, None);
+    let first_diag = diag_of(first, None);
     let value: serde_yaml::Value = match serde_yaml::from_str(&src.text) {
         Ok(v) => v,
-        Err(_) => return Err(vec![first_diag]),
+        Err(_) => return vec![first_diag],
     };
     let serde_yaml::Value::Mapping(map) = value else {
-        return Err(vec![first_diag]);
+        return vec![first_diag];
     };
-    let (first_path, _) = split_serde_message(&first);
+    let (first_path, _) = split_serde_message(first);
     let first_key = first_path.as_ref().and_then(|p| match p.0.first() {
         Some(crate::yaml_loc::Seg::Key(k)) => Some(k.clone()),
         _ => None,
@@ -465,7 +504,7 @@ pub fn parse_file<T: DeserializeOwned>(src: &Source) -> Result<T, Vec<Diagnostic
     if !first_used {
         out.insert(0, first_diag);
     }
-    Err(out)
+    out
 }
 
 #[cfg(test)]
@@ -482,6 +521,35 @@ mod tests {
         assert!(errs[0].message.starts_with("sizes[1]: invalid type"), "{}", errs[0].message);
         assert!(errs[1].message.starts_with("ladder.p_jam: invalid type"), "{}", errs[1].message);
         assert!(errs[2].message.contains("unknown field `bogus`"), "{}", errs[2].message);
+    }
+
+    #[test]
+    fn deep_nesting_is_a_located_error_not_a_stack_overflow() {
+        let flow = format!("name: t\nsizes: {}\n", "[".repeat(200_000));
+        let dashes = format!("name: t\nsizes:\n  {}1\n", "- ".repeat(200_000));
+        for text in [flow, dashes] {
+            let src = Source::new("s.yaml", text);
+            let errs = parse_file::<StudySpec>(&src).unwrap_err();
+            assert_eq!(errs.len(), 1, "{errs:#?}");
+            assert!(errs[0].message.contains(&format!("nested deeper than {MAX_DEPTH}")), "{}", errs[0].message);
+            assert!(errs[0].line >= 2, "{errs:#?}");
+        }
+    }
+
+    #[test]
+    fn a_repeated_key_is_located_at_the_repeat() {
+        let text = "name: t\nsizes: [8]\nprofiles_like: 1\nsizes: [9]\n";
+        let src = Source::new("s.yaml", text.to_string());
+        let errs = parse_file::<StudySpec>(&src).unwrap_err();
+        let dup: Vec<_> = errs.iter().filter(|d| d.message.contains("duplicate")).collect();
+        assert_eq!(dup.len(), 1, "{errs:#?}");
+        assert_eq!((dup[0].line, dup[0].column), (4, 1));
+        assert_eq!(dup[0].message, "duplicate key `sizes` (first given at line 2, column 1): expected each key once");
+        // A repeated map key that serde would let replace the first one is an error too.
+        let src = Source::new("p.yaml", "version: 1\nfigures:\n  a: x\n  a: y\n".to_string());
+        let errs = parse_file::<PipelineSpec>(&src).unwrap_err();
+        assert_eq!(errs.len(), 1, "{errs:#?}");
+        assert_eq!((errs[0].line, errs[0].column, errs[0].message.as_str()), (4, 3, "figures: duplicate key `a` (first given at line 3, column 3): expected each key once"));
     }
 
     #[test]

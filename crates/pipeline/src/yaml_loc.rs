@@ -8,8 +8,20 @@
 //! It does not need to accept all of YAML: serde_yaml has already accepted the file, and for a
 //! construct the outline does not understand, [`Outline::locate`] falls back to the nearest
 //! enclosing key it did find.
+//!
+//! Nesting: the outline descends at most [`MAX_DEPTH`] collections (block or flow) and treats
+//! anything deeper as one leaf, recording where ([`Outline::too_deep`]), so a hostile file
+//! (`[[[[...` 200 000 deep, or 200 000 `- ` on one line) cannot overflow the stack. The limit
+//! is serde_yaml's own recursion limit, so no file that serde_yaml accepts is cut; the schema
+//! stage rejects a too-deep file from the outline before serde_yaml sees it (libyaml's scanner
+//! takes time quadratic in the depth of flow collections: minutes at 200 000).
 
+use std::collections::HashMap;
 use std::fmt;
+
+/// The deepest nesting of collections (lists and mappings) the outline follows and a file may
+/// have: serde_yaml's recursion limit (see the module doc).
+pub const MAX_DEPTH: usize = 128;
 
 /// One step of a path into a YAML document.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -120,6 +132,7 @@ struct VLine {
 pub struct Outline {
     root: Node,
     start: Pos,
+    too_deep: Option<Pos>,
 }
 
 impl Outline {
@@ -128,8 +141,14 @@ impl Outline {
         let lines = vlines(text);
         let start = lines.first().map(|l| Pos { line: l.line, col: l.indent + 1 }).unwrap_or(Pos { line: 1, col: 1 });
         let mut i = 0;
-        let root = if lines.is_empty() { Node::Leaf(start) } else { block(&lines, &mut i, lines[0].indent) };
-        Outline { root, start }
+        let mut deep = None;
+        let root = if lines.is_empty() { Node::Leaf(start) } else { block(&lines, &mut i, lines[0].indent, 0, &mut deep) };
+        Outline { root, start, too_deep: deep }
+    }
+
+    /// The first collection nested deeper than [`MAX_DEPTH`], if any (the outline stops there).
+    pub fn too_deep(&self) -> Option<Pos> {
+        self.too_deep
     }
 
     /// Position of `path`: the value when it is a scalar, else its key (or sequence dash).
@@ -184,6 +203,40 @@ impl Outline {
     }
 }
 
+impl Outline {
+    /// Every key given twice in one mapping, in file order: the path of the mapping, the key,
+    /// the position of the repeat and of the first occurrence.
+    pub fn duplicate_keys(&self) -> Vec<(YamlPath, String, Pos, Pos)> {
+        let mut out = Vec::new();
+        // An explicit stack: the outline is at most MAX_DEPTH deep, but no recursion is needed.
+        let mut stack = vec![(YamlPath::root(), &self.root)];
+        while let Some((path, node)) = stack.pop() {
+            match node {
+                Node::Map(es) => {
+                    let mut seen: HashMap<&str, Pos> = HashMap::new();
+                    for (k, p, child) in es {
+                        match seen.get(k.as_str()) {
+                            Some(first) => out.push((path.clone(), k.clone(), *p, *first)),
+                            None => {
+                                seen.insert(k, *p);
+                            }
+                        }
+                        stack.push((path.key(k), child));
+                    }
+                }
+                Node::Seq(items) => {
+                    for (j, (_, child)) in items.iter().enumerate() {
+                        stack.push((path.index(j), child));
+                    }
+                }
+                Node::Leaf(_) => {}
+            }
+        }
+        out.sort_by_key(|d| (d.2.line, d.2.col));
+        out
+    }
+}
+
 /// Remove a trailing comment: `#` at the start or after whitespace, outside quotes.
 fn strip_comment(line: &str) -> &str {
     let mut quote: Option<char> = None;
@@ -216,7 +269,8 @@ fn vlines(text: &str) -> Vec<VLine> {
                 out.push(VLine { line: n + 1, indent: col, text: "-".into() });
                 let after = &rest[1..];
                 let trimmed = after.trim_start();
-                col += 1 + after.chars().count() - trimmed.chars().count();
+                // Count only the skipped whitespace: a line of 200 000 dashes stays linear.
+                col += 1 + after[..after.len() - trimmed.len()].chars().count();
                 rest = trimmed;
                 if rest.is_empty() {
                     break;
@@ -257,8 +311,19 @@ fn split_key(text: &str) -> Option<(String, usize, &str)> {
     Some((key, offset, rest))
 }
 
-fn block(v: &[VLine], i: &mut usize, indent: usize) -> Node {
+fn block(v: &[VLine], i: &mut usize, indent: usize, depth: usize, deep: &mut Option<Pos>) -> Node {
     let first = &v[*i];
+    let collection = first.text == "-" || first.text.starts_with(['[', '{']) || split_key(&first.text).is_some();
+    if depth >= MAX_DEPTH && collection {
+        // Too deep to follow: this line and everything indented at least as far is one leaf.
+        let pos = Pos { line: first.line, col: indent + 1 };
+        deep.get_or_insert(pos);
+        *i += 1;
+        while *i < v.len() && v[*i].indent >= indent {
+            *i += 1;
+        }
+        return Node::Leaf(pos);
+    }
     if first.text == "-" {
         let mut items = Vec::new();
         while *i < v.len() && v[*i].indent == indent && v[*i].text == "-" {
@@ -266,7 +331,7 @@ fn block(v: &[VLine], i: &mut usize, indent: usize) -> Node {
             *i += 1;
             let child = if *i < v.len() && v[*i].indent > indent {
                 let ci = v[*i].indent;
-                block(v, i, ci)
+                block(v, i, ci, depth + 1, deep)
             } else {
                 Node::Leaf(pos)
             };
@@ -286,10 +351,10 @@ fn block(v: &[VLine], i: &mut usize, indent: usize) -> Node {
                 while *i < v.len() && v[*i].indent > indent {
                     *i += 1;
                 }
-                inline(&rest, line, indent + off)
+                inline(&rest, line, indent + off, depth + 1, deep)
             } else if *i < v.len() && (v[*i].indent > indent || (v[*i].indent == indent && v[*i].text == "-")) {
                 let ci = v[*i].indent;
-                block(v, i, ci)
+                block(v, i, ci, depth + 1, deep)
             } else {
                 Node::Leaf(kpos)
             };
@@ -303,15 +368,15 @@ fn block(v: &[VLine], i: &mut usize, indent: usize) -> Node {
         while *i < v.len() && v[*i].indent > indent {
             *i += 1;
         }
-        inline(&text, pos.line, indent)
+        inline(&text, pos.line, indent, depth, deep)
     }
 }
 
-/// A value written on one line starting at 0-based column `col0`.
-fn inline(text: &str, line: usize, col0: usize) -> Node {
+/// A value written on one line starting at 0-based column `col0`, at nesting `depth`.
+fn inline(text: &str, line: usize, col0: usize, depth: usize, deep: &mut Option<Pos>) -> Node {
     let chars: Vec<char> = text.chars().collect();
     let mut k = 0;
-    flow(&chars, &mut k, line, col0)
+    flow(&chars, &mut k, line, col0, depth, deep)
 }
 
 fn skip_ws(c: &[char], k: &mut usize) {
@@ -320,10 +385,16 @@ fn skip_ws(c: &[char], k: &mut usize) {
     }
 }
 
-fn flow(c: &[char], k: &mut usize, line: usize, col0: usize) -> Node {
+fn flow(c: &[char], k: &mut usize, line: usize, col0: usize, depth: usize, deep: &mut Option<Pos>) -> Node {
     skip_ws(c, k);
     let pos = Pos { line, col: col0 + *k + 1 };
     if *k >= c.len() {
+        return Node::Leaf(pos);
+    }
+    if depth >= MAX_DEPTH && matches!(c[*k], '[' | '{') {
+        // Too deep to follow: the rest of the line is one leaf.
+        deep.get_or_insert(pos);
+        *k = c.len();
         return Node::Leaf(pos);
     }
     match c[*k] {
@@ -340,7 +411,7 @@ fn flow(c: &[char], k: &mut usize, line: usize, col0: usize) -> Node {
                     break;
                 }
                 let p = Pos { line, col: col0 + *k + 1 };
-                let node = flow(c, k, line, col0);
+                let node = flow(c, k, line, col0, depth + 1, deep);
                 items.push((p, node));
                 skip_ws(c, k);
                 if *k < c.len() && c[*k] == ',' {
@@ -387,7 +458,7 @@ fn flow(c: &[char], k: &mut usize, line: usize, col0: usize) -> Node {
                 skip_ws(c, k);
                 let value = if *k < c.len() && c[*k] == ':' {
                     *k += 1;
-                    flow(c, k, line, col0)
+                    flow(c, k, line, col0, depth + 1, deep)
                 } else {
                     Node::Leaf(kp)
                 };
@@ -469,6 +540,22 @@ protocol: {minimizer: lbfgs, tolerances: {gradient: 1e-9}}
         assert_eq!(at("."), (2, 1));
         let key = Outline::parse(DOC).locate_key(&YamlPath::parse_serde("ladder.p_jam"));
         assert_eq!((key.line, key.col), (9, 3));
+    }
+
+    #[test]
+    fn the_outline_stops_at_max_depth() {
+        let deep = format!("a: {}1\nb: 2\n", "[".repeat(MAX_DEPTH + 10));
+        let o = Outline::parse(&deep);
+        // The mapping is level 1, `a`'s list level 2: the first list too deep is at level 129.
+        assert_eq!(o.too_deep(), Some(Pos { line: 1, col: 3 + MAX_DEPTH }));
+        let p = o.locate(&YamlPath::parse_serde("b"));
+        assert_eq!((p.line, p.col), (2, 4));
+        let dashes = format!("a:\n  {}1\n", "- ".repeat(MAX_DEPTH + 10));
+        assert_eq!(Outline::parse(&dashes).too_deep().map(|p| p.line), Some(2));
+        assert_eq!(Outline::parse(DOC).too_deep(), None);
+        // Exactly MAX_DEPTH levels (a mapping and 127 lists) are followed.
+        let limit = format!("a: {}1{}\n", "[".repeat(MAX_DEPTH - 1), "]".repeat(MAX_DEPTH - 1));
+        assert_eq!(Outline::parse(&limit).too_deep(), None);
     }
 
     #[test]
