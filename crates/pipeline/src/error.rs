@@ -55,14 +55,15 @@ pub enum Error {
     /// The pipeline or a study file is malformed; every problem found is listed.
     #[error("invalid pipeline input:\n{0}")]
     Invalid(Diagnostics),
-    /// A file or directory could not be read or written.
-    #[error("{path}: {source}")]
+    /// A file or directory could not be read or written. The I/O error is part of the
+    /// message and deliberately not the error's `source()`, so a chain printed with `{:#}`
+    /// shows it once.
+    #[error("{path}: {error}")]
     Io {
         /// The path involved.
         path: PathBuf,
         /// The underlying error.
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A `--target` names no figure, table, study or task of the plan.
     #[error("unknown target `{name}`; known targets: {known}")]
@@ -97,9 +98,28 @@ impl Error {
     }
 
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Error {
-        Error::Io { path: path.into(), source }
+        Error::Io { path: path.into(), error: source }
     }
 }
 
 /// Convenience alias.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_io_error_prints_its_cause_once_in_a_full_chain() {
+        let e = Error::io("/tmp/afile/cache", std::io::Error::from_raw_os_error(20));
+        // What anyhow's `{:#}` prints: every message of the chain joined by ": ".
+        let mut shown = e.to_string();
+        let mut cur = std::error::Error::source(&e);
+        while let Some(c) = cur {
+            shown.push_str(&format!(": {c}"));
+            cur = c.source();
+        }
+        assert!(shown.starts_with("/tmp/afile/cache: "), "{shown}");
+        assert_eq!(shown.matches("os error 20").count(), 1, "{shown}");
+    }
+}

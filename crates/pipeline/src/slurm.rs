@@ -113,14 +113,14 @@ pub enum SlurmError {
     /// The output directory already holds a submission.
     #[error("{0} already holds a submission (submission.json); choose another -o DIR")]
     DirInUse(PathBuf),
-    /// A file of the submission could not be written.
-    #[error("{path}: {source}")]
+    /// A file of the submission could not be written (the I/O error is in the message, not
+    /// the `source()`, so a `{:#}` chain shows it once).
+    #[error("{path}: {error}")]
     Io {
         /// The path involved.
         path: PathBuf,
         /// The underlying error.
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The task groups depend on each other in a cycle (possible only for hand-made plans
     /// whose realization tasks read gathering tasks).
@@ -154,7 +154,7 @@ impl SlurmError {
 }
 
 fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T, SlurmError> {
-    r.map_err(|source| SlurmError::Io { path: path.to_path_buf(), source })
+    r.map_err(|error| SlurmError::Io { path: path.to_path_buf(), error })
 }
 
 /// How tasks are grouped into jobs (see the module doc).
@@ -530,7 +530,7 @@ impl Submission {
     /// Read a `submission.json`.
     pub fn read(path: &Path) -> Result<Submission, SlurmError> {
         let bytes = io(path, std::fs::read(path))?;
-        serde_json::from_slice(&bytes).map_err(|e| SlurmError::Io { path: path.to_path_buf(), source: std::io::Error::new(std::io::ErrorKind::InvalidData, e) })
+        serde_json::from_slice(&bytes).map_err(|e| SlurmError::Io { path: path.to_path_buf(), error: std::io::Error::new(std::io::ErrorKind::InvalidData, e) })
     }
 
     /// Job ids of the submitted jobs.
@@ -542,7 +542,7 @@ impl Submission {
         let mut bytes = serde_json::to_vec_pretty(self).expect("the record serializes");
         bytes.push(b'\n');
         crate::cache::write_atomic(&dir.join("submission.json"), &bytes).map_err(|e| match e {
-            crate::Error::Io { path, source } => SlurmError::Io { path, source },
+            crate::Error::Io { path, error } => SlurmError::Io { path, error },
             other => SlurmError::Pipeline(other),
         })
     }
