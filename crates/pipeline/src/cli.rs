@@ -102,13 +102,14 @@ pub fn cache_verify(pipeline: &Path, fix: bool, out: &mut dyn Write) -> Result<i
     Ok(if rep.damaged.is_empty() { 0 } else { 1 })
 }
 
-/// `jamflow cache gc [--dry-run]`: remove entries that no profile's plan references.
+/// `jamflow cache gc [--dry-run]`: remove entries that no profile's plan references (cached
+/// tasks, and the last entry of each task that waits on an upstream rerun).
 pub fn cache_gc(pipeline: &Path, runner: &dyn TaskRunner, dry_run: bool, out: &mut dyn Write) -> Result<i32> {
     let plans = load_all(pipeline)?;
     let cache = Cache::open(&plans[0].cache_dir)?;
     let mut keep = HashSet::new();
     for p in &plans {
-        keep.extend(p.explain(&cache, runner, &[])?.cached_keys());
+        keep.extend(p.explain(&cache, runner, &[])?.reusable_keys());
     }
     let rep = cache.gc(&keep, dry_run)?;
     let verb = if dry_run { "would remove" } else { "removed" };

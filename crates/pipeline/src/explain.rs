@@ -109,6 +109,9 @@ pub struct TaskStatus {
     pub state: State,
     /// Its key when known.
     pub key: Option<String>,
+    /// For a task that waits: the key of its slot's last completion, which a run reuses when
+    /// the upstream outputs come out unchanged (so `gc` must keep that entry).
+    pub last_key: Option<String>,
     /// Why it runs (empty when cached or not needed).
     pub reasons: Vec<Reason>,
 }
@@ -132,9 +135,17 @@ impl Explanation {
         m
     }
 
-    /// Keys of the cached tasks (what `gc` keeps).
+    /// Keys of the cached tasks.
     pub fn cached_keys(&self) -> HashSet<String> {
         self.items.iter().filter(|t| t.state == State::Cached).filter_map(|t| t.key.clone()).collect()
+    }
+
+    /// What `gc` keeps: the cached tasks' keys and, for the tasks that wait on upstream tasks,
+    /// the last key of their slots (a hit if the upstream outputs do not change).
+    pub fn reusable_keys(&self) -> HashSet<String> {
+        let mut keys = self.cached_keys();
+        keys.extend(self.items.iter().filter(|t| t.state == State::Waits).filter_map(|t| t.last_key.clone()));
+        keys
     }
 
     /// The state of task `name`.
@@ -290,7 +301,7 @@ impl Plan {
         for &i in self.order() {
             let t = &self.tasks()[i];
             if !need[i] {
-                items.push(TaskStatus { task: i, name: t.name.clone(), kind: t.kind, state: State::NotNeeded, key: None, reasons: vec![] });
+                items.push(TaskStatus { task: i, name: t.name.clone(), kind: t.kind, state: State::NotNeeded, key: None, last_key: None, reasons: vec![] });
                 continue;
             }
             let fp = &fps[&t.kind];
@@ -324,7 +335,8 @@ impl Plan {
                 }
             };
             state[i] = st;
-            items.push(TaskStatus { task: i, name: t.name.clone(), kind: t.kind, state: st, key, reasons: why });
+            let last_key = if st == State::Waits { slot.map(|s| s.key) } else { None };
+            items.push(TaskStatus { task: i, name: t.name.clone(), kind: t.kind, state: st, key, last_key, reasons: why });
         }
         Ok(Explanation { items, expected: crate::estimate::expected_times(self, cache) })
     }

@@ -211,14 +211,20 @@ fn tasks_run_on_pools_of_their_demand_and_record_cpu_seconds() {
     assert!(sum.render().contains(" CPU s), "), "{}", sum.render());
 }
 
+/// Run the whole plan, then damage seed 2's jam output in the cache; its key.
+fn run_and_damage_the_seed2_jam(s: &Scratch, plan: &pipeline::Plan) -> String {
+    let sum = execute(plan, &StandIn::default(), &opts(2)).unwrap();
+    let key = sum.get(&format!("jam/{SEED2}")).unwrap().key.clone().unwrap();
+    let f = s.dir.path().join("cache/entries").join(&key).join("out/packing.json");
+    std::fs::write(&f, b"{\"phi\": \"0.9\"}").unwrap();
+    key
+}
+
 #[test]
 fn a_damaged_entry_is_found_removed_and_rerun_with_early_cutoff() {
     let s = Scratch::new();
     let plan = s.plan(None);
-    let sum = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
-    let key = sum.get(&format!("jam/{SEED2}")).unwrap().key.clone().unwrap();
-    let f = s.dir.path().join("cache/entries").join(&key).join("out/packing.json");
-    std::fs::write(&f, b"{\"phi\": \"0.9\"}").unwrap();
+    let key = run_and_damage_the_seed2_jam(&s, &plan);
     let cache = s.cache();
     let rep = cache.verify().unwrap();
     assert_eq!(rep.damaged.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>(), vec![key.clone()]);
@@ -304,4 +310,28 @@ fn time_budget_defers_the_rest_and_a_rerun_resumes() {
     let after = execute(&plan, &StandIn::default(), &ExecOptions { stop_after: Some(Duration::ZERO), ..opts(2) }).unwrap();
     assert_eq!(after.exit_code(), 0, "{}", after.render());
     assert!(after.tasks.iter().all(|t| t.outcome == Outcome::Cached));
+}
+
+#[test]
+fn gc_keeps_the_entries_of_tasks_waiting_on_a_removed_upstream_entry() {
+    let s = Scratch::new();
+    let plan = s.plan(None);
+    run_and_damage_the_seed2_jam(&s, &plan);
+    let mut out = Vec::new();
+    assert_eq!(pipeline::cli::cache_verify(&s.pipeline(), true, &mut out).unwrap(), 0);
+    // Everything downstream of the removed jam waits: its entries are reused if the jam's
+    // rerun gives the same output, so gc must not remove them.
+    let e = plan.explain(&s.cache(), &StandIn::default(), &[]).unwrap();
+    let waiting: Vec<&str> = e.items.iter().filter(|t| t.state == State::Waits).map(|t| t.name.as_str()).collect();
+    assert!(waiting.len() >= 4, "{waiting:?}");
+    let before = s.cache().keys().unwrap().len();
+    let mut out = Vec::new();
+    pipeline::cli::cache_gc(&s.pipeline(), &StandIn::default(), true, &mut out).unwrap();
+    let text = String::from_utf8(out).unwrap();
+    assert!(text.starts_with(&format!("kept {before} entries; would remove 0 entries")), "{text}");
+    let mut out = Vec::new();
+    pipeline::cli::cache_gc(&s.pipeline(), &StandIn::default(), false, &mut out).unwrap();
+    assert_eq!(s.cache().keys().unwrap().len(), before);
+    let again = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
+    assert_eq!(again.executed(), vec![format!("jam/{SEED2}")]);
 }
