@@ -70,6 +70,11 @@ fn pick<'a, S, V>(layers: &[Layer<'a, S>], field: &str, get: impl Fn(&'a S) -> O
     })
 }
 
+/// Index of the first layer that sets a field (0 is the most specific), if any.
+fn layer_of<'a, S, V>(layers: &[Layer<'a, S>], get: impl Fn(&'a S) -> Option<V>) -> Option<usize> {
+    layers.iter().position(|l| l.spec.is_some_and(|s| get(s).is_some()))
+}
+
 struct Ctx {
     diags: Vec<Diagnostic>,
 }
@@ -98,10 +103,47 @@ impl Ctx {
         }
         v
     }
+
+    fn in_range(&mut self, v: u64, min: u64, max: u64, at: &At, what: &str) -> u64 {
+        if !(min..=max).contains(&v) {
+            self.push(at.diag(format!("{what} must lie in {min}..={max}, found {v}")));
+        }
+        v
+    }
 }
 
 /// Largest accepted `protocol.lbfgs_memory` (pairs; the memory held grows with it, see there).
 const MAX_LBFGS_MEMORY: u64 = 1024;
+
+/// Largest size N a study may ask for (grains; the engine gets the same limit). A jam
+/// holds a few kB per grain, so 10^6 grains are a few GB.
+pub const MAX_GRAINS: u64 = 1_000_000;
+
+/// Largest number of periods of an oscillatory shear schedule: each period is one task of the
+/// plan (`shear/.../cycleK`).
+pub const MAX_CYCLES: u64 = 1000;
+
+/// Largest `steps_per_period` (oscillatory) or `steps` (ramp, each way) of a shear schedule:
+/// each step is one minimization of a shear task.
+pub const MAX_SHEAR_STEPS: u64 = 100_000;
+
+/// Smallest `steps_per_period` the engine accepts (`sim::protocol::Schedule`).
+pub const MIN_STEPS_PER_PERIOD: u64 = 4;
+
+/// Largest `protocol.threads` (one minimization's thread demand; the executor gives each task
+/// its own thread pool).
+pub const MAX_THREADS: u64 = 1024;
+
+/// Largest number of RDF bins the analysis accepts (`analysis::rdf`: at most 10^6 bins of
+/// width `rdf_r_max / rdf_bins`).
+pub const MAX_RDF_BINS: u64 = 1_000_000;
+
+/// Largest number of protocol variants a sweep may expand into (the product of its lists).
+pub const MAX_VARIANTS: usize = 10_000;
+
+/// Largest number of jams one study may expand into (shapes x seeds over all sizes x cells x
+/// sweep variants); every jam brings its ladder, phi_J, analysis and shear tasks.
+pub const MAX_JAMS_PER_STUDY: usize = 1_000_000;
 
 const DEFAULTS_HINT: &str = " or in `defaults` of pipeline.yaml";
 
@@ -174,6 +216,9 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
         ctx.push(psrc.at_key(&r.key("studies"), "`studies` must list at least one study file"));
     }
     let mut sources = Vec::new();
+    // A study that did not load (unreadable, malformed, no valid name) may be the one a profile
+    // overrides: its override is then not reported as naming an unknown study.
+    let mut some_study_unnamed = false;
     for (i, rel) in study_paths.iter().enumerate() {
         let at = r.key("studies").index(i);
         if study_paths[..i].contains(rel) {
@@ -183,14 +228,20 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
         let path = root.join(rel);
         match Source::read(&path) {
             Ok(src) => sources.push(src),
-            Err(e) => ctx.push(psrc.at(&at, format!("cannot read study file `{rel}` (relative to pipeline.yaml): {e}"))),
+            Err(e) => {
+                ctx.push(psrc.at(&at, format!("cannot read study file `{rel}` (relative to pipeline.yaml): {e}")));
+                some_study_unnamed = true;
+            }
         }
     }
     let mut specs = Vec::new();
     for src in &sources {
         match spec::parse_file::<StudySpec>(src) {
             Ok(s) => specs.push((src, s)),
-            Err(d) => ctx.diags.extend(d),
+            Err(d) => {
+                ctx.diags.extend(d);
+                some_study_unnamed = true;
+            }
         }
     }
 
@@ -199,8 +250,14 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     let mut names: BTreeMap<String, usize> = BTreeMap::new();
     for (k, (src, s)) in specs.iter().enumerate() {
         match &s.name {
-            None => ctx.push(src.at(&r, "missing `name`: expected the study's name")),
-            Some(n) if !is_name(n) => ctx.push(src.at(&r.key("name"), format!("study name `{n}` must be lowercase letters, digits, `-` or `_`"))),
+            None => {
+                ctx.push(src.at(&r, "missing `name`: expected the study's name"));
+                some_study_unnamed = true;
+            }
+            Some(n) if !is_name(n) => {
+                ctx.push(src.at(&r.key("name"), format!("study name `{n}` must be lowercase letters, digits, `-` or `_`")));
+                some_study_unnamed = true;
+            }
             Some(n) => {
                 if let Some(&j) = names.get(n) {
                     ctx.push(src.at(&r.key("name"), format!("study name `{n}` is already used by {}", specs[j].0.path.display())));
@@ -212,7 +269,7 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     }
     for (pname, p) in &profiles {
         for sname in p.studies.iter().flat_map(|m| m.keys()) {
-            if !names.contains_key(sname) && specs.len() == sources.len() {
+            if !names.contains_key(sname) && !some_study_unnamed {
                 ctx.push(psrc.at_key(
                     &r.key("profiles").key(pname).key("studies").key(sname),
                     format!("profile `{pname}` overrides unknown study `{sname}`; expected one of: {}", list(names.keys())),
@@ -338,6 +395,15 @@ fn resolve_study(
         }
     }
 
+    if let (Some(_), Some(list)) = (ov.and_then(|o| o.s.as_ref()), &s.shapes) {
+        if !list.iter().any(|sh| sh.kind == ShapeKind::Octahedral) {
+            ctx.push(psrc.at_key(
+                &ov_path.key("s"),
+                format!("profile `{pname}` overrides `s` of study `{name}`, which has no octahedral shape: expected no `s` here"),
+            ));
+        }
+    }
+
     // Sizes and seeds.
     let sizes = pick(&[Layer { spec: ov, src: psrc, path: ov_path.clone() }], "sizes", |o| o.sizes.clone())
         .or_else(|| pick(std::slice::from_ref(&study_layer), "sizes", |s| s.sizes.clone()));
@@ -354,7 +420,7 @@ fn resolve_study(
         Some((sz, at)) => {
             distinct(ctx, sz, at, "`sizes`");
             for (i, &n) in sz.iter().enumerate() {
-                ctx.at_least(n, 1, &at.item(i), "a size N");
+                ctx.in_range(n, 1, MAX_GRAINS, &at.item(i), "a size N (grains)");
             }
             if let Some((m, mat)) = &by_size {
                 for (n, list) in m {
@@ -404,6 +470,23 @@ fn resolve_study(
         gdef.sub("protocol", |d: &DefaultsSpec| d.protocol.as_ref()),
     ];
     let (protocol, threads) = resolve_protocol(ctx, src, &proto_layers);
+    // The jam's dilute random initial state must hold N grains (sim::protocol::initial_state).
+    if let (Some(p), Some((sz, at))) = (&protocol, &sizes) {
+        for (i, &n) in sz.iter().enumerate().filter(|(_, &n)| (1..=MAX_GRAINS).contains(&n)) {
+            let tightest = shapes
+                .iter()
+                .filter(|sh| !sh.fits_dilute_cell(n, p.phi_init))
+                .max_by(|a, b| a.circumradius().total_cmp(&b.circumradius()));
+            if let Some(sh) = tightest {
+                ctx.push(at.item(i).diag(format!(
+                    "N = {n} is too small for the dilute initial cell of {} at phi_init = {}: expected N >= {} (or a smaller phi_init)",
+                    sh.label(),
+                    p.phi_init,
+                    sh.min_dilute_n(p.phi_init)
+                )));
+            }
+        }
+    }
     let an_layers = [
         ov_layer.sub("analysis", |o| o.analysis.as_ref()),
         study_layer.sub("analysis", |s| s.analysis.as_ref()),
@@ -443,16 +526,17 @@ fn resolve_study(
                 };
                 let amplitude_over_p = req(ctx, sh.amplitude_over_p, "amplitude_over_p");
                 let period = req(ctx, sh.period, "period");
-                let int = |ctx: &mut Ctx, own: Option<u64>, o: Option<u64>, f: &str, min: u64| match (o, own) {
-                    (Some(v), _) => ctx.at_least(v, min, &sov_at(f), &format!("`{f}`")),
-                    (None, Some(v)) => ctx.at_least(v, min, &field(f), &format!("`{f}`")),
+                let int = |ctx: &mut Ctx, own: Option<u64>, o: Option<u64>, f: &str, min: u64, max: u64| match (o, own) {
+                    (Some(v), _) => ctx.in_range(v, min, max, &sov_at(f), &format!("`{f}`")),
+                    (None, Some(v)) => ctx.in_range(v, min, max, &field(f), &format!("`{f}`")),
                     (None, None) => {
                         ctx.push(src.at_key(&at.path, format!("oscillatory schedule `{}` needs `{f}`", sh.name)));
                         0
                     }
                 };
-                let steps_per_period = int(ctx, sh.steps_per_period, sov.and_then(|o| o.steps_per_period), "steps_per_period", 2);
-                let cycles = int(ctx, sh.cycles, sov.and_then(|o| o.cycles), "cycles", 1);
+                let steps_per_period =
+                    int(ctx, sh.steps_per_period, sov.and_then(|o| o.steps_per_period), "steps_per_period", MIN_STEPS_PER_PERIOD, MAX_SHEAR_STEPS);
+                let cycles = int(ctx, sh.cycles, sov.and_then(|o| o.cycles), "cycles", 1, MAX_CYCLES);
                 shear.push(ShearSchedule::Oscillatory { name: sh.name.clone(), amplitude_over_p, period, steps_per_period, cycles });
             }
             ShearKind::Ramp => {
@@ -473,8 +557,8 @@ fn resolve_study(
                     }
                 };
                 let steps = match (sov.and_then(|o| o.steps), sh.steps) {
-                    (Some(v), _) => ctx.at_least(v, 1, &sov_at("steps"), "`steps`"),
-                    (None, Some(v)) => ctx.at_least(v, 1, &field("steps"), "`steps`"),
+                    (Some(v), _) => ctx.in_range(v, 1, MAX_SHEAR_STEPS, &sov_at("steps"), "`steps`"),
+                    (None, Some(v)) => ctx.in_range(v, 1, MAX_SHEAR_STEPS, &field("steps"), "`steps`"),
                     (None, None) => {
                         ctx.push(src.at_key(&at.path, format!("ramp schedule `{}` needs `steps`", sh.name)));
                         0
@@ -485,12 +569,39 @@ fn resolve_study(
         }
     }
 
+    if let Some(o) = sov {
+        let schedules: Vec<ShearKind> = s.shear.iter().flatten().map(|sh| sh.kind).collect();
+        for (f, present, kind) in [
+            ("steps_per_period", o.steps_per_period.is_some(), ShearKind::Oscillatory),
+            ("cycles", o.cycles.is_some(), ShearKind::Oscillatory),
+            ("steps", o.steps.is_some(), ShearKind::Ramp),
+        ] {
+            if present && !schedules.contains(&kind) {
+                let which = if kind == ShearKind::Oscillatory { "oscillatory" } else { "ramp" };
+                ctx.push(psrc.at_key(
+                    &ov_path.key("shear").key(f),
+                    format!("profile `{pname}` overrides shear `{f}` of study `{name}`, which has no {which} schedule: expected no `{f}` here"),
+                ));
+            }
+        }
+    }
+
     // Sweep -> variants.
     let sweep = pick(std::slice::from_ref(&ov_layer), "sweep", |o| o.sweep.clone())
         .or_else(|| pick(std::slice::from_ref(&study_layer), "sweep", |s| s.sweep.clone()));
     let mut variants = Vec::new();
     if let (Some(protocol), Some(ladder)) = (&protocol, &ladder) {
         variants = expand_sweep(ctx, sweep.as_ref(), protocol, ladder);
+    }
+    if let Some((_, at)) = &sizes {
+        let seeds: usize = realizations.iter().map(|(_, list)| list.len()).sum();
+        let jams = [shapes.len(), cells.len(), variants.len()].iter().fold(seeds, |a, &b| a.saturating_mul(b));
+        if jams > MAX_JAMS_PER_STUDY {
+            ctx.push(at.src.at_key(
+                &at.path,
+                format!("study `{name}` expands into {jams} jams (shapes x seeds of every size x cells x sweep variants): expected at most {MAX_JAMS_PER_STUDY}"),
+            ));
+        }
     }
 
     // Figures.
@@ -540,7 +651,7 @@ fn resolve_ladder(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, LadderSpec>])
                 let it = at.item(i);
                 if !(p.is_finite() && p > 0.0) {
                     ctx.push(it.diag(format!("a ladder pressure must be a positive finite number, found {p}")));
-                } else if p_jam.is_finite() && p >= prev {
+                } else if p_jam.is_finite() && p_jam > 0.0 && p >= prev {
                     let what = if i == 0 { format!("p_jam = {p_jam}") } else { format!("the previous step {prev}") };
                     ctx.push(it.diag(format!("ladder pressures must decrease strictly: {p} is not below {what}")));
                 }
@@ -555,6 +666,13 @@ fn resolve_ladder(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, LadderSpec>])
     };
     let fit_points = match pick(layers, "fit_points", |l| l.fit_points) {
         Some((v, at)) => {
+            // A `fit_points` at least as specific as an empty ladder was meant for it (one
+            // inherited from the defaults of a ladder with steps is not).
+            if steps.is_empty() && layer_of(layers, |l| l.fit_points) <= layer_of(layers, |l| l.steps.as_ref()) {
+                ctx.push(at.diag(format!(
+                    "`fit_points` does not apply to a ladder without steps (`steps: []`, the jammed packing only), found {v}: expected no `fit_points` or some steps"
+                )));
+            }
             if !steps.is_empty() && (v < 2 || v as usize > steps.len() + 1) {
                 ctx.push(at.diag(format!(
                     "`fit_points` must lie in 2..={} (the ladder has {} packings), found {v}",
@@ -589,8 +707,9 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
         };
     }
     let phi_init = req!(layers, phi_init, "protocol.phi_init").map(|(v, at)| {
-        if !(v > 0.0 && v < 1.0) {
-            ctx.push(at.diag(format!("`phi_init` must lie in (0, 1), found {v}")));
+        // The engine's random sequential addition needs a dilute state (sim::protocol::jam).
+        if !(v > 0.0 && v < 0.5) {
+            ctx.push(at.diag(format!("`phi_init` must lie in (0, 0.5), found {v}")));
         }
         v
     });
@@ -605,7 +724,7 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
     });
     let preconditioning = req!(layers, preconditioning, "protocol.preconditioning").map(|(v, _)| v);
     let max_iterations = req!(layers, max_iterations, "protocol.max_iterations").map(|(v, at)| ctx.at_least(v, 1, &at, "`max_iterations`"));
-    let threads = req!(layers, threads, "protocol.threads").map(|(v, at)| ctx.at_least(v, 1, &at, "`threads`"));
+    let threads = req!(layers, threads, "protocol.threads").map(|(v, at)| ctx.in_range(v, 1, MAX_THREADS, &at, "`threads`"));
     let trace_every = req!(layers, trace_every, "protocol.trace_every").map(|(v, _)| v);
     let gradient = req!(&tol_layers, gradient, "protocol.tolerances.gradient").map(|(v, at)| ctx.positive(v, &at, "`gradient`"));
     let stress = req!(&tol_layers, stress, "protocol.tolerances.stress").map(|(v, at)| ctx.positive(v, &at, "`stress`"));
@@ -647,13 +766,21 @@ fn resolve_analysis(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, AnalysisSpe
         }
         v
     });
-    let bins = req!(rdf_bins).map(|(v, at)| ctx.at_least(v, 1, &at, "`rdf_bins`"));
+    let bins = req!(rdf_bins).map(|(v, at)| ctx.in_range(v, 1, MAX_RDF_BINS, &at, "`rdf_bins`"));
     let rmax = req!(rdf_r_max).map(|(v, at)| {
         if !(v.is_finite() && v > 1.0) {
             ctx.push(at.diag(format!("`rdf_r_max` (in R_min) must exceed 1, found {v}")));
         }
         v
     });
+    if let (Some((b, bat)), Some(r)) = (pick(layers, "rdf_bins", |a| a.rdf_bins), rmax) {
+        // The analysis task's bin width and the analysis crate's test, exactly
+        // (src/tasks/analyze.rs, analysis::rdf): r_max / bin_width may round above 10^6.
+        let width = r / b.max(1) as f64;
+        if b <= MAX_RDF_BINS && r.is_finite() && r > 1.0 && r / width > 1e6 {
+            ctx.push(bat.diag(format!("`rdf_bins` must lie in 1..={} here (the analysis' limit of 10^6 bins of width rdf_r_max / rdf_bins), found {b}", MAX_RDF_BINS - 1)));
+        }
+    }
     let bw = req!(kde_bandwidth_deg).map(|(v, at)| ctx.positive(v, &at, "`kde_bandwidth_deg`"));
     let rb = req!(random_baseline).map(|(v, _)| v);
     if ctx.diags.len() > before {
@@ -720,6 +847,13 @@ fn expand_sweep(ctx: &mut Ctx, sweep: Option<&(spec::SweepSpec, At<'_>)>, protoc
         }
         None => vec![None],
     };
+    // FIRE and CG have no memory axis (as below).
+    let per_tol_and_len: usize = mins.iter().map(|m| if m.unwrap_or(protocol.minimizer) == spec::Minimizer::Lbfgs { mems.len() } else { 1 }).sum();
+    let product = per_tol_and_len.saturating_mul(tols.len()).saturating_mul(lens.len());
+    if product > MAX_VARIANTS {
+        ctx.push(at.src.at_key(&at.path, format!("the sweep expands into {product} variants (the product of its lists): expected at most {MAX_VARIANTS}")));
+        return Vec::new();
+    }
     let mut out = Vec::new();
     for m in &mins {
         // FIRE and CG have no memory: one variant each, whatever the memory list.

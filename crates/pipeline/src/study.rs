@@ -39,6 +39,47 @@ impl Shape {
             Shape::Octahedral { s } => format!("octahedral-s{s}"),
         }
     }
+
+    /// Circumradius of the unit-volume shape about its centre, in V_p^(1/3) (closed forms of
+    /// the geometry `geom::Shape` builds; a root test compares the two). For the octahedral
+    /// family with half-width 1 and c = 2s + 1: the farthest vertices are (1, 2s, 0) for
+    /// s <= 1/2 and (1, 1, 2s - 1) above, and the volume is (4/3) c^3 - 4 (c - 1)^3 (the
+    /// octahedron less its six caps beyond the cube) for s <= 1/2, 8 - (4/3) (3 - c)^3 (the
+    /// cube less eight corners) above.
+    pub fn circumradius(&self) -> f64 {
+        match *self {
+            Shape::Tetrahedron => (6.0 * 2f64.sqrt()).cbrt() * 6f64.sqrt() / 4.0,
+            Shape::Cube => 3f64.sqrt() / 2.0,
+            Shape::Sphere => (3.0 / (4.0 * std::f64::consts::PI)).cbrt(),
+            Shape::Octahedral { s } => {
+                let c = 2.0 * s + 1.0;
+                let (r2, v) = if s <= 0.5 {
+                    (1.0 + 4.0 * s * s, 4.0 / 3.0 * c.powi(3) - 4.0 * (c - 1.0).powi(3))
+                } else {
+                    (2.0 + (2.0 * s - 1.0).powi(2), 8.0 - 4.0 / 3.0 * (3.0 - c).powi(3))
+                };
+                r2.sqrt() / v.cbrt()
+            }
+        }
+    }
+
+    /// Whether N grains of this shape fit the jam's dilute random initial state at packing
+    /// fraction `phi_init`: the rule of `sim::protocol::initial_state`, which needs the
+    /// bounding-sphere diameter below a quarter of the cubic cell's edge (N V_p / phi_init)^(1/3).
+    pub fn fits_dilute_cell(&self, n: u64, phi_init: f64) -> bool {
+        let edge = (n as f64 / phi_init).cbrt();
+        2.0 * self.circumradius() / edge < 0.25
+    }
+
+    /// The smallest N for which [`Shape::fits_dilute_cell`] holds at `phi_init` (in (0, 1)).
+    pub fn min_dilute_n(&self, phi_init: f64) -> u64 {
+        // edge > 8 R  <=>  N > 512 R^3 phi_init; step past rounding at the boundary.
+        let mut n = (512.0 * self.circumradius().powi(3) * phi_init).floor().max(0.0) as u64;
+        while !self.fits_dilute_cell(n.max(1), phi_init) {
+            n += 1;
+        }
+        n.max(1)
+    }
 }
 
 /// The pressure ladder of one realization.
