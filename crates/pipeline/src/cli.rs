@@ -17,6 +17,21 @@ fn w(out: &mut dyn Write, s: &str) -> Result<()> {
     out.write_all(s.as_bytes()).map_err(|e| Error::io("<stdout>", e))
 }
 
+/// Largest `-j` (cores) a run accepts: the executor starts that many worker threads.
+pub const MAX_JOBS: usize = 1024;
+
+/// What to do about a damaged cache entry (printed with `cache verify`'s reports and with run
+/// failures that name a file in the cache).
+pub const VERIFY_HINT: &str = "`jamflow cache verify` re-hashes every entry and `jamflow cache verify --fix` removes damaged ones (they rerun)";
+
+/// Open the plan's cache; when [`crate::resolve::CACHE_DIR_ENV`] named it, errors say so.
+pub fn open_cache(plan: &Plan) -> Result<Cache> {
+    Cache::open(&plan.cache_dir).map_err(|e| match std::env::var_os(crate::resolve::CACHE_DIR_ENV) {
+        Some(_) => Error::EnvCacheDir { var: crate::resolve::CACHE_DIR_ENV, dir: plan.cache_dir.clone(), error: Box::new(e) },
+        None => e,
+    })
+}
+
 /// Every profile of the pipeline, loaded (all problems of all profiles reported at once).
 pub fn load_all(pipeline: &Path) -> Result<Vec<Plan>> {
     let first = crate::load(pipeline, None)?;
@@ -55,7 +70,7 @@ pub fn check(pipeline: &Path, out: &mut dyn Write) -> Result<i32> {
 /// `jamflow plan` (and `run --dry-run`): every needed task, cached or to run, and why.
 pub fn plan(pipeline: &Path, profile: Option<&str>, targets: &[String], runner: &dyn TaskRunner, all: bool, out: &mut dyn Write) -> Result<i32> {
     let plan = crate::load(pipeline, profile)?;
-    let cache = Cache::open(&plan.cache_dir)?;
+    let cache = open_cache(&plan)?;
     let e = plan.explain(&cache, runner, targets)?;
     w(out, &format!("profile {} · cache {}\n", plan.profile, plan.cache_dir.display()))?;
     w(out, &e.render(all))?;
@@ -66,7 +81,7 @@ pub fn plan(pipeline: &Path, profile: Option<&str>, targets: &[String], runner: 
 pub fn dag(pipeline: &Path, profile: Option<&str>, targets: &[String], runner: Option<&dyn TaskRunner>, out: &mut dyn Write) -> Result<i32> {
     let plan = crate::load(pipeline, profile)?;
     let e = match runner {
-        Some(r) => Some(plan.explain(&Cache::open(&plan.cache_dir)?, r, targets)?),
+        Some(r) => Some(plan.explain(&open_cache(&plan)?, r, targets)?),
         None => None,
     };
     w(out, &plan.dot(e.as_ref(), targets)?)?;
@@ -79,20 +94,31 @@ pub fn run(pipeline: &Path, profile: Option<&str>, runner: &dyn TaskRunner, opts
         return plan(pipeline, profile, &opts.targets, runner, false, out);
     }
     let plan = crate::load(pipeline, profile)?;
+    if opts.cache_dir.is_none() {
+        open_cache(&plan)?;
+    }
     let s = execute(&plan, runner, opts)?;
     w(out, &s.render())?;
+    // A task that failed reading a file of the cache may have read a damaged entry.
+    let entries = plan.cache_dir.join("entries").display().to_string();
+    if s.tasks.iter().any(|t| matches!(&t.outcome, crate::exec::Outcome::Failed { error } if error.contains(&entries))) {
+        w(out, &format!("a failure names a file in the cache, whose entry may be damaged: {VERIFY_HINT}\n"))?;
+    }
     Ok(s.exit_code())
 }
 
 /// `jamflow cache verify [--fix]`: re-hash every entry; with `fix`, remove damaged ones.
 pub fn cache_verify(pipeline: &Path, fix: bool, out: &mut dyn Write) -> Result<i32> {
     let plan = crate::load(pipeline, None)?;
-    let cache = Cache::open(&plan.cache_dir)?;
+    let cache = open_cache(&plan)?;
     let rep = cache.verify()?;
     for (k, why) in &rep.damaged {
         w(out, &format!("DAMAGED {k}: {why}\n"))?;
     }
     w(out, &format!("{} entries checked, {} damaged, {} staging directories of interrupted runs\n", rep.checked, rep.damaged.len(), rep.stale_staging))?;
+    if !fix && !rep.damaged.is_empty() {
+        w(out, "run `jamflow cache verify --fix` to remove the damaged entries; they rerun next time\n")?;
+    }
     if fix && !rep.damaged.is_empty() {
         let keys: Vec<String> = rep.damaged.iter().map(|(k, _)| k.clone()).collect();
         cache.remove_entries(&keys)?;
@@ -106,7 +132,7 @@ pub fn cache_verify(pipeline: &Path, fix: bool, out: &mut dyn Write) -> Result<i
 /// tasks, and the last entry of each task that waits on an upstream rerun).
 pub fn cache_gc(pipeline: &Path, runner: &dyn TaskRunner, dry_run: bool, out: &mut dyn Write) -> Result<i32> {
     let plans = load_all(pipeline)?;
-    let cache = Cache::open(&plans[0].cache_dir)?;
+    let cache = open_cache(&plans[0])?;
     let mut keep = HashSet::new();
     for p in &plans {
         keep.extend(p.explain(&cache, runner, &[])?.reusable_keys());

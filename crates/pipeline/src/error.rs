@@ -84,6 +84,26 @@ pub enum Error {
         /// What did not parse.
         message: String,
     },
+    /// An environment variable the pipeline reads holds an unusable value.
+    #[error("environment variable {var}={value:?}: {expected}")]
+    BadEnv {
+        /// The variable.
+        var: &'static str,
+        /// Its value (lossily decoded).
+        value: String,
+        /// What is accepted.
+        expected: String,
+    },
+    /// The cache directory, named by an environment variable, cannot be used.
+    #[error("{error} (the cache directory {dir} comes from {var})")]
+    EnvCacheDir {
+        /// The variable.
+        var: &'static str,
+        /// The directory it names.
+        dir: PathBuf,
+        /// What went wrong.
+        error: Box<Error>,
+    },
     /// A plan built by hand (not from YAML) is inconsistent: a cycle, a duplicate name, a
     /// dependency out of range.
     #[error("inconsistent task graph: {0}")]
@@ -94,7 +114,10 @@ impl Error {
     /// True when the error is the user's input (exit code 2 in the binary), false for
     /// environment failures (I/O, a busy cache).
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, Error::Invalid(_) | Error::UnknownTarget { .. })
+        match self {
+            Error::EnvCacheDir { error, .. } => error.is_bad_input(),
+            e => matches!(e, Error::Invalid(_) | Error::UnknownTarget { .. } | Error::BadEnv { .. }),
+        }
     }
 
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Error {

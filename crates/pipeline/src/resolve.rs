@@ -312,23 +312,32 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
         profile: profile_name.unwrap_or_default(),
         profiles: profiles.keys().cloned().collect(),
         root: root.clone(),
-        cache_dir: cache_dir_override(&root, std::env::var_os(CACHE_DIR_ENV).as_deref()).unwrap_or_else(|| dir(&pspec.cache_dir, "cache")),
+        cache_dir: cache_dir_override(&root, std::env::var_os(CACHE_DIR_ENV).as_deref())?.unwrap_or_else(|| dir(&pspec.cache_dir, "cache")),
         reports_dir: dir(&pspec.reports_dir, "reports"),
         figures,
         studies,
     })
 }
 
-/// Environment variable that, when set and non-empty, replaces the pipeline's `cache_dir` for
-/// every command (run, plan, dag, cache, slurm — Slurm jobs inherit the submitting
-/// environment): e.g. a scratch file system on a cluster, or a cache kept outside a checkout
-/// that is re-cloned. A relative value is taken from the pipeline file's directory, like
-/// `cache_dir` itself.
+/// Environment variable that, when set, replaces the pipeline's `cache_dir` for every command
+/// (run, plan, dag, cache, slurm — Slurm jobs inherit the submitting environment): e.g. a
+/// scratch file system on a cluster, or a cache kept outside a checkout that is re-cloned. A
+/// relative value is taken from the pipeline file's directory, like `cache_dir` itself. An
+/// empty or all-whitespace value is an error (unset the variable to use `cache_dir`), and
+/// errors opening a cache it names say so.
 pub const CACHE_DIR_ENV: &str = "JAMFLOW_CACHE_DIR";
 
 /// The cache directory [`CACHE_DIR_ENV`] asks for, if any (`value` is the variable's value).
-pub fn cache_dir_override(root: &Path, value: Option<&std::ffi::OsStr>) -> Option<PathBuf> {
-    value.filter(|v| !v.is_empty()).map(|v| root.join(v))
+pub fn cache_dir_override(root: &Path, value: Option<&std::ffi::OsStr>) -> Result<Option<PathBuf>> {
+    let Some(v) = value else { return Ok(None) };
+    if v.to_string_lossy().trim().is_empty() {
+        return Err(Error::BadEnv {
+            var: CACHE_DIR_ENV,
+            value: v.to_string_lossy().into_owned(),
+            expected: "expected a directory path (unset it to use the pipeline's cache_dir)".into(),
+        });
+    }
+    Ok(Some(root.join(v)))
 }
 
 fn list<'a>(it: impl Iterator<Item = &'a String>) -> String {
@@ -896,11 +905,15 @@ mod tests {
     use std::ffi::OsStr;
 
     #[test]
-    fn cache_dir_override_is_taken_from_the_pipeline_directory_and_ignores_empty_values() {
+    fn cache_dir_override_is_taken_from_the_pipeline_directory_and_rejects_blank_values() {
         let root = Path::new("/data/study");
-        assert_eq!(cache_dir_override(root, None), None);
-        assert_eq!(cache_dir_override(root, Some(OsStr::new(""))), None);
-        assert_eq!(cache_dir_override(root, Some(OsStr::new("scratch/c"))), Some(PathBuf::from("/data/study/scratch/c")));
-        assert_eq!(cache_dir_override(root, Some(OsStr::new("/scratch/c"))), Some(PathBuf::from("/scratch/c")));
+        assert_eq!(cache_dir_override(root, None).unwrap(), None);
+        assert_eq!(cache_dir_override(root, Some(OsStr::new("scratch/c"))).unwrap(), Some(PathBuf::from("/data/study/scratch/c")));
+        assert_eq!(cache_dir_override(root, Some(OsStr::new("/scratch/c"))).unwrap(), Some(PathBuf::from("/scratch/c")));
+        for blank in ["", "   ", "\t"] {
+            let e = cache_dir_override(root, Some(OsStr::new(blank))).unwrap_err();
+            assert!(e.is_bad_input());
+            assert!(e.to_string().starts_with(&format!("environment variable JAMFLOW_CACHE_DIR={blank:?}: expected a directory path")), "{e}");
+        }
     }
 }

@@ -672,7 +672,7 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
     check_word("--partition", &opts.partition)?;
     check_word("--account", &opts.account)?;
     let pipeline = absolute(pipeline)?;
-    let cache = Cache::open(&plan.cache_dir)?;
+    let cache = crate::cli::open_cache(plan)?;
     let graph = job_graph(plan, &cache, runner, &opts.targets, opts.granularity)?;
 
     let dir = absolute(&opts.out_dir)?;

@@ -229,6 +229,10 @@ fn a_damaged_entry_is_found_removed_and_rerun_with_early_cutoff() {
     let rep = cache.verify().unwrap();
     assert_eq!(rep.damaged.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>(), vec![key.clone()]);
     let mut out = Vec::new();
+    assert_eq!(pipeline::cli::cache_verify(&s.pipeline(), false, &mut out).unwrap(), 1);
+    let text = String::from_utf8(out).unwrap();
+    assert!(text.contains(&format!("DAMAGED {key}")) && text.contains("run `jamflow cache verify --fix`"), "{text}");
+    let mut out = Vec::new();
     assert_eq!(pipeline::cli::cache_verify(&s.pipeline(), true, &mut out).unwrap(), 0);
     let e = plan.explain(&cache, &StandIn::default(), &[]).unwrap();
     let item = e.items.iter().find(|t| t.name == format!("jam/{SEED2}")).unwrap();
@@ -334,4 +338,19 @@ fn gc_keeps_the_entries_of_tasks_waiting_on_a_removed_upstream_entry() {
     assert_eq!(s.cache().keys().unwrap().len(), before);
     let again = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
     assert_eq!(again.executed(), vec![format!("jam/{SEED2}")]);
+}
+
+#[test]
+fn a_task_failing_on_a_damaged_input_entry_points_to_cache_verify() {
+    let s = Scratch::new();
+    let plan = s.plan(None);
+    let key = run_and_damage_the_seed2_jam(&s, &plan);
+    std::fs::write(s.dir.path().join("cache/entries").join(&key).join("out/packing.json"), b"{\"phi\": ").unwrap();
+    // The first ladder step changes: the relaxations rerun from the (damaged) jam.
+    s.edit("pipeline.yaml", "steps: [5.0e-5, 2.0e-5]", "steps: [4.0e-5, 2.0e-5]");
+    let mut out = Vec::new();
+    let code = pipeline::cli::run(&s.pipeline(), None, &StandIn::default(), &opts(2), false, &mut out).unwrap();
+    let text = String::from_utf8(out).unwrap();
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains(&key) && text.contains("jamflow cache verify --fix"), "{text}");
 }

@@ -54,8 +54,11 @@ impl Default for StandIn {
     }
 }
 
+/// Read an input's JSON file; errors name the file, as the real task kinds' do.
 fn read(input: &InputArtifact, file: &str) -> Result<Value, TaskError> {
-    Ok(serde_json::from_slice(&std::fs::read(input.file(file))?)?)
+    let path = input.file(file);
+    let named = |e: &dyn std::fmt::Display| -> TaskError { format!("{}: {e}", path.display()).into() };
+    serde_json::from_slice(&std::fs::read(&path).map_err(|e| named(&e))?).map_err(|e| named(&e))
 }
 
 fn write(out: &Path, file: &str, v: &Value) -> Result<(), TaskError> {
