@@ -56,6 +56,20 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         None => None,
     };
     let mut settings = analysis::Settings::default();
+    // The flags' ranges, checked here so the message names the flag (the YAML's analysis
+    // settings have the same limits).
+    if !(args.face_face_deg > 0.0 && args.face_face_deg <= 90.0) {
+        return Err(anyhow::Error::new(BadInput(format!("--face-face-deg {}: expected an angle in (0, 90] degrees", args.face_face_deg))));
+    }
+    let r_max = settings.rdf.r_max;
+    // The analysis' own test: at most 10^6 bins up to r_max.
+    if !(args.bin_width.is_finite() && args.bin_width > 0.0 && r_max / args.bin_width <= 1e6) {
+        return Err(anyhow::Error::new(BadInput(format!(
+            "--bin-width {}: expected a positive width of at least {:e} R_min (at most 10^6 bins up to r = {r_max} R_min)",
+            args.bin_width,
+            r_max / 1e6
+        ))));
+    }
     settings.contacts.face_face_deg = args.face_face_deg;
     settings.rdf.bin_width = args.bin_width;
     let a = match analysis::adapt::analyze_packing(&p, h0, &settings) {

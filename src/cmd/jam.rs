@@ -162,6 +162,31 @@ pub(crate) fn show(pb: &indicatif::ProgressBar, p: &Progress<'_>) {
     pb.set_message(format!("it {} φ {:.5} residual {:.2e} H {:.6e}", p.iteration, phi, worst, p.value));
 }
 
+/// Create `dir`, then write and remove the file `probe` in it; errors name `flag` and `shown`.
+fn probe_dir(flag: &str, shown: &Path, dir: &Path, probe: &Path) -> anyhow::Result<()> {
+    let fail = |what: String, e: std::io::Error| bad(format!("{flag} {}: {what}: {e}", shown.display()));
+    std::fs::create_dir_all(dir).map_err(|e| fail(format!("cannot create the directory {}", dir.display()), e))?;
+    std::fs::write(probe, b"").map_err(|e| fail(format!("cannot write in {}", dir.display()), e))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+/// Check before a long computation that the file `path` can be written (its directory is
+/// created, a probe file written and removed beside it), so the result is not lost at the
+/// end. The error names the flag and the path; it is bad input (exit code 2).
+pub(crate) fn probe_output_file(flag: &str, path: &Path) -> anyhow::Result<()> {
+    if path.is_dir() {
+        return Err(bad(format!("{flag} {}: is a directory; expected a file name", path.display())));
+    }
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    probe_dir(flag, path, dir, &path.with_extension("probe.tmp"))
+}
+
+/// [`probe_output_file`] for an output directory (created if missing).
+pub(crate) fn probe_output_dir(flag: &str, dir: &Path) -> anyhow::Result<()> {
+    probe_dir(flag, dir, dir, &dir.join(".jamflow-probe.tmp"))
+}
+
 /// Write `text` to `path` atomically (temporary file then rename), creating parent directories.
 pub(crate) fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -193,9 +218,23 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     let shape = geom::ShapeKind::parse(&args.shape, args.s).map_err(|e| bad(format!("--shape {}: {e}", args.shape)))?;
     let mode = packing::CellMode::from_name(&args.cell).ok_or_else(|| bad(format!("--cell {:?}: expected variable or fixed", args.cell)))?;
     let opts = relax_options(&args.method, &args.common)?;
+    let max_n = pipeline::resolve::MAX_GRAINS;
+    if !(1..=max_n).contains(&(args.n as u64)) {
+        return Err(bad(format!("--n {}: expected a number of grains from 1 to {max_n}", args.n)));
+    }
+    if !(args.pressure.is_finite() && args.pressure > 0.0) {
+        return Err(bad(format!("--pressure {}: expected a positive finite p_ext (units of Y)", args.pressure)));
+    }
+    if !(args.phi0 > 0.0 && args.phi0 < 0.5) {
+        return Err(bad(format!("--phi0 {}: expected an initial packing fraction in (0, 0.5)", args.phi0)));
+    }
+    if !(0.0..1.0).contains(&args.precompress) {
+        return Err(bad(format!("--precompress {}: expected a fraction of p_ext in [0, 1) (0: off)", args.precompress)));
+    }
     let spec = JamSpec { shape, n: args.n, seed: args.seed, p_ext: args.pressure, mode, phi0: args.phi0, precompress: args.precompress };
-    // Validate the spec as input before the long run.
-    sim::protocol::initial_state(&spec).map_err(|e| bad(format!("{e}")))?;
+    // Validate the spec and the output location as input before the long run.
+    sim::protocol::initial_state(&spec).map_err(|e| bad(format!("--n {} --phi0 {}: {e}", args.n, args.phi0)))?;
+    probe_output_file("-o", &args.output)?;
     let pb = spinner(args.common.quiet, format!("jam {} N={}", args.shape, args.n));
     let mut mon = |p: &Progress<'_>| {
         show(&pb, p);

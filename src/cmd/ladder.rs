@@ -6,12 +6,13 @@
 //! per rung p_ext, φ, ⟨δ⟩, Z, U, H and the minimizer's report; the fit (φ_J, its standard
 //! error, slope, R², RMS residual, the points used). The cell mode is the input packing's.
 
+use std::cell::{Cell, RefCell};
 use std::path::PathBuf;
 
 use anyhow::Context;
 use serde_json::json;
 
-use super::jam::{read_packing, relax_options, report_json, show, spinner, summary_json, write_atomic, write_packing, CommonArgs};
+use super::jam::{probe_output_dir, read_packing, relax_options, report_json, show, spinner, summary_json, write_atomic, write_packing, CommonArgs};
 use super::BadInput;
 use sim::minimize::Progress;
 
@@ -47,6 +48,10 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     }
     let mut opts = relax_options(&args.method, &args.common)?;
     opts.enthalpy.mode = p.meta.cell_mode;
+    probe_output_dir("-o", &args.output)?;
+    // Each rung is written as it finishes: a failure at rung k keeps rungs 0..k.
+    let written = Cell::new(0usize);
+    let write_error = RefCell::new(None);
     let pb = spinner(args.common.quiet, format!("ladder N={}", p.n()));
     let mut mon = |pr: &Progress<'_>| {
         show(&pb, pr);
@@ -62,13 +67,19 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
             step.summary.mean_depth,
             step.summary.z
         ));
-    })
-    .context("running the ladder")?;
+        let k = written.get();
+        match write_packing(&args.output.join(format!("step_{k}.xyz")), &step.packing) {
+            Ok(()) => written.set(k + 1),
+            Err(e) => {
+                write_error.borrow_mut().get_or_insert(e);
+            }
+        }
+    });
     pb.finish_and_clear();
-    std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
-    for (k, step) in ladder.steps.iter().enumerate() {
-        write_packing(&args.output.join(format!("step_{k}.xyz")), &step.packing)?;
+    if let Some(e) = write_error.into_inner() {
+        return Err(e.context(format!("writing the ladder's rungs ({} written to {})", written.get(), args.output.display())));
     }
+    let ladder = ladder.with_context(|| format!("running the ladder ({} finished rungs written to {})", written.get(), args.output.display()))?;
     let steps: Vec<_> = ladder
         .steps
         .iter()

@@ -46,7 +46,7 @@ pub struct Args {
     /// Profile of pipeline.yaml (default: its `default_profile`, `quick`).
     #[arg(long)]
     pub profile: Option<String>,
-    /// Cores to use (0: all).
+    /// Cores to use (0: all; at most 1024, `pipeline::cli::MAX_JOBS`).
     #[arg(short = 'j', long = "jobs", default_value_t = 0)]
     pub jobs: usize,
     /// Run only what this figure id, study, `tables` or task name needs (repeatable).
@@ -67,6 +67,9 @@ pub struct Args {
 /// Run the command.
 pub fn run(a: Args) -> anyhow::Result<i32> {
     let path = a.pipeline.path()?;
+    if a.jobs > pipeline::cli::MAX_JOBS {
+        return Err(anyhow::Error::new(BadInput(format!("-j/--jobs {}: expected 0 (all cores) to {}", a.jobs, pipeline::cli::MAX_JOBS))));
+    }
     let opts = pipeline::ExecOptions {
         jobs: a.jobs,
         targets: a.targets.clone(),

@@ -13,9 +13,10 @@ use std::path::PathBuf;
 use anyhow::Context;
 use serde_json::json;
 
-use super::jam::{mat_json, read_packing, relax_options, show, spinner, summary_json, write_atomic, write_packing, CommonArgs};
+use super::jam::{mat_json, probe_output_dir, read_packing, relax_options, show, spinner, summary_json, write_atomic, write_packing, CommonArgs};
 use super::BadInput;
 use sim::minimize::Progress;
+use pipeline::resolve::{MAX_CYCLES, MAX_SHEAR_STEPS, MIN_STEPS_PER_PERIOD};
 use sim::protocol::Schedule;
 
 /// Arguments of `jamflow shear`.
@@ -39,11 +40,13 @@ pub struct Args {
     pub output: PathBuf,
 }
 
-fn count(v: f64, what: &str) -> anyhow::Result<usize> {
-    if v.fract() == 0.0 && v >= 1.0 && v < 1e9 {
+/// A whole number in `min..=max` (the pipeline's limits: `pipeline::resolve::MAX_SHEAR_STEPS`,
+/// `MAX_CYCLES`).
+fn count(v: f64, what: &str, min: u64, max: u64) -> anyhow::Result<usize> {
+    if v.fract() == 0.0 && v >= min as f64 && v <= max as f64 {
         Ok(v as usize)
     } else {
-        Err(anyhow::Error::new(BadInput(format!("{what} must be a positive integer, got {v}"))))
+        Err(anyhow::Error::new(BadInput(format!("{what} must be a whole number in {min}..={max}, got {v}"))))
     }
 }
 
@@ -58,14 +61,15 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     let schedule = match (&args.oscillatory, &args.ramp) {
         (Some(o), None) => Schedule::Oscillatory {
             amplitude: o[0] * pressure,
-            steps_per_period: count(o[1], "STEPS_PER_PERIOD")?,
-            cycles: count(o[2], "CYCLES")?,
+            steps_per_period: count(o[1], "--oscillatory STEPS_PER_PERIOD", MIN_STEPS_PER_PERIOD, MAX_SHEAR_STEPS)?,
+            cycles: count(o[2], "--oscillatory CYCLES", 1, MAX_CYCLES)?,
         },
-        (None, Some(r)) => Schedule::Ramp { max: r[0] * pressure, steps_up: count(r[1], "STEPS_UP")? },
+        (None, Some(r)) => Schedule::Ramp { max: r[0] * pressure, steps_up: count(r[1], "--ramp STEPS_UP", 1, MAX_SHEAR_STEPS)? },
         _ => return Err(anyhow::Error::new(BadInput("give exactly one of --oscillatory and --ramp".into()))),
     };
     schedule.values().map_err(|e| anyhow::Error::new(BadInput(e.to_string())))?;
     let opts = relax_options(&args.method, &args.common)?;
+    probe_output_dir("-o", &args.output)?;
     let pb = spinner(args.common.quiet, format!("shear N={}", p.n()));
     let mut mon = |pr: &Progress<'_>| {
         show(&pb, pr);
