@@ -165,6 +165,9 @@ pub(crate) fn show(pb: &indicatif::ProgressBar, p: &Progress<'_>) {
 /// Create `dir`, then write and remove the file `probe` in it; errors name `flag` and `shown`.
 fn probe_dir(flag: &str, shown: &Path, dir: &Path, probe: &Path) -> anyhow::Result<()> {
     let fail = |what: String, e: std::io::Error| bad(format!("{flag} {}: {what}: {e}", shown.display()));
+    if dir.exists() && !dir.is_dir() {
+        return Err(bad(format!("{flag} {}: cannot create the directory {}: a file of that name exists", shown.display(), dir.display())));
+    }
     std::fs::create_dir_all(dir).map_err(|e| fail(format!("cannot create the directory {}", dir.display()), e))?;
     std::fs::write(probe, b"").map_err(|e| fail(format!("cannot write in {}", dir.display()), e))?;
     let _ = std::fs::remove_file(probe);
