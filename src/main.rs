@@ -1,7 +1,8 @@
 //! The `jamflow` binary: glue between the library crates and the command line.
 //!
 //! Exit codes: 0 success, 1 some tasks failed (or a run did not converge where that is an
-//! error), 2 bad input (unreadable or malformed files, invalid arguments).
+//! error), 2 bad input (unreadable or malformed files, invalid arguments), 3 `run
+//! --stop-after` reached its time budget with tasks left (rerun to resume).
 
 use clap::{Parser, Subcommand};
 

@@ -104,6 +104,8 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     let path = args.output.join("ladder.json");
     write_atomic(&path, &serde_json::to_string_pretty(&out)?)?;
     match &ladder.fit {
+        // Two points give the line but no error estimate (NaN standard error and R²).
+        Some(f) if f.n_points < 3 => eprintln!("ladder: φ_J = {:.5} (no error estimate from {} points); wrote {}", f.phi_j, f.n_points, path.display()),
         Some(f) => eprintln!("ladder: φ_J = {:.5} ± {:.5} (R² {:.4}, {} points); wrote {}", f.phi_j, f.phi_j_stderr, f.r2, f.n_points, path.display()),
         None => eprintln!("ladder: no φ_J fit (fewer than two rungs with contacts); wrote {}", path.display()),
     }
