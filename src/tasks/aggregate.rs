@@ -9,7 +9,7 @@
 //!
 //! CPU seconds (`packings.cpu_s`, `ladder.cpu_s`, `methods.cpu_s`) come from the cache
 //! manifests of the upstream tasks (`cpu_seconds`, the CPU time of the task's threads; see
-//! [`task_cpu_seconds`]), because no task writes a time into its outputs. They describe the
+//! `util::recorded_seconds`), because no task writes a time into its outputs. They describe the
 //! run that produced the cached bytes. Entries written before the executor recorded CPU time
 //! (2026-12-14) give their wall seconds instead; NaN when neither is known.
 
@@ -26,14 +26,6 @@ use report::tables::{ClusterRow, LadderRow, MethodRow, PackingRow, RdfRow, Shear
 use report::Table;
 
 use super::util::{cache_key, read_json, read_packing, recorded_seconds, write_json};
-
-/// CPU seconds the cache recorded for an upstream task's run (`cpu_seconds` in its
-/// `manifest.json`), else its wall seconds (`util::recorded_seconds`: entries from before
-/// 2026-12-14, which equal CPU time for a one-thread task that ran undisturbed).
-fn task_cpu_seconds(input: &InputArtifact) -> Option<f64> {
-    let cpu = input.dir.parent().and_then(|d| read_json(&d.join("manifest.json")).ok()).and_then(|m| m.get("cpu_seconds").and_then(Value::as_f64));
-    cpu.or_else(|| recorded_seconds(input))
-}
 
 /// Labels shared by the rows of one realization.
 struct Labels {
@@ -153,7 +145,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         let pj = best_phi_j(&st.real, &st.history);
         let an = analyses.get(&(rkey(&st.real), bits(&st.history)));
         let key = cache_key(st.input);
-        let secs = task_cpu_seconds(st.input).unwrap_or(f64::NAN);
+        let secs = recorded_seconds(st.input).unwrap_or(f64::NAN);
         let iterations = u(&rep["iterations"]) + u(&st.state["precompression"]["iterations"]);
         let nem = an.map(|a| &a["nematic"]).filter(|n| !n.is_null());
         packings.push(PackingRow {
@@ -307,7 +299,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         let l = labels(&p.real);
         let chain: Vec<&State> = states.iter().filter(|s| rkey(&s.real) == rkey(&p.real) && bits(&p.pressures[..s.history.len().min(p.pressures.len())]) == bits(&s.history)).collect();
         let iterations: u64 = chain.iter().map(|s| u(&s.state["report"]["iterations"]) + u(&s.state["precompression"]["iterations"])).sum();
-        let cpu: f64 = chain.iter().map(|s| task_cpu_seconds(s.input).unwrap_or(f64::NAN)).sum();
+        let cpu: f64 = chain.iter().map(|s| recorded_seconds(s.input).unwrap_or(f64::NAN)).sum();
         let converged = chain.len() == p.pressures.len() && chain.iter().all(|s| s.state["report"]["status"] == "converged");
         let last = chain.iter().max_by_key(|s| s.history.len());
         let pr = &p.real.protocol;

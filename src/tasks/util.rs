@@ -91,14 +91,15 @@ pub fn relax_options(p: &Protocol, mode: packing::CellMode) -> RelaxOptions {
     o
 }
 
-/// Wall seconds the cache recorded for an upstream task (its `manifest.json`, beside the
-/// output directory). The side channel for CPU times: they are not in any task's output
-/// files (which must be byte-identical on reruns), so they reach the tables through the
-/// manifest. Tasks run single-threaded by default, where wall time is CPU time. `None` when
-/// the manifest is missing or malformed.
+/// The seconds the cache recorded for an upstream task's run (its `manifest.json`, beside the
+/// output directory): its CPU seconds (`cpu_seconds`), else its wall seconds (entries from
+/// before 2026-12-14, which equal CPU time for a one-thread task that ran undisturbed). The
+/// side channel for CPU times: they are not in any task's output files (which must be
+/// byte-identical on reruns), so they reach the tables through the manifest. `None` when the
+/// manifest is missing or malformed.
 pub fn recorded_seconds(input: &InputArtifact) -> Option<f64> {
     let m = read_json(&input.dir.parent()?.join("manifest.json")).ok()?;
-    m.get("seconds").and_then(Value::as_f64)
+    m.get("cpu_seconds").or_else(|| m.get("seconds")).and_then(Value::as_f64)
 }
 
 /// The cache key of an upstream task (the name of its entry directory).

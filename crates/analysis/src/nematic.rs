@@ -363,22 +363,20 @@ mod tests {
         assert_eq!(random_baseline_cached(n, &set).unwrap(), b);
     }
 
-    /// splitmix64 (Steele, Lea & Flood 2014): a generator independent of the crate's ChaCha8
-    /// stream and of `crate::random`, for reference Monte Carlo in these tests.
-    struct SplitMix(u64);
+    /// The reference sampler: a ChaCha20 stream (not the crate's ChaCha8 stream) through
+    /// Box-Muller into normalised 4D Gaussians, a different method from `crate::random`'s
+    /// Shoemake draws, for reference Monte Carlo in these tests.
+    struct Reference(rand_chacha::ChaCha20Rng);
 
-    impl SplitMix {
-        fn next_u64(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
+    impl Reference {
+        fn new(seed: u64) -> Reference {
+            Reference(rand_chacha::ChaCha20Rng::seed_from_u64(seed))
         }
 
         /// Uniform on (0, 1].
         fn uniform(&mut self) -> f64 {
-            ((self.next_u64() >> 11) + 1) as f64 / (1u64 << 53) as f64
+            use rand::RngExt;
+            1.0 - self.0.random::<f64>()
         }
 
         /// Standard normal by Box-Muller (one of the pair).
@@ -406,7 +404,7 @@ mod tests {
     }
 
     /// S2 of `draws` sets of `n` Haar-random orientations from the test's own sampler.
-    fn reference_s2(rng: &mut SplitMix, n: usize, draws: usize, set: &NematicSettings) -> Vec<f64> {
+    fn reference_s2(rng: &mut Reference, n: usize, draws: usize, set: &NematicSettings) -> Vec<f64> {
         (0..draws)
             .map(|_| {
                 let q: Vec<_> = (0..n).map(|_| rng.haar()).collect();
@@ -417,7 +415,7 @@ mod tests {
 
     /// Pins the random baseline (mean and spread of S2 over fixed-seed ChaCha8/Shoemake draws)
     /// against a plain Monte Carlo of the same statistic on rotations from an independent
-    /// sampler (splitmix64 -> Box-Muller -> normalised 4D Gaussian quaternion, Haar by the
+    /// sampler (ChaCha20 -> Box-Muller -> normalised 4D Gaussian quaternion, Haar by the
     /// rotation invariance of the Gaussian). Both estimate the same expectation, so the means
     /// agree within 4 combined standard errors of the mean (per-draw spread: the larger of
     /// the two sample values): at N = 100 and N = 1600, for the default 12 draws and for a
@@ -426,7 +424,7 @@ mod tests {
     #[test]
     fn random_baseline_agrees_with_an_independent_haar_monte_carlo() {
         let set = NematicSettings::default();
-        let mut rng = SplitMix(0x5eed_2026);
+        let mut rng = Reference::new(0x5eed_2026);
         for (n, lib_draws, mc_draws) in [(100usize, 200usize, 400usize), (1600, 24, 36)] {
             let v = reference_s2(&mut rng, n, mc_draws, &set);
             let (m_mc, sd_mc) = mean_sd(&v);
@@ -457,7 +455,7 @@ mod tests {
     /// 0.121 (S2 / S2' / S2_literal).
     #[test]
     fn random_baseline_tends_to_the_unsorted_limit_and_matches_the_quoted_values() {
-        let mut rng = SplitMix(1600);
+        let mut rng = Reference::new(1600);
         let m = 200_000;
         let mut sum = 0.0;
         for _ in 0..m {
