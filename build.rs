@@ -9,7 +9,9 @@
 //!
 //! | kinds | sources |
 //! | --- | --- |
-//! | jam, relax, phi_j, shear | crates geom, cell, packing, sim; src/tasks/{engine,util}.rs |
+//! | jam, relax | crates geom, cell, packing, sim; src/tasks/{engine,state_json,util}.rs |
+//! | phi_j | crates geom, cell, packing, sim; src/tasks/{phi_j,util}.rs |
+//! | shear | crates geom, cell, packing, sim; src/tasks/{shear,state_json,util}.rs |
 //! | analyze, analyze_shear | crates geom, cell, packing, analysis; src/tasks/{analyze,util}.rs |
 //! | aggregate | crate report; src/tasks/{aggregate,util}.rs |
 //! | figure | crates report, geom; src/tasks/{figures,util}.rs |
@@ -50,13 +52,18 @@ fn sources(crates: &[&str], files: &[&str]) -> Vec<String> {
 
 fn main() {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
-    let engine = sources(&["geom", "cell", "packing", "sim"], &["src/tasks/engine.rs", "src/tasks/util.rs"]);
+    let sim = ["geom", "cell", "packing", "sim"];
+    let engine = sources(&sim, &["src/tasks/engine.rs", "src/tasks/state_json.rs", "src/tasks/util.rs"]);
+    let phi_j = sources(&sim, &["src/tasks/phi_j.rs", "src/tasks/util.rs"]);
+    let shear = sources(&sim, &["src/tasks/shear.rs", "src/tasks/state_json.rs", "src/tasks/util.rs"]);
     let analysis = sources(&["geom", "cell", "packing", "analysis"], &["src/tasks/analyze.rs", "src/tasks/util.rs"]);
     let aggregate = sources(&["report"], &["src/tasks/aggregate.rs", "src/tasks/util.rs"]);
     let figure = sources(&["report", "geom"], &["src/tasks/figures.rs", "src/tasks/util.rs"]);
     let tables = sources(&["report"], &["src/tasks/tables.rs", "src/tasks/util.rs"]);
     for (var, srcs) in [
         ("ENGINE", &engine[..]),
+        ("PHI_J", &phi_j[..]),
+        ("SHEAR", &shear[..]),
         ("ANALYSIS", &analysis[..]),
         ("AGGREGATE", &aggregate[..]),
         ("FIGURE", &figure[..]),

@@ -57,6 +57,7 @@ defaults:
     max_iterations: 200000
     threads: 1                                           # cores one minimization uses
     trace_every: 10                                      # phi, p_int/p_ext, H every 10 iterations
+    stop: settled                                        # ladder rungs also stop once phi and <delta> settle (sim::protocol::Settle; jams stop on residuals); BENCHMARKS.md "settled rungs"
   analysis:
     at: jammed                                           # analyze the packing at p_jam
     theta_ff_deg: 1.0                                    # face-face threshold (paper)
@@ -85,3 +86,7 @@ profiles:
         sweep: {minimizer: [lbfgs, fire, cg], gradient_tolerance: [1.0e-2, 1.0e-3], ladder_length: [1, 3], lbfgs_memory: [10, 120, 250]}
   paper:
     description: "the paper's sizes and seeds (DESIGN §6); hours to days on 2 cores, resumable from the cache"
+  paper-residuals:
+    description: "the paper profile with every ladder rung stopped on its residuals alone (the protocol before the settle rule); run it with --target on phi_j tasks to compare the two protocols on the same jams (BENCHMARKS.md, settled rungs)"
+    defaults:
+      protocol: {stop: residuals}

@@ -11,3 +11,8 @@ sweep:
   ladder_length: [2, 4, 6]     # the first k steps of the ladder
   lbfgs_memory: [10, 120, 250] # stored pairs (L-BFGS variants only); BENCHMARKS.md "L-BFGS memory"
 figures: [speed, failure]
+# Each minimization's budget: FIRE and CG reach it at N = 400 without converging (docs/methods.md),
+# and 200 000 iterations of a method that fails would cost more CPU than every other study of the
+# paper profile together; at 20 000 the failure figure still shows which methods and settings fail.
+protocol:
+  max_iterations: 20000

@@ -70,9 +70,18 @@ fn shear_response_has_a_positive_modulus_and_dissipates() {
         assert!(g > 0.0, "{shape}: G = {g}");
         let loops = s["loops"].as_array().unwrap();
         assert_eq!(loops.len(), 1, "{shape}: one full cycle");
+        // An elastic loop encloses no area: W is zero up to the steps' convergence noise
+        // (stress residuals of 1e-3 of the increments), so "no negative dissipation" means
+        // W ≥ −1e-2 of the loop's bounding box, max|Δτ_xy| · (max ε_xy − min ε_xy).
+        let mine: Vec<_> = rows.iter().filter(|r| r["shape"] == shape).collect();
+        let col = |c: &str| mine.iter().map(|r| r[c].parse::<f64>().unwrap()).collect::<Vec<f64>>();
+        let (dtau, eps) = (col("dtau_xy"), col("eps_xy"));
+        let amplitude = dtau.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let span = eps.iter().copied().fold(f64::NEG_INFINITY, f64::max) - eps.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(amplitude > 0.0 && span > 0.0, "{shape}: {amplitude} {span}");
         for l in loops {
             let w = l["work"].as_f64().unwrap();
-            assert!(w >= -1e-15, "{shape}: loop work {w}");
+            assert!(w >= -1e-2 * amplitude * span, "{shape}: loop work {w} against the box {}", amplitude * span);
         }
         // G from the first two published rows of the table, by hand: the table keeps ε_xy
         // itself, so the response is −ε_xy (the modulus is fitted on the first two samples,

@@ -234,7 +234,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     if !(0.0..1.0).contains(&args.precompress) {
         return Err(bad(format!("--precompress {}: expected a fraction of p_ext in [0, 1) (0: off)", args.precompress)));
     }
-    let spec = JamSpec { shape, n: args.n, seed: args.seed, p_ext: args.pressure, mode, phi0: args.phi0, precompress: args.precompress };
+    let spec = JamSpec { shape, n: args.n, seed: args.seed, p_ext: args.pressure, mode, phi0: args.phi0, precompress: args.precompress, ..JamSpec::default() };
     // Validate the spec and the output location as input before the long run.
     sim::protocol::initial_state(&spec).map_err(|e| bad(format!("--n {} --phi0 {}: {e}", args.n, args.phi0)))?;
     probe_output_file("-o", &args.output)?;
@@ -255,6 +255,9 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         "output": args.output.display().to_string(),
         "report": report_json(&r.report),
         "precompression": jammed.precompression.as_ref().map(report_json),
+        "cell_freed": jammed.freed.as_ref().map(|f| json!({
+            "iteration": f.iteration, "phi": f.phi, "z": f.z, "p_int_over_p_ext": f.p_int_over_p_ext, "reason": f.reason.as_str(),
+        })),
         "summary": summary_json(&r.summary),
         "stats": { "evaluations": r.stats.evaluations, "list_builds": r.stats.list_builds, "grains_rebased": r.stats.grains_rebased },
     });

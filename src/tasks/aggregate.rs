@@ -300,7 +300,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         let chain: Vec<&State> = states.iter().filter(|s| rkey(&s.real) == rkey(&p.real) && bits(&p.pressures[..s.history.len().min(p.pressures.len())]) == bits(&s.history)).collect();
         let iterations: u64 = chain.iter().map(|s| u(&s.state["report"]["iterations"]) + u(&s.state["precompression"]["iterations"])).sum();
         let cpu: f64 = chain.iter().map(|s| recorded_seconds(s.input).unwrap_or(f64::NAN)).sum();
-        let converged = chain.len() == p.pressures.len() && chain.iter().all(|s| s.state["report"]["status"] == "converged");
+        let converged = chain.len() == p.pressures.len() && chain.iter().all(|s| matches!(s.state["report"]["status"].as_str(), Some("converged" | "settled")));
         let last = chain.iter().max_by_key(|s| s.history.len());
         let pr = &p.real.protocol;
         let minimizer = match pr.minimizer {

@@ -3,7 +3,9 @@
 //!
 //! | kind | module | outputs |
 //! | --- | --- | --- |
-//! | jam, relax, phi_j, shear | [`engine`] | `packing.xyz`, `state.json`; `phi_j.json`; `shear.json`, `step_<t>.xyz` |
+//! | jam, relax | [`engine`] | `packing.xyz`, `state.json` |
+//! | phi_j | [`phi_j`] | `phi_j.json` |
+//! | shear | [`shear`] | `shear.json`, `step_<t>.xyz`, `packing.xyz` |
 //! | analyze, analyze_shear | [`analyze`] | `analysis.json`; `shear_analysis.json` |
 //! | aggregate | [`aggregate`] | `<table>.parquet`, `thumbnails.json`, `shear.json` |
 //! | figure | [`figures`] | `fig<id>.svg` |
@@ -21,6 +23,9 @@ pub mod aggregate;
 pub mod analyze;
 pub mod engine;
 pub mod figures;
+pub mod phi_j;
+pub mod shear;
+pub mod state_json;
 pub mod tables;
 pub mod util;
 
@@ -35,7 +40,9 @@ pub struct Runner;
 impl TaskRunner for Runner {
     fn code_fingerprint(&self, kind: TaskKind) -> String {
         match kind {
-            TaskKind::Jam | TaskKind::Relax | TaskKind::PhiJ | TaskKind::Shear => env!("JAMFLOW_FP_ENGINE"),
+            TaskKind::Jam | TaskKind::Relax => env!("JAMFLOW_FP_ENGINE"),
+            TaskKind::PhiJ => env!("JAMFLOW_FP_PHI_J"),
+            TaskKind::Shear => env!("JAMFLOW_FP_SHEAR"),
             TaskKind::Analyze | TaskKind::AnalyzeShear => env!("JAMFLOW_FP_ANALYSIS"),
             TaskKind::Aggregate => env!("JAMFLOW_FP_AGGREGATE"),
             TaskKind::Figure => env!("JAMFLOW_FP_FIGURE"),
@@ -48,8 +55,8 @@ impl TaskRunner for Runner {
         let r = match task.kind {
             TaskKind::Jam => engine::jam(task, out),
             TaskKind::Relax => engine::relax(task, inputs, out),
-            TaskKind::PhiJ => engine::phi_j(task, inputs, out),
-            TaskKind::Shear => engine::shear(task, inputs, out),
+            TaskKind::PhiJ => phi_j::phi_j(task, inputs, out),
+            TaskKind::Shear => shear::shear(task, inputs, out),
             TaskKind::Analyze => analyze::analyze(task, inputs, out),
             TaskKind::AnalyzeShear => analyze::analyze_shear(task, inputs, out),
             TaskKind::Aggregate => aggregate::aggregate(task, inputs, out),

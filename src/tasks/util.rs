@@ -10,10 +10,10 @@ use std::path::Path;
 use anyhow::{anyhow, Context, Result};
 use serde_json::Value;
 
-use pipeline::study::{CellMode as StudyCell, Minimizer, Protocol, Shape};
+use pipeline::study::{CellMode as StudyCell, Minimizer, Protocol, Shape, StopRule};
 use pipeline::InputArtifact;
 use sim::minimize::{Cg, Criterion, Fire, Lbfgs, Method};
-use sim::protocol::RelaxOptions;
+use sim::protocol::{RelaxOptions, Settle};
 
 /// Version stamped into packing files written by tasks (not a build time: outputs must not
 /// change between two builds of the same sources).
@@ -70,7 +70,8 @@ pub fn cell_mode(c: StudyCell) -> packing::CellMode {
 /// p_ext V_p^(2/3)) is the tolerance of both the force and the torque residuals, `stress`
 /// (largest |σ_int − σ_ext|_ij / p_ext) of the pressure and stress residuals. The engine has
 /// no criterion on the relative change of H, so `tolerances.energy` is not used (documented in
-/// `pipeline.yaml`).
+/// `pipeline.yaml`). `stop: settled` adds the engine's settle rule with its default thresholds
+/// (`sim::protocol::Settle`).
 pub fn relax_options(p: &Protocol, mode: packing::CellMode) -> RelaxOptions {
     let method = match p.minimizer {
         Minimizer::Lbfgs => Method::Lbfgs(Lbfgs { memory: p.lbfgs_memory as usize, precondition: p.preconditioning, ..Lbfgs::default() }),
@@ -86,7 +87,11 @@ pub fn relax_options(p: &Protocol, mode: packing::CellMode) -> RelaxOptions {
         max_iterations: p.max_iterations as usize,
         ..Criterion::default()
     };
-    let mut o = RelaxOptions { method, criterion, trace_every: p.trace_every as usize, ..RelaxOptions::default() };
+    let settle = match p.stop {
+        StopRule::Residuals => None,
+        StopRule::Settled => Some(Settle::default()),
+    };
+    let mut o = RelaxOptions { method, criterion, trace_every: p.trace_every as usize, settle, ..RelaxOptions::default() };
     o.enthalpy.mode = mode;
     o
 }

@@ -24,7 +24,7 @@ use petgraph::graph::{DiGraph, NodeIndex};
 
 use crate::error::{Error, Result};
 use crate::resolve::Resolved;
-use crate::study::{AnalyzeAt, Study};
+use crate::study::{AnalyzeAt, StopRule, Study};
 use crate::task::*;
 
 /// The validated, expanded pipeline: what the executor runs.
@@ -333,7 +333,12 @@ fn expand_study(b: &mut Builder, study: &Study) -> Vec<usize> {
                             pk = format!("{pk}/{}", v.label);
                         }
                         let p_jam = v.ladder.p_jam;
-                        let mut t = TaskSpec::new(format!("jam/{pk}"), TaskKind::Jam, &JamParams { realization: real.clone(), p_ext: p_jam });
+                        // A jam stops on its residuals whatever the protocol's stop rule (the
+                        // rule is the ladder's), so its key leaves the rule out: protocols that
+                        // differ only there share their jams.
+                        let mut jam_real = real.clone();
+                        jam_real.protocol.stop = StopRule::Residuals;
+                        let mut t = TaskSpec::new(format!("jam/{pk}"), TaskKind::Jam, &JamParams { realization: jam_real, p_ext: p_jam });
                         t.threads = threads;
                         let jam = b.add(t, vec![], &study.name);
                         push(&mut members, jam);

@@ -9,7 +9,7 @@ use crate::spec::{
     self, AnalysisSpec, DefaultsSpec, LadderSpec, OverrideSpec, PipelineSpec, ProfileSpec, ProtocolSpec, ShapeKind,
     ShearKind, Source, StudySpec,
 };
-use crate::study::{Analysis, AnalyzeAt, Ladder, Protocol, Shape, ShearSchedule, Study, Tolerances, Variant};
+use crate::study::{Analysis, AnalyzeAt, Ladder, Protocol, Shape, ShearSchedule, StopRule, Study, Tolerances, Variant};
 use crate::yaml_loc::YamlPath;
 
 /// Schema version of `pipeline.yaml` this crate reads.
@@ -735,6 +735,8 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
     let max_iterations = req!(layers, max_iterations, "protocol.max_iterations").map(|(v, at)| ctx.at_least(v, 1, &at, "`max_iterations`"));
     let threads = req!(layers, threads, "protocol.threads").map(|(v, at)| ctx.in_range(v, 1, MAX_THREADS, &at, "`threads`"));
     let trace_every = req!(layers, trace_every, "protocol.trace_every").map(|(v, _)| v);
+    // Optional (unlike the fields above): absent means the residual criterion alone.
+    let stop = Some(pick(layers, "stop", |p| p.stop).map_or(StopRule::Residuals, |(v, _)| v));
     let gradient = req!(&tol_layers, gradient, "protocol.tolerances.gradient").map(|(v, at)| ctx.positive(v, &at, "`gradient`"));
     let stress = req!(&tol_layers, stress, "protocol.tolerances.stress").map(|(v, at)| ctx.positive(v, &at, "`stress`"));
     let energy = req!(&tol_layers, energy, "protocol.tolerances.energy").map(|(v, at)| ctx.positive(v, &at, "`energy`"));
@@ -750,6 +752,7 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
             tolerances: Tolerances { gradient: gradient?, stress: stress?, energy: energy? },
             max_iterations: max_iterations?,
             trace_every: trace_every?,
+            stop: stop?,
         })
     })();
     (p, threads)

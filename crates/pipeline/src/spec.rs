@@ -195,6 +195,27 @@ pub enum Minimizer {
     Cg,
 }
 
+/// When a minimization stops (the engine's `sim::protocol::Settle` documents the rule).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StopRule {
+    /// When the residuals meet the tolerances.
+    Residuals,
+    /// As `residuals`, or earlier once φ and the mean contact depth have settled with the cell
+    /// in balance and every grain's net force below a tenth of p_ext d².
+    Settled,
+}
+
+impl StopRule {
+    /// The YAML spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StopRule::Residuals => "residuals",
+            StopRule::Settled => "settled",
+        }
+    }
+}
+
 impl Minimizer {
     /// The YAML spelling.
     pub fn as_str(self) -> &'static str {
@@ -238,6 +259,8 @@ pub struct ProtocolSpec {
     pub threads: Option<u64>,
     /// Record phi, p_int/p_ext and H every this many iterations (0: no trace).
     pub trace_every: Option<u64>,
+    /// When a minimization stops: `residuals` or `settled`.
+    pub stop: Option<StopRule>,
 }
 
 /// Convergence tolerances of a minimization (all relative, dimensionless).

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-pub use crate::spec::{AnalyzeAt, CellMode, Minimizer};
+pub use crate::spec::{AnalyzeAt, CellMode, Minimizer, StopRule};
 
 /// A grain shape, scaled to unit volume V_p = 1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -129,6 +129,8 @@ pub struct Protocol {
     pub max_iterations: u64,
     /// Trace interval in iterations (0: none).
     pub trace_every: u64,
+    /// When a minimization stops.
+    pub stop: StopRule,
 }
 
 /// Analysis settings of one packing. Which packings are analyzed is [`Study::analyze_at`].

@@ -28,7 +28,7 @@ crate::declare_table! {
         z_ff_mean: Option<f64> ["1"] "mean face-face contact number Z_ff",
         s2_mean: Option<f64> ["1"] "mean nematic order S2",
         tau_max_mean: Option<f64> ["Y"] "mean maximum shear stress tau_max",
-        converged: u64 [""] "number of packings whose status is converged",
+        converged: u64 [""] "number of packings whose status is converged or settled",
     }
 }
 
@@ -101,7 +101,7 @@ pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
                 g.values[k].push(x);
             }
         }
-        g.converged += (str_at(status, i) == "converged") as u64;
+        g.converged += matches!(str_at(status, i).as_str(), "converged" | "settled") as u64;
     }
     let rows: Vec<SummaryRow> = groups
         .into_iter()

@@ -322,6 +322,7 @@ fn jam_spec(spec: &CompareSpec) -> JamSpec {
         mode: spec.mode,
         phi0: spec.phi0,
         precompress: spec.precompress,
+        ..JamSpec::default()
     }
 }
 
@@ -332,6 +333,7 @@ fn options(spec: &CompareSpec, m: MethodId, iterations: usize, evaluations: usiz
         criterion: Criterion { force: t, torque: t, pressure: t, stress: t, max_iterations: iterations, max_evaluations: evaluations, ..Criterion::default() },
         enthalpy: EnthalpyConfig { mode: spec.mode, ..spec.enthalpy },
         trace_every: 0,
+        settle: None,
     }
 }
 

@@ -814,7 +814,7 @@ impl Objective for Enthalpy {
     }
 
     fn observable_names(&self) -> Vec<String> {
-        ["phi", "p_int/p_ext", "H", "U", "Z", "V"].iter().map(|s| s.to_string()).collect()
+        ["phi", "p_int/p_ext", "H", "U", "Z", "V", "delta"].iter().map(|s| s.to_string()).collect()
     }
 
     fn observe(&mut self, x: &[f64], out: &mut Vec<f64>) {
@@ -829,9 +829,10 @@ impl Objective for Enthalpy {
                     c.eval.energy,
                     c.eval.z,
                     v,
+                    c.eval.mean_depth,
                 ]);
             }
-            None => out.extend(std::iter::repeat(f64::NAN).take(6)),
+            None => out.extend(std::iter::repeat(f64::NAN).take(7)),
         }
     }
 }

@@ -61,7 +61,7 @@ fn the_repository_pipeline_validates_in_every_profile() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../pipeline.yaml");
     let plans = pipeline::cli::load_all(&root).unwrap_or_else(|e| panic!("{e}"));
     let names: Vec<&str> = plans.iter().map(|p| p.profile.as_str()).collect();
-    assert_eq!(names, vec!["quick", "paper"]);
+    assert_eq!(names, vec!["quick", "paper", "paper-residuals"]);
     for p in &plans {
         for id in p.figures.keys() {
             let i = p.targets()[id];

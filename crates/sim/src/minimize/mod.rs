@@ -196,6 +196,9 @@ pub enum Status {
     NonFinite,
     /// The monitor callback asked to stop.
     Interrupted,
+    /// The observables a protocol's figures use had settled while the residuals were within
+    /// that protocol's guard (`sim::protocol::Settle`); an accepted end state like `Converged`.
+    Settled,
 }
 
 impl Status {
@@ -207,7 +210,14 @@ impl Status {
             Status::LineSearchFailure => "line_search_failure",
             Status::NonFinite => "non_finite",
             Status::Interrupted => "interrupted",
+            Status::Settled => "settled",
         }
+    }
+
+    /// Whether the end state is an accepted equilibrium: [`Status::Converged`] or
+    /// [`Status::Settled`].
+    pub fn accepted(&self) -> bool {
+        matches!(self, Status::Converged | Status::Settled)
     }
 }
 

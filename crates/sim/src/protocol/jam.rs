@@ -25,7 +25,7 @@ use geom::{Shape, ShapeKind};
 use packing::{CellMode, Packing};
 
 use super::{relax, RelaxOptions, Relaxed};
-use crate::minimize::Monitor;
+use crate::minimize::{Monitor, Progress, Status};
 use crate::{ExternalStress, SimError};
 
 /// What to jam.
@@ -49,11 +49,67 @@ pub struct JamSpec {
     /// the quasi-Newton steps drift it far from cubic (observed: N = 200 spheres ended with
     /// g's eigenvalues spread 300x and perpendicular widths of 2 grain sizes).
     pub precompress: f64,
+    /// Variable cell only: the fixed-shape stage also ends once φ ≥ `free_phi`
+    /// (dimensionless, in (φ_0, 1)). Default [`FREE_PHI`] = 0.2. Why: the pressure criterion
+    /// alone would let a stage whose overlaps stay transient run on towards a jammed network
+    /// in the cubic cell; no shape studied here jams below φ ≈ 0.5, so a packing freed at
+    /// φ ≤ 0.2 forms its contact network in the variable cell (docs/methods.md).
+    pub free_phi: f64,
+}
+
+/// Default upper bound on φ of the fixed-shape precompression stage ([`JamSpec::free_phi`]).
+pub const FREE_PHI: f64 = 0.2;
+
+/// Why the fixed-shape stage of a variable-cell jam ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FreeReason {
+    /// p_int reached `precompress · p_ext`.
+    Pressure,
+    /// φ reached `free_phi` first.
+    Phi,
+    /// The stage's minimization stopped for another reason (iteration cap, line search).
+    Other,
+}
+
+impl FreeReason {
+    /// Lower-case name (for reports).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            FreeReason::Pressure => "pressure",
+            FreeReason::Phi => "phi",
+            FreeReason::Other => "other",
+        }
+    }
+}
+
+/// The state at which a variable-cell jam frees the cell's shape (the end of its fixed-shape
+/// stage).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellFreed {
+    /// Iterations of the fixed-shape stage.
+    pub iteration: usize,
+    /// Packing fraction φ (dimensionless).
+    pub phi: f64,
+    /// Contact number Z = 2 N_c / N (rattlers included).
+    pub z: f64,
+    /// p_int / p_ext (dimensionless).
+    pub p_int_over_p_ext: f64,
+    /// Which bound ended the stage.
+    pub reason: FreeReason,
 }
 
 impl Default for JamSpec {
     fn default() -> Self {
-        JamSpec { shape: ShapeKind::Tetrahedron, n: 100, seed: 1, p_ext: 1e-4, mode: CellMode::Variable, phi0: 1e-3, precompress: 0.1 }
+        JamSpec {
+            shape: ShapeKind::Tetrahedron,
+            n: 100,
+            seed: 1,
+            p_ext: 1e-4,
+            mode: CellMode::Variable,
+            phi0: 1e-3,
+            precompress: 0.1,
+            free_phi: FREE_PHI,
+        }
     }
 }
 
@@ -131,6 +187,8 @@ pub struct Jammed {
     pub relaxed: Relaxed,
     /// The fixed-shape precompression stage's report, if there was one.
     pub precompression: Option<crate::minimize::Report>,
+    /// The state where the cell's shape was freed, if there was a fixed-shape stage.
+    pub freed: Option<CellFreed>,
 }
 
 /// Jam `spec` (module doc); `opts.enthalpy.mode` is overridden by `spec.mode`.
@@ -138,23 +196,56 @@ pub fn jam(spec: &JamSpec, opts: &RelaxOptions, mut monitor: Option<Monitor<'_>>
     if !(0.0..1.0).contains(&spec.precompress) {
         return Err(SimError::InvalidInput(format!("precompress = {} must be in [0, 1)", spec.precompress)));
     }
+    if !(spec.free_phi > spec.phi0 && spec.free_phi < 1.0) {
+        return Err(SimError::InvalidInput(format!("free_phi = {} must be in (phi0 = {}, 1)", spec.free_phi, spec.phi0)));
+    }
     let mut p = initial_state(spec)?;
     let stress = ExternalStress::hydrostatic(spec.p_ext);
-    let mut precompression = None;
+    let (mut precompression, mut freed) = (None, None);
     if spec.mode == CellMode::Variable && spec.precompress > 0.0 {
-        let mut o = opts.clone();
-        o.enthalpy.mode = CellMode::FixedShape;
-        o.criterion.force = f64::INFINITY;
-        o.criterion.torque = f64::INFINITY;
-        o.criterion.pressure = 1.0 - spec.precompress;
-        let r = relax(p, stress.clone(), &o, super::reborrow(&mut monitor))?;
+        let (r, reason) = precompress(p, spec, opts, super::reborrow(&mut monitor))?;
+        freed = Some(CellFreed {
+            iteration: r.report.iterations,
+            phi: r.summary.phi,
+            z: r.summary.z,
+            p_int_over_p_ext: r.summary.p_int / spec.p_ext,
+            reason,
+        });
         p = r.packing;
         precompression = Some(r.report);
     }
     let mut o = opts.clone();
     o.enthalpy.mode = spec.mode;
     let relaxed = relax(p, stress, &o, monitor)?;
-    Ok(Jammed { relaxed, precompression })
+    Ok(Jammed { relaxed, precompression, freed })
+}
+
+/// The fixed-shape stage of a variable-cell jam: compress the cubic cell until
+/// `p_int ≥ precompress · p_ext` or `φ ≥ free_phi`, whichever comes first.
+fn precompress(p: Packing, spec: &JamSpec, opts: &RelaxOptions, mut monitor: Option<Monitor<'_>>) -> Result<(Relaxed, FreeReason), SimError> {
+    let mut o = opts.clone();
+    o.enthalpy.mode = CellMode::FixedShape;
+    o.criterion.force = f64::INFINITY;
+    o.criterion.torque = f64::INFINITY;
+    o.criterion.pressure = 1.0 - spec.precompress;
+    o.settle = None;
+    let mut phi_hit = false;
+    let mut bound = |pr: &Progress<'_>| {
+        let go_on = monitor.as_mut().map_or(true, |m| m(pr));
+        // φ is the enthalpy's first observable.
+        if pr.observables.first().is_some_and(|phi| *phi >= spec.free_phi) {
+            phi_hit = true;
+            return false;
+        }
+        go_on
+    };
+    let r = relax(p, ExternalStress::hydrostatic(spec.p_ext), &o, Some(&mut bound))?;
+    let reason = match r.report.status {
+        Status::Converged => FreeReason::Pressure,
+        Status::Interrupted if phi_hit => FreeReason::Phi,
+        _ => FreeReason::Other,
+    };
+    Ok((r, reason))
 }
 
 #[cfg(test)]
@@ -221,5 +312,34 @@ mod tests {
             let e = jam(&spec, &RelaxOptions::default(), None).unwrap_err();
             assert!(matches!(e, SimError::InvalidInput(_)), "{e}");
         }
+    }
+
+    #[test]
+    fn the_cell_is_freed_by_pressure_well_below_the_phi_bound() {
+        // 50 tetrahedra, the default protocol: the fixed-shape stage ends on p_int ≥ 0.1 p_ext
+        // at a dilute φ with few contacts, and the record says so.
+        let spec = JamSpec { n: 50, ..JamSpec::default() };
+        let opts = RelaxOptions { criterion: crate::minimize::Criterion { max_iterations: 3000, ..Default::default() }, ..RelaxOptions::default() };
+        let j = jam(&spec, &opts, None).unwrap();
+        let f = j.freed.expect("a variable cell is precompressed");
+        assert_eq!(f.reason, FreeReason::Pressure, "{f:?}");
+        assert!(f.p_int_over_p_ext >= 0.1 && f.phi < FREE_PHI && f.z < 4.0, "{f:?}");
+        assert_eq!(f.iteration, j.precompression.as_ref().unwrap().iterations);
+    }
+
+    #[test]
+    fn the_phi_bound_frees_the_cell_when_the_pressure_bound_would_not() {
+        // precompress = 0.999 asks for p_int ≥ 0.999 p_ext in the cubic cell, i.e. a jammed
+        // network; the φ bound ends the stage first, at φ just past free_phi.
+        let spec = JamSpec { n: 50, precompress: 0.999, free_phi: 0.15, ..JamSpec::default() };
+        let opts = RelaxOptions { criterion: crate::minimize::Criterion { max_iterations: 3000, ..Default::default() }, ..RelaxOptions::default() };
+        let j = jam(&spec, &opts, None).unwrap();
+        let f = j.freed.unwrap();
+        assert_eq!(f.reason, FreeReason::Phi, "{f:?}");
+        assert!(f.phi >= 0.15 && f.phi < 0.3 && f.p_int_over_p_ext < 0.999, "{f:?}");
+        let fixed = jam(&JamSpec { mode: CellMode::FixedShape, ..spec.clone() }, &opts, None).unwrap();
+        assert!(fixed.freed.is_none() && fixed.precompression.is_none());
+        let bad = JamSpec { free_phi: 1e-4, ..spec };
+        assert!(matches!(jam(&bad, &opts, None), Err(SimError::InvalidInput(_))));
     }
 }

@@ -97,7 +97,8 @@ pub struct Ladder {
 }
 
 /// Run the ladder from `packing` through `pressures` (Y, each > 0; usually decreasing), fitting
-/// φ_J over the `fit_points` lowest pressures whose state has contacts. `on_step` sees each
+/// φ_J over the `fit_points` lowest pressures whose state has contacts and whose minimization
+/// ended in an accepted state (converged or settled; a rung that hit its cap is left out). `on_step` sees each
 /// finished step; the monitor sees each iteration.
 pub fn ladder(
     packing: Packing,
@@ -122,7 +123,7 @@ pub fn ladder(
         on_step(&step);
         steps.push(step);
     }
-    let mut usable: Vec<&LadderStep> = steps.iter().filter(|s| s.summary.n_contacts > 0).collect();
+    let mut usable: Vec<&LadderStep> = steps.iter().filter(|s| s.summary.n_contacts > 0 && s.report.status.accepted()).collect();
     usable.sort_by(|a, b| a.p_ext.total_cmp(&b.p_ext));
     let pts: Vec<(f64, f64)> = usable.iter().take(fit_points).map(|s| (s.summary.mean_depth, s.summary.phi)).collect();
     Ok(Ladder { steps, fit: fit_phi_j(&pts), packing: current })

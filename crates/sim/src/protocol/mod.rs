@@ -8,6 +8,7 @@
 
 pub mod jam;
 pub mod ladder;
+pub mod settle;
 pub mod shear;
 
 use nalgebra::Matrix3;
@@ -16,8 +17,9 @@ use packing::Packing;
 use crate::minimize::{Criterion, Lbfgs, Method, Minimizer, Monitor, Objective, Report, RunOptions};
 use crate::{Enthalpy, EnthalpyConfig, EnthalpyStats, ExternalStress, SimError};
 
-pub use jam::{initial_state, jam, JamSpec, Jammed};
+pub use jam::{initial_state, jam, CellFreed, FreeReason, JamSpec, Jammed, FREE_PHI};
 pub use ladder::{fit_phi_j, ladder, Ladder, LadderStep, PhiJFit};
+pub use settle::Settle;
 pub use shear::{shear, Schedule, ShearHistory, ShearStep};
 
 /// How to relax: the minimizer, its stopping criterion, the enthalpy's settings, the trace.
@@ -31,6 +33,9 @@ pub struct RelaxOptions {
     pub enthalpy: EnthalpyConfig,
     /// Trace every this many iterations (0: none).
     pub trace_every: usize,
+    /// Also stop once the observables the figures use have settled ([`Settle`]; the report's
+    /// status is then `Settled`). `None` (the default): stop on the residuals alone.
+    pub settle: Option<Settle>,
 }
 
 impl Default for RelaxOptions {
@@ -40,6 +45,7 @@ impl Default for RelaxOptions {
             criterion: Criterion::default(),
             enthalpy: EnthalpyConfig::default(),
             trace_every: 0,
+            settle: None,
         }
     }
 }
@@ -99,7 +105,10 @@ pub fn relax(packing: Packing, stress: ExternalStress, opts: &RelaxOptions, moni
     let mut obj = Enthalpy::new(packing, stress, opts.enthalpy)?;
     let mut x = obj.initial_x();
     let run = RunOptions { trace_every: opts.trace_every };
-    let report = opts.method.minimize(&mut obj, &mut x, &opts.criterion, &run, monitor);
+    let report = match &opts.settle {
+        None => opts.method.minimize(&mut obj, &mut x, &opts.criterion, &run, monitor),
+        Some(rule) => settle::minimize(rule, &opts.method, &mut obj, &mut x, &opts.criterion, &run, monitor),
+    };
     let mut g = vec![0.0; x.len()];
     let h = obj.eval(&x, &mut g);
     if !h.is_finite() {
