@@ -85,8 +85,10 @@ profiles:
         seeds: [1]
         sweep: {minimizer: [lbfgs, fire, cg], gradient_tolerance: [1.0e-2, 1.0e-3], ladder_length: [1, 3], lbfgs_memory: [10, 120, 250]}
   paper:
-    description: "the paper's sizes and seeds (DESIGN §6); hours to days on 2 cores, resumable from the cache"
+    description: "the paper's sizes and seeds; hours on 2 cores, resumable from the cache; published to reports/paper/ (the committed release)"
+    reports_dir: reports/paper
   paper-residuals:
     description: "the paper profile with every ladder rung stopped on its residuals alone (the protocol before the settle rule); run it with --target on phi_j tasks to compare the two protocols on the same jams (BENCHMARKS.md, settled rungs)"
+    reports_dir: reports/paper-residuals
     defaults:
       protocol: {stop: residuals}

@@ -308,12 +308,16 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
         return Err(Error::Invalid(d));
     }
     let dir = |v: &Option<String>, dflt: &str| root.join(v.as_deref().unwrap_or(dflt));
+    let reports_dir = match profile_name.as_ref().and_then(|p| profiles[p].reports_dir.as_ref()) {
+        Some(d) => root.join(d),
+        None => dir(&pspec.reports_dir, "reports"),
+    };
     Ok(Resolved {
         profile: profile_name.unwrap_or_default(),
         profiles: profiles.keys().cloned().collect(),
         root: root.clone(),
         cache_dir: cache_dir_override(&root, std::env::var_os(CACHE_DIR_ENV).as_deref())?.unwrap_or_else(|| dir(&pspec.cache_dir, "cache")),
-        reports_dir: dir(&pspec.reports_dir, "reports"),
+        reports_dir,
         figures,
         studies,
     })

@@ -66,6 +66,10 @@ pub struct ProfileSpec {
     pub defaults: Option<DefaultsSpec>,
     /// Study name -> override (above the study's own values).
     pub studies: Option<BTreeMap<String, OverrideSpec>>,
+    /// Where this profile publishes its figures and tables, relative to the pipeline file
+    /// (default: the pipeline's `reports_dir`): a release kept apart from the quick profile's
+    /// scratch output.
+    pub reports_dir: Option<String>,
 }
 
 /// What a profile may change in a study.

@@ -1,7 +1,7 @@
 //! Schema stage: bad files give located errors (golden messages beside each file), the
 //! repository's own pipeline validates in every profile.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use pipeline::{Error, TaskKind};
 
@@ -62,6 +62,9 @@ fn the_repository_pipeline_validates_in_every_profile() {
     let plans = pipeline::cli::load_all(&root).unwrap_or_else(|e| panic!("{e}"));
     let names: Vec<&str> = plans.iter().map(|p| p.profile.as_str()).collect();
     assert_eq!(names, vec!["quick", "paper", "paper-residuals"]);
+    // The paper profile publishes its release apart from the quick profile's scratch output.
+    let reports: Vec<PathBuf> = plans.iter().map(|p| p.reports_dir.strip_prefix(root.parent().unwrap()).unwrap().to_path_buf()).collect();
+    assert_eq!(reports, ["reports", "reports/paper", "reports/paper-residuals"].map(PathBuf::from));
     for p in &plans {
         for id in p.figures.keys() {
             let i = p.targets()[id];
