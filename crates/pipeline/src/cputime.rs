@@ -19,20 +19,21 @@ mod tests {
     use super::*;
     use std::time::{Duration, Instant};
 
-    /// A thread that sleeps accrues (almost) no CPU time; one that spins accrues about its
-    /// wall time. Bounds are loose: this checks the clock's meaning, not the host's speed.
+    /// A thread that sleeps accrues (almost) no CPU time; one that spins accrues CPU time, never
+    /// more than its wall time. Load-independent: the spin runs until the clock has advanced
+    /// 50 ms (a loaded host only makes that take longer; 30 s of wall time is the give-up).
     #[test]
     fn sleeping_costs_no_cpu_and_spinning_does() {
         let t0 = thread_cpu_seconds().expect("CLOCK_THREAD_CPUTIME_ID on the test platforms");
         std::thread::sleep(Duration::from_millis(200));
         let slept = thread_cpu_seconds().unwrap() - t0;
         assert!((0.0..0.05).contains(&slept), "{slept} s of CPU while sleeping 0.2 s");
-        let w = Instant::now();
+        let (w, c0) = (Instant::now(), thread_cpu_seconds().unwrap());
         let mut x = 0u64;
-        while w.elapsed() < Duration::from_millis(200) {
+        while thread_cpu_seconds().unwrap() - c0 < 0.05 && w.elapsed() < Duration::from_secs(30) {
             x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
         }
-        let spun = thread_cpu_seconds().unwrap() - t0 - slept;
-        assert!(spun > 0.02 && spun <= w.elapsed().as_secs_f64() + 0.01, "{spun} s of CPU while spinning 0.2 s");
+        let spun = thread_cpu_seconds().unwrap() - c0;
+        assert!(spun >= 0.05 && spun <= w.elapsed().as_secs_f64() + 0.01, "{spun} s of CPU in {:?} of spinning", w.elapsed());
     }
 }
