@@ -97,8 +97,8 @@ start_munge() {
   chown munge:munge /run/munge /var/lib/munge /var/log/munge
   chmod 0755 /run/munge
   rm -f /run/munge/munged.pid
-  runuser -u munge -- /usr/sbin/munged --socket="$munge_socket" --pid-file=/run/munge/munged.pid 9>&- \
-    || { show_logs /var/log/munge/munged.log; die "munged did not start"; }
+  runuser -u munge -- /usr/sbin/munged --socket="$munge_socket" --pid-file=/run/munge/munged.pid 9>&- < /dev/null > "$dir/log/munged.stderr" 2>&1 \
+    || { show_logs "$dir/log/munged.stderr" /var/log/munge/munged.log; die "munged did not start"; }
   wait_for 10 munge_works || { show_logs /var/log/munge/munged.log; die "munged started but $munge_socket does not answer"; }
   cp /run/munge/munged.pid "$dir/munged.pid"
 }
@@ -167,14 +167,21 @@ start() {
   # A half-started or stale cluster: end what this script started and begin afresh (old jobs
   # point at directories that no longer exist).
   stop_daemons
+  local port
+  for port in $ctld_port $slurmd_port; do
+    if (exec 3<> "/dev/tcp/127.0.0.1/$port") 2> /dev/null; then
+      die "port $port on 127.0.0.1 is in use, by a Slurm of another JAMFLOW_SLURM_DIR or another program; stop that first"
+    fi
+  done
+  mkdir -p "$dir/log"
   install_packages
   start_munge
   rm -rf "$dir/state" "$dir/spool"
   write_conf
   local t0=$SECONDS
-  /usr/sbin/slurmctld -f "$conf" 9>&- || { show_logs "$dir/log/slurmctld.log"; die "slurmctld did not start"; }
+  /usr/sbin/slurmctld -f "$conf" 9>&- < /dev/null > "$dir/log/slurmctld.stderr" 2>&1 || { show_logs "$dir/log/slurmctld.stderr" "$dir/log/slurmctld.log"; die "slurmctld did not start"; }
   wait_for 30 scontrol ping || { show_logs "$dir/log/slurmctld.log"; die "slurmctld does not answer scontrol ping after 30 s"; }
-  /usr/sbin/slurmd -f "$conf" 9>&- || { show_logs "$dir/log/slurmd.log"; die "slurmd did not start"; }
+  /usr/sbin/slurmd -f "$conf" 9>&- < /dev/null > "$dir/log/slurmd.stderr" 2>&1 || { show_logs "$dir/log/slurmd.stderr" "$dir/log/slurmd.log"; die "slurmd did not start"; }
   wait_for 30 node_idle || { sinfo -N -l >&2 || true; show_logs "$dir/log/slurmctld.log" "$dir/log/slurmd.log"; die "the node is not idle 30 s after slurmd started"; }
   say "one-node Slurm up in $((SECONDS - t0)) s: $(sinfo -h -N -o '%N %c CPUs, %t'); logs in $dir/log"
   echo "export SLURM_CONF=$conf"
