@@ -5,10 +5,13 @@
 //! DAG. Each job runs `jamflow run --target ...` on the shared file system, so keys are
 //! computed when the job starts, from the upstream outputs then in the cache. The design
 //! (grouping, locking, the submission directory) is in `pipeline::slurm`'s module doc.
+//! `jamflow slurm --status DIR` tells what became of the jobs of the submission in DIR
+//! (`pipeline::slurm_status`).
 //!
 //! Exit codes: 0 submitted (or planned, with `--dry-run`), 1 sbatch failed or printed no job
 //! id (what was submitted is recorded in the submission directory), 2 bad input (the YAML, an
-//! unknown target, a malformed `--time-limit`, no sbatch).
+//! unknown target, a malformed `--time-limit`, no sbatch). With `--status`: 0 every job done,
+//! 1 some job failed, was cancelled or was never submitted, 3 jobs still queued or running.
 
 use std::path::PathBuf;
 
@@ -54,6 +57,10 @@ pub struct Args {
     /// beside pipeline.yaml; it must be on a file system the compute nodes see).
     #[arg(short = 'o', long = "out")]
     pub out: Option<PathBuf>,
+    /// Submit nothing: show what became of the jobs of the submission in DIR (done, waiting,
+    /// failed with the failures and the log path, cancelled), from the cache, squeue and the logs.
+    #[arg(long, value_name = "DIR")]
+    pub status: Option<PathBuf>,
 }
 
 fn slurm_error(e: SlurmError) -> anyhow::Error {
@@ -66,6 +73,11 @@ fn slurm_error(e: SlurmError) -> anyhow::Error {
 
 /// Run the command.
 pub fn run(a: Args) -> anyhow::Result<i32> {
+    if let Some(dir) = &a.status {
+        let s = pipeline::slurm_status::of_dir(dir, &crate::tasks::Runner).map_err(slurm_error)?;
+        print!("{}", s.render());
+        return Ok(s.exit_code());
+    }
     let path = std::path::absolute(a.pipeline.path()?)?;
     let plan = pipeline::load(&path, a.profile.as_deref()).map_err(super::run::pipeline_error)?;
     let mut sbatch = if a.dry_run { None } else { Some(Sbatch::locate(a.sbatch.as_deref()).map_err(slurm_error)?) };
