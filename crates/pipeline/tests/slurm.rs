@@ -1,13 +1,15 @@
 //! Submitting the tiny stand-in study to a fake Slurm (`fake_slurm`): the jobs run this test
 //! binary in a child mode (`child_job`) that behaves like `jamflow run --target ...` with the
 //! stand-in runner, so the whole path — scripts, sbatch arguments, afterok order, concurrent
-//! jobs on one cache — is exercised without a cluster.
+//! jobs on one cache — is exercised without a cluster; and the same submission on a real
+//! Slurm (`real_slurm`) when `JAMFLOW_SLURM` names one.
 
 #[allow(dead_code)]
 #[path = "it/support.rs"]
 mod support;
 
 mod fake_slurm;
+mod real_slurm;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
@@ -15,6 +17,7 @@ use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use fake_slurm::FakeSlurm;
+use real_slurm::RealSlurm;
 use pipeline::slurm::{self, Granularity, JobCommand, Sbatch, SlurmError, SlurmOptions, Submission};
 use pipeline::{execute, ExecOptions, InputArtifact, ProgressMode, RunContext, State, TaskError, TaskKind, TaskRunner, TaskSpec};
 use support::{Scratch, StandIn};
@@ -331,28 +334,23 @@ fn a_failed_job_cancels_its_dependents_and_a_resubmission_does_only_the_rest() {
     assert_every_task_cached_and_a_rerun_executes_nothing(&s);
 }
 
-/// Against a real Slurm on this machine (see README, "Running on a cluster"): submit the tiny
-/// study, wait for the queue to drain, check every task ran once in its own job and the cache
-/// is complete. The scratch directory must be visible to the compute nodes (single node: any).
+/// Against a real Slurm (`real_slurm`: `JAMFLOW_SLURM=local` in CI, skipped when unset):
+/// submit the stand-in study, wait for the queue to drain, check every task ran once in its
+/// own job and the cache is complete. The scratch directory must be visible to the compute
+/// nodes (one node: any).
 #[test]
-#[ignore = "needs a running Slurm (sbatch, squeue); run with `--ignored real_slurm`"]
 fn real_slurm_runs_the_submission() {
+    let Some(cluster) = RealSlurm::get("real_slurm_runs_the_submission") else { return };
     let s = Scratch::new();
     let plan = s.plan(None);
-    let mut sb = Sbatch::locate(None).expect("sbatch on PATH");
+    let mut sb = Sbatch::locate(Some(&cluster.sbatch_in(s.dir.path()))).unwrap();
     let o = options(&s, Granularity::Realization, "sub");
     let rec = slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &o, Some(&mut sb)).unwrap();
-    let ids = rec.job_ids().join(",");
+    let ids = rec.job_ids();
+    assert_eq!(ids.len(), 4);
     let t0 = std::time::Instant::now();
-    loop {
-        let q = std::process::Command::new("squeue").args(["-h", "-o", "%i %T %r", "-j", &ids]).output().unwrap();
-        let q = String::from_utf8_lossy(&q.stdout).to_string();
-        if q.trim().is_empty() {
-            break;
-        }
-        assert!(t0.elapsed().as_secs() < 180, "jobs still queued after 3 minutes:\n{q}");
-        std::thread::sleep(std::time::Duration::from_millis(500));
-    }
+    let states = cluster.wait(&ids, std::time::Duration::from_secs(180));
+    assert!(states.values().all(|v| v == "COMPLETED"), "{states:?}\n{}", std::fs::read_to_string(&rec.jobs[0].log).unwrap_or_default());
     let ran = task_log(&s.dir.path().join("tasks.log"));
     let owner = job_of_task(&rec);
     assert_eq!(ran.len(), plan.tasks().len(), "{}", std::fs::read_to_string(&rec.jobs[0].log).unwrap_or_default());
@@ -360,5 +358,5 @@ fn real_slurm_runs_the_submission() {
         assert_eq!(owner[&r.name], r.job, "{}", r.name);
     }
     assert_every_task_cached_and_a_rerun_executes_nothing(&s);
-    eprintln!("real Slurm: {} jobs ({ids}) done in {:.1} s", rec.jobs.len(), t0.elapsed().as_secs_f64());
+    eprintln!("real Slurm: {} jobs ({}) done in {:.1} s", rec.jobs.len(), ids.join(","), t0.elapsed().as_secs_f64());
 }
