@@ -187,17 +187,23 @@ start() {
   echo "export SLURM_CONF=$conf"
 }
 
-# End the daemons whose pid files this script's directory holds: TERM, then KILL after 15 s.
+# End the daemons whose pid files this script's directory holds: TERM to all at once (each
+# takes a second or two to shut down), then KILL to any still there after 15 s.
 stop_daemons() {
-  local name pid
+  local name pid pids=()
   for name in slurmd slurmctld munged; do
-    pid=$(live_pid "$dir/$name.pid" "$name") || { rm -f "$dir/$name.pid"; continue; }
-    kill -TERM "$pid" 2> /dev/null || true
+    if pid=$(live_pid "$dir/$name.pid" "$name"); then
+      kill -TERM "$pid" 2> /dev/null || true
+      pids+=("$name:$pid")
+    fi
+    rm -f "$dir/$name.pid"
+  done
+  for np in "${pids[@]}"; do
+    name=${np%%:*} pid=${np#*:}
     if ! wait_for 15 sh -c "! kill -0 $pid"; then
       say "$name ($pid) ignored TERM for 15 s: killing it"
       kill -KILL "$pid" 2> /dev/null || true
     fi
-    rm -f "$dir/$name.pid"
     say "stopped $name ($pid)"
   done
 }
