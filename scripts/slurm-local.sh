@@ -164,6 +164,7 @@ start() {
     echo "export SLURM_CONF=$conf"
     return 0
   fi
+  [ "$(id -u)" = 0 ] || die "start needs root: it installs packages, starts munged as user munge and the Slurm daemons as root"
   # A half-started or stale cluster: end what this script started and begin afresh (old jobs
   # point at directories that no longer exist).
   stop_daemons
