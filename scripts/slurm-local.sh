@@ -16,6 +16,8 @@
 # munged uses the standard socket /run/munge/munge.socket.2; a munged already answering there is
 # used as it is and left running by `stop`.
 set -euo pipefail
+# The daemons, runuser and mungekey live in /usr/sbin, which a non-login PATH may lack.
+export PATH=$PATH:/usr/sbin:/sbin
 
 dir=${JAMFLOW_SLURM_DIR:-/tmp/jamflow-slurm}
 conf=$dir/slurm.conf
@@ -57,7 +59,7 @@ show_logs() {
 install_packages() {
   local missing=()
   for p in munged mungekey slurmctld slurmd sbatch squeue scontrol; do
-    command -v "$p" > /dev/null 2>&1 || [ -x "/usr/sbin/$p" ] || missing+=("$p")
+    command -v "$p" > /dev/null 2>&1 || missing+=("$p")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
   [ "$(id -u)" = 0 ] || die "missing ${missing[*]}; install the Debian packages slurm-wlm and munge (as root: apt-get install slurm-wlm munge) or run this script as root"
