@@ -266,12 +266,13 @@ fn a_failed_task_on_real_slurm_cancels_its_dependents_and_status_reports_it_with
 fn an_interrupted_submission_is_completed_by_submitting_again() {
     let Some(cluster) = RealSlurm::get("an_interrupted_submission_is_completed_by_submitting_again") else { return };
     let d = setup();
-    // An sbatch that accepts the first job and hangs on the second, as a stuck controller
-    // would; the submission is interrupted there with SIGINT to its process group (Ctrl-C).
+    // An sbatch that submits the first job on hold (so it is still queued when the user submits
+    // again) and hangs on the second, as a stuck controller would; the submission is
+    // interrupted there with SIGINT to its process group (Ctrl-C).
     let real = cluster.sbatch_in(d.path());
     let hanging = d.path().join("hanging-sbatch");
     let count = d.path().join("sbatch-calls");
-    let script = format!("#!/bin/sh\nn=$(($(cat '{c}' 2>/dev/null || echo 0) + 1)); echo $n > '{c}'\n[ $n -ge 2 ] && exec sleep 120\nexec '{}' \"$@\"\n", real.display(), c = count.display());
+    let script = format!("#!/bin/sh\nn=$(($(cat '{c}' 2>/dev/null || echo 0) + 1)); echo $n > '{c}'\n[ $n -ge 2 ] && exec sleep 120\nexec '{}' --hold \"$@\"\n", real.display(), c = count.display());
     std::fs::write(&hanging, script).unwrap();
     use std::os::unix::{fs::PermissionsExt, process::CommandExt};
     std::fs::set_permissions(&hanging, std::fs::Permissions::from_mode(0o755)).unwrap();
@@ -284,7 +285,6 @@ fn an_interrupted_submission_is_completed_by_submitting_again() {
         .process_group(0)
         .spawn()
         .unwrap();
-    let tsv = d.path().join("sub/jobs.tsv");
     let t0 = std::time::Instant::now();
     while std::fs::read_to_string(&count).unwrap_or_default().trim() != "2" {
         assert!(t0.elapsed() < Duration::from_secs(60), "the submission never reached its second job");
@@ -295,25 +295,37 @@ fn an_interrupted_submission_is_completed_by_submitting_again() {
     let exit = child.wait().unwrap();
     assert!(!exit.success(), "{exit:?}");
 
-    // What the interrupted submission left: the first job, accepted and known from jobs.tsv.
-    let lines = std::fs::read_to_string(&tsv).unwrap();
+    // What the interrupted submission left: the first realization's job, accepted, queued,
+    // and known from jobs.tsv.
+    let lines = std::fs::read_to_string(d.path().join("sub/jobs.tsv")).unwrap();
     let first: BTreeSet<&str> = lines.lines().map(|l| l.split('\t').next().unwrap()).collect();
     assert_eq!(first.len(), 1, "{lines}");
     assert_eq!(lines.lines().count(), 4, "the first realization's 4 tasks: {lines}");
-    let first: Vec<&str> = first.into_iter().collect();
-    assert_eq!(cluster.wait(&first, DRAIN).values().next().map(String::as_str), Some("COMPLETED"));
+    let first = *first.iter().next().unwrap();
+    assert_eq!(cluster.states(&[first]).get(first).map(String::as_str), Some("PENDING"));
     let status = on_cluster(&cluster, d.path(), &["slurm", "--status", "sub"]);
     assert_eq!(status.status.code(), Some(1), "{}", text(&status));
-    assert!(String::from_utf8_lossy(&status.stdout).contains("3 job(s): 1 done, 0 waiting, 0 failed, 0 cancelled, 2 not submitted"), "{}", text(&status));
+    assert!(String::from_utf8_lossy(&status.stdout).contains("3 job(s): 0 done, 1 waiting, 0 failed, 0 cancelled, 2 not submitted"), "{}", text(&status));
 
-    // Submitting again sends only what is missing: the other realization and the gathering.
-    let (rec, states) = submit_and_drain(&cluster, d.path(), "sub2");
-    assert!(states.values().all(|s| s == "COMPLETED") && states.len() == 2, "{states:?}");
-    assert_eq!(rec.cached.len(), 4);
+    // Submitting again at once sends only what is missing: the other realization, and the
+    // gathering job after both realizations' jobs, the earlier one included.
+    let o = on_cluster(&cluster, d.path(), &["slurm", "-o", "sub2", "--time-limit", "5:00"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains(&format!("2 job(s) submitted for 7 task(s); 0 needed task(s) already cached; 4 in earlier jobs still queued or running ({first})")), "{out}");
+    let rec = Submission::read(&d.path().join("sub2/submission.json")).unwrap();
+    assert_eq!(rec.jobs[1].after_ids, [first]);
     let again: BTreeSet<&str> = rec.jobs.iter().flat_map(|j| j.tasks.iter().map(String::as_str)).collect();
     let before: BTreeSet<&str> = lines.lines().map(|l| l.split('\t').nth(2).unwrap()).collect();
     assert!(again.is_disjoint(&before), "{again:?} repeats {before:?}");
     assert_eq!(again.len() + before.len(), 11);
+
+    let released = cluster.command("scontrol").args(["release", first]).output().unwrap();
+    assert!(released.status.success(), "{}", text(&released));
+    let mut ids = rec.job_ids();
+    ids.push(first);
+    let states = cluster.wait(&ids, DRAIN);
+    assert!(states.values().all(|s| s == "COMPLETED") && states.len() == 3, "{states:?}");
     let run = jamflow(d.path(), &["run", "--quiet"], None);
     assert!(String::from_utf8_lossy(&run.stdout).starts_with("0 ran"), "{}", text(&run));
 }

@@ -4,7 +4,10 @@
 //! that is not already complete in the cache, chained with `--dependency=afterok` like the
 //! DAG. Each job runs `jamflow run --target ...` on the shared file system, so keys are
 //! computed when the job starts, from the upstream outputs then in the cache. The design
-//! (grouping, locking, the submission directory) is in `pipeline::slurm`'s module doc.
+//! (grouping, locking, the submission directory) is in `pipeline::slurm`'s module doc. Tasks
+//! that earlier submissions of the same pipeline, profile and cache still have queued or
+//! running (found beside the new submission directory and in `slurm/`) are not submitted
+//! again; the new jobs that read them run after those jobs.
 //! `jamflow slurm --status DIR` tells what became of the jobs of the submission in DIR
 //! (`pipeline::slurm_status`).
 //!
@@ -16,6 +19,7 @@
 use std::path::PathBuf;
 
 use pipeline::slurm::{self, Granularity, JobCommand, Sbatch, SlurmError, SlurmOptions, Submitter};
+use pipeline::slurm_inflight;
 
 use super::run::PipelineArg;
 use super::BadInput;
@@ -87,7 +91,17 @@ pub fn run(a: Args) -> anyhow::Result<i32> {
         None => (std::env::current_exe()?, true),
     };
     let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
-    let out_dir = a.out.clone().unwrap_or_else(|| slurm::default_dir(&plan.root, &plan.profile, now));
+    let out_dir = std::path::absolute(a.out.clone().unwrap_or_else(|| slurm::default_dir(&plan.root, &plan.profile, now)))?;
+    // Earlier submissions beside this one or in the default place: their queued tasks are not
+    // submitted again (pipeline::slurm_inflight).
+    let mut search = vec![plan.root.join("slurm")];
+    search.extend(out_dir.parent().map(PathBuf::from));
+    search.dedup();
+    let squeue = sbatch.as_ref().and_then(|s| s.program.parent().map(|d| d.join("squeue"))).filter(|p| p.is_file()).unwrap_or_else(|| PathBuf::from("squeue"));
+    let earlier = slurm_inflight::in_flight(&search, &path, &plan.profile, &std::path::absolute(&plan.cache_dir)?, &squeue);
+    if let Some(w) = &earlier.warning {
+        eprintln!("warning: {w}");
+    }
     let opts = SlurmOptions {
         targets: a.targets.clone(),
         granularity: if a.per_task { Granularity::Task } else { Granularity::Realization },
@@ -98,9 +112,10 @@ pub fn run(a: Args) -> anyhow::Result<i32> {
         copy_program,
         out_dir: out_dir.clone(),
         dry_run: a.dry_run,
+        in_flight: earlier.tasks,
     };
     let rec = slurm::submit(&plan, &path, &crate::tasks::Runner, &opts, sbatch.as_mut().map(|s| s as &mut dyn Submitter)).map_err(slurm_error)?;
-    let dir = std::path::absolute(&out_dir)?;
+    let dir = out_dir;
     if a.dry_run {
         print!("{}", std::fs::read_to_string(dir.join("submit.sh"))?);
     }

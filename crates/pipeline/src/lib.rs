@@ -51,6 +51,7 @@ pub mod fingerprint;
 pub mod plan;
 pub mod resolve;
 pub mod slurm;
+pub mod slurm_inflight;
 pub mod slurm_status;
 pub mod spec;
 pub mod study;

@@ -199,6 +199,10 @@ pub struct SlurmOptions {
     pub out_dir: PathBuf,
     /// Write the scripts and `submit.sh` but call no sbatch.
     pub dry_run: bool,
+    /// Tasks that jobs of earlier submissions still have queued or running (task name -> job
+    /// id; [`crate::slurm_inflight`]): not submitted again, and the jobs that read them run
+    /// after those jobs.
+    pub in_flight: BTreeMap<String, String>,
 }
 
 /// One planned job.
@@ -212,6 +216,8 @@ pub struct JobPlan {
     pub cpus: usize,
     /// Indices of the jobs it depends on (earlier in the list), ascending.
     pub after: Vec<usize>,
+    /// Ids of the jobs of earlier submissions it depends on (they run tasks it reads), ascending.
+    pub after_ids: Vec<String>,
 }
 
 /// The jobs of a submission, in submission order (every job after the jobs it depends on).
@@ -221,6 +227,8 @@ pub struct JobGraph {
     pub jobs: Vec<JobPlan>,
     /// Needed tasks already complete in the cache (no job), in plan order.
     pub cached: Vec<usize>,
+    /// Needed tasks queued or running in jobs of earlier submissions (no new job), in plan order.
+    pub queued: Vec<usize>,
     /// Job index of each plan task (`None`: cached or not needed).
     pub job_of: Vec<Option<usize>>,
 }
@@ -237,17 +245,26 @@ fn find(parent: &mut [usize], mut x: usize) -> usize {
     x
 }
 
-/// Group the tasks that `targets` need and the cache does not hold into jobs, with their
-/// dependency edges: job `a` is after job `b` exactly when some task of `a` reads a task of
-/// `b` in the plan.
-pub fn job_graph(plan: &Plan, cache: &Cache, runner: &dyn TaskRunner, targets: &[String], granularity: Granularity) -> Result<JobGraph, SlurmError> {
+/// Group the tasks that `targets` need and neither the cache holds nor `in_flight` (task name
+/// -> job id of an earlier submission) runs into jobs, with their dependency edges: job `a` is
+/// after job `b` exactly when some task of `a` reads a task of `b` in the plan, and after the
+/// earlier job of every in-flight task it reads.
+pub fn job_graph(plan: &Plan, cache: &Cache, runner: &dyn TaskRunner, targets: &[String], granularity: Granularity, in_flight: &BTreeMap<String, String>) -> Result<JobGraph, SlurmError> {
     let e = plan.explain(cache, runner, targets)?;
     let n = plan.tasks().len();
     let mut submit = vec![false; n];
     let mut cached = Vec::new();
+    let mut queued = Vec::new();
+    let mut earlier_job: Vec<Option<&str>> = vec![None; n];
     for item in &e.items {
         match item.state {
-            State::Run | State::Waits => submit[item.task] = true,
+            State::Run | State::Waits => match in_flight.get(&item.name) {
+                Some(id) => {
+                    earlier_job[item.task] = Some(id);
+                    queued.push(item.task);
+                }
+                None => submit[item.task] = true,
+            },
             State::Cached => cached.push(item.task),
             State::NotNeeded => {}
         }
@@ -346,10 +363,11 @@ pub fn job_graph(plan: &Plan, cache: &Cache, runner: &dyn TaskRunner, targets: &
             let cpus = tasks.iter().map(|&t| runner.thread_demand(&plan.tasks()[t])).max().unwrap_or(1).max(1);
             let mut after: Vec<usize> = up[g].iter().map(|&h| index_of[h]).collect();
             after.sort_unstable();
-            JobPlan { name, tasks, cpus, after }
+            let after_ids: BTreeSet<String> = tasks.iter().flat_map(|&t| plan.deps(t).iter().filter_map(|&d| earlier_job[d].map(str::to_string))).collect();
+            JobPlan { name, tasks, cpus, after, after_ids: after_ids.into_iter().collect() }
         })
         .collect();
-    Ok(JobGraph { jobs, cached, job_of })
+    Ok(JobGraph { jobs, cached, queued, job_of })
 }
 
 /// Quote `s` for a POSIX shell (single quotes; a `'` becomes `'\''`).
@@ -483,6 +501,9 @@ pub struct JobRecord {
     pub cpus: usize,
     /// Indices of the jobs it runs after.
     pub after: Vec<usize>,
+    /// Ids of the jobs of earlier submissions it runs after.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub after_ids: Vec<String>,
     /// The batch script.
     pub script: PathBuf,
     /// Its log (stdout and stderr).
@@ -518,6 +539,10 @@ pub struct Submission {
     pub dry_run: bool,
     /// Needed tasks that were complete in the cache at submission (no job).
     pub cached: Vec<String>,
+    /// Needed tasks that jobs of earlier submissions had queued or running (task name -> job
+    /// id): no new job.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub queued: BTreeMap<String, String>,
     /// The jobs, in submission order.
     pub jobs: Vec<JobRecord>,
     /// Every job was accepted (false for a dry run or a submission that stopped).
@@ -641,8 +666,8 @@ fn submit_script(records: &[JobRecord]) -> String {
     let mut s = String::from("#!/bin/bash\n# The sbatch commands of this submission, in dependency order; `jamflow slurm` runs the same.\nset -euo pipefail\nsb=${SBATCH:-sbatch}\n");
     for j in records {
         let mut args = vec!["--parsable".to_string()];
-        if !j.after.is_empty() {
-            let ids: Vec<String> = j.after.iter().map(|a| format!("$J{a}")).collect();
+        if !j.after.is_empty() || !j.after_ids.is_empty() {
+            let ids: Vec<String> = j.after.iter().map(|a| format!("$J{a}")).chain(j.after_ids.iter().cloned()).collect();
             args.push(format!("--dependency=afterok:{}", ids.join(":")));
             args.push("--kill-on-invalid-dep=yes".into());
         }
@@ -673,7 +698,7 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
     check_word("--account", &opts.account)?;
     let pipeline = absolute(pipeline)?;
     let cache = crate::cli::open_cache(plan)?;
-    let graph = job_graph(plan, &cache, runner, &opts.targets, opts.granularity)?;
+    let graph = job_graph(plan, &cache, runner, &opts.targets, opts.granularity, &opts.in_flight)?;
 
     let dir = absolute(&opts.out_dir)?;
     if dir.join("submission.json").exists() {
@@ -704,6 +729,7 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
             tasks: job.tasks.iter().map(|&t| plan.tasks()[t].name.clone()).collect(),
             cpus: job.cpus,
             after: job.after.clone(),
+            after_ids: job.after_ids.clone(),
             script,
             log,
             sbatch_args: Vec::new(),
@@ -723,6 +749,7 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
         targets: opts.targets.clone(),
         dry_run: opts.dry_run,
         cached: graph.cached.iter().map(|&t| plan.tasks()[t].name.clone()).collect(),
+        queued: graph.queued.iter().map(|&t| (plan.tasks()[t].name.clone(), opts.in_flight[&plan.tasks()[t].name].clone())).collect(),
         jobs: records,
         complete: false,
         error: None,
@@ -739,7 +766,8 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
     let mut tsv = io(&tsv_path, std::fs::OpenOptions::new().create(true).append(true).open(&tsv_path))?;
     let total = rec.jobs.len();
     for k in 0..total {
-        let ids: Vec<String> = rec.jobs[k].after.iter().map(|&a| rec.jobs[a].job_id.clone().expect("upstream jobs are submitted first")).collect();
+        let mut ids: Vec<String> = rec.jobs[k].after.iter().map(|&a| rec.jobs[a].job_id.clone().expect("upstream jobs are submitted first")).collect();
+        ids.extend(rec.jobs[k].after_ids.iter().cloned());
         let args = sbatch_args(&rec.jobs[k].script, &ids);
         let name = rec.jobs[k].name.clone();
         let result = submitter.submit(&args, &name).and_then(|out| parse_job_id(&out, &name));
@@ -774,19 +802,21 @@ pub fn render(rec: &Submission, dir: &Path) -> String {
     let tasks: usize = rec.jobs.iter().map(|j| j.tasks.len()).sum();
     let by_id: HashMap<usize, &str> = rec.jobs.iter().filter_map(|j| j.job_id.as_deref().map(|id| (j.index, id))).collect();
     for j in &rec.jobs {
-        let after = if j.after.is_empty() {
-            String::new()
-        } else {
-            let ids: Vec<String> = j.after.iter().map(|a| by_id.get(a).map_or(format!("#{a}"), |s| s.to_string())).collect();
-            format!(", after {}", ids.join(","))
-        };
+        let ids: Vec<String> = j.after.iter().map(|a| by_id.get(a).map_or(format!("#{a}"), |s| s.to_string())).chain(j.after_ids.iter().cloned()).collect();
+        let after = if ids.is_empty() { String::new() } else { format!(", after {}", ids.join(",")) };
         let id = j.job_id.as_deref().unwrap_or("-");
         let _ = writeln!(s, "{id:>10}  {}  ({} task(s), {} cpu(s){after})", j.name, j.tasks.len(), j.cpus);
     }
     let verb = if rec.dry_run { "planned (dry run, nothing submitted)" } else { "submitted" };
+    let queued = if rec.queued.is_empty() {
+        String::new()
+    } else {
+        let ids: BTreeSet<&str> = rec.queued.values().map(String::as_str).collect();
+        format!("; {} in earlier jobs still queued or running ({})", rec.queued.len(), ids.into_iter().collect::<Vec<_>>().join(","))
+    };
     let _ = writeln!(
         s,
-        "{} job(s) {verb} for {tasks} task(s); {} needed task(s) already cached; profile {}",
+        "{} job(s) {verb} for {tasks} task(s); {} needed task(s) already cached{queued}; profile {}",
         rec.jobs.len(),
         rec.cached.len(),
         rec.profile
@@ -843,7 +873,7 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let cache = Cache::open(tmp.path()).unwrap();
         let plan = small_plan();
-        let g = job_graph(&plan, &cache, &Nop, &[], Granularity::Realization).unwrap();
+        let g = job_graph(&plan, &cache, &Nop, &[], Granularity::Realization, &BTreeMap::new()).unwrap();
         let names: Vec<&str> = g.jobs.iter().map(|j| j.name.as_str()).collect();
         assert_eq!(names, vec!["jam/a+2", "jam/b+1", "aggregate/s+1"]);
         assert_eq!(g.jobs[0].tasks, vec![0, 1, 2]);
@@ -852,7 +882,7 @@ mod tests {
         assert_eq!(g.jobs[2].after, vec![0, 1]);
         assert!(g.jobs[0].after.is_empty() && g.jobs[1].after.is_empty());
 
-        let t = job_graph(&plan, &cache, &Nop, &[], Granularity::Task).unwrap();
+        let t = job_graph(&plan, &cache, &Nop, &[], Granularity::Task, &BTreeMap::new()).unwrap();
         assert_eq!(t.jobs.len(), 7);
         for (k, j) in t.jobs.iter().enumerate() {
             let i = j.tasks[0];
@@ -863,9 +893,36 @@ mod tests {
             assert!(j.after.iter().all(|&a| a < k), "upstream jobs come first");
         }
         // A target restricts the jobs to what it needs.
-        let only = job_graph(&plan, &cache, &Nop, &["analyze/b/step0".into()], Granularity::Realization).unwrap();
+        let only = job_graph(&plan, &cache, &Nop, &["analyze/b/step0".into()], Granularity::Realization, &BTreeMap::new()).unwrap();
         assert_eq!(only.jobs.len(), 1);
         assert_eq!(only.jobs[0].tasks, vec![3, 4]);
+    }
+
+    #[test]
+    fn tasks_in_flight_get_no_job_and_their_readers_wait_for_the_earlier_job() {
+        let tmp = tempfile::tempdir().unwrap();
+        let mut plan = small_plan();
+        plan.cache_dir = tmp.path().join("cache");
+        let cache = Cache::open(&plan.cache_dir).unwrap();
+        let in_flight: BTreeMap<String, String> = [("jam/a".to_string(), "77".to_string())].into();
+        let g = job_graph(&plan, &cache, &Nop, &[], Granularity::Realization, &in_flight).unwrap();
+        assert_eq!(g.queued, vec![0]);
+        let names: Vec<&str> = g.jobs.iter().map(|j| j.name.as_str()).collect();
+        // relax/a/step1 and analyze/a/step0 read jam/a but not each other: one job each.
+        assert_eq!(names, vec!["relax/a/step1", "analyze/a/step0", "jam/b+1", "aggregate/s+1"]);
+        let ids: Vec<Vec<String>> = g.jobs.iter().map(|j| j.after_ids.clone()).collect();
+        assert_eq!(ids, vec![vec!["77".to_string()], vec!["77".into()], vec![], vec!["77".into()]]);
+
+        let o = SlurmOptions { in_flight, granularity: Granularity::Realization, ..options(tmp.path()) };
+        let mut m = Mock { calls: vec![], fail_at: None, output: None };
+        let rec = submit(&plan, &tmp.path().join("pipeline.yaml"), &Nop, &o, Some(&mut m)).unwrap();
+        assert_eq!(m.calls[0][1], "--dependency=afterok:77");
+        assert_eq!(m.calls[3][1], "--dependency=afterok:501:502:503:77");
+        assert_eq!(rec.queued, [("jam/a".to_string(), "77".to_string())].into());
+        assert!(std::fs::read_to_string(o.out_dir.join("submit.sh")).unwrap().contains("\"--dependency=afterok:$J0:$J1:$J2:77\""));
+        let text = render(&rec, &o.out_dir);
+        assert!(text.contains("4 job(s) submitted for 6 task(s); 0 needed task(s) already cached; 1 in earlier jobs still queued or running (77)"), "{text}");
+        assert!(text.contains("relax/a/step1  (1 task(s), 2 cpu(s), after 77)"), "{text}");
     }
 
     #[test]
@@ -942,6 +999,7 @@ mod tests {
             copy_program: false,
             out_dir: dir.join("sub"),
             dry_run: false,
+            in_flight: BTreeMap::new(),
         }
     }
 

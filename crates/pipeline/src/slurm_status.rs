@@ -58,11 +58,26 @@ pub fn squeue_for(rec: &Submission) -> PathBuf {
     rec.sbatch.as_ref().and_then(|s| s.parent()).map(|d| d.join("squeue")).filter(|p| p.is_file()).unwrap_or_else(|| PathBuf::from("squeue"))
 }
 
+/// The record in `dir` with the job ids of its `jobs.tsv` filled in: a submission interrupted
+/// part way (Ctrl-C) has its accepted jobs' ids only there.
+pub fn read_record(dir: &Path) -> Result<Submission, SlurmError> {
+    let mut rec = Submission::read(&dir.join("submission.json"))?;
+    for line in std::fs::read_to_string(dir.join("jobs.tsv")).unwrap_or_default().lines() {
+        let f: Vec<&str> = line.split('\t').collect();
+        if let [id, k, ..] = f[..] {
+            if let Some(j) = k.parse::<usize>().ok().and_then(|k| rec.jobs.get_mut(k)) {
+                j.job_id.get_or_insert_with(|| id.to_string());
+            }
+        }
+    }
+    Ok(rec)
+}
+
 /// The status of the submission recorded in `dir`: its pipeline loaded again with the record's
 /// profile, the cache explained with `runner` (which tasks are complete), Slurm asked with
 /// [`squeue_for`].
 pub fn of_dir(dir: &Path, runner: &dyn TaskRunner) -> Result<Status, SlurmError> {
-    let rec = Submission::read(&dir.join("submission.json"))?;
+    let rec = read_record(dir)?;
     let plan = crate::load(&rec.pipeline, Some(&rec.profile))?;
     let cache = crate::cli::open_cache(&plan)?;
     let e = plan.explain(&cache, runner, &[])?;
@@ -121,7 +136,8 @@ pub struct Status {
     pub slurm_error: Option<String>,
 }
 
-const WAITING: [&str; 7] = ["PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "SUSPENDED", "REQUEUED", "RESIZING"];
+/// Slurm states of a job that has not ended.
+pub(crate) const WAITING: [&str; 7] = ["PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "SUSPENDED", "REQUEUED", "RESIZING"];
 
 fn verdict(all_cached: bool, submitted: bool, slurm: Option<&SlurmState>, failures: &[String]) -> Verdict {
     if all_cached {
@@ -241,6 +257,7 @@ mod tests {
             tasks: tasks.iter().map(|t| t.to_string()).collect(),
             cpus: 1,
             after: vec![],
+            after_ids: vec![],
             script: dir.join(format!("{index}.sh")),
             log: dir.join(format!("{index}.out")),
             sbatch_args: vec![],
@@ -258,6 +275,7 @@ mod tests {
             targets: vec![],
             dry_run: false,
             cached: vec![],
+            queued: BTreeMap::new(),
             jobs: vec![
                 job(0, "jam/a+1", &["jam/a", "relax/a"], Some("11")),
                 job(1, "jam/b+1", &["jam/b", "shear/b"], Some("12")),
@@ -298,6 +316,20 @@ mod tests {
         assert_eq!(s.jobs[1].verdict, Verdict::Failed);
         assert_eq!(s.jobs[2].verdict, Verdict::Unknown);
         assert!(s.render().contains("Slurm was not asked (cannot run squeue: not found)"));
+    }
+
+    #[test]
+    fn an_interrupted_record_takes_its_job_ids_from_jobs_tsv() {
+        let tmp = tempfile::tempdir().unwrap();
+        let mut rec = record(tmp.path());
+        for j in &mut rec.jobs {
+            j.job_id = None;
+        }
+        std::fs::write(tmp.path().join("submission.json"), serde_json::to_vec(&rec).unwrap()).unwrap();
+        std::fs::write(tmp.path().join("jobs.tsv"), "11\t0\tjam/a\ts\tl\n11\t0\trelax/a\ts\tl\n12\t1\tjam/b\ts\tl\n").unwrap();
+        let back = read_record(tmp.path()).unwrap();
+        assert_eq!(back.job_ids(), vec!["11", "12"]);
+        assert!(back.jobs[2].job_id.is_none());
     }
 
     #[test]

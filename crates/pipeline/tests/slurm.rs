@@ -104,6 +104,7 @@ fn options(s: &Scratch, granularity: Granularity, sub: &str) -> SlurmOptions {
         copy_program: false,
         out_dir: s.dir.path().join(sub),
         dry_run: false,
+        in_flight: BTreeMap::new(),
     }
 }
 
