@@ -29,6 +29,12 @@
 //! A job asks for `--cpus-per-task` = the largest thread demand of its tasks
 //! ([`TaskRunner::thread_demand`]).
 //!
+//! # Earlier submissions
+//! Tasks that jobs of earlier submissions still have queued or running
+//! ([`SlurmOptions::in_flight`], found by [`crate::slurm_inflight`]) get no job; a job that
+//! reads one runs after that earlier job too ([`JobPlan::after_ids`]), so submitting again
+//! after an interruption, or while a submission runs, sends only what is missing.
+//!
 //! # Locking
 //! Each job is an ordinary run on the shared cache: it holds `run.lock` *shared* (so jobs never
 //! serialize on it; only `cache gc` takes it exclusively and refuses while a job runs) and
