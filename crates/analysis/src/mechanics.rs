@@ -15,6 +15,9 @@
 //! slope of Δτ_xy against ε_xy over a window of samples. The hysteresis of a closed oscillatory
 //! loop is the shoelace integral W = ∮ Δτ_xy dε_xy (energy per unit reference volume per cycle,
 //! units of Y; positive when the loop runs clockwise in the (ε, τ) plane, i.e. dissipates).
+//! Yield: the first loading step the shear protocol judged unstable (it did not equilibrate,
+//! or its strain jumped; `src/tasks/shear.rs` decides) and the applied stresses that bracket
+//! the yield stress ([`yield_bracket`]).
 
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
@@ -176,6 +179,35 @@ pub fn loop_areas(x: &[f64], y: &[f64], samples_per_cycle: usize) -> Result<Vec<
     x.chunks_exact(samples_per_cycle).zip(y.chunks_exact(samples_per_cycle)).map(|(a, b)| loop_area(a, b)).collect()
 }
 
+/// Where a stress-controlled history yields: its first unstable loading step and the applied
+/// stresses that bracket the yield stress (units of the history's Δτ_xy, e.g. Y or Y/p_ext).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct YieldBracket {
+    /// Index of the first unstable step (≥ 1: sample 0 is the unloaded start).
+    pub index: usize,
+    /// The largest |Δτ_xy| of the stable steps before it: the packing withstood this stress.
+    pub last_stable: f64,
+    /// |Δτ_xy| of the first unstable step: the packing did not withstand this one.
+    pub first_unstable: f64,
+}
+
+/// The yield bracket of a history of applied shear-stress differences `dtau_xy` whose step k
+/// was judged stable (`stable[k]`: it equilibrated without a strain jump) or not. `None` when
+/// every step after the start is stable. When the first unstable step's |Δτ_xy| is not above
+/// an amplitude withstood before (a plastic event on a later cycle), `first_unstable` ≤
+/// `last_stable` and the pair is not a bracket of a yield stress; callers say so.
+pub fn yield_bracket(dtau_xy: &[f64], stable: &[bool]) -> Result<Option<YieldBracket>> {
+    if dtau_xy.len() != stable.len() {
+        return Err(AnalysisError::LengthMismatch { what: "stable flags", expected: dtau_xy.len(), got: stable.len() });
+    }
+    check_finite("applied shear stress", dtau_xy)?;
+    let Some(index) = (1..stable.len()).find(|&k| !stable[k]) else {
+        return Ok(None);
+    };
+    let last_stable = dtau_xy[..index].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    Ok(Some(YieldBracket { index, last_stable, first_unstable: dtau_xy[index].abs() }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -279,5 +311,22 @@ mod tests {
         // an elastic (in-phase) response has no area
         let y0: Vec<f64> = x.iter().map(|v| 0.25 * v).collect();
         assert!(loop_area(&x, &y0).unwrap().area < 1e-20);
+    }
+
+    #[test]
+    fn yield_bracket_of_a_ramp_and_of_a_cycle() {
+        // A ramp 0, 1, 2, 3 whose step 3 is unstable: withstood 2, not 3.
+        let b = yield_bracket(&[0.0, 1.0, 2.0, 3.0, 2.0], &[true, true, true, false, true]).unwrap().unwrap();
+        assert_eq!(b, YieldBracket { index: 3, last_stable: 2.0, first_unstable: 3.0 });
+        // An oscillation that survives +1 and -1.5, then fails at -1.2 on the way back: the
+        // pair is no bracket (first_unstable below an amplitude withstood).
+        let b = yield_bracket(&[0.0, 1.0, 0.0, -1.5, 0.0, -1.2], &[true, true, true, true, true, false]).unwrap().unwrap();
+        assert_eq!((b.index, b.last_stable, b.first_unstable), (5, 1.5, 1.2));
+        // The start is not a loading step; a stable history has no yield.
+        assert_eq!(yield_bracket(&[0.0, 1.0], &[false, true]).unwrap(), None);
+        // Unstable at the first loading step: withstood nothing but the start.
+        assert_eq!(yield_bracket(&[0.0, 0.5], &[true, false]).unwrap().unwrap().last_stable, 0.0);
+        assert!(yield_bracket(&[0.0, 1.0], &[true]).is_err());
+        assert!(yield_bracket(&[0.0, f64::NAN], &[true, true]).is_err());
     }
 }
