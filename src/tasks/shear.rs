@@ -144,7 +144,7 @@ impl YieldWatch {
             self.compliance = (dtau != d0 && c.is_finite() && c > 0.0).then_some(c);
         }
         self.prev = Some((dtau, gamma));
-        Verdict { stable: converged && jump.map_or(true, |j| j <= YIELD_JUMP), jump }
+        Verdict { stable: converged && jump.is_none_or(|j| j <= YIELD_JUMP), jump }
     }
 
     /// The watch as a segment left it (its `shear.json`), for the next segment to go on with.
