@@ -10,7 +10,7 @@ ladder:
 shear:
   - name: osc
     kind: oscillatory
-    amplitude_over_p: 1.0e-3   # the fixed cell yields near Delta tau_xy / p = 5e-4 (paper)
+    amplitude_over_p: 1.0e-3   # the fixed cell yields near Delta tau_xy / p = 5e-4 (paper); measured here (seed 1, this schedule): neither cell yields, strain jumps <= 0.05 (shear_summary)
     period: 1.0                # pseudo-time units
     steps_per_period: 40
     cycles: 3

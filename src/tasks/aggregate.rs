@@ -1,11 +1,13 @@
 //! The `aggregate` task kind: one study's task outputs gathered into the tables of issue 5
-//! item 5 (`packings`, `ladder`, `shear_history`, `rdf`, `theta_ff`, `clusters`, `trace`,
-//! `methods`; declared in `report::tables`), plus what the figures need beyond the tables.
+//! item 5 (`packings`, `ladder`, `shear_history`, `shear_summary`, `rdf`, `theta_ff`,
+//! `clusters`, `trace`, `methods`; declared in `report::tables`), plus what the figures need
+//! beyond the tables.
 //!
 //! Outputs: `<table>.parquet` for each table (rows sorted by the table's keys, so the bytes
 //! depend on the inputs only), `thumbnails.json` (lab-frame grains of one packing per
 //! shape, s, N and cell, with each grain's face-face cluster size, for the cluster-coloured
-//! thumbnails) and `shear.json` (per shear history: G, the yield step, the loop areas).
+//! thumbnails) and `shear.json` (per shear history: G, the yield bracket, the loop areas; the
+//! figures read G and the yield from the typed `shear_summary` table).
 //!
 //! CPU seconds (`packings.cpu_s`, `ladder.cpu_s`, `methods.cpu_s`) come from the cache
 //! manifests of the upstream tasks (`cpu_seconds`, the CPU time of the task's threads; see
@@ -22,7 +24,7 @@ use serde_json::{json, Value};
 use pipeline::study::{CellMode, Minimizer, Shape};
 use pipeline::task::{AnalyzeParams, AnalyzeShearParams, JamParams, PhiJParams, Realization, RelaxParams};
 use pipeline::{InputArtifact, TaskKind, TaskSpec};
-use report::tables::{ClusterRow, LadderRow, MethodRow, PackingRow, RdfRow, ShearRow, ThetaFfRow, TraceRow};
+use report::tables::{ClusterRow, LadderRow, MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
 use report::Table;
 
 use super::util::{cache_key, read_json, read_packing, recorded_seconds, write_json};
@@ -370,12 +372,10 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
 
     let mut shear_rows = Vec::new();
     let mut shear_extra = Vec::new();
+    let mut shear_summaries = Vec::new();
     for (p, a, key) in &shears {
         let l = labels(&p.realization);
-        let protocol = match p.schedule {
-            pipeline::study::ShearSchedule::Oscillatory { .. } => "oscillatory",
-            pipeline::study::ShearSchedule::Ramp { .. } => "ramp",
-        };
+        let protocol = protocol_name(&p.schedule);
         for (k, st) in a["steps"].as_array().cloned().unwrap_or_default().iter().enumerate() {
             shear_rows.push(ShearRow {
                 study: study.clone(),
@@ -398,13 +398,18 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 s2: st["s2"].as_f64(),
                 iterations: u(&st["iterations"]),
                 status: s_of(&st["status"]),
+                stable: st["stable"].as_bool().unwrap_or(false),
+                strain_jump: st["strain_jump"].as_f64(),
                 cache_key: key.clone(),
             });
         }
+        shear_summaries.push(shear_summary(&study, p, a, key));
         shear_extra.push(json!({
             "shape": l.shape, "s": l.s, "n": l.n, "seed": l.seed, "cell": l.cell, "protocol": protocol,
             "schedule": p.schedule.name(), "p_ext": p.p_ext,
-            "modulus": a["modulus"], "yield_index": a["yield_index"], "yield_dtau_over_p": a["yield_dtau_over_p"], "loops": a["loops"],
+            "modulus": a["modulus"], "yield": a["yield"], "loops": a["loops"],
+            // The first unstable step and its stress: the upper end of the bracket in `yield`.
+            "yield_index": a["yield"]["index"], "yield_dtau_over_p": a["yield"]["first_unstable_over_p"],
         }));
     }
 
@@ -412,6 +417,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         Table::from_rows(&packings),
         Table::from_rows(&ladder),
         Table::from_rows(&shear_rows),
+        Table::from_rows(&shear_summaries),
         Table::from_rows(&rdf),
         Table::from_rows(&theta),
         Table::from_rows(&clusters),
@@ -424,6 +430,44 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let thumbs: Vec<Value> = thumbs.into_values().map(|(_, v)| v).collect();
     write_json(&out.join("thumbnails.json"), &Value::Array(thumbs))?;
     write_json(&out.join("shear.json"), &Value::Array(shear_extra))
+}
+
+/// `oscillatory` or `ramp`: the `protocol` label of the shear tables.
+fn protocol_name(s: &pipeline::study::ShearSchedule) -> &'static str {
+    match s {
+        pipeline::study::ShearSchedule::Oscillatory { .. } => "oscillatory",
+        pipeline::study::ShearSchedule::Ramp { .. } => "ramp",
+    }
+}
+
+/// The `shear_summary` row of one analysed shear history (`a`: its `shear_analysis.json`).
+fn shear_summary(study: &str, p: &AnalyzeShearParams, a: &Value, key: &str) -> ShearSummaryRow {
+    let l = labels(&p.realization);
+    let steps = a["steps"].as_array().map_or(&[][..], Vec::as_slice);
+    let y = &a["yield"];
+    ShearSummaryRow {
+        study: study.to_string(),
+        shape: l.shape,
+        s: l.s,
+        n: l.n,
+        seed: l.seed,
+        cell: l.cell,
+        protocol: protocol_name(&p.schedule).into(),
+        schedule: p.schedule.name().into(),
+        p_ext: p.p_ext,
+        steps: steps.len() as u64,
+        max_dtau_over_p: steps.iter().map(|st| f(&st["dtau_xy"]).abs() / p.p_ext).fold(0.0, f64::max),
+        modulus: a["modulus"]["slope"].as_f64(),
+        yielded: y.is_object(),
+        yield_reason: y["reason"].as_str().map(String::from),
+        yield_step: y["index"].as_u64(),
+        yield_t: y["index"].as_u64().and_then(|k| steps.get(k as usize)).and_then(|st| st["pseudo_time"].as_f64()),
+        tau_y_last_stable_over_p: y["last_stable_over_p"].as_f64(),
+        tau_y_first_unstable_over_p: y["first_unstable_over_p"].as_f64(),
+        tau_y_bracketed: y["bracketed"].as_bool(),
+        yield_strain_jump: y["strain_jump"].as_f64(),
+        cache_key: key.to_string(),
+    }
 }
 
 /// A realization without its protocol: the physical packing a method comparison varies the

@@ -2,7 +2,7 @@
 //! (observables along a shear history: G, loop areas, yield).
 //!
 //! Outputs: `analysis.json` (the `analysis::Analysis` of the packing, its documented serde
-//! form) and `shear_analysis.json` (`"jamflow.shear_analysis/1"`, below). Units: Y = 1,
+//! form) and `shear_analysis.json` (`"jamflow.shear_analysis/2"`, below). Units: Y = 1,
 //! V_p = 1; strains dimensionless (tensor components, ε_xy = γ_xy / 2), stresses in Y.
 
 use std::path::Path;
@@ -43,29 +43,18 @@ pub fn analyze(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<
     write_json(&out.join("analysis.json"), &serde_json::to_value(&a)?)
 }
 
-/// How the shear observables are read off a history (all dimensionless).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ShearReading {
-    /// G is the slope dΔτ_xy/dε_xy over the first `modulus_fraction` of the loading branch
-    /// (at least its first two samples). Default 0.25: the nearly linear start.
-    pub modulus_fraction: f64,
-    /// Yield: the first loading step whose incremental modulus ΔΔτ_xy/Δε_xy falls below
-    /// `yield_fraction` G. Default 0.5.
-    pub yield_fraction: f64,
-}
-
-impl Default for ShearReading {
-    fn default() -> Self {
-        ShearReading { modulus_fraction: 0.25, yield_fraction: 0.5 }
-    }
-}
+/// G is the slope dΔτ_xy/dε_xy over the first `MODULUS_FRACTION` of the loading branch (at
+/// least its first two samples, and none from the first unstable step on): the nearly
+/// linear start. Dimensionless.
+pub const MODULUS_FRACTION: f64 = 0.25;
 
 /// Number of samples (from t = 0) of the loading branch: a quarter period (Δτ rising to its
-/// amplitude) of an oscillatory schedule, the way up of a ramp.
-fn loading_len(s: &ShearSchedule) -> usize {
+/// amplitude) of an oscillatory schedule, the way up of a ramp (`up` samples: it ends early
+/// at yield).
+fn loading_len(s: &ShearSchedule, up: usize) -> usize {
     match *s {
         ShearSchedule::Oscillatory { steps_per_period, .. } => steps_per_period as usize / 4 + 1,
-        ShearSchedule::Ramp { steps, .. } => steps as usize + 1,
+        ShearSchedule::Ramp { .. } => up,
     }
 }
 
@@ -77,22 +66,41 @@ fn loop_len(s: &ShearSchedule) -> Option<usize> {
     }
 }
 
+/// The yield of a history as `shear_analysis.json` records it: the bracket (over p_ext) and
+/// why the first unstable step was unstable (`not_converged`: the minimizer stopped
+/// otherwise than converged; `strain_jump`: it converged after a strain jump beyond the shear
+/// task's threshold).
+fn yield_json(b: &analysis::mechanics::YieldBracket, rows: &[Value], p_ext: f64) -> Value {
+    let row = &rows[b.index];
+    let reason = if row["status"] == "converged" { "strain_jump" } else { "not_converged" };
+    json!({
+        "index": b.index,
+        "t": row["t"],
+        "reason": reason,
+        "strain_jump": row["strain_jump"],
+        "last_stable_over_p": b.last_stable / p_ext,
+        "first_unstable_over_p": b.first_unstable / p_ext,
+        "bracketed": b.first_unstable > b.last_stable,
+    })
+}
+
 /// `analyze_shear`: per step the strain, measured σ_int,xy, φ, Z, Z_ff and S2 (analysis of the
-/// step's packing with the jammed cell as reference); G, yield and, for oscillatory
-/// schedules, the hysteresis of each full cycle (t = 1 .. n, n+1 .. 2n, …). Sign convention:
-/// stresses are compression positive and strains extension positive, so the response to
-/// Δτ_xy is read on −ε_xy: G = dΔτ_xy / d(−ε_xy) (> 0 for a stable solid, units of Y) and
-/// W = ∮ Δτ_xy d(−ε_xy) (units of Y; `analysis::mechanics` with x = −ε_xy). The table keeps
-/// ε_xy itself.
+/// step's packing with the jammed cell as reference) and the shear task's verdict (stable,
+/// strain jump); G, the yield bracket (`analysis::mechanics::yield_bracket` over the steps the
+/// shear task judged) and, for oscillatory schedules, the hysteresis of each full cycle
+/// (t = 1 .. n, n+1 .. 2n, …). Sign convention: stresses are compression positive and strains
+/// extension positive, so the response to Δτ_xy is read on −ε_xy: G = dΔτ_xy / d(−ε_xy)
+/// (> 0 for a stable solid, units of Y) and W = ∮ Δτ_xy d(−ε_xy) (units of Y;
+/// `analysis::mechanics` with x = −ε_xy). The table keeps ε_xy itself.
 /// Inputs: the jammed packing, then every segment in order.
 pub fn analyze_shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()> {
     let p: AnalyzeShearParams = task.params_as()?;
     let settings = settings(&p.analysis);
-    let reading = ShearReading::default();
     let mut rows = Vec::new();
     // eps_xy holds the response −ε_xy (see the doc above), dtau the applied Δτ_xy.
-    let (mut eps_xy, mut dtau) = (Vec::new(), Vec::new());
-    for seg in inputs.iter().skip(1) {
+    let (mut eps_xy, mut dtau, mut stable) = (Vec::new(), Vec::new(), Vec::new());
+    let mut up = 0;
+    for (k, seg) in inputs.iter().skip(1).enumerate() {
         let sh = read_json(&seg.file("shear.json"))?;
         let h0 = parse_mat(&sh["h0"]).ok_or_else(|| anyhow!("{}: no h0", seg.name))?;
         for st in sh["steps"].as_array().cloned().unwrap_or_default() {
@@ -106,6 +114,8 @@ pub fn analyze_shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> R
             let d = st["dtau_xy"].as_f64().unwrap_or(f64::NAN);
             eps_xy.push(e_resp);
             dtau.push(d);
+            stable.push(st["stable"].as_bool().unwrap_or(false));
+            up += usize::from(k == 0);
             rows.push(json!({
                 "t": t,
                 "pseudo_time": st["pseudo_time"],
@@ -120,32 +130,27 @@ pub fn analyze_shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> R
                 "s2": a.nematic.as_ref().map(|n| n.order.s2),
                 "iterations": st["report"]["iterations"],
                 "status": st["report"]["status"],
+                "stable": st["stable"],
+                "strain_jump": st["strain_jump"],
             }));
         }
     }
-    let nload = loading_len(&p.schedule).min(eps_xy.len());
-    let nfit = ((reading.modulus_fraction * nload as f64).ceil() as usize).max(2).min(nload);
+    let yielded = analysis::mechanics::yield_bracket(&dtau, &stable)?;
+    let nload = loading_len(&p.schedule, up).min(eps_xy.len());
+    let nfit = ((MODULUS_FRACTION * nload as f64).ceil() as usize).max(2).min(nload).min(yielded.as_ref().map_or(usize::MAX, |b| b.index));
     let g = analysis::mechanics::shear_modulus(&eps_xy, &dtau, 0..nfit).ok();
-    let yield_index = g.as_ref().and_then(|g| {
-        (1..nload).find(|&k| {
-            let de = eps_xy[k] - eps_xy[k - 1];
-            let local = (dtau[k] - dtau[k - 1]) / de;
-            de != 0.0 && local < reading.yield_fraction * g.slope
-        })
-    });
     let loops = match loop_len(&p.schedule) {
         Some(n) if eps_xy.len() > n => analysis::mechanics::loop_areas(&eps_xy[1..], &dtau[1..], n).unwrap_or_default(),
         _ => Vec::new(),
     };
     let v = json!({
-        "schema": "jamflow.shear_analysis/1",
+        "schema": "jamflow.shear_analysis/2",
         "schedule": p.schedule.name(),
         "p_ext": p.p_ext,
         "steps": rows,
         "modulus": g,
         "modulus_samples": nfit,
-        "yield_index": yield_index,
-        "yield_dtau_over_p": yield_index.map(|k| dtau[k] / p.p_ext),
+        "yield": yielded.as_ref().map(|b| yield_json(b, &rows, p.p_ext)),
         "loops": loops,
     });
     write_json(&out.join("shear_analysis.json"), &v)

@@ -5,7 +5,8 @@
 //! Selection rules (documented here because the tables hold more than a figure shows): a
 //! packing is "analysed" when its `t_order` is not null; scatter figures use analysed packings
 //! at their ladder's first pressure (the jammed state, DESIGN §6); curves (RDF, trace) use the
-//! smallest seed of each N and cell. The `spheres` validation figure is drawn here on the
+//! smallest seed of each N and cell; the yield marks of Figs. 4 and 6 are the
+//! `shear_summary` rows of their histories. The `spheres` validation figure is drawn here on the
 //! report crate's chart API (`fig_spheres.svg`: φ_J and Z against N with the random close
 //! packing and isostatic references), as the report crate has no function for it.
 
@@ -20,7 +21,7 @@ use pipeline::{InputArtifact, TaskSpec};
 use report::chart::{write_figure, Axis, Colour, Figure, Panel, Series, Thumbnail};
 use report::figures::{self as fig, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve, ScatterData, ShapeView, ShearHistory, TraceData, XyPoint};
 use report::scene::{Scene, SceneGrain};
-use report::tables::{MethodRow, PackingRow, RdfRow, ShearRow, ThetaFfRow, TraceRow};
+use report::tables::{MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
 use report::{Table, Value as Cell};
 
 use super::util::{load_table, read_json};
@@ -183,32 +184,38 @@ fn thumbnails(inputs: &[InputArtifact], bins: &ClusterBins, max: usize, keep: im
     Ok(out)
 }
 
-fn shear_histories(sh: &Rows, inputs: &[InputArtifact], protocol: &str) -> Result<Vec<(String, Vec<usize>, Option<usize>, u64)>> {
+/// One shear history of the `shear_history` table: its label, rows in step order, N, and
+/// the yield from its `shear_summary` row (step index; bracket over p_ext when it brackets a
+/// yield stress).
+struct HistoryRows {
+    label: String,
+    rows: Vec<usize>,
+    n: u64,
+    yield_index: Option<usize>,
+    yield_bracket: Option<(f64, f64)>,
+}
+
+fn shear_histories(sh: &Rows, summary: &Rows, protocol: &str) -> Vec<HistoryRows> {
     let mut m: BTreeMap<(u64, u64, String, String), Vec<usize>> = BTreeMap::new();
     for i in 0..sh.len() {
         if sh.s("protocol", i) == protocol {
             m.entry((sh.u("n", i), sh.u("seed", i), sh.s("cell", i), sh.s("shape", i))).or_default().push(i);
         }
     }
-    let mut extras = Vec::new();
-    for i in inputs {
-        let p = i.file("shear.json");
-        if p.exists() {
-            extras.extend(read_json(&p)?.as_array().cloned().unwrap_or_default());
-        }
-    }
-    Ok(m.into_iter()
+    m.into_iter()
         .map(|((n, seed, cell, shape), mut rows)| {
             rows.sort_by_key(|&i| sh.u("step", i));
-            let y = extras
-                .iter()
-                .find(|e| e["n"] == n && e["seed"] == seed && e["cell"] == cell.as_str() && e["shape"] == shape.as_str() && e["protocol"] == protocol)
-                .and_then(|e| e["yield_index"].as_u64())
-                .map(|k| k as usize);
+            let y = (0..summary.len()).find(|&i| {
+                summary.u("n", i) == n && summary.u("seed", i) == seed && summary.s("cell", i) == cell && summary.s("shape", i) == shape && summary.s("protocol", i) == protocol
+            });
+            let yield_index = y.and_then(|i| summary.ou("yield_step", i)).map(|k| k as usize);
+            let bracket = y.filter(|&i| summary.b("tau_y_bracketed", i)).and_then(|i| {
+                Some((summary.of("tau_y_last_stable_over_p", i)?, summary.of("tau_y_first_unstable_over_p", i)?))
+            });
             // The protocol itself runs in a variable cell; `cell` is how its start was jammed.
-            (format!("{shape} N = {n} seed {seed}, jammed in a {cell} cell"), rows, y, n)
+            HistoryRows { label: format!("{shape} N = {n} seed {seed}, jammed in a {cell} cell"), rows, n, yield_index, yield_bracket: bracket }
         })
-        .collect())
+        .collect()
 }
 
 /// Draw the figure `task` asks for into `out`.
@@ -284,15 +291,17 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
         "fig3b" => fig::fig3b(out, &scatter(&jam, &by_cell, &|i| (pk.f("tau_max", i), pk.f("t_order", i), None))),
         "fig4a" | "fig4b" => {
             let sh = Rows(load_table(inputs, &ShearRow::SPEC)?);
-            let hs: Vec<ShearHistory> = shear_histories(&sh, inputs, "oscillatory")?
+            let summary = Rows(load_table(inputs, &ShearSummaryRow::SPEC)?);
+            let hs: Vec<ShearHistory> = shear_histories(&sh, &summary, "oscillatory")
                 .into_iter()
-                .map(|(label, rows, y, _)| ShearHistory {
-                    label,
-                    t: rows.iter().map(|&i| sh.f("t", i)).collect(),
-                    dtau_over_p: rows.iter().map(|&i| sh.f("dtau_xy", i) / sh.f("p_ext", i)).collect(),
-                    eps_xy: rows.iter().map(|&i| sh.f("eps_xy", i)).collect(),
-                    eps_v: rows.iter().map(|&i| sh.f("eps_v", i)).collect(),
-                    yield_index: y,
+                .map(|h| ShearHistory {
+                    label: h.label,
+                    t: h.rows.iter().map(|&i| sh.f("t", i)).collect(),
+                    dtau_over_p: h.rows.iter().map(|&i| sh.f("dtau_xy", i) / sh.f("p_ext", i)).collect(),
+                    eps_xy: h.rows.iter().map(|&i| sh.f("eps_xy", i)).collect(),
+                    eps_v: h.rows.iter().map(|&i| sh.f("eps_v", i)).collect(),
+                    yield_index: h.yield_index,
+                    yield_bracket: h.yield_bracket,
                 })
                 .collect();
             if p.id == "fig4a" {
@@ -316,15 +325,17 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
         "fig5b" => fig::fig5b(out, &scatter(&jam, &by_n, &|i| (pk.f("s2", i), pk.f("z_ff", i), None)), &fig::SmallS2Window::default()),
         "fig6" => {
             let sh = Rows(load_table(inputs, &ShearRow::SPEC)?);
-            let hs = shear_histories(&sh, inputs, "ramp")?;
-            let (n, rows) = hs.into_iter().next().map(|(_, r, _, n)| (n, r)).unwrap_or((0, Vec::new()));
+            let summary = Rows(load_table(inputs, &ShearSummaryRow::SPEC)?);
+            let h = shear_histories(&sh, &summary, "ramp").into_iter().next();
+            let rows = h.as_ref().map_or(&[][..], |h| &h.rows[..]);
             let col = |f: &dyn Fn(usize) -> f64| rows.iter().map(|&i| f(i)).collect::<Vec<f64>>();
             let d = RampData {
-                n,
+                n: h.as_ref().map_or(0, |h| h.n),
                 tau_over_p: col(&|i| sh.f("dtau_xy", i) / sh.f("p_ext", i)),
                 eps_v: col(&|i| sh.f("eps_v", i)),
                 z_ff: col(&|i| sh.f("z_ff", i)),
                 s2: col(&|i| sh.f("s2", i)),
+                yield_bracket: h.and_then(|h| h.yield_bracket),
             };
             fig::fig6(out, &d)
         }

@@ -274,8 +274,18 @@ pub struct ShearHistory {
     pub eps_xy: Vec<f64>,
     /// Volumetric strain ε_V.
     pub eps_v: Vec<f64>,
-    /// Index of the yield step, if one was detected.
+    /// Index of the yield step (the first unstable one), if one was detected.
     pub yield_index: Option<usize>,
+    /// Its bracket (last stable, first unstable |Δτ_xy| / p_ext), if it brackets a yield stress.
+    pub yield_bracket: Option<(f64, f64)>,
+}
+
+/// The yield annotation of a history: its label, with the bracket when there is one.
+fn yield_text(h: &ShearHistory) -> String {
+    match h.yield_bracket {
+        Some((lo, hi)) => format!("yield, Δτ_xy/p ∈ ({lo:.1e}, {hi:.1e}] ({})", h.label),
+        None => format!("yield ({})", h.label),
+    }
 }
 
 fn check_history(fig: &str, h: &ShearHistory) -> Result<(), FigureError> {
@@ -298,7 +308,7 @@ pub fn fig4a(dir: &Path, hs: &[ShearHistory]) -> Result<PathBuf, FigureError> {
         for (p, v) in panels.iter_mut().zip([&h.dtau_over_p, &h.eps_xy, &h.eps_v]) {
             let pts: Vec<(f64, f64)> = h.t.iter().copied().zip(v.iter().copied()).collect();
             if let Some(k) = h.yield_index.filter(|&k| k < pts.len()) {
-                p.annotations.push(Annotation { x: pts[k].0, y: pts[k].1, text: format!(" yield ({})", h.label) });
+                p.annotations.push(Annotation { x: pts[k].0, y: pts[k].1, text: format!(" {}", yield_text(h)) });
             }
             p.series.push(Series::line(&h.label, pts).colour(Colour::Palette(i)));
         }
@@ -316,7 +326,7 @@ pub fn fig4b(dir: &Path, hs: &[ShearHistory]) -> Result<PathBuf, FigureError> {
         let pts: Vec<(f64, f64)> = h.dtau_over_p.iter().copied().zip(h.eps_xy.iter().copied()).collect();
         if let Some(k) = h.yield_index.filter(|&k| k < pts.len()) {
             p.series.push(Series::scatter("", vec![pts[k]]).colour(Colour::Black).marker(Marker::Hollow));
-            p.annotations.push(Annotation { x: pts[k].0, y: pts[k].1, text: format!("  yield ({})", h.label) });
+            p.annotations.push(Annotation { x: pts[k].0, y: pts[k].1, text: format!("  {}", yield_text(h)) });
         }
         p.series.push(Series::line(&h.label, pts).colour(Colour::Palette(i)));
     }
@@ -412,10 +422,25 @@ pub struct RampData {
     pub eps_v: Vec<f64>,
     pub z_ff: Vec<f64>,
     pub s2: Vec<f64>,
+    /// The yield bracket (last stable, first unstable τ_xy / p_ext), if the ramp yielded.
+    pub yield_bracket: Option<(f64, f64)>,
+}
+
+/// The yield bracket (lo, hi] as two dashed vertical lines over the finite range of `v`,
+/// the first labelled for the legend.
+fn bracket_lines(panel: &mut Panel, (lo, hi): (f64, f64), v: &[f64]) {
+    let (min, max) = v.iter().filter(|y| y.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| (a.min(y), b.max(y)));
+    if min > max {
+        return; // no finite value
+    }
+    let label = format!("yield: τ_y/p_ext ∈ ({lo:.4}, {hi:.4}]");
+    for (x, l) in [(lo, label.as_str()), (hi, "")] {
+        panel.series.push(Series::line(l, vec![(x, min), (x, max)]).colour(Colour::Black).line_kind(LineKind::Dashed));
+    }
 }
 
 /// Fig. 6: ε_V, Z_ff and S2 against applied τ_xy/p; loading (up to the largest τ) and
-/// unloading drawn as two series.
+/// unloading drawn as two series, the yield bracket as two dashed vertical lines.
 pub fn fig6(dir: &Path, d: &RampData) -> Result<PathBuf, FigureError> {
     let n = d.tau_over_p.len();
     check_len("6", "eps_v", n, d.eps_v.len())?;
@@ -434,11 +459,14 @@ pub fn fig6(dir: &Path, d: &RampData) -> Result<PathBuf, FigureError> {
             .with(Series::line_markers("loading", up).colour(Colour::Palette(0)))
             .with(Series::line_markers("unloading", down).colour(Colour::Palette(1)).marker(Marker::Hollow).line_kind(LineKind::Dashed))
     };
-    let panels = vec![
-        mk("volumetric strain", Axis::linear("ε_V", ""), &d.eps_v),
-        mk("face-face contacts", Axis::linear("Z_ff", ""), &d.z_ff),
-        mk("nematic order", Axis::linear("S_2", ""), &d.s2),
-    ];
+    let mut panels = Vec::new();
+    for (title, y, v) in [("volumetric strain", "ε_V", &d.eps_v), ("face-face contacts", "Z_ff", &d.z_ff), ("nematic order", "S_2", &d.s2)] {
+        let mut p = mk(title, Axis::linear(y, ""), v);
+        if let Some(b) = d.yield_bracket {
+            bracket_lines(&mut p, b, v);
+        }
+        panels.push(p);
+    }
     let mut f = Figure::new("6", &format!("Fig. 6 — shear ramp of {} cubes", d.n), panels, 1);
     f.panel_height = 300;
     write_figure(&f, dir)
@@ -713,6 +741,7 @@ mod tests {
             eps_v: t.iter().map(|t| -1e-6 * t.cos()).collect(),
             t,
             yield_index,
+            yield_bracket: yield_index.map(|_| (4.5e-4, 5.9e-4)),
         }
     }
 
@@ -721,11 +750,11 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let hs = vec![history("variable cell", None), history("fixed cell", Some(12))];
         let s = read(&fig4a(dir.path(), &hs).unwrap());
-        for t in ["pseudo-time t", "Δτ_xy / p_ext", "ε_xy", "ε_V", "variable cell", "yield (fixed cell)"] {
+        for t in ["pseudo-time t", "Δτ_xy / p_ext", "ε_xy", "ε_V", "variable cell", "yield, Δτ_xy/p ∈ (4.5e-4, 5.9e-4] (fixed cell)"] {
             assert!(s.contains(t), "{t}");
         }
         let s = read(&fig4b(dir.path(), &hs).unwrap());
-        assert!(s.contains("Lissajous") && s.contains("yield (fixed cell)"));
+        assert!(s.contains("Lissajous") && s.contains("yield, Δτ_xy/p ∈ (4.5e-4, 5.9e-4] (fixed cell)"));
         assert_eq!(circles(&s), 1, "the yield marker");
         let mut bad = history("x", None);
         bad.eps_v.pop();
@@ -788,11 +817,17 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let tau: Vec<f64> = (0..=10).chain((0..10).rev()).map(|i| 0.0035 * i as f64).collect();
         let n = tau.len();
-        let d = RampData { n: 1600, eps_v: vec![1e-4; n], z_ff: (0..n).map(|i| 2.0 + 0.01 * i as f64).collect(), s2: vec![0.2; n], tau_over_p: tau };
+        let mut d = RampData { n: 1600, eps_v: vec![1e-4; n], z_ff: (0..n).map(|i| 2.0 + 0.01 * i as f64).collect(), s2: vec![0.2; n], tau_over_p: tau, yield_bracket: None };
         let s = read(&fig6(dir.path(), &d).unwrap());
         assert!(s.contains("loading") && s.contains("unloading") && s.contains("τ_xy / p_ext") && s.contains("1600 cubes"));
+        assert!(!s.contains("yield"));
         // 11 loading + 10 unloading points (the turning point is in both) per panel, plus 2
         // legend markers per panel.
+        assert_eq!(circles(&s), 3 * (11 + 11 + 2));
+        // A ramp that yielded: the bracket is drawn and named on every panel.
+        d.yield_bracket = Some((0.0315, 0.035));
+        let s = read(&fig6(dir.path(), &d).unwrap());
+        assert_eq!(s.matches("yield: τ_y/p_ext ∈ (0.0315, 0.0350]").count(), 3, "{s}");
         assert_eq!(circles(&s), 3 * (11 + 11 + 2));
     }
 
@@ -887,7 +922,7 @@ mod tests {
             fig_speed_accuracy(dir.path(), &[]).unwrap(),
             fig_method_failure(dir.path(), &[]).unwrap(),
             fig1c(dir.path(), &TraceData { n: 0, p_ext: f64::NAN, iteration: vec![], phi: vec![], p_ratio: vec![], enthalpy: vec![] }).unwrap(),
-            fig6(dir.path(), &RampData { n: 0, tau_over_p: vec![f64::NAN], eps_v: vec![f64::NAN], z_ff: vec![1.0], s2: vec![1.0] }).unwrap(),
+            fig6(dir.path(), &RampData { n: 0, tau_over_p: vec![f64::NAN], eps_v: vec![f64::NAN], z_ff: vec![1.0], s2: vec![1.0], yield_bracket: Some((0.01, 0.02)) }).unwrap(),
         ] {
             assert!(read(&p).contains("no data"), "{}", p.display());
         }

@@ -80,7 +80,33 @@ crate::declare_table! {
         s2: Option<f64> ["1"] "nematic order S2 (cubic grains); null otherwise",
         iterations: u64 [""] "minimizer iterations of this step",
         status: String [""] "minimizer status",
+        stable: bool [""] "the shear task judged the step stable: the minimizer converged and the strain jump is at most 3 (src/tasks/shear.rs, YIELD_JUMP); the way up of a ramp ends at its first unstable step and unloads from there",
+        strain_jump: Option<f64> ["1"] "shear strain of the step beyond the elastic response, |d(-eps_xy) - c_0 d(Delta tau_xy)| / (c_0 delta_tau), c_0 the compliance of the first loading step and delta_tau the schedule's first increment; null up to and including that step",
         cache_key: String [""] "cache key of the protocol task",
+    }
+}
+
+crate::declare_table! {
+    /// One row per shear history: its modulus and where it yielded.
+    pub struct ShearSummaryRow => "shear_summary",
+        "one row per shear history (protocol and schedule from a jammed state): the differential shear modulus and the yield bracket, the first loading step judged unstable (shear_history.stable) and the largest stress withstood before it",
+        sorted by ["study", "shape", "s", "cell", "n", "seed", "protocol", "schedule"] {
+        ..realization,
+        protocol: String [""] "oscillatory or ramp",
+        schedule: String [""] "schedule name in the study",
+        p_ext: f64 ["Y"] "external pressure held during the protocol",
+        steps: u64 [""] "steps run, t = 0 included (a ramp that yields unloads from its first unstable step, so it runs fewer than 2 steps + 1)",
+        max_dtau_over_p: f64 ["1"] "largest |Delta tau_xy| / p_ext applied (for a ramp that yields: the stress it unloaded from)",
+        modulus: Option<f64> ["Y"] "differential shear modulus G = d(Delta tau_xy)/d(-eps_xy) over the first quarter of the loading branch before yield; null with fewer than two stable samples",
+        yielded: bool [""] "a loading step after t = 0 was judged unstable",
+        yield_reason: Option<String> [""] "not_converged (the step's minimizer stopped otherwise than converged) or strain_jump (it converged after a strain jump above the threshold); null without yield",
+        yield_step: Option<u64> [""] "step index (shear_history.step) of the first unstable step",
+        yield_t: Option<f64> ["1"] "pseudo-time of the first unstable step",
+        tau_y_last_stable_over_p: Option<f64> ["1"] "lower end of the yield bracket: the largest |Delta tau_xy| / p_ext withstood by the stable steps before the first unstable one",
+        tau_y_first_unstable_over_p: Option<f64> ["1"] "upper end of the yield bracket: |Delta tau_xy| / p_ext of the first unstable step; the yield stress lies in (lower, upper] when tau_y_bracketed",
+        tau_y_bracketed: Option<bool> [""] "the first unstable step was at a larger |Delta tau_xy| than every stable step before it (false: a plastic event at an amplitude withstood before, e.g. on a later cycle)",
+        yield_strain_jump: Option<f64> ["1"] "strain jump of the first unstable step (shear_history.strain_jump)",
+        cache_key: String [""] "cache key of the shear analysis task",
     }
 }
 
@@ -164,11 +190,12 @@ crate::declare_table! {
 }
 
 /// Every table of the data release, in the order of the data dictionary.
-pub fn all_specs() -> [&'static TableSpec; 9] {
-    static ALL: [TableSpec; 9] = [
+pub fn all_specs() -> [&'static TableSpec; 10] {
+    static ALL: [TableSpec; 10] = [
         PackingRow::SPEC,
         LadderRow::SPEC,
         ShearRow::SPEC,
+        ShearSummaryRow::SPEC,
         RdfRow::SPEC,
         ThetaFfRow::SPEC,
         ClusterRow::SPEC,
