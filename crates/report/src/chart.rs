@@ -16,9 +16,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+use crate::band::{self, Band};
 use crate::error::FigureError;
 use crate::scene::{draw_scene, Scene, View};
-use crate::text::{layout_captions, text_width, CaptionLayout, CaptionStyle, SVG_FONT_SCALE};
+use crate::text::{layout_captions, text_width, wrap, CaptionLayout, CaptionStyle, SVG_FONT_SCALE};
 
 /// The SVG drawing area type used throughout.
 pub type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
@@ -50,7 +51,7 @@ pub enum Colour {
 }
 
 impl Colour {
-    fn rgb(self) -> RGBColor {
+    pub(crate) fn rgb(self) -> RGBColor {
         match self {
             Colour::Palette(i) => PALETTE[i % PALETTE.len()],
             Colour::Black => BLACK,
@@ -185,7 +186,7 @@ impl Axis {
             format!("{} [{}]", self.label, self.unit)
         }
     }
-    fn to_plot(&self, v: f64) -> Option<f64> {
+    pub(crate) fn to_plot(&self, v: f64) -> Option<f64> {
         match self.scale {
             Scale::Linear if v.is_finite() => Some(v),
             Scale::Log if v.is_finite() && v > 0.0 => Some(v.log10()),
@@ -222,6 +223,8 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// Horizontal reference lines: (label, y in data units), drawn grey dashed, in the legend.
     pub hlines: Vec<(String, f64)>,
+    /// Reference bands (baselines, literature values with their errors), behind the data.
+    pub bands: Vec<Band>,
     pub annotations: Vec<Annotation>,
     pub legend: LegendPos,
     /// What the panel says when it has no drawable point; `None` = "no data (y vs x)".
@@ -237,6 +240,7 @@ impl Panel {
             y,
             series: Vec::new(),
             hlines: Vec::new(),
+            bands: Vec::new(),
             annotations: Vec::new(),
             legend: LegendPos::Auto,
             empty_message: None,
@@ -302,6 +306,38 @@ impl Figure {
     }
 }
 
+/// plotters font sizes of the figure title and of a panel title (SVG px × [`SVG_FONT_SCALE`]).
+const FIGURE_TITLE_SIZE: u32 = 20;
+const PANEL_TITLE_SIZE: u32 = 17;
+
+/// A title wrapped at word boundaries to `width` px at plotters size `size`, with the distance
+/// between its baselines (1.25 em, whole px): a long title takes more lines, never more width.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TitleLines {
+    pub lines: Vec<String>,
+    pub line_px: u32,
+    size: u32,
+}
+
+impl TitleLines {
+    pub fn new(title: &str, width: f64, size: u32) -> Self {
+        let font_px = f64::from(size) / SVG_FONT_SCALE;
+        TitleLines { lines: wrap(title, width.max(1.0), font_px), line_px: (1.25 * font_px).ceil() as u32, size }
+    }
+    /// Height of the lines, px.
+    pub fn height(&self) -> u32 {
+        self.lines.len() as u32 * self.line_px
+    }
+    /// Draw the lines centred on x = `cx`, the first one's top at `top`.
+    fn draw(&self, area: &Area, cx: i32, top: i32, derr: &dyn Fn(&dyn std::fmt::Display) -> FigureError) -> Result<(), FigureError> {
+        for (k, line) in self.lines.iter().enumerate() {
+            let y = top + (k as u32 * self.line_px) as i32;
+            area.draw(&Text::new(line.clone(), (cx, y), text_style(self.size, Pos::new(HPos::Center, VPos::Top)))).map_err(|e| derr(&e))?;
+        }
+        Ok(())
+    }
+}
+
 /// Render a figure to an SVG string.
 pub fn render_svg(fig: &Figure) -> Result<String, FigureError> {
     let derr = |e: &dyn std::fmt::Display| FigureError::Draw {
@@ -310,7 +346,9 @@ pub fn render_svg(fig: &Figure) -> Result<String, FigureError> {
     };
     let cols = fig.cols.max(1);
     let rows = fig.panels.len().div_ceil(cols).max(1) as u32;
-    let title_h = 40u32;
+    let title = TitleLines::new(&fig.title, fig.width as f64 - 40.0, FIGURE_TITLE_SIZE);
+    // One line in a 40 px band as before; each further line adds its height.
+    let title_h = 40 + title.height().saturating_sub(title.line_px);
     let strip = ThumbnailLayout::new(fig);
     let thumbs_h = strip.height();
     let height = title_h + rows * fig.panel_height + thumbs_h;
@@ -319,13 +357,7 @@ pub fn render_svg(fig: &Figure) -> Result<String, FigureError> {
         let root = SVGBackend::with_string(&mut out, (fig.width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| derr(&e))?;
         let (title_area, rest) = root.split_vertically(title_h);
-        title_area
-            .draw(&Text::new(
-                fig.title.clone(),
-                (fig.width as i32 / 2, title_h as i32 / 2),
-                text_style(20, Pos::new(HPos::Center, VPos::Center)),
-            ))
-            .map_err(|e| derr(&e))?;
+        title.draw(&title_area, fig.width as i32 / 2, ((title_h - title.height()) / 2) as i32, &derr)?;
         let (panels_area, thumbs_area) = rest.split_vertically(rows * fig.panel_height);
         let areas = panels_area.split_evenly((rows as usize, cols));
         for (panel, area) in fig.panels.iter().zip(areas.iter()) {
@@ -596,9 +628,12 @@ fn corner(i: usize) -> SeriesLabelPosition {
 const SIDE_LEGEND_FONT_PX: f64 = 13.0 / SVG_FONT_SCALE;
 const SIDE_LEGEND_TEXT_X: f64 = 36.0;
 
-/// Legend labels in drawing order: labelled reference lines, then labelled series.
+/// Legend labels in drawing order: labelled bands, labelled reference lines, then labelled
+/// series.
 fn legend_labels(panel: &Panel) -> Vec<String> {
-    panel.hlines.iter().map(|(l, _)| l.clone()).filter(|l| !l.is_empty()).chain(panel.series.iter().filter_map(|s| s.label.clone())).collect()
+    let bands = panel.bands.iter().map(|b| b.label.clone());
+    let lines = panel.hlines.iter().map(|(l, _)| l.clone());
+    bands.chain(lines).filter(|l| !l.is_empty()).chain(panel.series.iter().filter_map(|s| s.label.clone())).collect()
 }
 
 /// The legend as a column beside the plot: per entry a sample (line, and marker if the series
@@ -607,6 +642,13 @@ fn draw_side_legend(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figu
     let derr = |e: &dyn std::fmt::Display| FigureError::Draw { figure: figure.to_string(), message: e.to_string() };
     let style = TextStyle::from((FONT, SIDE_LEGEND_FONT_PX * SVG_FONT_SCALE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
     let mut y = 56;
+    for b in panel.bands.iter().filter(|b| !b.label.is_empty()) {
+        let (fill, line) = band::styles(b.colour);
+        area.draw(&Rectangle::new([(6, y - 5), (26, y + 5)], fill)).map_err(|e| derr(&e))?;
+        area.draw(&PathElement::new(vec![(6, y), (26, y)], line)).map_err(|e| derr(&e))?;
+        area.draw(&Text::new(b.label.clone(), (SIDE_LEGEND_TEXT_X as i32, y), style.clone())).map_err(|e| derr(&e))?;
+        y += 20;
+    }
     let grey = ShapeStyle::from(RGBColor(128, 128, 128)).stroke_width(1);
     for (label, _) in panel.hlines.iter().filter(|(l, _)| !l.is_empty()) {
         area.draw(&PathElement::new(vec![(6, y), (12, y)], grey)).map_err(|e| derr(&e))?;
@@ -660,13 +702,10 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
     let n_points: usize = prepared.iter().map(|p| p.pts.len()).sum();
     let (w, h) = area.dim_in_pixel();
     if n_points == 0 {
-        area.draw(&Text::new(
-            panel.title.clone(),
-            (w as i32 / 2, 14),
-            text_style(17, Pos::new(HPos::Center, VPos::Top)),
-        ))
-        .map_err(|e| derr(&e))?;
-        area.draw(&Rectangle::new([(70, 44), (w as i32 - 20, h as i32 - 50)], BLACK.mix(0.4)))
+        let title = TitleLines::new(&panel.title, w as f64 - 40.0, PANEL_TITLE_SIZE);
+        title.draw(area, w as i32 / 2, 14, &derr)?;
+        let top = 44 + title.height().saturating_sub(title.line_px) as i32;
+        area.draw(&Rectangle::new([(70, top), (w as i32 - 20, h as i32 - 50)], BLACK.mix(0.4)))
             .map_err(|e| derr(&e))?;
         let msg = panel.empty_message.clone().unwrap_or_else(|| format!("no data ({} vs {})", panel.y.description(), panel.x.description()));
         area.draw(&Text::new(msg, (w as i32 / 2, h as i32 / 2), text_style(16, Pos::new(HPos::Center, VPos::Center))))
@@ -692,14 +731,14 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
             ys.push(v);
         }
     }
+    band::range_values(&panel.bands, &panel.x, &panel.y, &mut xs, &mut ys);
     let xr = axis_range(&panel.x, &xs);
     let mut yr = axis_range(&panel.y, &ys);
-    let n_entries = panel.series.iter().filter(|s| s.label.is_some()).count()
-        + panel.hlines.iter().filter(|(l, _)| !l.is_empty()).count();
+    let n_entries = legend_labels(panel).len();
     // Legend box as a fraction of the plot: about 20 px per entry in height, 7 px per
     // character plus the sample in width (the plot is the panel less the label areas).
     let (w_px, h_px) = area.dim_in_pixel();
-    let max_chars = panel.series.iter().filter_map(|s| s.label.as_ref()).chain(panel.hlines.iter().map(|(l, _)| l)).map(|l| l.chars().count()).max().unwrap_or(0);
+    let max_chars = legend_labels(panel).iter().map(|l| l.chars().count()).max().unwrap_or(0);
     let band = (
         ((7 * max_chars + 70) as f64 / (w_px as f64 - 110.0).max(1.0)).min(0.9),
         ((20 * n_entries + 20) as f64 / (h_px as f64 - 110.0).max(1.0)).min(0.9),
@@ -731,11 +770,14 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         legend_pos = SeriesLabelPosition::UpperRight;
     }
     let (plot_area, side_area) = area.split_horizontally(w - side_w);
+    // The title, wrapped to the plot's width, above the chart.
+    let title = TitleLines::new(&panel.title, (w - side_w) as f64 - 40.0, PANEL_TITLE_SIZE);
+    let (title_area, plot_area) = plot_area.split_vertically(12 + title.height());
+    title.draw(&title_area, ((w - side_w) / 2) as i32, 10, &derr)?;
 
     let (x_ticks, x_light, x_step) = ticks(xr, panel.x.scale);
     let (y_ticks, y_light, y_step) = ticks(yr, panel.y.scale);
     let mut chart = ChartBuilder::on(&plot_area)
-        .caption(panel.title.clone(), (FONT, 17))
         .margin(12)
         .margin_right(24)
         .x_label_area_size(48)
@@ -769,7 +811,7 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         .draw()
         .map_err(|e| derr(&e))?;
 
-    let mut any_label = false;
+    let mut any_label = band::draw(&mut chart, &panel.bands, (&panel.x, &panel.y), (xr, yr)).map_err(|e| derr(&e))?;
     for (label, v) in &panel.hlines {
         if let Some(v) = panel.y.to_plot(*v) {
             let style = ShapeStyle::from(RGBColor(128, 128, 128)).stroke_width(1);
@@ -1164,6 +1206,39 @@ mod tests {
             assert!(cx.iter().zip(&cy).all(|(&x, &y)| !t.rect.contains(x, y)));
             assert!(t.rect.x1 <= 800.0);
         }
+    }
+
+    /// Titles longer than their panel (or the figure) wrap: every line stays inside its panel,
+    /// no two texts of the title band overlap, and every word is drawn.
+    #[test]
+    fn long_titles_wrap_inside_their_panels() {
+        let long = "face-face contact number against the edge-to-face length ratio of the octahedral family, every seed";
+        let panel = |t: &str| Panel::new(t, Axis::linear("x", ""), Axis::linear("y", "")).with(Series::scatter("", vec![(0.0, 0.0), (1.0, 1.0)]));
+        let fig_title = format!("Fig. 8c — {long}, {long}");
+        let mut f = Figure::new("t", &fig_title, vec![panel(long), panel(long), panel("short"), Panel::new(long, Axis::linear("a", ""), Axis::linear("b", ""))], 2);
+        f.width = 800;
+        let svg = render_svg(&f).unwrap();
+        let texts = svg_texts(&svg);
+        let words: Vec<&str> = long.split_whitespace().collect();
+        let title_texts: Vec<_> = texts.iter().filter(|t| words.iter().any(|w| t.text.split_whitespace().next() == Some(*w)) && t.text != "short").collect();
+        for t in &title_texts {
+            assert!(t.rect.x0 >= 0.0 && t.rect.x1 <= 800.0, "{:?} leaves the figure", t.text);
+            // A panel title stays in its half of the figure.
+            if !t.text.starts_with("Fig.") && t.rect.y0 > 60.0 {
+                let half = if t.rect.x0 < 400.0 { (0.0, 400.0) } else { (400.0, 800.0) };
+                assert!(t.rect.x0 >= half.0 && t.rect.x1 <= half.1, "{:?} {:?} crosses into the next panel", t.text, t.rect);
+            }
+        }
+        for (i, a) in title_texts.iter().enumerate() {
+            for b in &title_texts[i + 1..] {
+                assert!(!a.rect.intersects(&b.rect), "{:?} overlaps {:?}", a.text, b.text);
+            }
+        }
+        let squeeze = |t: &str| t.chars().filter(|c| !c.is_whitespace()).collect::<String>();
+        let drawn = squeeze(&texts.iter().map(|t| t.text.as_str()).collect::<String>());
+        assert_eq!(drawn.matches(&squeeze(long)).count(), 2 + 3, "the whole title in the figure title (twice) and in each of 3 panels");
+        let t = TitleLines::new(long, 360.0, PANEL_TITLE_SIZE);
+        assert!(t.lines.len() >= 2 && t.lines.iter().all(|l| text_width(l, 17.0 / SVG_FONT_SCALE) <= 360.0));
     }
 
     #[test]

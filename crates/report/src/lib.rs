@@ -6,8 +6,10 @@
 //!   [`declare_table!`] (column name, type, unit, meaning); rows are written as CSV and Parquet
 //!   through polars, deterministically, with a generated data dictionary
 //!   (`reports/data/README.md`).
-//! * Figures ([`chart`], [`scene`], [`figures`], [`text`]): plotters, SVG backend only, text as
-//!   SVG text, laid out with estimated text extents so that labels do not overlap.
+//! * Figures ([`chart`], [`band`], [`scene`], [`figures`], [`text`]):
+//!   plotters, SVG backend only, text as SVG text, laid out with estimated text extents so that
+//!   labels do not overlap and long titles wrap.
+//! * Literature values the figures mark, with their sources: [`literature`], one table.
 //!
 //! Units everywhere: Y = 1, V_p = 1, lengths in V_p^(1/3), stresses in Y, compression positive.
 //!
@@ -24,9 +26,11 @@
 //! assert_eq!(written.len(), 3); // methods.csv, methods.parquet, README.md
 //! ```
 
+pub mod band;
 pub mod chart;
 pub mod error;
 pub mod figures;
+pub mod literature;
 pub mod scene;
 pub mod summary;
 pub mod release;
