@@ -64,6 +64,14 @@ fn tiny_study_runs_end_to_end_then_is_cached() {
         other => panic!("phi_j is {other:?}"),
     };
     assert!(phi_j.iter().all(|p| matches!(p, Some(x) if (0.3..0.9).contains(x))), "{phi_j:?}");
+    // Which rungs entered each fit: a count (2 or 3 of the 3-step ladder) and that many
+    // pressures, listed.
+    let (count, used) = (t.column("phi_j_rungs_used").unwrap(), t.column("phi_j_pressures_used").unwrap());
+    for i in 0..6 {
+        let report::Value::U64(k) = count.get(i) else { panic!("row {i}: {count:?}") };
+        assert!((2..=3).contains(&k), "row {i}: {k} rungs");
+        assert!(matches!(used.get(i), report::Value::Str(s) if s.split(';').count() == k as usize), "row {i}: {used:?}");
+    }
     let t_order = match t.column("t_order").unwrap() {
         report::ColumnData::F64(v) => v.iter().filter(|x| x.is_some()).count(),
         _ => 0,

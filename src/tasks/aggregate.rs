@@ -147,7 +147,9 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         let key = cache_key(st.input);
         let secs = recorded_seconds(st.input).unwrap_or(f64::NAN);
         let iterations = u(&rep["iterations"]) + u(&st.state["precompression"]["iterations"]);
-        let nem = an.map(|a| &a["nematic"]).filter(|n| !n.is_null());
+        let fit = pj.map(|p| FitRungs::read(&p.fit));
+        let freed = CellFreed::read(&st.state["cell_freed"]);
+        let nem = an.map(|a| Nematic::read(&a["nematic"])).unwrap_or_default();
         packings.push(PackingRow {
             study: study.clone(),
             shape: l.shape.clone(),
@@ -159,16 +161,30 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             phi: f(&sum["phi"]),
             phi_j: pj.and_then(|p| p.fit["phi_j"].as_f64()),
             phi_j_err: pj.and_then(|p| p.fit["phi_j_stderr"].as_f64()),
+            phi_j_reliable: fit.as_ref().and_then(|r| r.reliable),
+            phi_j_rungs_used: fit.as_ref().map(|r| r.used.len() as u64),
+            phi_j_pressures_used: fit.as_ref().map(FitRungs::pressures_text),
             t_order: an.and_then(|a| a["translational_order"]["t"].as_f64()),
             t_order_literal: an.and_then(|a| a["translational_order"]["t_literal"].as_f64()),
             z: f(&sum["z"]),
             z_no_rattlers: an.map_or(f64::NAN, |a| f(&a["contacts"]["z_no_rattlers"])),
             z_ff: an.map_or(f64::NAN, |a| f(&a["contacts"]["z_ff"])),
-            s2: nem.and_then(|n| n["order"]["s2"].as_f64()),
-            s2_prime: nem.and_then(|n| n["order"]["s2_prime"].as_f64()),
-            s2_random: nem.and_then(|n| n["baseline"]["s2_mean"].as_f64()),
+            s2_lambda_q: nem.order.lambda_q,
+            s2_prime: nem.order.prime,
+            s2_literal: nem.order.literal,
+            s2_lambda_q_random: nem.random.lambda_q,
+            s2_lambda_q_random_sd: nem.random_sd.lambda_q,
+            s2_prime_random: nem.random.prime,
+            s2_prime_random_sd: nem.random_sd.prime,
+            s2_literal_random: nem.random.literal,
+            s2_literal_random_sd: nem.random_sd.literal,
             tau_max: f(&sum["tau_max"]),
             p_ratio: f(&sum["p_int_over_p_ext"]),
+            cell_freed_iteration: freed.as_ref().and_then(|c| c.iteration),
+            cell_freed_phi: freed.as_ref().and_then(|c| c.phi),
+            cell_freed_z: freed.as_ref().and_then(|c| c.z),
+            cell_freed_p_ratio: freed.as_ref().and_then(|c| c.p_ratio),
+            cell_freed_reason: freed.as_ref().and_then(|c| c.reason.clone()),
             enthalpy: f(&sum["enthalpy"]),
             iterations,
             status: s_of(&rep["status"]),
@@ -176,7 +192,6 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             code_fingerprint: engine_fp.to_string(),
             cache_key: key.clone(),
         });
-        let used: Vec<u64> = pj.map(|p| p.fit["pressures_used"].as_array().cloned().unwrap_or_default().iter().map(|v| f(v).to_bits()).collect()).unwrap_or_default();
         ladder.push(LadderRow {
             study: study.clone(),
             shape: l.shape.clone(),
@@ -190,35 +205,14 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             mean_depth: f(&sum["mean_depth"]),
             z: f(&sum["z"]),
             p_ratio: f(&sum["p_int_over_p_ext"]),
-            in_fit: used.contains(&p_ext.to_bits()),
+            in_fit: fit.as_ref().is_some_and(|r| r.uses(p_ext)),
             iterations,
             status: s_of(&rep["status"]),
             cpu_s: secs,
             cache_key: key.clone(),
         });
         if let Some(tr) = st.state.get("trace").filter(|t| !t.is_null() && st.history.len() == 1) {
-            let names: Vec<String> = tr["names"].as_array().cloned().unwrap_or_default().iter().map(s_of).collect();
-            let col = |n: &str| names.iter().position(|x| x == n);
-            let (ip, ir, ih) = (col("phi"), col("p_int/p_ext"), col("H"));
-            let obs = tr["observables"].as_array().cloned().unwrap_or_default();
-            for (k, it) in tr["iteration"].as_array().cloned().unwrap_or_default().iter().enumerate() {
-                let o = &obs[k];
-                let get = |c: Option<usize>| c.map_or(f64::NAN, |c| f(&o[c]));
-                trace.push(TraceRow {
-                    study: study.clone(),
-                    shape: l.shape.clone(),
-                    s: l.s,
-                    n: l.n,
-                    seed: l.seed,
-                    cell: l.cell.clone(),
-                    p_ext,
-                    iteration: u(it),
-                    phi: get(ip),
-                    p_ratio: get(ir),
-                    enthalpy: get(ih),
-                    grad_norm: f(&tr["residual"][k]),
-                });
-            }
+            trace.extend(trace_rows(&study, &l, p_ext, tr));
         }
         let Some(a) = an else { continue };
         let rmin = f(&a["rdf"]["r_min_length"]);
@@ -395,7 +389,9 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 sigma_int_xy: f(&st["sigma_int_xy"]),
                 phi: f(&st["phi"]),
                 z_ff: f(&st["z_ff"]),
-                s2: st["s2"].as_f64(),
+                s2_lambda_q: st["s2"].as_f64(),
+                s2_prime: st["s2"].as_f64().and_then(|x| S2Conventions::from_lambda_q(x).prime),
+                s2_literal: st["s2"].as_f64().and_then(|x| S2Conventions::from_lambda_q(x).literal),
                 iterations: u(&st["iterations"]),
                 status: s_of(&st["status"]),
                 cache_key: key.clone(),
@@ -426,8 +422,213 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     write_json(&out.join("shear.json"), &Value::Array(shear_extra))
 }
 
+/// What a φ_J fit says of its rungs: the pressures that entered the fit and whether the fit is
+/// reliable. `phi_j.json` lists `rungs` (`p_ext`, `used`, ...) and `reliable` (false when fewer
+/// than 3 converged rungs entered); files without them give the pressures from
+/// `pressures_used` and no flag.
+#[derive(Debug, Clone, PartialEq)]
+struct FitRungs {
+    used: Vec<f64>,
+    reliable: Option<bool>,
+}
+
+impl FitRungs {
+    fn read(fit: &Value) -> Self {
+        let used = match fit["rungs"].as_array() {
+            Some(rungs) => rungs.iter().filter(|r| r["used"].as_bool() == Some(true)).map(|r| f(&r["p_ext"])).collect(),
+            None => fit["pressures_used"].as_array().map(|v| v.iter().map(f).collect()).unwrap_or_default(),
+        };
+        FitRungs { used, reliable: fit["reliable"].as_bool() }
+    }
+    fn uses(&self, p_ext: f64) -> bool {
+        self.used.iter().any(|p| p.to_bits() == p_ext.to_bits())
+    }
+    /// The used pressures joined by ';' in ladder order (`{:e}`: 1e-4;5e-5).
+    fn pressures_text(&self) -> String {
+        self.used.iter().map(|p| format!("{p:e}")).collect::<Vec<_>>().join(";")
+    }
+}
+
+/// The state of the cell when a variable-cell jam freed its shape (`state.json`'s
+/// `cell_freed`: iteration, phi, z, p_int_over_p_ext, reason); `None` when null or absent.
+#[derive(Debug, Clone, PartialEq)]
+struct CellFreed {
+    iteration: Option<u64>,
+    phi: Option<f64>,
+    z: Option<f64>,
+    p_ratio: Option<f64>,
+    reason: Option<String>,
+}
+
+impl CellFreed {
+    fn read(v: &Value) -> Option<Self> {
+        let o = v.as_object()?;
+        let reason = o.get("reason").filter(|r| !r.is_null()).map(|r| r.as_str().map_or_else(|| r.to_string(), str::to_string));
+        Some(CellFreed {
+            iteration: o.get("iteration").and_then(Value::as_u64),
+            phi: o.get("phi").and_then(Value::as_f64),
+            z: o.get("z").and_then(Value::as_f64),
+            p_ratio: o.get("p_int_over_p_ext").and_then(Value::as_f64),
+            reason,
+        })
+    }
+}
+
+/// One value of S2 in the three conventions of `analysis::nematic`: λ_max(Q) (standard
+/// uniaxial, `s2`), 2 λ_max(Q′) − 1 (`s2_prime`) and 2 λ_max(Q) − 1 (the paper's formula taken
+/// literally, `s2_literal`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct S2Conventions {
+    lambda_q: Option<f64>,
+    prime: Option<f64>,
+    literal: Option<f64>,
+}
+
+impl S2Conventions {
+    /// The three from λ_max(Q): with Q = (3/2) Q′ − I/2, λ_max(Q′) = (2 λ + 1)/3, so
+    /// S2′ = (4 λ − 1)/3 and S2_literal = 2 λ − 1 (`analysis::nematic`'s definitions). Used
+    /// where only λ_max(Q) is recorded (the shear analysis' per-step `s2`).
+    fn from_lambda_q(l: f64) -> Self {
+        S2Conventions { lambda_q: Some(l), prime: Some((4.0 * l - 1.0) / 3.0), literal: Some(2.0 * l - 1.0) }
+    }
+    /// The three read from `o` under the keys `<stem>`, `<stem>_prime`, `<stem>_literal` plus
+    /// `suffix` (the analysis' order: "s2", ""; its baseline: "s2", "_mean" or "_std").
+    fn read(o: &Value, suffix: &str) -> Self {
+        let g = |k: &str| o[format!("{k}{suffix}")].as_f64();
+        S2Conventions { lambda_q: g("s2"), prime: g("s2_prime"), literal: g("s2_literal") }
+    }
+}
+
+/// A packing's nematic order and the random baseline at its N (mean and sample sd over the
+/// draws), each in the three conventions; all `None` for shapes without cubic symmetry.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Nematic {
+    order: S2Conventions,
+    random: S2Conventions,
+    random_sd: S2Conventions,
+}
+
+impl Nematic {
+    /// From `analysis.json`'s `nematic` (`order`, `baseline`; null when absent).
+    fn read(n: &Value) -> Self {
+        Nematic { order: S2Conventions::read(&n["order"], ""), random: S2Conventions::read(&n["baseline"], "_mean"), random_sd: S2Conventions::read(&n["baseline"], "_std") }
+    }
+}
+
+/// The rows of a jam's minimization trace (Fig. 1c). `tr` is `state.json`'s `trace`: parallel
+/// arrays `iteration`, `residual`, `observables` (rows of values named by `names`: "phi",
+/// "p_int/p_ext", "H" and, when recorded, "delta") and `stage` (0 = fixed-shape
+/// precompression, 1 = final minimization); a trace without `stage` is all stage 1.
+fn trace_rows(study: &str, l: &Labels, p_ext: f64, tr: &Value) -> Vec<TraceRow> {
+    let names: Vec<String> = tr["names"].as_array().map(|v| v.iter().map(s_of).collect()).unwrap_or_default();
+    let col = |n: &str| names.iter().position(|x| x == n);
+    let (ip, ir, ih, id) = (col("phi"), col("p_int/p_ext"), col("H"), col("delta"));
+    let empty = Vec::new();
+    let obs = tr["observables"].as_array().unwrap_or(&empty);
+    let iterations = tr["iteration"].as_array().unwrap_or(&empty);
+    iterations
+        .iter()
+        .enumerate()
+        .map(|(k, it)| {
+            let o = obs.get(k).unwrap_or(&Value::Null);
+            let get = |c: Option<usize>| c.map_or(f64::NAN, |c| f(&o[c]));
+            TraceRow {
+                study: study.to_string(),
+                shape: l.shape.clone(),
+                s: l.s,
+                n: l.n,
+                seed: l.seed,
+                cell: l.cell.clone(),
+                p_ext,
+                iteration: u(it),
+                stage: tr["stage"][k].as_u64().unwrap_or(1),
+                phi: get(ip),
+                p_ratio: get(ir),
+                enthalpy: get(ih),
+                mean_depth: id.and_then(|c| o[c].as_f64()),
+                grad_norm: f(&tr["residual"][k]),
+            }
+        })
+        .collect()
+}
+
 /// A realization without its protocol: the physical packing a method comparison varies the
 /// method of.
 fn packing_key(r: &Realization) -> String {
     serde_json::to_string(&json!({ "shape": r.shape, "n": r.n, "seed": r.seed, "cell": r.cell })).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn labels() -> Labels {
+        Labels { shape: "tetrahedron".into(), s: None, n: 1600, seed: 1, cell: "variable".into() }
+    }
+
+    #[test]
+    fn fit_rungs_from_rungs_or_from_pressures_used() {
+        let new = json!({
+            "pressures_used": [1e-4, 5e-5, 2e-5],
+            "rungs": [
+                {"p_ext": 1e-4, "phi": 0.64, "mean_depth": 0.017, "status": "converged", "used": true},
+                {"p_ext": 5e-5, "phi": 0.637, "mean_depth": 0.012, "status": "iteration_cap", "used": false},
+                {"p_ext": 2e-5, "phi": 0.634, "mean_depth": 0.008, "status": "converged", "used": true}
+            ],
+            "reliable": false
+        });
+        let r = FitRungs::read(&new);
+        assert_eq!(r, FitRungs { used: vec![1e-4, 2e-5], reliable: Some(false) });
+        assert_eq!(r.pressures_text(), "1e-4;2e-5");
+        assert!(r.uses(2e-5) && !r.uses(5e-5));
+        // A file written before the rungs were kept: the used pressures, no flag.
+        let old = FitRungs::read(&json!({ "pressures_used": [1e-4, 5e-5] }));
+        assert_eq!(old, FitRungs { used: vec![1e-4, 5e-5], reliable: None });
+        assert_eq!(FitRungs::read(&json!({})).pressures_text(), "");
+    }
+
+    #[test]
+    fn cell_freed_is_read_or_none() {
+        let c = CellFreed::read(&json!({"iteration": 52, "phi": 0.081, "z": 1.02, "p_int_over_p_ext": 0.1, "reason": "p_int >= 0.1 p_ext"})).unwrap();
+        assert_eq!((c.iteration, c.phi, c.z, c.p_ratio), (Some(52), Some(0.081), Some(1.02), Some(0.1)));
+        assert_eq!(c.reason.as_deref(), Some("p_int >= 0.1 p_ext"));
+        assert_eq!(CellFreed::read(&Value::Null), None);
+        assert_eq!(CellFreed::read(&json!({"iteration": 3, "reason": {"phi": 0.2}})).unwrap().reason.as_deref(), Some(r#"{"phi":0.2}"#));
+    }
+
+    #[test]
+    fn trace_rows_carry_the_stage_and_the_depth() {
+        let tr = json!({
+            "names": ["phi", "p_int/p_ext", "H", "U", "Z", "V", "delta"],
+            "iteration": [0, 40, 50],
+            "value": [160.0, 1.0, 0.3],
+            "residual": [1.0, 0.5, 1e-5],
+            "observables": [[0.001, 0.0, 160.0, 0.0, 0.0, 1.6e6, 0.0], [0.08, 0.1, 2.0, 1e-3, 1.0, 2e4, 0.003], [0.63, 1.0, 0.25, 1e-5, 6.0, 2540.0, 0.015]],
+            "stage": [0, 0, 1]
+        });
+        let rows = trace_rows("tet", &labels(), 1e-4, &tr);
+        assert_eq!(rows.iter().map(|r| (r.iteration, r.stage)).collect::<Vec<_>>(), [(0, 0), (40, 0), (50, 1)]);
+        assert_eq!((rows[0].phi, rows[1].p_ratio, rows[2].enthalpy, rows[2].mean_depth), (0.001, 0.1, 0.25, Some(0.015)));
+        assert_eq!(rows[2].grad_norm, 1e-5);
+        // A trace without stages or depth (written before they were kept): stage 1, no depth.
+        let old = json!({"names": ["phi", "p_int/p_ext", "H"], "iteration": [0, 10], "residual": [1.0, 0.1], "observables": [[0.08, 0.1, 2.0], [0.6, 1.0, 0.3]]});
+        let rows = trace_rows("tet", &labels(), 1e-4, &old);
+        assert!(rows.iter().all(|r| r.stage == 1 && r.mean_depth.is_none()));
+        assert_eq!(rows[1].phi, 0.6);
+    }
+
+    /// The conversions from λ_max(Q) agree with the analysis crate's own three conventions.
+    #[test]
+    fn s2_conventions_match_the_analysis_crate() {
+        let settings = analysis::nematic::NematicSettings { baseline_draws: 4, ..Default::default() };
+        let b = analysis::nematic::random_baseline(30, &settings).unwrap();
+        let c = S2Conventions::from_lambda_q(b.s2_mean);
+        assert!((c.prime.unwrap() - b.s2_prime_mean).abs() < 1e-12, "{c:?} {b:?}");
+        assert!((c.literal.unwrap() - b.s2_literal_mean).abs() < 1e-12, "{c:?} {b:?}");
+        let v = serde_json::to_value(&b).unwrap();
+        let (m, sd) = (S2Conventions::read(&v, "_mean"), S2Conventions::read(&v, "_std"));
+        assert_eq!((m.lambda_q, m.prime, m.literal), (Some(b.s2_mean), Some(b.s2_prime_mean), Some(b.s2_literal_mean)));
+        assert_eq!(sd.literal, Some(b.s2_literal_std));
+        assert_eq!(Nematic::read(&Value::Null), Nematic::default());
+    }
 }

@@ -6,8 +6,13 @@
 //! packing is "analysed" when its `t_order` is not null; scatter figures use analysed packings
 //! at their ladder's first pressure (the jammed state, DESIGN §6); curves (RDF, trace) use the
 //! smallest seed of each N and cell. The `spheres` validation figure is drawn here on the
-//! report crate's chart API (`fig_spheres.svg`: φ_J and Z against N with the random close
-//! packing and isostatic references), as the report crate has no function for it.
+//! report crate's chart API (`fig_spheres.svg`: φ_J and Z against N with O'Hern et al.'s φ_J
+//! and the isostatic Z), as the report crate has no function for it.
+//!
+//! S2 is plotted in the paper's convention (`s2_literal` = 2 λ_max(Q) − 1, see
+//! `report::figures::S2_AXIS`) with the random-orientation baseline at each N as a band;
+//! φ_J marked unreliable (`phi_j_reliable` false) is drawn as an open marker; literature marks
+//! come from `report::literature`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -17,8 +22,10 @@ use serde_json::Value;
 
 use pipeline::task::FigureParams;
 use pipeline::{InputArtifact, TaskSpec};
-use report::chart::{write_figure, Axis, Colour, Figure, Panel, Series, Thumbnail};
-use report::figures::{self as fig, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve, ScatterData, ShapeView, ShearHistory, TraceData, XyPoint};
+use report::band::{Band, BandAxis};
+use report::chart::{write_figure, Axis, Colour, Figure, Marker, Panel, Series, Thumbnail};
+use report::figures::{self as fig, CellFreedMark, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve, ScatterData, ShapeView, ShearHistory, TraceData, XyPoint};
+use report::literature::{self, Mark};
 use report::scene::{Scene, SceneGrain};
 use report::tables::{MethodRow, PackingRow, RdfRow, ShearRow, ThetaFfRow, TraceRow};
 use report::{Table, Value as Cell};
@@ -64,6 +71,20 @@ impl Rows {
     fn b(&self, c: &str, i: usize) -> bool {
         matches!(self.get(c, i), Cell::Bool(true))
     }
+    fn ob(&self, c: &str, i: usize) -> Option<bool> {
+        match self.get(c, i) {
+            Cell::Bool(b) => Some(b),
+            _ => None,
+        }
+    }
+}
+
+/// Legend note of the open markers of φ_J (packings.phi_j_reliable false).
+const OPEN_PHI_J: &str = "open marker: φ_J unreliable (fewer than 3 converged rungs in its fit)";
+
+/// Whether packing `i`'s φ_J is marked unreliable (null = not marked: drawn filled).
+fn unreliable(pk: &Rows, i: usize) -> bool {
+    pk.ob("phi_j_reliable", i) == Some(false)
 }
 
 /// Analysed packings at their first (jamming) pressure: the largest p_ext of each realization.
@@ -87,13 +108,66 @@ fn jammed(p: &Rows) -> Vec<usize> {
 /// Groups of (x, y, x_err) points keyed by a label, in natural order of the labels (digit
 /// runs compared as numbers: "N = 50" before "N = 100", "seed 2" before "seed 10").
 fn groups(rows: &[usize], label: impl Fn(usize) -> String, xy: impl Fn(usize) -> (f64, f64, Option<f64>)) -> Vec<Group> {
+    groups_of(rows, label, |i| {
+        let (x, y, x_err) = xy(i);
+        XyPoint { x, y, x_err, y_err: None, open: false }
+    })
+}
+
+/// [`groups`] of whole points (e.g. open where a φ_J is unreliable).
+fn groups_of(rows: &[usize], label: impl Fn(usize) -> String, point: impl Fn(usize) -> XyPoint) -> Vec<Group> {
     let mut m: BTreeMap<Vec<NaturalPart>, (String, Vec<XyPoint>)> = BTreeMap::new();
     for &i in rows {
-        let (x, y, xe) = xy(i);
         let l = label(i);
-        m.entry(natural_key(&l)).or_insert_with(|| (l, Vec::new())).1.push(XyPoint { x, y, x_err: xe, y_err: None });
+        m.entry(natural_key(&l)).or_insert_with(|| (l, Vec::new())).1.push(point(i));
     }
     m.into_values().map(|(label, points)| Group { label, points }).collect()
+}
+
+/// Scatter data whose φ_J (x or y, as `phi_j_on_x`) is open where unreliable, with the legend
+/// note for open markers.
+fn phi_j_scatter(pk: &Rows, rows: &[usize], label: &dyn Fn(usize) -> String, other: &dyn Fn(usize) -> f64, phi_j_on_x: bool) -> ScatterData {
+    let groups = groups_of(rows, label, |i| {
+        let (pj, err) = (pk.f("phi_j", i), pk.of("phi_j_err", i));
+        let open = unreliable(pk, i);
+        if phi_j_on_x {
+            XyPoint { x: pj, y: other(i), x_err: err, y_err: None, open }
+        } else {
+            XyPoint { x: other(i), y: pj, x_err: None, y_err: err, open }
+        }
+    });
+    ScatterData { groups, open_note: Some(OPEN_PHI_J.into()), ..ScatterData::default() }
+}
+
+/// The random-orientation baseline of S2 (paper's convention, packings.s2_literal_random and
+/// its sd) at each N among `rows`, as bands on `axis`. With groups by N (labels "N = n"),
+/// each band takes its group's colour and the first carries one legend entry for all;
+/// otherwise the bands are grey, one entry per N.
+fn s2_baseline_bands(pk: &Rows, rows: &[usize], groups: &[Group], axis: BandAxis) -> Vec<Band> {
+    let mut by_n: BTreeMap<u64, (f64, Option<f64>)> = BTreeMap::new();
+    for &i in rows {
+        if let Some(m) = pk.of("s2_literal_random", i) {
+            by_n.entry(pk.u("n", i)).or_insert((m, pk.of("s2_literal_random_sd", i)));
+        }
+    }
+    let colour_of = |n: u64| groups.iter().position(|g| g.label == format!("N = {n}"));
+    let by_group = by_n.keys().all(|&n| colour_of(n).is_some());
+    by_n.into_iter()
+        .enumerate()
+        .map(|(k, (n, (mean, sd)))| {
+            let (label, colour) = match (by_group, colour_of(n)) {
+                (true, Some(c)) => (if k == 0 { fig::s2_baseline_label("at each N, colour of its N") } else { String::new() }, Colour::Palette(c)),
+                _ => (fig::s2_baseline_label(&format!("N = {n}")), Colour::Grey),
+            };
+            fig::s2_baseline_band(&label, axis, mean, sd, colour)
+        })
+        .collect()
+}
+
+/// Mean and sd of the random-orientation S2 (paper's convention) of `shape` packings of `n`
+/// grains, from the first packing that has them.
+fn s2_random_at(pk: &Rows, shape: &str, n: u64) -> Option<(f64, Option<f64>)> {
+    (0..pk.len()).filter(|&i| pk.s("shape", i) == shape && pk.u("n", i) == n).find_map(|i| pk.of("s2_literal_random", i).map(|m| (m, pk.of("s2_literal_random_sd", i))))
 }
 
 /// A piece of a label for natural ordering: a run of digits (by value) or of other text.
@@ -211,6 +285,36 @@ fn shear_histories(sh: &Rows, inputs: &[InputArtifact], protocol: &str) -> Resul
         .collect())
 }
 
+/// Fig. 1c's trace: the largest N, variable cell first, smallest seed, highest pressure; its
+/// rows in iteration order with their stages, and where its cell shape was freed (the
+/// packing's `cell_freed_*` columns).
+fn trace_data(tr: &Rows, pk: &Rows) -> TraceData {
+    let best = (0..tr.len()).min_by(|&a, &b| {
+        let k = |i: usize| (std::cmp::Reverse(tr.u("n", i)), tr.s("cell", i) != "variable", tr.u("seed", i));
+        k(a).cmp(&k(b)).then(tr.f("p_ext", b).total_cmp(&tr.f("p_ext", a)))
+    });
+    let same = |t: &Rows, i: usize, b: usize| {
+        t.s("study", i) == tr.s("study", b) && t.s("shape", i) == tr.s("shape", b) && t.u("n", i) == tr.u("n", b) && t.u("seed", i) == tr.u("seed", b) && t.s("cell", i) == tr.s("cell", b) && t.f("p_ext", i) == tr.f("p_ext", b)
+    };
+    let mut rows: Vec<usize> = best.map(|b| (0..tr.len()).filter(|&i| same(tr, i, b)).collect()).unwrap_or_default();
+    rows.sort_by_key(|&i| tr.u("iteration", i));
+    let col = |c: &str| rows.iter().map(|&i| tr.f(c, i)).collect::<Vec<f64>>();
+    let packing = best.and_then(|b| (0..pk.len()).find(|&i| same(pk, i, b)));
+    let cell_freed = packing.and_then(|i| {
+        pk.ou("cell_freed_iteration", i).map(|it| CellFreedMark { iteration: it as f64, phi: pk.of("cell_freed_phi", i), z: pk.of("cell_freed_z", i), p_ratio: pk.of("cell_freed_p_ratio", i) })
+    });
+    TraceData {
+        n: best.map_or(0, |b| tr.u("n", b)),
+        p_ext: best.map_or(f64::NAN, |b| tr.f("p_ext", b)),
+        iteration: col("iteration"),
+        stage: rows.iter().map(|&i| tr.ou("stage", i).unwrap_or(1)).collect(),
+        phi: col("phi"),
+        p_ratio: col("p_ratio"),
+        enthalpy: col("enthalpy"),
+        cell_freed,
+    }
+}
+
 /// Draw the figure `task` asks for into `out`.
 pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()> {
     let p: FigureParams = task.params_as()?;
@@ -224,31 +328,7 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
     let variable: Vec<usize> = jam.iter().copied().filter(|&i| pk.s("cell", i) == "variable").collect();
     let scatter = |rows: &[usize], label: &dyn Fn(usize) -> String, xy: &dyn Fn(usize) -> (f64, f64, Option<f64>)| ScatterData { groups: groups(rows, label, xy), ..ScatterData::default() };
     let r = match p.id.as_str() {
-        "fig1c" => {
-            let tr = Rows(load_table(inputs, &TraceRow::SPEC)?);
-            // The largest N, variable cell first, smallest seed, highest pressure.
-            let best = (0..tr.len()).min_by(|&a, &b| {
-                let k = |i: usize| (std::cmp::Reverse(tr.u("n", i)), tr.s("cell", i) != "variable", tr.u("seed", i));
-                k(a).cmp(&k(b)).then(tr.f("p_ext", b).total_cmp(&tr.f("p_ext", a)))
-            });
-            let mut rows: Vec<usize> = match best {
-                Some(b) => (0..tr.len())
-                    .filter(|&i| tr.u("n", i) == tr.u("n", b) && tr.u("seed", i) == tr.u("seed", b) && tr.s("cell", i) == tr.s("cell", b) && tr.f("p_ext", i) == tr.f("p_ext", b) && tr.s("shape", i) == tr.s("shape", b))
-                    .collect(),
-                None => Vec::new(),
-            };
-            rows.sort_by_key(|&i| tr.u("iteration", i));
-            let col = |c: &str| rows.iter().map(|&i| tr.f(c, i)).collect::<Vec<f64>>();
-            let d = TraceData {
-                n: best.map_or(0, |b| tr.u("n", b)),
-                p_ext: best.map_or(f64::NAN, |b| tr.f("p_ext", b)),
-                iteration: col("iteration"),
-                phi: col("phi"),
-                p_ratio: col("p_ratio"),
-                enthalpy: col("enthalpy"),
-            };
-            fig::fig1c(out, &d)
-        }
+        "fig1c" => fig::fig1c(out, &trace_data(&Rows(load_table(inputs, &TraceRow::SPEC)?), &pk)),
         "fig2a" => {
             let rdf = Rows(load_table(inputs, &RdfRow::SPEC)?);
             let mut first: BTreeMap<(u64, String), usize> = BTreeMap::new();
@@ -280,7 +360,13 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             d.thumbnails = thumbnails(inputs, &bins, 3, |t| t["cell"] == "variable")?;
             fig::fig2b(out, &d, &bins)
         }
-        "fig3a" => fig::fig3a(out, &scatter(&jam, &by_cell, &|i| (pk.f("t_order", i), pk.f("z_ff", i), None))),
+        "fig3a" => {
+            let mut d = scatter(&jam, &by_cell, &|i| (pk.f("t_order", i), pk.f("z_ff", i), None));
+            // The paper's reference points of Fig. 3a; their T is not quoted, so lines across T.
+            d.bands.push(literature::band(Mark::MrjTetrahedraZff, &[Mark::MrjTetrahedraPhi], BandAxis::Y, Colour::Black));
+            d.bands.push(literature::band(Mark::FixedCellTetrahedraZff, &[Mark::FixedCellTetrahedraPhiJ], BandAxis::Y, Colour::Grey));
+            fig::fig3a(out, &d)
+        }
         "fig3b" => fig::fig3b(out, &scatter(&jam, &by_cell, &|i| (pk.f("tau_max", i), pk.f("t_order", i), None))),
         "fig4a" | "fig4b" => {
             let sh = Rows(load_table(inputs, &ShearRow::SPEC)?);
@@ -302,29 +388,29 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             }
         }
         "fig5a" => {
-            let mut d = scatter(&jam, &by_n, &|i| {
-                let (x, e) = phi_j(i);
-                (x, pk.f("s2", i), e)
-            });
-            let base: Vec<f64> = jam.iter().filter_map(|&i| pk.of("s2_random", i)).collect();
-            if !base.is_empty() {
-                d.hlines.push(("S2 of random orientations".into(), base.iter().sum::<f64>() / base.len() as f64));
-            }
+            let mut d = phi_j_scatter(&pk, &jam, &by_n, &|i| pk.f("s2_literal", i), true);
+            d.bands = s2_baseline_bands(&pk, &jam, &d.groups, BandAxis::Y);
             d.thumbnails = thumbnails(inputs, &bins, 3, |_| true)?;
             fig::fig5a(out, &d, &bins)
         }
-        "fig5b" => fig::fig5b(out, &scatter(&jam, &by_n, &|i| (pk.f("s2", i), pk.f("z_ff", i), None)), &fig::SmallS2Window::default()),
+        "fig5b" => {
+            let mut d = scatter(&jam, &by_n, &|i| (pk.f("s2_literal", i), pk.f("z_ff", i), None));
+            d.bands = s2_baseline_bands(&pk, &jam, &d.groups, BandAxis::X);
+            fig::fig5b(out, &d, &fig::SmallS2Window::default())
+        }
         "fig6" => {
             let sh = Rows(load_table(inputs, &ShearRow::SPEC)?);
             let hs = shear_histories(&sh, inputs, "ramp")?;
             let (n, rows) = hs.into_iter().next().map(|(_, r, _, n)| (n, r)).unwrap_or((0, Vec::new()));
+            let shape = rows.first().map(|&i| sh.s("shape", i)).unwrap_or_default();
             let col = |f: &dyn Fn(usize) -> f64| rows.iter().map(|&i| f(i)).collect::<Vec<f64>>();
             let d = RampData {
                 n,
                 tau_over_p: col(&|i| sh.f("dtau_xy", i) / sh.f("p_ext", i)),
                 eps_v: col(&|i| sh.f("eps_v", i)),
                 z_ff: col(&|i| sh.f("z_ff", i)),
-                s2: col(&|i| sh.f("s2", i)),
+                s2: col(&|i| sh.f("s2_literal", i)),
+                s2_random: s2_random_at(&pk, &shape, n),
             };
             fig::fig6(out, &d)
         }
@@ -344,7 +430,7 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             }
             fig::fig7a(out, &shapes)
         }
-        "fig7b" => fig::fig7b(out, &scatter(&jam, &by_seed, &|i| (pk.f("s", i), pk.of("phi_j", i).unwrap_or(f64::NAN), None))),
+        "fig7b" => fig::fig7b(out, &phi_j_scatter(&pk, &jam, &by_seed, &|i| pk.f("s", i), false)),
         "fig8a" => {
             let th = Rows(load_table(inputs, &ThetaFfRow::SPEC)?);
             // Mean PDF over the realizations of each s, on the common angle grid.
@@ -369,13 +455,16 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
         }
         "fig8b" => {
             let mut d = scatter(&jam, &by_seed, &|i| (pk.f("s", i), pk.f("z_ff", i), None));
+            let octahedra = Mark::FixedCellOctahedraZff.value();
+            d.references.push(fig::RefPoint { label: octahedra.label(), x: 0.0, y: octahedra.value });
             d.thumbnails = thumbnails(inputs, &bins, 4, |_| true)?;
             fig::fig8b(out, &d, &bins)
         }
         "fig8c" => {
             let ratio = |i: usize| pk.of("s", i).and_then(|s| geom::Shape::new(geom::ShapeKind::Octahedral { s }).ok()).and_then(|g| g.edge_face_ratio()).unwrap_or(f64::NAN);
             let a = scatter(&jam, &by_seed, &|i| (ratio(i), pk.f("z_ff", i), None));
-            let b = scatter(&jam, &by_seed, &|i| (pk.f("s2", i), pk.f("z_ff", i), None));
+            let mut b = scatter(&jam, &by_seed, &|i| (pk.f("s2_literal", i), pk.f("z_ff", i), None));
+            b.bands = s2_baseline_bands(&pk, &jam, &b.groups, BandAxis::X);
             fig::fig8c(out, &a, &b)
         }
         "spheres" => spheres(out, &pk, &jam, thumbnails(inputs, &bins, 4, |_| true)?),
@@ -409,8 +498,9 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
 }
 
 /// The sphere validation figure: φ_J and Z (rattlers excluded) against N per cell mode, with
-/// the random-close-packing φ ≈ 0.64 and the isostatic Z = 6 of frictionless spheres, and
-/// thumbnails of the jammed packings (one per N and cell, the smallest seed).
+/// O'Hern et al.'s φ_J ≈ 0.639 of monodisperse soft spheres and the isostatic Z = 6 of
+/// frictionless spheres (`report::literature`), φ_J open where unreliable, and thumbnails of
+/// the jammed packings (one per N and cell, the smallest seed).
 fn spheres(out: &Path, pk: &Rows, jam: &[usize], thumbs: Vec<Thumbnail>) -> Result<std::path::PathBuf, report::FigureError> {
     let mut a = Panel::new("jamming threshold", Axis::log("N", ""), Axis::linear("φ_J", ""));
     let mut b = Panel::new("contact number at p_jam (rattlers excluded)", Axis::log("N", ""), Axis::linear("Z", ""));
@@ -418,14 +508,21 @@ fn spheres(out: &Path, pk: &Rows, jam: &[usize], thumbs: Vec<Thumbnail>) -> Resu
     for &i in jam {
         cells.entry(pk.s("cell", i)).or_default().push(i);
     }
+    let phi_j_point = |i: usize| (pk.f("n", i), pk.f("phi_j", i));
     for (k, (cell, rows)) in cells.iter().enumerate() {
-        let pa: Vec<(f64, f64)> = rows.iter().map(|&i| (pk.f("n", i), pk.f("phi_j", i))).collect();
+        let (open, filled): (Vec<usize>, Vec<usize>) = rows.iter().partition(|&&i| unreliable(pk, i));
         let pb: Vec<(f64, f64)> = rows.iter().map(|&i| (pk.f("n", i), pk.f("z_no_rattlers", i))).collect();
-        a.series.push(Series::scatter(&format!("{cell} cell"), pa).colour(Colour::Palette(k)));
+        a.series.push(Series::scatter(&format!("{cell} cell"), filled.iter().map(|&i| phi_j_point(i)).collect()).colour(Colour::Palette(k)));
+        if !open.is_empty() {
+            a.series.push(Series::scatter("", open.iter().map(|&i| phi_j_point(i)).collect()).colour(Colour::Palette(k)).marker(Marker::Hollow));
+        }
         b.series.push(Series::scatter(&format!("{cell} cell"), pb).colour(Colour::Palette(k)));
     }
-    a.hlines.push(("random close packing φ ≈ 0.64".into(), 0.64));
-    b.hlines.push(("isostatic Z = 6".into(), 6.0));
+    if jam.iter().any(|&i| unreliable(pk, i)) {
+        a.series.push(Series::scatter(OPEN_PHI_J, vec![]).colour(Colour::Black).marker(Marker::Hollow));
+    }
+    a.bands.push(literature::band(Mark::SoftSpheresPhiJ, &[], BandAxis::Y, Colour::Black));
+    b.bands.push(literature::band(Mark::SoftSpheresZ, &[], BandAxis::Y, Colour::Black));
     let mut f = Figure::new("_spheres", "Validation — frictionless spheres against the literature", vec![a, b], 2);
     f.thumbnails = thumbs;
     f.thumbnail_palette = vec![(report::chart::PALETTE[5], format!("sphere of unit volume, radius {:.3}", (3.0 / (4.0 * std::f64::consts::PI)).cbrt()))];

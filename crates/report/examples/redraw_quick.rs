@@ -99,8 +99,9 @@ fn main() {
     let mut by_n: BTreeMap<u64, (Vec<XyPoint>, Vec<XyPoint>)> = BTreeMap::new();
     for (&(n, _, _), &i) in &top {
         let e = by_n.entry(n).or_default();
-        e.0.push(XyPoint { x: num(&pk, "phi_j", i), y: num(&pk, "s2", i), x_err: Some(num(&pk, "phi_j_err", i)), y_err: None });
-        e.1.push(XyPoint::new(num(&pk, "s2", i), num(&pk, "z_ff", i)));
+        let open = matches!(pk.column("phi_j_reliable").map(|c| c.get(i)), Some(Value::Bool(false)));
+        e.0.push(XyPoint { x: num(&pk, "phi_j", i), y: num(&pk, "s2_literal", i), x_err: Some(num(&pk, "phi_j_err", i)), y_err: None, open });
+        e.1.push(XyPoint::new(num(&pk, "s2_literal", i), num(&pk, "z_ff", i)));
     }
     let bins = ClusterBins::default();
     let mut a = ScatterData { groups: by_n.iter().map(|(n, (p, _))| Group { label: format!("N = {n}"), points: p.clone() }).collect(), ..Default::default() };

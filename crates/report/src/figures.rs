@@ -11,9 +11,12 @@ use std::path::{Path, PathBuf};
 
 use plotters::style::RGBColor;
 
+use crate::band::{Band, BandAxis};
 use crate::chart::{write_figure, Annotation, Axis, Colour, Figure, LegendPos, LineKind, Marker, Panel, Series, Thumbnail};
 use crate::error::FigureError;
 use crate::scene::{faces_from_indices, Scene, SceneGrain};
+
+pub use crate::minimization::{fig1c, CellFreedMark, TraceData};
 
 /// A data point with optional symmetric error bars (half-widths, same units as the value).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,12 +25,15 @@ pub struct XyPoint {
     pub y: f64,
     pub x_err: Option<f64>,
     pub y_err: Option<f64>,
+    /// Drawn as an open marker: a value its producer marks unreliable (e.g. a φ_J fitted
+    /// through fewer than three converged rungs); [`ScatterData::open_note`] says what it means.
+    pub open: bool,
 }
 
 impl XyPoint {
     /// A point without error bars.
     pub fn new(x: f64, y: f64) -> Self {
-        XyPoint { x, y, x_err: None, y_err: None }
+        XyPoint { x, y, x_err: None, y_err: None, open: false }
     }
 }
 
@@ -55,13 +61,18 @@ pub struct Curve {
 }
 
 /// Data of a scatter figure (2b, 3a, 3b, 5a, 5b, 7b, 8b, 8c): groups, reference points,
-/// horizontal reference lines, thumbnails.
+/// horizontal reference lines, reference bands, thumbnails.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ScatterData {
     pub groups: Vec<Group>,
     pub references: Vec<RefPoint>,
-    /// (label, y) drawn as grey dashed lines (e.g. S2 of random orientations).
+    /// (label, y) drawn as grey dashed lines.
     pub hlines: Vec<(String, f64)>,
+    /// Bands behind the data (a random baseline at each N, a literature value and its error).
+    pub bands: Vec<Band>,
+    /// Legend entry for the open markers (e.g. "open: φ_J unreliable"), shown when some point
+    /// is open; `None` = no entry.
+    pub open_note: Option<String>,
     pub thumbnails: Vec<Thumbnail>,
 }
 
@@ -116,24 +127,40 @@ fn check_len(figure: &str, what: &str, expected: usize, got: usize) -> Result<()
     Ok(())
 }
 
-fn group_series(i: usize, g: &Group) -> Series {
-    let pts = g.points.iter().map(|p| (p.x, p.y)).collect();
-    let mut s = Series::scatter(&g.label, pts).colour(Colour::Palette(i));
-    if g.points.iter().any(|p| p.x_err.is_some()) {
-        s = s.x_err(g.points.iter().map(|p| p.x_err.unwrap_or(0.0)).collect());
+/// A series of `points` with their error bars.
+fn points_series(label: &str, points: &[&XyPoint]) -> Series {
+    let mut s = Series::scatter(label, points.iter().map(|p| (p.x, p.y)).collect());
+    if points.iter().any(|p| p.x_err.is_some()) {
+        s = s.x_err(points.iter().map(|p| p.x_err.unwrap_or(0.0)).collect());
     }
-    if g.points.iter().any(|p| p.y_err.is_some()) {
-        s = s.y_err(g.points.iter().map(|p| p.y_err.unwrap_or(0.0)).collect());
+    if points.iter().any(|p| p.y_err.is_some()) {
+        s = s.y_err(points.iter().map(|p| p.y_err.unwrap_or(0.0)).collect());
     }
     s
 }
 
-/// A panel of the data's groups, reference points and lines.
+/// The group's series in colour `i`: its filled points (with the legend entry), then its open
+/// points (same colour, hollow, no entry) if it has any.
+fn group_series(i: usize, g: &Group) -> Vec<Series> {
+    let (open, filled): (Vec<&XyPoint>, Vec<&XyPoint>) = g.points.iter().partition(|p| p.open);
+    let mut v = vec![points_series(&g.label, &filled).colour(Colour::Palette(i))];
+    if !open.is_empty() {
+        v.push(points_series("", &open).colour(Colour::Palette(i)).marker(Marker::Hollow));
+    }
+    v
+}
+
+/// A panel of the data's groups, reference points, lines and bands.
 fn scatter_panel(title: &str, x: Axis, y: Axis, d: &ScatterData) -> Panel {
     let mut p = Panel::new(title, x, y);
     for (i, g) in d.groups.iter().enumerate() {
-        p.series.push(group_series(i, g));
+        p.series.extend(group_series(i, g));
     }
+    let any_open = d.groups.iter().flat_map(|g| &g.points).any(|q| q.open && q.x.is_finite() && q.y.is_finite());
+    if let (true, Some(note)) = (any_open, &d.open_note) {
+        p.series.push(Series::scatter(note, vec![]).colour(Colour::Black).marker(Marker::Hollow));
+    }
+    p.bands = d.bands.clone();
     for r in &d.references {
         p.series.push(Series::scatter("", vec![(r.x, r.y)]).colour(Colour::Black).marker(Marker::Hollow));
         p.annotations.push(Annotation { x: r.x, y: r.y, text: format!("  {}", r.label) });
@@ -172,45 +199,6 @@ fn with_thumbnails(mut f: Figure, thumbs: &[Thumbnail], bins: &ClusterBins) -> F
     f.thumbnail_palette = bins.palette();
     f.thumbnail_legend_title = "face-face cluster size:".into();
     f
-}
-
-/// Fig. 1c data: a minimization trace.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TraceData {
-    /// Number of grains N.
-    pub n: u64,
-    /// External pressure p_ext in Y.
-    pub p_ext: f64,
-    pub iteration: Vec<f64>,
-    /// Packing fraction φ.
-    pub phi: Vec<f64>,
-    /// p_int / p_ext.
-    pub p_ratio: Vec<f64>,
-    /// Generalized enthalpy H in Y V_p.
-    pub enthalpy: Vec<f64>,
-}
-
-/// Fig. 1c: φ, p_int/p_ext and H against iteration (three stacked panels).
-pub fn fig1c(dir: &Path, d: &TraceData) -> Result<PathBuf, FigureError> {
-    let n = d.iteration.len();
-    check_len("1c", "phi", n, d.phi.len())?;
-    check_len("1c", "p_ratio", n, d.p_ratio.len())?;
-    check_len("1c", "enthalpy", n, d.enthalpy.len())?;
-    let it = Axis::linear("iteration", "");
-    let mk = |title: &str, y: Axis, v: &[f64], c: usize| {
-        let pts = d.iteration.iter().copied().zip(v.iter().copied()).collect();
-        Panel::new(title, it.clone(), y).with(Series::line("", pts).colour(Colour::Palette(c)))
-    };
-    let mut ratio = mk("internal over external pressure", Axis::log("p_int / p_ext", ""), &d.p_ratio, 1);
-    ratio.hlines.push(("p_int = p_ext".into(), 1.0));
-    let panels = vec![
-        mk("packing fraction", Axis::linear("φ", ""), &d.phi, 0),
-        ratio,
-        mk("generalized enthalpy", Axis::linear("H", "Y V_p"), &d.enthalpy, 2),
-    ];
-    let mut f = Figure::new("1c", &format!("Fig. 1c — minimization of {} grains at p_ext = {} Y", d.n, crate::chart::fmt_num(d.p_ext)), panels, 1);
-    f.panel_height = 300;
-    write_figure(&f, dir)
 }
 
 /// An RDF curve of Fig. 2a.
@@ -323,9 +311,31 @@ pub fn fig4b(dir: &Path, hs: &[ShearHistory]) -> Result<PathBuf, FigureError> {
     write_figure(&Figure::new("4b", "Fig. 4b — ε_xy vs Δτ_xy (tetrahedra, N = 100)", vec![p], 1), dir)
 }
 
-/// Fig. 5a: S2 against φ_J for cubes, thumbnails, random-orientation baseline as an hline.
+/// The S2 axis of Figs. 5a, 5b, 6 and 8c. They plot the paper's convention, its own formula
+/// S2 = 2 λ_max(Q) − 1 with Q = (1/N) Σ (3/2 u u − I/2) over each sorted director (the
+/// analysis crate's `s2_literal`): the one of the three conventions whose random baseline
+/// (0.121 at N = 1600) lies below the paper's S2 ≈ 0.2.
+pub const S2_AXIS: &str = "S_2 = 2 λ_max(Q) − 1";
+
+/// How many sample standard deviations of the random-orientation S2 a baseline band spans on
+/// each side of its mean: ± 2 sd holds about 95 % of random draws at one N.
+pub const BASELINE_SDS: f64 = 2.0;
+
+/// Legend label of a random-orientation baseline band; `what` names the N, e.g. "N = 400".
+pub fn s2_baseline_label(what: &str) -> String {
+    format!("S_2 of random orientations, {what} (mean ± {BASELINE_SDS} sd)")
+}
+
+/// The random-orientation baseline of S2 at one N as a band on `axis`: mean ± [`BASELINE_SDS`]
+/// sd, in colour `colour` (that of the N's group), labelled `label` ("" = no legend entry).
+pub fn s2_baseline_band(label: &str, axis: BandAxis, mean: f64, sd: Option<f64>, colour: Colour) -> Band {
+    Band::around(label, axis, mean, BASELINE_SDS * sd.unwrap_or(0.0), colour)
+}
+
+/// Fig. 5a: S2 against φ_J for cubes, thumbnails, the random-orientation baseline at each N
+/// as a band (`d.bands`), φ_J open where unreliable.
 pub fn fig5a(dir: &Path, d: &ScatterData, bins: &ClusterBins) -> Result<PathBuf, FigureError> {
-    let p = scatter_panel("nematic order against jamming threshold", Axis::linear("φ_J", ""), Axis::linear("S_2", ""), d);
+    let p = scatter_panel("nematic order against jamming threshold", Axis::linear("φ_J", ""), Axis::linear(S2_AXIS, ""), d);
     let f = with_thumbnails(Figure::new("5a", "Fig. 5a — S_2 vs φ_J, cubes in variable cells", vec![p], 1), &d.thumbnails, bins);
     write_figure(&f, dir)
 }
@@ -377,7 +387,7 @@ impl SmallS2Window {
 /// window is [`SmallS2Window`]). The detail panel says "no data at this scale" when no point
 /// falls in the window (only possible with a cap, or without data).
 pub fn fig5b(dir: &Path, d: &ScatterData, window: &SmallS2Window) -> Result<PathBuf, FigureError> {
-    let full = scatter_panel("face-face contacts against nematic order", Axis::linear("S_2", ""), Axis::linear("Z_ff", ""), d);
+    let full = scatter_panel("face-face contacts against nematic order", Axis::linear(S2_AXIS, ""), Axis::linear("Z_ff", ""), d);
     let all_s2: Vec<f64> = d.groups.iter().flat_map(|g| g.points.iter().filter(|p| p.y.is_finite()).map(|p| p.x)).collect();
     let cut = window.cut(&all_s2);
     let small = ScatterData {
@@ -386,20 +396,21 @@ pub fn fig5b(dir: &Path, d: &ScatterData, window: &SmallS2Window) -> Result<Path
             .iter()
             .map(|g| Group { label: g.label.clone(), points: g.points.iter().copied().filter(|p| cut.is_some_and(|c| p.x <= c)).collect() })
             .collect(),
-        references: vec![],
-        hlines: vec![],
-        thumbnails: vec![],
+        bands: d.bands.clone(),
+        ..ScatterData::default()
     };
     let title = match cut {
         Some(c) => format!("detail: small S_2 (S_2 ≤ {})", crate::chart::fmt_num(c)),
         None => "detail: small S_2".to_string(),
     };
-    let mut zoom = scatter_panel(&title, Axis::linear("S_2", ""), Axis::linear("Z_ff", ""), &small);
+    let mut zoom = scatter_panel(&title, Axis::linear(S2_AXIS, ""), Axis::linear("Z_ff", ""), &small);
     zoom.empty_message = Some(match cut {
         Some(c) => format!("no data at this scale (no S_2 ≤ {})", crate::chart::fmt_num(c)),
         None => "no data at this scale".to_string(),
     });
-    write_figure(&Figure::new("5b", "Fig. 5b — Z_ff vs S_2, cubes", vec![full, zoom], 2), dir)
+    // Stacked, not side by side: two columns make the SVG 1400 px wide, which a page shows
+    // at about half size, its text a few pixels high.
+    write_figure(&Figure::new("5b", "Fig. 5b — Z_ff vs S_2, cubes", vec![full, zoom], 1), dir)
 }
 
 /// Fig. 6 data: a shear ramp up to yield and back.
@@ -411,11 +422,14 @@ pub struct RampData {
     pub tau_over_p: Vec<f64>,
     pub eps_v: Vec<f64>,
     pub z_ff: Vec<f64>,
+    /// S2 in the convention of [`S2_AXIS`].
     pub s2: Vec<f64>,
+    /// S2 of random orientations at this N: mean and sample standard deviation, if known.
+    pub s2_random: Option<(f64, Option<f64>)>,
 }
 
 /// Fig. 6: ε_V, Z_ff and S2 against applied τ_xy/p; loading (up to the largest τ) and
-/// unloading drawn as two series.
+/// unloading drawn as two series; the S2 panel carries the random-orientation baseline band.
 pub fn fig6(dir: &Path, d: &RampData) -> Result<PathBuf, FigureError> {
     let n = d.tau_over_p.len();
     check_len("6", "eps_v", n, d.eps_v.len())?;
@@ -434,11 +448,11 @@ pub fn fig6(dir: &Path, d: &RampData) -> Result<PathBuf, FigureError> {
             .with(Series::line_markers("loading", up).colour(Colour::Palette(0)))
             .with(Series::line_markers("unloading", down).colour(Colour::Palette(1)).marker(Marker::Hollow).line_kind(LineKind::Dashed))
     };
-    let panels = vec![
-        mk("volumetric strain", Axis::linear("ε_V", ""), &d.eps_v),
-        mk("face-face contacts", Axis::linear("Z_ff", ""), &d.z_ff),
-        mk("nematic order", Axis::linear("S_2", ""), &d.s2),
-    ];
+    let mut s2 = mk("nematic order", Axis::linear(S2_AXIS, ""), &d.s2);
+    if let Some((mean, sd)) = d.s2_random {
+        s2.bands.push(s2_baseline_band(&s2_baseline_label(&format!("N = {}", d.n)), BandAxis::Y, mean, sd, Colour::Grey));
+    }
+    let panels = vec![mk("volumetric strain", Axis::linear("ε_V", ""), &d.eps_v), mk("face-face contacts", Axis::linear("Z_ff", ""), &d.z_ff), s2];
     let mut f = Figure::new("6", &format!("Fig. 6 — shear ramp of {} cubes", d.n), panels, 1);
     f.panel_height = 300;
     write_figure(&f, dir)
@@ -515,8 +529,9 @@ pub fn fig8c(dir: &Path, by_edge_ratio: &ScatterData, by_s2: &ScatterData) -> Re
         scatter_panel("against edge-to-face length ratio", Axis::linear("l_e / l_f", ""), Axis::linear("Z_ff", ""), by_edge_ratio),
         &by_edge_ratio.groups,
     );
-    let b = scatter_panel("against nematic order", Axis::linear("S_2", ""), Axis::linear("Z_ff", ""), by_s2);
-    write_figure(&Figure::new("8c", "Fig. 8c — Z_ff vs l_e/l_f and vs S_2, octahedral family", vec![a, b], 2), dir)
+    let b = scatter_panel("against nematic order", Axis::linear(S2_AXIS, ""), Axis::linear("Z_ff", ""), by_s2);
+    // Stacked for the reason given at Fig. 5b.
+    write_figure(&Figure::new("8c", "Fig. 8c — Z_ff vs l_e/l_f and vs S_2, octahedral family", vec![a, b], 1), dir)
 }
 
 /// One run of a method comparison.
@@ -601,6 +616,7 @@ pub fn fig_method_failure(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, Fig
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::chart::Colour;
     use crate::scene::tests::cube;
 
     fn read(p: &Path) -> String {
@@ -609,42 +625,21 @@ mod tests {
     fn circles(s: &str) -> usize {
         s.matches("<circle").count()
     }
+    fn hollow_circles(s: &str) -> usize {
+        s.split("<circle").skip(1).filter(|c| c[..c.find('>').unwrap_or(c.len())].contains("fill=\"none\"")).count()
+    }
     fn pt(x: f64, y: f64) -> XyPoint {
         XyPoint::new(x, y)
     }
     fn groups() -> Vec<Group> {
         vec![
-            Group { label: "N = 100".into(), points: vec![XyPoint { x: 0.62, y: 0.07, x_err: Some(0.002), y_err: None }, pt(0.63, 0.06)] },
+            Group { label: "N = 100".into(), points: vec![XyPoint { x: 0.62, y: 0.07, x_err: Some(0.002), y_err: None, open: false }, pt(0.63, 0.06)] },
             Group { label: "N = 400".into(), points: vec![pt(0.625, 0.065), pt(0.628, 0.062), pt(0.63, 0.061)] },
         ]
     }
     fn scene(colours: &[usize]) -> Scene {
         let grains = colours.iter().enumerate().map(|(i, &c)| cube([1.2 * i as f64, 0.5, 0.5], c)).collect();
         Scene { grains, lattice: Some([[4.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.2, 0.0, 2.0]]), origin: [-0.5, -0.5, -0.5] }
-    }
-
-    #[test]
-    fn fig1c_three_panels() {
-        let dir = tempfile::tempdir().unwrap();
-        let n = 50;
-        let it: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
-        let d = TraceData {
-            n: 1600,
-            p_ext: 1e-4,
-            phi: it.iter().map(|i| 0.6 * (1.0 - (-i / 100.0).exp())).collect(),
-            p_ratio: it.iter().map(|i| 1.0 + 100.0 * (-i / 50.0).exp()).collect(),
-            enthalpy: it.iter().map(|i| 0.1 * (-i / 80.0).exp()).collect(),
-            iteration: it,
-        };
-        let p = fig1c(dir.path(), &d).unwrap();
-        assert_eq!(p, dir.path().join("fig1c.svg"));
-        let s = read(&p);
-        for t in ["Fig. 1c", "1600 grains", "1e-4 Y", "packing fraction", "φ", "p_int / p_ext", "H [Y V_p]", "iteration"] {
-            assert!(s.contains(t), "{t}");
-        }
-        assert_eq!(circles(&s), 0, "lines only");
-        let bad = TraceData { phi: vec![1.0], ..d };
-        assert!(matches!(fig1c(dir.path(), &bad), Err(FigureError::LengthMismatch { .. })));
     }
 
     #[test]
@@ -732,6 +727,37 @@ mod tests {
         assert!(matches!(fig4a(dir.path(), &[bad]), Err(FigureError::LengthMismatch { .. })));
     }
 
+    /// Fig. 5a in the paper's convention: the baseline band of each N in its group's colour
+    /// spans mean ± 2 sd, and an unreliable φ_J is an open marker with a legend note.
+    #[test]
+    fn fig5a_baseline_bands_and_open_phi_j() {
+        let dir = tempfile::tempdir().unwrap();
+        let open = XyPoint { open: true, ..pt(0.70, 0.6) };
+        let d = ScatterData {
+            groups: vec![
+                Group { label: "N = 50".into(), points: vec![pt(0.72, 0.5), open] },
+                Group { label: "N = 100".into(), points: vec![pt(0.74, 0.45), pt(0.75, 0.5)] },
+            ],
+            bands: vec![
+                s2_baseline_band(&s2_baseline_label("at each N"), BandAxis::Y, 0.3, Some(0.05), Colour::Palette(0)),
+                s2_baseline_band("", BandAxis::Y, 0.2, Some(0.025), Colour::Palette(1)),
+            ],
+            open_note: Some("open: φ_J unreliable".into()),
+            ..Default::default()
+        };
+        let s = read(&fig5a(dir.path(), &d, &ClusterBins::default()).unwrap());
+        assert!(s.contains(S2_AXIS) && s.contains("S_2 of random orientations, at each N (mean ± 2 sd)") && s.contains("open: φ_J unreliable"));
+        // Points 4 (one hollow) + legend markers for 2 groups and the note.
+        assert_eq!(circles(&s), 4 + 3);
+        assert_eq!(hollow_circles(&s), 2, "the open point and the note's marker");
+        // Two strips, the first in palette colour 0 (#0072B2), 0.3 ± 0.1 in data units.
+        let strips: Vec<&str> = s.split("<rect").skip(1).filter(|r| r.contains("opacity=\"0.16\"") && !r.contains("width=\"20\"")).collect();
+        assert_eq!(strips.len(), 2, "two strips; the legend's one swatch aside");
+        assert!(strips[0].contains("#0072B2") && strips[1].contains("#D55E00"));
+        let d_no_note = ScatterData { open_note: None, ..d };
+        assert_eq!(circles(&read(&fig5a(dir.path(), &d_no_note, &ClusterBins::default()).unwrap())), 4 + 2);
+    }
+
     #[test]
     fn fig5_cubes() {
         let dir = tempfile::tempdir().unwrap();
@@ -778,7 +804,7 @@ mod tests {
         assert_eq!(circles(&s), 4 + 2);
         // No data at all: both panels say so, neither is blank.
         let s = read(&fig5b(dir.path(), &ScatterData::default(), &w).unwrap());
-        assert!(s.contains("no data at this scale") && s.contains("no data (Z_ff vs S_2)"));
+        assert!(s.contains("no data at this scale") && s.contains("no data (Z_ff vs S_2 = 2 λ_max(Q) − 1)"));
         assert_eq!(w.cut(&[f64::NAN]), None);
         assert_eq!(w.cut(&[0.3]), Some(0.3));
     }
@@ -788,9 +814,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let tau: Vec<f64> = (0..=10).chain((0..10).rev()).map(|i| 0.0035 * i as f64).collect();
         let n = tau.len();
-        let d = RampData { n: 1600, eps_v: vec![1e-4; n], z_ff: (0..n).map(|i| 2.0 + 0.01 * i as f64).collect(), s2: vec![0.2; n], tau_over_p: tau };
+        let d = RampData { n: 1600, eps_v: vec![1e-4; n], z_ff: (0..n).map(|i| 2.0 + 0.01 * i as f64).collect(), s2: vec![0.2; n], tau_over_p: tau, s2_random: Some((0.121, Some(0.01))) };
         let s = read(&fig6(dir.path(), &d).unwrap());
         assert!(s.contains("loading") && s.contains("unloading") && s.contains("τ_xy / p_ext") && s.contains("1600 cubes"));
+        assert!(s.contains("S_2 = 2 λ_max(Q) − 1") && s.contains("S_2 of random orientations, N = 1600 (mean ± 2 sd)"));
         // 11 loading + 10 unloading points (the turning point is in both) per panel, plus 2
         // legend markers per panel.
         assert_eq!(circles(&s), 3 * (11 + 11 + 2));
@@ -886,8 +913,7 @@ mod tests {
             fig8a(dir.path(), &[]).unwrap(),
             fig_speed_accuracy(dir.path(), &[]).unwrap(),
             fig_method_failure(dir.path(), &[]).unwrap(),
-            fig1c(dir.path(), &TraceData { n: 0, p_ext: f64::NAN, iteration: vec![], phi: vec![], p_ratio: vec![], enthalpy: vec![] }).unwrap(),
-            fig6(dir.path(), &RampData { n: 0, tau_over_p: vec![f64::NAN], eps_v: vec![f64::NAN], z_ff: vec![1.0], s2: vec![1.0] }).unwrap(),
+            fig6(dir.path(), &RampData { n: 0, tau_over_p: vec![f64::NAN], eps_v: vec![f64::NAN], z_ff: vec![1.0], s2: vec![1.0], s2_random: None }).unwrap(),
         ] {
             assert!(read(&p).contains("no data"), "{}", p.display());
         }

@@ -6,7 +6,7 @@
 //!   [`declare_table!`] (column name, type, unit, meaning); rows are written as CSV and Parquet
 //!   through polars, deterministically, with a generated data dictionary
 //!   (`reports/data/README.md`).
-//! * Figures ([`chart`], [`band`], [`scene`], [`figures`], [`text`]):
+//! * Figures ([`chart`], [`band`], [`scene`], [`figures`], [`minimization`], [`text`]):
 //!   plotters, SVG backend only, text as SVG text, laid out with estimated text extents so that
 //!   labels do not overlap and long titles wrap.
 //! * Literature values the figures mark, with their sources: [`literature`], one table.
@@ -31,6 +31,7 @@ pub mod chart;
 pub mod error;
 pub mod figures;
 pub mod literature;
+pub mod minimization;
 pub mod scene;
 pub mod summary;
 pub mod release;

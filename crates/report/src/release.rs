@@ -159,12 +159,7 @@ mod tests {
     fn packing(seed: u64, phi: f64) -> PackingRow {
         PackingRow {
             study: "tet".into(),
-            shape: "tetrahedron".into(),
-            s: None,
-            n: 100,
             seed,
-            cell: "variable".into(),
-            p_ext: 1e-4,
             phi,
             phi_j: Some(phi - 0.001),
             phi_j_err: Some(2e-4),
@@ -173,17 +168,14 @@ mod tests {
             z: 6.1,
             z_no_rattlers: 6.3,
             z_ff: 1.2,
-            s2: None,
-            s2_prime: None,
-            s2_random: None,
             tau_max: 3e-7,
             p_ratio: 1.0001,
             enthalpy: 0.016,
             iterations: 1234,
-            status: "converged".into(),
             cpu_s: 1.5,
             code_fingerprint: "abc".into(),
             cache_key: format!("key{seed}"),
+            ..crate::tables::tests::packing_row()
         }
     }
 
@@ -202,7 +194,7 @@ mod tests {
         let cols: usize = all_specs().iter().map(|s| s.columns.len()).sum();
         assert_eq!(lines, cols);
         // The packing columns are all there.
-        for c in ["phi_j", "phi_j_err", "t_order", "z", "z_ff", "s2", "tau_max", "p_ratio", "iterations", "status", "cpu_s", "code_fingerprint", "cache_key"] {
+        for c in ["phi_j", "phi_j_err", "phi_j_reliable", "phi_j_rungs_used", "phi_j_pressures_used", "t_order", "z", "z_ff", "s2_lambda_q", "s2_prime", "s2_literal", "s2_literal_random", "tau_max", "p_ratio", "iterations", "status", "cpu_s", "code_fingerprint", "cache_key"] {
             assert!(PackingRow::SPEC.index_of(c).is_some(), "{c}");
         }
     }

@@ -23,10 +23,11 @@ crate::declare_table! {
         phi_mean: Option<f64> ["1"] "mean packing fraction at p_ext",
         phi_j_mean: Option<f64> ["1"] "mean phi_J over the packings that have one",
         phi_j_sd: Option<f64> ["1"] "sample standard deviation of phi_J over seeds (null for one seed)",
+        phi_j_unreliable: u64 [""] "number of packings whose phi_J is marked unreliable (packings.phi_j_reliable false: fewer than 3 converged rungs in the fit); they are included in phi_j_mean",
         t_order_mean: Option<f64> ["1"] "mean translational order T",
         z_mean: Option<f64> ["1"] "mean contact number Z",
         z_ff_mean: Option<f64> ["1"] "mean face-face contact number Z_ff",
-        s2_mean: Option<f64> ["1"] "mean nematic order S2",
+        s2_literal_mean: Option<f64> ["1"] "mean nematic order in the paper's convention, 2 lambda_max(Q) - 1 (packings.s2_literal)",
         tau_max_mean: Option<f64> ["Y"] "mean maximum shear stress tau_max",
         converged: u64 [""] "number of packings whose status is converged",
     }
@@ -70,11 +71,12 @@ pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
         _ => 0,
     };
     let (study, shape, s, cell, n, p_ext) = (col("study")?, col("shape")?, col("s")?, col("cell")?, col("n")?, col("p_ext")?);
-    let observables = ["phi", "phi_j", "t_order", "z", "z_ff", "s2", "tau_max"]
+    let observables = ["phi", "phi_j", "t_order", "z", "z_ff", "s2_literal", "tau_max"]
         .into_iter()
         .map(col)
         .collect::<Result<Vec<_>, _>>()?;
     let status = col("status")?;
+    let reliable = col("phi_j_reliable")?;
 
     /// The non-null values of each observable over one group, and the converged count.
     #[derive(Default)]
@@ -82,6 +84,7 @@ pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
         rows: u64,
         values: [Vec<f64>; 7],
         converged: u64,
+        unreliable: u64,
     }
     // Keyed by the configuration, floats by their bit patterns (exact grouping, as polars does).
     let mut groups: BTreeMap<(String, String, Option<u64>, String, u64, u64), Group> = BTreeMap::new();
@@ -102,6 +105,7 @@ pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
             }
         }
         g.converged += (str_at(status, i) == "converged") as u64;
+        g.unreliable += u64::from(reliable.get(i) == Value::Bool(false));
     }
     let rows: Vec<SummaryRow> = groups
         .into_iter()
@@ -116,10 +120,11 @@ pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
             phi_mean: mean(&g.values[0]),
             phi_j_mean: mean(&g.values[1]),
             phi_j_sd: sample_sd(&g.values[1]),
+            phi_j_unreliable: g.unreliable,
             t_order_mean: mean(&g.values[2]),
             z_mean: mean(&g.values[3]),
             z_ff_mean: mean(&g.values[4]),
-            s2_mean: mean(&g.values[5]),
+            s2_literal_mean: mean(&g.values[5]),
             tau_max_mean: mean(&g.values[6]),
             converged: g.converged,
         })
@@ -133,20 +138,14 @@ mod tests {
     use crate::table::{ColumnData, Value};
 
     fn row(shape: &str, seed: u64, phi_j: Option<f64>, s2: Option<f64>, status: &str) -> PackingRow {
-        PackingRow {
-            study: "st".into(), shape: shape.into(), s: None, n: 100, seed, cell: "variable".into(),
-            p_ext: 1e-4, phi: 0.63, phi_j, phi_j_err: None, t_order: Some(0.06), t_order_literal: None,
-            z: 6.0, z_no_rattlers: 6.2, z_ff: 1.0 + seed as f64, s2, s2_prime: None, s2_random: None,
-            tau_max: 1e-7, p_ratio: 1.0, enthalpy: 0.0, iterations: 10, status: status.into(),
-            cpu_s: 1.0, code_fingerprint: "f".into(), cache_key: "k".into(),
-        }
+        PackingRow { shape: shape.into(), seed, phi_j, s2_literal: s2, z_ff: 1.0 + seed as f64, status: status.into(), ..crate::tables::tests::packing_row() }
     }
 
     #[test]
     fn means_over_seeds_match_hand_computation() {
         let rows = vec![
             row("tetrahedron", 1, Some(0.62), None, "converged"),
-            row("tetrahedron", 2, Some(0.64), None, "max-iterations"),
+            PackingRow { phi_j_reliable: Some(false), ..row("tetrahedron", 2, Some(0.64), None, "max-iterations") },
             row("tetrahedron", 3, None, None, "converged"),
             row("cube", 1, Some(0.8), Some(0.2), "converged"),
         ];
@@ -161,7 +160,9 @@ mod tests {
         let Value::F64(sd) = s.column("phi_j_sd").unwrap().get(1) else { panic!("phi_j_sd") };
         assert!((sd - 0.02 / 2f64.sqrt()).abs() < 1e-12, "{sd}");
         assert_eq!(s.column("phi_j_sd").unwrap().get(0), Value::Null, "one seed: no spread");
-        assert_eq!(s.column("s2_mean").unwrap().get(1), Value::Null);
+        assert_eq!(s.column("s2_literal_mean").unwrap().get(1), Value::Null);
+        assert_eq!(s.column("s2_literal_mean").unwrap().get(0), Value::F64(0.2));
+        assert_eq!(s.column("phi_j_unreliable").unwrap(), &ColumnData::U64(vec![Some(0), Some(1)]));
         let Value::F64(z) = s.column("z_ff_mean").unwrap().get(1) else { panic!("z_ff_mean") };
         assert!((z - 3.0).abs() < 1e-12);
     }
