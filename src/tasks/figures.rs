@@ -523,7 +523,8 @@ fn spheres(out: &Path, pk: &Rows, jam: &[usize], thumbs: Vec<Thumbnail>) -> Resu
     }
     a.bands.push(literature::band(Mark::SoftSpheresPhiJ, &[], BandAxis::Y, Colour::Black));
     b.bands.push(literature::band(Mark::SoftSpheresZ, &[], BandAxis::Y, Colour::Black));
-    let mut f = Figure::new("_spheres", "Validation — frictionless spheres against the literature", vec![a, b], 2);
+    // One column: two make the SVG 1400 px wide, shown at about half size on a page.
+    let mut f = Figure::new("_spheres", "Validation — frictionless spheres against the literature", vec![a, b], 1);
     f.thumbnails = thumbs;
     f.thumbnail_palette = vec![(report::chart::PALETTE[5], format!("sphere of unit volume, radius {:.3}", (3.0 / (4.0 * std::f64::consts::PI)).cbrt()))];
     f.thumbnail_legend_title = "grains:".into();

@@ -107,6 +107,36 @@ pub(crate) fn range_values(
     }
 }
 
+/// Points along the centre lines of `bands` (plot coordinates), 21 per line across the plot
+/// spanning `ranges` of the axes `axes` (x, y): where the legend should not go.
+pub(crate) fn centre_samples(
+    bands: &[Band],
+    axes: (&Axis, &Axis),
+    ranges: ((f64, f64), (f64, f64)),
+) -> Vec<(f64, f64)> {
+    let (xr, yr) = ranges;
+    let along = |r: (f64, f64), k: usize| r.0 + (r.1 - r.0) * k as f64 / 20.0;
+    let mut out = Vec::new();
+    for b in bands {
+        let axis = if b.axis == BandAxis::X {
+            axes.0
+        } else {
+            axes.1
+        };
+        let Some((_, _, Some(c))) = b.to_plot(axis) else {
+            continue;
+        };
+        out.extend((0..=20).map(|k| {
+            if b.axis == BandAxis::X {
+                (c, along(yr, k))
+            } else {
+                (along(xr, k), c)
+            }
+        }));
+    }
+    out
+}
+
 /// Fill and line styles of a band of colour `c`.
 pub(crate) fn styles(c: Colour) -> (ShapeStyle, ShapeStyle) {
     let rgb = c.rgb();
@@ -169,9 +199,11 @@ where
         }
         if let (Some(anno), false) = (anno, b.label.is_empty()) {
             labelled = true;
+            // A line without a strip has a line alone as its sample.
+            let h = if hi > lo { 5 } else { 0 };
             anno.label(b.label.clone()).legend(move |(x, y)| {
                 EmptyElement::at((x, y))
-                    + Rectangle::new([(-10, -5), (10, 5)], fill)
+                    + Rectangle::new([(-10, -h), (10, h)], fill)
                     + PathElement::new(vec![(-10, 0), (10, 0)], line)
             });
         }

@@ -599,7 +599,7 @@ pub fn fmt_num(v: f64) -> String {
 
 /// Number of points in each corner band (order: upper right, upper left, lower right, lower
 /// left); `band` = (width, height) of the legend box as fractions of the plot.
-fn corner_counts(prepared: &[Prepared], xr: (f64, f64), yr: (f64, f64), band: (f64, f64)) -> [usize; 4] {
+fn corner_counts(prepared: &[&Prepared], xr: (f64, f64), yr: (f64, f64), band: (f64, f64)) -> [usize; 4] {
     let mut counts = [0usize; 4];
     for &(x, y, _, _) in prepared.iter().flat_map(|p| &p.pts) {
         let fx = (x - xr.0) / (xr.1 - xr.0);
@@ -644,7 +644,9 @@ fn draw_side_legend(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figu
     let mut y = 56;
     for b in panel.bands.iter().filter(|b| !b.label.is_empty()) {
         let (fill, line) = band::styles(b.colour);
-        area.draw(&Rectangle::new([(6, y - 5), (26, y + 5)], fill)).map_err(|e| derr(&e))?;
+        if b.hi > b.lo {
+            area.draw(&Rectangle::new([(6, y - 5), (26, y + 5)], fill)).map_err(|e| derr(&e))?;
+        }
         area.draw(&PathElement::new(vec![(6, y), (26, y)], line)).map_err(|e| derr(&e))?;
         area.draw(&Text::new(b.label.clone(), (SIDE_LEGEND_TEXT_X as i32, y), style.clone())).map_err(|e| derr(&e))?;
         y += 20;
@@ -743,7 +745,11 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         ((7 * max_chars + 70) as f64 / (w_px as f64 - 110.0).max(1.0)).min(0.9),
         ((20 * n_entries + 20) as f64 / (h_px as f64 - 110.0).max(1.0)).min(0.9),
     );
-    let counts = corner_counts(&prepared, xr, yr, band);
+    // Reference bands count as data where their centre lines cross the plot, so that the
+    // legend does not sit on them.
+    let band_pts = Prepared { pts: band::centre_samples(&panel.bands, (&panel.x, &panel.y), (xr, yr)).into_iter().map(|(x, y)| (x, y, None, None)).collect() };
+    let with_bands: Vec<&Prepared> = prepared.iter().chain(std::iter::once(&band_pts)).collect();
+    let counts = corner_counts(&with_bands, xr, yr, band);
     let mut legend_pos = match panel.legend {
         LegendPos::UpperLeft => SeriesLabelPosition::UpperLeft,
         LegendPos::LowerLeft => SeriesLabelPosition::LowerLeft,

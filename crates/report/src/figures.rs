@@ -610,7 +610,8 @@ pub fn fig_method_failure(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, Fig
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         frac.series.push(Series::line_markers(name, pts).colour(Colour::Palette(i)));
     }
-    write_figure(&Figure::new("_method_failure", "Where the minimizers fail", vec![it, frac], 2), dir)
+    // Stacked for the reason given at Fig. 5b.
+    write_figure(&Figure::new("_method_failure", "Where the minimizers fail", vec![it, frac], 1), dir)
 }
 
 #[cfg(test)]
