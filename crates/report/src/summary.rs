@@ -99,13 +99,13 @@ pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
         );
         let g = groups.entry(key).or_default();
         g.rows += 1;
+        g.unreliable += u64::from(reliable.get(i) == Value::Bool(false));
         for (k, c) in observables.iter().enumerate() {
             if let Some(x) = f64_at(c, i) {
                 g.values[k].push(x);
             }
         }
         g.converged += (str_at(status, i) == "converged") as u64;
-        g.unreliable += u64::from(reliable.get(i) == Value::Bool(false));
     }
     let rows: Vec<SummaryRow> = groups
         .into_iter()
