@@ -66,7 +66,7 @@ crate::declare_table! {
         mean_depth: f64 ["V_p^(1/3)"] "mean contact depth <delta>, delta_ab = V_ab / |S_ab|",
         z: f64 ["1"] "mean contact number Z",
         p_ratio: f64 ["1"] "p_int / p_ext",
-        in_fit: bool [""] "whether this step enters the phi_J extrapolation",
+        in_fit: bool [""] "whether this step entered the phi_J fit (phi_j.json's rungs[].used: a rung whose minimization did not end in an accepted state is left out; files without rungs: pressures_used)",
         iterations: u64 [""] "minimizer iterations of this step",
         status: String [""] "minimizer status",
         cpu_s: f64 ["s"] "CPU time of this step's task in seconds (as packings.cpu_s)",
