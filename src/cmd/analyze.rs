@@ -39,6 +39,9 @@ pub struct Args {
     /// RDF bin width (units of R_min).
     #[arg(long, default_value_t = 0.02, value_name = "DR")]
     pub bin_width: f64,
+    /// Bin width of the histogram T integrates (units of R_min; `analysis::rdf::T_BIN_WIDTH`).
+    #[arg(long, default_value_t = analysis::rdf::T_BIN_WIDTH, value_name = "DR")]
+    pub t_bin_width: f64,
 }
 
 fn read_packing(path: &std::path::Path) -> anyhow::Result<packing::Packing> {
@@ -63,15 +66,17 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     }
     let r_max = settings.rdf.r_max;
     // The analysis' own test: at most 10^6 bins up to r_max.
-    if !(args.bin_width.is_finite() && args.bin_width > 0.0 && r_max / args.bin_width <= 1e6) {
-        return Err(anyhow::Error::new(BadInput(format!(
-            "--bin-width {}: expected a positive width of at least {:e} R_min (at most 10^6 bins up to r = {r_max} R_min)",
-            args.bin_width,
-            r_max / 1e6
-        ))));
+    for (flag, w) in [("--bin-width", args.bin_width), ("--t-bin-width", args.t_bin_width)] {
+        if !(w.is_finite() && w > 0.0 && r_max / w <= 1e6) {
+            return Err(anyhow::Error::new(BadInput(format!(
+                "{flag} {w}: expected a positive width of at least {:e} R_min (at most 10^6 bins up to r = {r_max} R_min)",
+                r_max / 1e6
+            ))));
+        }
     }
     settings.contacts.face_face_deg = args.face_face_deg;
     settings.rdf.bin_width = args.bin_width;
+    settings.rdf.t_bin_width = args.t_bin_width;
     let a = match analysis::adapt::analyze_packing(&p, h0, &settings) {
         Ok(a) => a,
         Err(e @ analysis::AnalysisError::Setting { .. }) => return Err(anyhow::Error::new(BadInput(e.to_string()))),
@@ -99,7 +104,8 @@ fn text_report(path: &str, a: &analysis::Analysis) -> String {
     let _ = writeln!(o, "phi              {:.6}  (V = {:.6} V_p)", a.phi, a.volume);
     let t = &a.translational_order;
     let _ = writeln!(o, "\n# translational order (r in units of R_min = {:.6} V_p^(1/3))", a.rdf.r_min_length);
-    let _ = writeln!(o, "T                {:.6}  over r/R_min in [{}, {}]", t.t, t.t_range[0], t.t_range[1]);
+    let _ = writeln!(o, "T                {:.6}  over r/R_min in [{}, {}], bins of {} R_min", t.t, t.t_range[0], t.t_range[1], t.bin_width);
+    let _ = writeln!(o, "T_random         {:.6}  (ideal gas at the same N, density and bins: T's counting-noise floor)", t.t_random);
     let _ = writeln!(o, "T_literal        {:.6}  over r/R_min in [{}, {}] (R_min read as half the contact separation)", t.t_literal, t.t_literal_range[0], t.t_literal_range[1]);
     let c = &a.contacts;
     let _ = writeln!(o, "\n# contacts");

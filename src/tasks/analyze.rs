@@ -20,7 +20,9 @@ use super::util::{read_json, read_packing, write_json};
 /// The analysis crate's settings from a study's analysis block: the face-face threshold
 /// θ_ff (degrees), g(r) on `rdf_bins` bins over [0, rdf_r_max] R_min with T integrated over
 /// [1, rdf_r_max] R_min, a fixed KDE bandwidth (degrees), and the random-orientation S2
-/// baseline on or off.
+/// baseline on or off. T is read from a histogram of its own, of the analysis crate's
+/// `T_BIN_WIDTH` (0.1 R_min, chosen against T's noise floor: `analysis::rdf`), not from the
+/// `rdf_bins` that resolve the plotted g(r).
 pub fn settings(a: &AnalysisSpec) -> analysis::Settings {
     let mut s = analysis::Settings::default();
     s.contacts.face_face_deg = a.theta_ff_deg;

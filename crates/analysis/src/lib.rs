@@ -8,7 +8,7 @@
 //!
 //! | observable | module | definition |
 //! | --- | --- | --- |
-//! | g(r), T, T_literal | [`rdf`] | ideal-gas shell normalisation, r in units of R_min |
+//! | g(r), T, T_literal, T's random baseline | [`rdf`], [`poisson`] | ideal-gas shell normalisation (N pairs per grain), r in units of R_min |
 //! | θ_ff, Z_ff, Z, rattlers | [`contacts`] | min angle between n_f and -n_f' over bounding faces |
 //! | PDF of θ_ff | [`kde`] | reflection KDE on [0, θ_max], Silverman bandwidth |
 //! | face-face clusters, percolation | [`clusters`] | components, lattice winding rank |
@@ -50,6 +50,7 @@ pub mod kde;
 pub mod mechanics;
 pub mod nematic;
 pub mod periodic;
+pub mod poisson;
 pub mod random;
 pub mod rdf;
 pub mod synthetic;
@@ -62,7 +63,7 @@ use serde::{Deserialize, Serialize};
 use contacts::{Contact, ContactSettings, ContactStats, GrainGeometry};
 
 /// Version of the serialised [`Analysis`] layout; bump when a field changes meaning or name.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// The state to analyse (one shape for every grain).
 #[derive(Clone, Debug, PartialEq)]
@@ -151,7 +152,7 @@ pub fn analyze(geometry: &GrainGeometry, snap: &Snapshot, settings: &Settings) -
     }
     let cell = periodic::CellGeom::new(snap.h)?;
     let g = rdf::rdf(&cell, &snap.s, geometry.r_min, &settings.rdf)?;
-    let t = rdf::translational_orders(&g, &settings.rdf);
+    let t = rdf::translational_orders(&rdf::rdf(&cell, &snap.s, geometry.r_min, &settings.rdf.for_t())?, &settings.rdf);
     let cs = contacts::contact_stats(geometry, &snap.q, &snap.contacts, &settings.contacts)?;
     let thetas: Vec<f64> = cs.theta_ff_deg.iter().flatten().copied().collect();
     let pdf = kde::bounded_kde(&thetas, &settings.theta_pdf)?;

@@ -10,6 +10,11 @@
 //! numbers `∫ ρ g 4π r² dr`, and N independent uniform points give `E[g] = (N - 1)/N` (the
 //! canonical-ensemble deficit of one point, which vanishes as N grows).
 //!
+//! The normalisation counts N pairs per grain (`N ρ ΔV_k` with ρ = N/V), not N − 1: at large
+//! r it tends to the true g = 1 of a jammed packing, whose one-grain deficit sits in its
+//! correlation hole, while an ideal gas of N points reads (N − 1)/N everywhere. The choice
+//! moves T by at most 1/N (1/N only for a structureless gas).
+//!
 //! Distances are reported in units of R_min, the minimum centroid separation of two touching
 //! grains (for every shape here twice the inradius: tetrahedra face to face, cubes face to
 //! face, spheres 2R). Bins start at r = 0 with a width [`RdfSettings::bin_width`] (default
@@ -19,7 +24,14 @@
 //! piecewise-constant histogram, r in units of R_min (so T is dimensionless and independent of
 //! the unit). Main reading (DESIGN §5): [r_min, r_max] = [1, 4] R_min. Literal reading of the
 //! paper's text (R'_min = R_min / 2, integrate R'_min..4 R'_min): [0.5, 2] R_min, reported as
-//! `t_literal`.
+//! `t_literal`. T is evaluated on a histogram of its own, of width
+//! [`RdfSettings::t_bin_width`] (default 0.1 R_min; why: its doc), independent of the plotted
+//! g(r)'s.
+//!
+//! T has a statistical floor: pair counts fluctuate, so even a structureless system gives
+//! T > 0, shrinking as 1/√(N Δr). [`random_translational_order`] is T of an ideal gas of the
+//! same N, density and bins (each bin's unordered pair count Poisson; closed form in
+//! [`crate::poisson`]), reported beside T as `t_random` as S2's random baseline is.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -40,19 +52,39 @@ pub struct RdfSettings {
     pub t_range: [f64; 2],
     /// Range of the literal reading of T (units of R_min). Default [0.5, 2].
     pub t_literal_range: [f64; 2],
+    /// Bin width of the histogram T integrates (units of R_min). Default [`T_BIN_WIDTH`].
+    pub t_bin_width: f64,
 }
+
+/// Default bin width of T's histogram, 0.1 R_min. T trades two errors: counting noise (its
+/// floor, ∝ 1/√(N Δr): for an ideal gas of 1600 grains at φ = 0.645, 0.043 at 0.02 R_min and
+/// 0.019 at 0.1 R_min, against the paper's T ≈ 0.06) and smoothing (a bin over which g − 1
+/// changes sign loses part of ∫|g − 1|). Measured on jammed tetrahedra (docs/translational-
+/// order.md): from 0.02 to 0.1 R_min T falls by about what the floor falls (noise removed),
+/// beyond 0.1 R_min it falls faster than the floor (structure smoothed away), so T − floor
+/// peaks at 0.1 R_min, where the contact peak (width ~0.1 R_min) is still one bin. The paper
+/// does not state its binning, and its Fig. 2a is not in the source text to read it from.
+pub const T_BIN_WIDTH: f64 = 0.1;
 
 impl Default for RdfSettings {
     fn default() -> Self {
-        RdfSettings { bin_width: 0.02, r_max: 5.0, t_range: [1.0, 4.0], t_literal_range: [0.5, 2.0] }
+        RdfSettings { bin_width: 0.02, r_max: 5.0, t_range: [1.0, 4.0], t_literal_range: [0.5, 2.0], t_bin_width: T_BIN_WIDTH }
     }
 }
 
 impl RdfSettings {
+    /// The same settings with T's bin width as the histogram's: the histogram T integrates.
+    pub fn for_t(&self) -> RdfSettings {
+        RdfSettings { bin_width: self.t_bin_width, ..self.clone() }
+    }
+
     fn check(&self) -> Result<()> {
         let bad = |name, reason: &str| Err(AnalysisError::Setting { name, reason: reason.into() });
         if !(self.bin_width > 0.0 && self.bin_width.is_finite()) {
             return bad("rdf.bin_width", "must be positive and finite");
+        }
+        if !(self.t_bin_width > 0.0 && self.t_bin_width.is_finite() && self.r_max / self.t_bin_width <= 1e6) {
+            return bad("rdf.t_bin_width", "must be positive, finite and give at most 10^6 bins");
         }
         if !(self.r_max.is_finite() && self.r_max >= self.bin_width) {
             return bad("rdf.r_max", "must be finite and at least one bin width");
@@ -153,7 +185,41 @@ pub fn translational_order(rdf: &Rdf, range: [f64; 2]) -> f64 {
     integral / (b - a)
 }
 
-/// Both readings of the translational order parameter (dimensionless).
+/// T of an ideal gas (N uniformly random points) in the same cell, at the same N, density,
+/// bins and normalisation as `rdf`, over `range` (units of R_min): the expectation of
+/// [`translational_order`] when nothing but counting noise is there. Bin k's unordered pair
+/// count is Poisson with mean μ_k = c_k (N − 1)/N, where c_k = N ρ ΔV_k / 2 is the count g = 1
+/// stands for (pairs from one point are independent in a periodic cell, so the count is
+/// binomial with a vanishing success probability, i.e. Poisson), and it adds
+/// E|X/c_k − 1| ([`crate::poisson`]) weighted by its overlap with `range`. Parts of `range`
+/// beyond the histogram add 1, as in [`translational_order`]. Valid while the cell's shortest
+/// periodic distance exceeds the histogram's range (otherwise a grain's own images add pairs
+/// at fixed distances).
+pub fn random_translational_order(rdf: &Rdf, range: [f64; 2]) -> f64 {
+    let [a, b] = range;
+    let n = rdf.n as f64;
+    let dr = rdf.bin_width;
+    let d = dr * rdf.r_min_length; // bin width in length units
+    let mut integral = 0.0;
+    let mut covered = 0.0;
+    for k in 0..rdf.g.len() {
+        let (lo, hi) = (k as f64 * dr, (k + 1) as f64 * dr);
+        let w = (hi.min(b) - lo.max(a)).max(0.0);
+        if w == 0.0 {
+            continue;
+        }
+        let shell = 4.0 / 3.0 * std::f64::consts::PI * (((k + 1) as f64 * d).powi(3) - (k as f64 * d).powi(3));
+        let c = n * rdf.density * shell / 2.0;
+        let floor = if c > 0.0 { crate::poisson::mean_abs_relative_deviation(c * (n - 1.0) / n, c) } else { 1.0 };
+        integral += w * floor;
+        covered += w;
+    }
+    integral += ((b - a) - covered).max(0.0);
+    integral / (b - a)
+}
+
+/// Both readings of the translational order parameter (dimensionless), with the histogram
+/// they were read from and T's random baseline.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TranslationalOrder {
     /// T over [1, 4] R_min (by default), R_min the minimum separation of touching grains.
@@ -164,15 +230,23 @@ pub struct TranslationalOrder {
     pub t_literal: f64,
     /// Integration range of `t_literal` (units of R_min).
     pub t_literal_range: [f64; 2],
+    /// Bin width of the histogram `t` and `t_literal` integrate (units of R_min).
+    pub bin_width: f64,
+    /// T of an ideal gas at the same N, density and bins over `t_range`
+    /// ([`random_translational_order`]): the statistical floor of `t`.
+    pub t_random: f64,
 }
 
-/// Evaluate both readings of T on `rdf`.
+/// Evaluate both readings of T and T's random baseline on `rdf` (the histogram of
+/// [`RdfSettings::for_t`]).
 pub fn translational_orders(rdf: &Rdf, settings: &RdfSettings) -> TranslationalOrder {
     TranslationalOrder {
         t: translational_order(rdf, settings.t_range),
         t_range: settings.t_range,
         t_literal: translational_order(rdf, settings.t_literal_range),
         t_literal_range: settings.t_literal_range,
+        bin_width: rdf.bin_width,
+        t_random: random_translational_order(rdf, settings.t_range),
     }
 }
 
@@ -358,6 +432,62 @@ mod tests {
         }
         // T ~ N^(-1/2) at fixed density: each fourfold N halves it.
         assert!(ts[1] < 0.7 * ts[0] && ts[2] < 0.7 * ts[1], "T = {ts:?}");
+    }
+
+    /// T's random baseline against Monte Carlo: the mean T of 40 ideal gases of 400 uniformly
+    /// random points (each its own seed), analysed by [`rdf`] and [`translational_order`], equals
+    /// the closed form of [`random_translational_order`] within 4 standard errors of the mean
+    /// and 3 % (the Poisson approximation of the pair counts is good to far better). The cell
+    /// (side 8.7 at ρ = 0.6) exceeds twice the histogram's range (4 × 0.9), so no grain meets
+    /// its own image. Both bin widths of the T-binning discussion are checked.
+    #[test]
+    fn random_baseline_matches_monte_carlo_of_uniform_points() {
+        let (n, rho, rmin) = (400usize, 0.6, 0.9);
+        let l = (n as f64 / rho).cbrt();
+        let cell = CellGeom::new(Matrix3::identity() * l).unwrap();
+        assert!(l > 2.0 * 4.0 * rmin);
+        for dr in [0.02, 0.1] {
+            let set = RdfSettings { bin_width: dr, r_max: 4.0, ..Default::default() };
+            let draws: Vec<f64> = (0..40u64)
+                .map(|seed| translational_order(&rdf(&cell, &uniform_points(n, 100 + seed), rmin, &set).unwrap(), set.t_range))
+                .collect();
+            let mean = draws.iter().sum::<f64>() / draws.len() as f64;
+            let sd = (draws.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / (draws.len() - 1) as f64).sqrt();
+            let se = sd / (draws.len() as f64).sqrt();
+            let g = rdf(&cell, &uniform_points(n, 1), rmin, &set).unwrap();
+            let closed = random_translational_order(&g, set.t_range);
+            assert!((mean - closed).abs() < 4.0 * se && (mean - closed).abs() < 0.03 * closed, "Δr = {dr}: MC {mean} ± {se}, closed form {closed}");
+            // The baseline depends on the histogram's geometry only, not on the points.
+            assert_eq!(closed, random_translational_order(&rdf(&cell, &uniform_points(n, 2), rmin, &set).unwrap(), set.t_range));
+        }
+    }
+
+    /// The floor at the paper's size: 1600 tetrahedra (R_min = 2 × inradius of the unit-volume
+    /// tetrahedron, (6√2)^(1/3) / √6 = 0.8327) at φ = 0.645. For large counts each bin adds
+    /// sqrt(2 / (π c_k)) (the normal limit of E|X − c| / c), so T_random ≈ Σ_k Δr sqrt(2/(π c_k))
+    /// / 3 with c_k = N ρ ΔV_k / 2: computed here independently by that sum, and it must
+    /// agree to 1 % (the discreteness corrections are O(1/c_k), c_k ≥ 600 here).
+    #[test]
+    fn random_baseline_of_1600_tetrahedra_is_the_normal_limit() {
+        let (n, phi) = (1600usize, 0.645);
+        let rmin = (6.0 * 2f64.sqrt()).cbrt() / 6f64.sqrt();
+        let l = (n as f64 / phi).cbrt();
+        let cell = CellGeom::new(Matrix3::identity() * l).unwrap();
+        for (dr, expect) in [(0.02, 0.0426), (0.1, 0.0191)] {
+            let set = RdfSettings { bin_width: dr, r_max: 4.0, ..Default::default() };
+            let g = rdf(&cell, &uniform_points(n, 3), rmin, &set).unwrap();
+            let normal: f64 = (((1.0 / dr).round() as usize)..((4.0 / dr).round() as usize))
+                .map(|k| {
+                    let d = dr * rmin;
+                    let shell = 4.0 / 3.0 * std::f64::consts::PI * (((k + 1) as f64 * d).powi(3) - (k as f64 * d).powi(3));
+                    dr * (2.0 / (std::f64::consts::PI * n as f64 * phi * shell / 2.0)).sqrt()
+                })
+                .sum::<f64>()
+                / 3.0;
+            let closed = random_translational_order(&g, set.t_range);
+            assert!((closed - normal).abs() < 0.01 * normal, "Δr = {dr}: {closed} vs {normal}");
+            assert!((closed - expect).abs() < 5e-4, "Δr = {dr}: {closed}");
+        }
     }
 
     #[test]
