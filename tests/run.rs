@@ -3,36 +3,12 @@
 
 mod common;
 
-use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
-use common::{text, tiny_pipeline};
+use common::{jamflow, text, tiny_setup as setup, TINY_STUDY as STUDY};
 
 use report::tables::PackingRow;
 use report::Table;
-
-const STUDY: &str = r#"name: tiny
-description: spheres and tetrahedra, N = 20, down a two-step ladder
-shapes:
-  - kind: sphere
-  - kind: tetrahedron
-sizes: [20]
-seeds: [1]
-cells: [variable]
-figures: [fig2b, spheres]
-"#;
-
-fn jamflow(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jamflow")).current_dir(dir).args(args).output().expect("jamflow runs")
-}
-
-fn setup() -> tempfile::TempDir {
-    let d = tempfile::tempdir().unwrap();
-    std::fs::create_dir_all(d.path().join("studies")).unwrap();
-    std::fs::write(d.path().join("pipeline.yaml"), tiny_pipeline("tiny end-to-end pipeline", "  fig2b: \"T against phi_J\"\n", "5.0e-4, 2.0e-4", 3)).unwrap();
-    std::fs::write(d.path().join("studies/tiny.yaml"), STUDY).unwrap();
-    d
-}
 
 #[test]
 fn tiny_study_runs_end_to_end_then_is_cached() {

@@ -53,7 +53,7 @@ fn a_submission_run_by_the_fake_cluster_fills_the_cache_and_run_then_executes_no
     let o = jamflow(d.path(), &["slurm", "-o", "sub", "--partition", "debug", "--time-limit", "10:00"], Some(Path::new(&path)));
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("3 job(s) submitted for 11 task(s); 0 needed task(s) already cached"), "{out}");
+    assert!(out.contains("3 job(s) submitted for 12 task(s); 0 needed task(s) already cached"), "{out}");
     let rec = Submission::read(&d.path().join("sub/submission.json")).unwrap();
     assert!(rec.complete && rec.profile == "tiny");
     assert_eq!(rec.job_ids(), vec!["1001", "1002", "1003"]);
@@ -61,7 +61,7 @@ fn a_submission_run_by_the_fake_cluster_fills_the_cache_and_run_then_executes_no
     let calls = fake.calls();
     assert_eq!(calls.len(), 3);
     assert_eq!(calls[2].afterok(), vec!["1001", "1002"]);
-    assert!(rec.jobs[2].tasks.iter().all(|t| t.starts_with("aggregate/") || t.starts_with("figure/") || t == "tables"));
+    assert!(rec.jobs[2].tasks.iter().all(|t| t.starts_with("aggregate/") || t.starts_with("figure/") || t == "tables" || t == "report"));
     assert!(std::fs::read_to_string(&rec.jobs[0].script).unwrap().contains("#SBATCH --partition=debug"));
     assert!(!sbatch.is_empty());
 
@@ -80,7 +80,7 @@ fn a_submission_run_by_the_fake_cluster_fills_the_cache_and_run_then_executes_no
     // And a new submission has nothing to do.
     let none = jamflow(d.path(), &["slurm", "-o", "sub2", "--sbatch", &sbatch, "--binary", env!("CARGO_BIN_EXE_jamflow")], None);
     assert_eq!(none.status.code(), Some(0), "{}", text(&none));
-    assert!(String::from_utf8_lossy(&none.stdout).contains("0 job(s) submitted for 0 task(s); 11 needed task(s) already cached"), "{}", text(&none));
+    assert!(String::from_utf8_lossy(&none.stdout).contains("0 job(s) submitted for 0 task(s); 12 needed task(s) already cached"), "{}", text(&none));
     assert_eq!(fake.calls().len(), 3);
 }
 
@@ -94,8 +94,8 @@ fn dry_run_needs_no_sbatch_and_bad_input_names_what_was_expected() {
     let dry = jamflow(d.path(), &["slurm", "--dry-run", "--per-task", "-o", "dry", "--binary", bin], Some(&empty));
     assert_eq!(dry.status.code(), Some(0), "{}", text(&dry));
     let out = String::from_utf8_lossy(&dry.stdout);
-    assert!(out.contains("11 job(s) planned (dry run, nothing submitted)"), "{out}");
-    assert_eq!(out.matches("\"$sb\" --parsable").count(), 11, "{out}");
+    assert!(out.contains("12 job(s) planned (dry run, nothing submitted)"), "{out}");
+    assert_eq!(out.matches("\"$sb\" --parsable").count(), 12, "{out}");
     assert!(out.contains("--dependency=afterok:$J0"), "{out}");
     assert!(!d.path().join("cache/entries").read_dir().map(|r| r.count() > 0).unwrap_or(false), "a dry run runs nothing");
 

@@ -7,11 +7,9 @@
 //! shape, s, N and cell, with each grain's face-face cluster size, for the cluster-coloured
 //! thumbnails) and `shear.json` (per shear history: G, the yield step, the loop areas).
 //!
-//! CPU seconds (`packings.cpu_s`, `ladder.cpu_s`, `methods.cpu_s`) come from the cache
-//! manifests of the upstream tasks (`cpu_seconds`, the CPU time of the task's threads; see
-//! `util::recorded_seconds`), because no task writes a time into its outputs. They describe the
-//! run that produced the cached bytes. Entries written before the executor recorded CPU time
-//! (2026-12-14) give their wall seconds instead; NaN when neither is known.
+//! No machine time enters these tables (they feed every figure, whose bytes and cache keys
+//! must be the same on every machine): the cost of a method is its energy evaluations, and
+//! the CPU seconds are the `timings` table's, joined by cache key (`super::timings`).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -25,7 +23,7 @@ use pipeline::{InputArtifact, TaskKind, TaskSpec};
 use report::tables::{ClusterRow, LadderRow, MethodRow, PackingRow, RdfRow, ShearRow, ThetaFfRow, TraceRow};
 use report::Table;
 
-use super::util::{cache_key, read_json, read_packing, recorded_seconds, write_json};
+use super::util::{cache_key, read_json, read_packing, write_json};
 
 /// Labels shared by the rows of one realization.
 struct Labels {
@@ -145,7 +143,6 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         let pj = best_phi_j(&st.real, &st.history);
         let an = analyses.get(&(rkey(&st.real), bits(&st.history)));
         let key = cache_key(st.input);
-        let secs = recorded_seconds(st.input).unwrap_or(f64::NAN);
         let iterations = u(&rep["iterations"]) + u(&st.state["precompression"]["iterations"]);
         let nem = an.map(|a| &a["nematic"]).filter(|n| !n.is_null());
         packings.push(PackingRow {
@@ -161,6 +158,8 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             phi_j_err: pj.and_then(|p| p.fit["phi_j_stderr"].as_f64()),
             t_order: an.and_then(|a| a["translational_order"]["t"].as_f64()),
             t_order_literal: an.and_then(|a| a["translational_order"]["t_literal"].as_f64()),
+            t_order_random: an.and_then(|a| a["translational_order"]["t_random"].as_f64()),
+            t_bin_width: an.and_then(|a| a["translational_order"]["bin_width"].as_f64()),
             z: f(&sum["z"]),
             z_no_rattlers: an.map_or(f64::NAN, |a| f(&a["contacts"]["z_no_rattlers"])),
             z_ff: an.map_or(f64::NAN, |a| f(&a["contacts"]["z_ff"])),
@@ -172,7 +171,6 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             enthalpy: f(&sum["enthalpy"]),
             iterations,
             status: s_of(&rep["status"]),
-            cpu_s: secs,
             code_fingerprint: engine_fp.to_string(),
             cache_key: key.clone(),
         });
@@ -193,7 +191,6 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             in_fit: used.contains(&p_ext.to_bits()),
             iterations,
             status: s_of(&rep["status"]),
-            cpu_s: secs,
             cache_key: key.clone(),
         });
         if let Some(tr) = st.state.get("trace").filter(|t| !t.is_null() && st.history.len() == 1) {
@@ -299,7 +296,10 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         let l = labels(&p.real);
         let chain: Vec<&State> = states.iter().filter(|s| rkey(&s.real) == rkey(&p.real) && bits(&p.pressures[..s.history.len().min(p.pressures.len())]) == bits(&s.history)).collect();
         let iterations: u64 = chain.iter().map(|s| u(&s.state["report"]["iterations"]) + u(&s.state["precompression"]["iterations"])).sum();
-        let cpu: f64 = chain.iter().map(|s| recorded_seconds(s.input).unwrap_or(f64::NAN)).sum();
+        let evaluations: u64 = chain.iter().map(|s| u(&s.state["report"]["evaluations"]) + u(&s.state["precompression"]["evaluations"])).sum();
+        let mut ordered = chain.clone();
+        ordered.sort_by_key(|s| s.history.len());
+        let task_keys = ordered.iter().map(|s| cache_key(s.input)).collect::<Vec<_>>().join(";");
         let converged = chain.len() == p.pressures.len() && chain.iter().all(|s| s.state["report"]["status"] == "converged");
         let last = chain.iter().max_by_key(|s| s.history.len());
         let pr = &p.real.protocol;
@@ -332,7 +332,8 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 ladder_len: p.pressures.len() as u64,
                 p_ext: p.pressures.iter().copied().fold(f64::INFINITY, f64::min),
                 iterations,
-                cpu_s: cpu,
+                evaluations,
+                task_keys,
                 converged,
                 status: last.map(|s| s_of(&s.state["report"]["status"])).unwrap_or_default(),
                 phi_j: p.fit["phi_j"].as_f64(),

@@ -278,7 +278,9 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
                 (x, pk.f("t_order", i), e)
             });
             d.thumbnails = thumbnails(inputs, &bins, 3, |t| t["cell"] == "variable")?;
-            fig::fig2b(out, &d, &bins)
+            let limit: Vec<report::fig2b_limit::TPoint> =
+                variable.iter().filter_map(|&i| Some(report::fig2b_limit::TPoint { n: pk.u("n", i), t: pk.of("t_order", i)?, t_random: pk.of("t_order_random", i) })).collect();
+            fig::fig2b(out, &d, &limit, &bins)
         }
         "fig3a" => fig::fig3a(out, &scatter(&jam, &by_cell, &|i| (pk.f("t_order", i), pk.f("z_ff", i), None))),
         "fig3b" => fig::fig3b(out, &scatter(&jam, &by_cell, &|i| (pk.f("tau_max", i), pk.f("t_order", i), None))),
@@ -391,7 +393,7 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
                     ),
                     p_ext: m.f("p_ext", i),
                     iterations: m.u("iterations", i),
-                    cpu_s: m.f("cpu_s", i),
+                    cost: m.f("n", i) * m.f("evaluations", i),
                     converged: m.b("converged", i),
                     phi_j_error: m.of("phi_j_error", i),
                 })

@@ -8,20 +8,23 @@
 //! | aggregate | [`aggregate`] | `<table>.parquet`, `thumbnails.json`, `shear.json` |
 //! | figure | [`figures`] | `fig<id>.svg` |
 //! | tables | [`tables`] | `<table>.csv`, `<table>.parquet`, `summary.*`, `README.md` |
+//! | report | [`tables`] | `REPORT.md` |
 //!
 //! Determinism: every output depends only on the task's parameters and input files, never on
 //! time, paths or thread counts, so a rerun is byte-identical and early cutoff works. Timings
-//! are not in any output: the executor records each task's wall and CPU time in the cache manifest,
-//! and the aggregate reads them from there into the `cpu_s` columns (a side channel, see
-//! [`aggregate`]).
+//! are not in any output: the executor records each task's wall and CPU time in the cache
+//! manifest, and after a run that completed the release the runner publishes them as the
+//! `timings` table beside it ([`timings`]), which no task reads.
 //!
-//! Code fingerprints per kind are computed by `build.rs` over the sources each kind runs.
+//! Code fingerprints per kind are computed by `build.rs` over the sources each kind runs; the
+//! report kind shares the tables kind's (its code is the report crate and `tables.rs`).
 
 pub mod aggregate;
 pub mod analyze;
 pub mod engine;
 pub mod figures;
 pub mod tables;
+pub mod timings;
 pub mod util;
 
 use std::path::Path;
@@ -39,7 +42,7 @@ impl TaskRunner for Runner {
             TaskKind::Analyze | TaskKind::AnalyzeShear => env!("JAMFLOW_FP_ANALYSIS"),
             TaskKind::Aggregate => env!("JAMFLOW_FP_AGGREGATE"),
             TaskKind::Figure => env!("JAMFLOW_FP_FIGURE"),
-            TaskKind::Tables => env!("JAMFLOW_FP_TABLES"),
+            TaskKind::Tables | TaskKind::Report => env!("JAMFLOW_FP_TABLES"),
         }
         .to_string()
     }
@@ -55,7 +58,12 @@ impl TaskRunner for Runner {
             TaskKind::Aggregate => aggregate::aggregate(task, inputs, out),
             TaskKind::Figure => figures::figure(task, inputs, out),
             TaskKind::Tables => tables::tables(task, inputs, out),
+            TaskKind::Report => tables::report(task, inputs, out),
         };
         r.map_err(|e| format!("{e:#}").into())
+    }
+
+    fn after_run(&self, _plan: &pipeline::Plan, summary: &pipeline::Summary, reports: &Path) -> Result<(), TaskError> {
+        timings::publish(summary, reports).map_err(|e| format!("{e:#}").into())
     }
 }

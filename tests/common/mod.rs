@@ -1,7 +1,35 @@
 //! What the end-to-end tests of the binary share: the tiny pipeline file and output helpers.
 #![allow(dead_code)] // each test crate uses part of it
 
-use std::process::Output;
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// The tiny study of [`tiny_setup`]: spheres and tetrahedra, N = 20, one seed, variable cell.
+pub const TINY_STUDY: &str = r#"name: tiny
+description: spheres and tetrahedra, N = 20, down a two-step ladder
+shapes:
+  - kind: sphere
+  - kind: tetrahedron
+sizes: [20]
+seeds: [1]
+cells: [variable]
+figures: [fig2b, spheres]
+"#;
+
+/// Run the binary in `dir`.
+pub fn jamflow(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_jamflow")).current_dir(dir).args(args).output().expect("jamflow runs")
+}
+
+/// A temporary directory with the tiny pipeline (ladder 5e-4, 2e-4, fit over 3 points, Fig. 2b
+/// and the spheres figure) and [`TINY_STUDY`].
+pub fn tiny_setup() -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(d.path().join("studies")).unwrap();
+    std::fs::write(d.path().join("pipeline.yaml"), tiny_pipeline("tiny end-to-end pipeline", "  fig2b: \"T against phi_J\"\n", "5.0e-4, 2.0e-4", 3)).unwrap();
+    std::fs::write(d.path().join("studies/tiny.yaml"), TINY_STUDY).unwrap();
+    d
+}
 
 /// A tiny pipeline.yaml (profile `tiny`, studies/tiny.yaml, spheres figure always): `title` is
 /// its comment line, `extra_figures` more lines of the `figures:` map (each

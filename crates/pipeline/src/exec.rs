@@ -125,6 +125,11 @@ pub struct TaskResult {
     pub key: Option<String>,
     /// Its output hash, when it completed.
     pub output_hash: Option<String>,
+    /// Wall seconds the cache recorded for the run that produced its entry (this run's or an
+    /// earlier one's), when it completed.
+    pub recorded_seconds: Option<f64>,
+    /// CPU seconds likewise, when recorded.
+    pub recorded_cpu_seconds: Option<f64>,
 }
 
 /// The result of a run, one entry per task in plan order.
@@ -134,6 +139,8 @@ pub struct Summary {
     pub tasks: Vec<TaskResult>,
     /// Wall time of the run, seconds.
     pub seconds: f64,
+    /// The error of [`TaskRunner::after_run`], if it failed.
+    pub after_run_error: Option<String>,
 }
 
 impl Summary {
@@ -161,7 +168,7 @@ impl Summary {
     /// 0 when every needed task completed, 1 when some task failed (or was skipped for it),
     /// 3 when none failed but the time budget left tasks [`Outcome::Deferred`].
     pub fn exit_code(&self) -> i32 {
-        if self.tasks.iter().any(|t| matches!(t.outcome, Outcome::Failed { .. } | Outcome::Skipped { .. })) {
+        if self.after_run_error.is_some() || self.tasks.iter().any(|t| matches!(t.outcome, Outcome::Failed { .. } | Outcome::Skipped { .. })) {
             1
         } else if self.deferred() > 0 {
             3
@@ -209,6 +216,9 @@ impl Summary {
                 "time budget reached: {} task(s) not started; rerun the same command to resume from the cache",
                 self.deferred()
             );
+        }
+        if let Some(e) = &self.after_run_error {
+            let _ = writeln!(s, "FAILED after the run: {e}");
         }
         for (name, err) in self.failures() {
             let _ = writeln!(s, "FAILED {name}: {err}");
@@ -594,7 +604,13 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
             outcome: outcome[i].clone().unwrap_or(if need[i] { Outcome::Deferred } else { Outcome::NotNeeded }),
             key: keys[i].clone(),
             output_hash: done[i].as_ref().map(|(_, m)| m.output_hash.clone()),
+            recorded_seconds: done[i].as_ref().map(|(_, m)| m.seconds),
+            recorded_cpu_seconds: done[i].as_ref().and_then(|(_, m)| m.cpu_seconds),
         })
         .collect();
-    Ok(Summary { tasks, seconds: t_start.elapsed().as_secs_f64() })
+    let mut summary = Summary { tasks, seconds: t_start.elapsed().as_secs_f64(), after_run_error: None };
+    if opts.publish {
+        summary.after_run_error = runner.after_run(plan, &summary, &reports).err().map(|e| error_chain(e.as_ref()));
+    }
+    Ok(summary)
 }

@@ -361,7 +361,7 @@ impl Plan {
                     TaskKind::Analyze | TaskKind::AnalyzeShear => "#a6d96a",
                     TaskKind::Shear => "#f4a582",
                     TaskKind::Aggregate => "#e0e0e0",
-                    TaskKind::Figure | TaskKind::Tables => "#ffffbf",
+                    TaskKind::Figure | TaskKind::Tables | TaskKind::Report => "#ffffbf",
                 },
             };
             let label = t.name.replace('\\', "\\\\").replace('"', "\\\"");

@@ -9,7 +9,7 @@
 //! jam -> shear(segment 1) -> shear(segment 2) -> ...        (per schedule, chained)
 //!   jam + segments -> analyze_shear
 //! every task of the study -> aggregate(study)
-//! aggregates of its studies -> figure(id);  every aggregate -> tables
+//! aggregates of its studies -> figure(id);  every aggregate -> tables, report (REPORT.md)
 //! ```
 //! A task's identity is its kind and canonical parameters; two studies asking for the same
 //! computation (say the shear study's N = 100 jams and the tetrahedra study's) share one
@@ -78,6 +78,11 @@ impl Plan {
         t.publish = Some("data".into());
         let tables = b.add(t, aggregates.iter().map(|(_, i)| *i).collect(), "");
         targets.insert("tables".into(), tables);
+        let params = ReportParams { figures: res.figures.keys().cloned().collect(), studies: aggregates.iter().map(|(s, _)| s.clone()).collect() };
+        let mut t = TaskSpec::new("report", TaskKind::Report, &params);
+        t.publish = Some(String::new());
+        let report = b.add(t, aggregates.iter().map(|(_, i)| *i).collect(), "");
+        targets.insert("report".into(), report);
         for (s, i) in &aggregates {
             targets.entry(s.clone()).or_insert(*i);
         }

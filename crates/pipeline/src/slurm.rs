@@ -226,7 +226,7 @@ pub struct JobGraph {
 }
 
 fn is_gathering(k: TaskKind) -> bool {
-    matches!(k, TaskKind::Aggregate | TaskKind::Figure | TaskKind::Tables)
+    matches!(k, TaskKind::Aggregate | TaskKind::Figure | TaskKind::Tables | TaskKind::Report)
 }
 
 fn find(parent: &mut [usize], mut x: usize) -> usize {

@@ -41,11 +41,14 @@ pub enum TaskKind {
     Figure,
     /// The data release tables. Params [`TablesParams`]; inputs: every aggregate.
     Tables,
+    /// `REPORT.md`, the paper's numbers beside ours. Params [`ReportParams`]; inputs: every
+    /// aggregate.
+    Report,
 }
 
 impl TaskKind {
     /// Every kind, in pipeline order.
-    pub const ALL: [TaskKind; 9] = [
+    pub const ALL: [TaskKind; 10] = [
         TaskKind::Jam,
         TaskKind::Relax,
         TaskKind::PhiJ,
@@ -55,6 +58,7 @@ impl TaskKind {
         TaskKind::Aggregate,
         TaskKind::Figure,
         TaskKind::Tables,
+        TaskKind::Report,
     ];
 
     /// The snake_case name used in task names, key.json and the plan listing.
@@ -69,6 +73,7 @@ impl TaskKind {
             TaskKind::Aggregate => "aggregate",
             TaskKind::Figure => "figure",
             TaskKind::Tables => "tables",
+            TaskKind::Report => "report",
         }
     }
 }
@@ -188,6 +193,15 @@ pub struct TablesParams {
     pub studies: Vec<String>,
 }
 
+/// Parameters of [`TaskKind::Report`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReportParams {
+    /// Figure ids of the plan, sorted.
+    pub figures: Vec<String>,
+    /// Studies, in input order.
+    pub studies: Vec<String>,
+}
+
 /// A node of the plan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TaskSpec {
@@ -206,7 +220,7 @@ pub struct TaskSpec {
     /// than `-j` cores' worth of tasks at once.
     pub threads: usize,
     /// Subdirectory of the report directory its outputs are copied to after it completes
-    /// (`figures`, `data`), if any.
+    /// (`figures`, `data`; empty: the report directory itself), if any.
     pub publish: Option<String>,
     /// Studies that asked for it, sorted.
     pub studies: Vec<String>,
@@ -276,5 +290,13 @@ pub trait TaskRunner: Sync {
     /// Cores the task will use; defaults to the plan's [`TaskSpec::threads`].
     fn thread_demand(&self, task: &TaskSpec) -> usize {
         task.threads
+    }
+
+    /// Called once at the end of a run that publishes (`ExecOptions::publish`), with every
+    /// task's result and the report directory: what no task may write, because it is not a
+    /// function of the inputs (the machine times of the tasks), is published here. An error
+    /// fails the run (exit code 1) after everything else is done. Default: nothing.
+    fn after_run(&self, _plan: &crate::plan::Plan, _summary: &crate::exec::Summary, _reports_dir: &Path) -> Result<(), TaskError> {
+        Ok(())
     }
 }

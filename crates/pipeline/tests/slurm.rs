@@ -158,7 +158,7 @@ fn per_realization_jobs_fill_the_cache_concurrently_without_duplicating_work() {
     // Three realizations (seed 1 variable with its shear chain, seed 2, seed 1 fixed) and the
     // gathering job after all of them.
     let names: Vec<&str> = rec.jobs.iter().map(|j| j.name.as_str()).collect();
-    assert_eq!(names, vec!["jam/tetrahedron/N8/seed1/variable+7", "jam/tetrahedron/N8/seed2/variable+4", "jam/tetrahedron/N8/seed1/fixed+4", "aggregate/tiny+5"]);
+    assert_eq!(names, vec!["jam/tetrahedron/N8/seed1/variable+7", "jam/tetrahedron/N8/seed2/variable+4", "jam/tetrahedron/N8/seed1/fixed+4", "aggregate/tiny+6"]);
     assert_eq!(rec.jobs[3].after, vec![0, 1, 2]);
     let calls = fake.calls();
     assert_eq!(calls.len(), 4);
@@ -253,7 +253,7 @@ fn dry_run_writes_scripts_and_a_submit_script_with_the_same_graph() {
     }
     assert!(!o.out_dir.join("jobs.tsv").exists());
     let printed = slurm::render(&rec, &o.out_dir);
-    assert!(printed.contains("4 job(s) planned (dry run, nothing submitted) for 24 task(s)"), "{printed}");
+    assert!(printed.contains("4 job(s) planned (dry run, nothing submitted) for 25 task(s)"), "{printed}");
 
     // submit.sh, run by hand with the fake sbatch, submits the same graph.
     let out = std::process::Command::new("bash").arg(o.out_dir.join("submit.sh")).env("SBATCH", &fake.sbatch).output().unwrap();
@@ -281,7 +281,7 @@ fn a_rejected_or_garbled_submission_is_recorded_up_to_where_it_stopped() {
     let o = options(&s, Granularity::Task, "sub");
     let e = slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &o, Some(&mut sb)).unwrap_err();
     let msg = e.to_string();
-    assert!(matches!(e, SlurmError::Partial { submitted: 2, total: 24, .. }), "{msg}");
+    assert!(matches!(e, SlurmError::Partial { submitted: 2, total: 25, .. }), "{msg}");
     assert!(msg.contains("Invalid account") && msg.contains("exit status: 1"), "{msg}");
     let rec = Submission::read(&o.out_dir.join("submission.json")).unwrap();
     assert_eq!(rec.job_ids(), vec!["1001", "1002"]);
@@ -324,7 +324,7 @@ fn a_failed_job_cancels_its_dependents_and_a_resubmission_does_only_the_rest() {
     // A new submission covers exactly the failed task, what it skipped, and the gathering.
     let again = slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &options(&s, Granularity::Realization, "sub2"), Some(&mut sb)).unwrap();
     let todo: BTreeSet<&str> = again.jobs.iter().flat_map(|j| j.tasks.iter().map(String::as_str)).collect();
-    let want: BTreeSet<&str> = [bad, "relax/tetrahedron/N8/seed2/variable/step2", "phi_j/tetrahedron/N8/seed2/variable", "aggregate/tiny", "aggregate/tiny-shear", "figure/order", "figure/phi", "figure/shear", "tables"].into();
+    let want: BTreeSet<&str> = [bad, "relax/tetrahedron/N8/seed2/variable/step2", "phi_j/tetrahedron/N8/seed2/variable", "aggregate/tiny", "aggregate/tiny-shear", "figure/order", "figure/phi", "figure/shear", "tables", "report"].into();
     assert_eq!(todo, want);
     let (ok, status) = fake.run(&[(LOG_ENV, &log)]);
     assert!(ok, "{status}");

@@ -116,7 +116,7 @@ fn main() {
             method: format!("{} tol {:e}", text(&m, "minimizer", i), num(&m, "tolerance", i)),
             p_ext: num(&m, "p_ext", i),
             iterations: num(&m, "iterations", i) as u64,
-            cpu_s: num(&m, "cpu_s", i),
+            cost: num(&m, "n", i) * num(&m, "evaluations", i),
             converged: matches!(m.column("converged").map(|c| c.get(i)), Some(Value::Bool(true))),
             phi_j_error: Some(num(&m, "phi_j_error", i)).filter(|v| v.is_finite()),
         })

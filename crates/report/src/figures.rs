@@ -242,10 +242,18 @@ pub fn fig2a(dir: &Path, curves: &[RdfCurve]) -> Result<PathBuf, FigureError> {
     write_figure(&Figure::new("2a", "Fig. 2a — RDF of hydrostatically jammed tetrahedra", vec![p], 1), dir)
 }
 
-/// Fig. 2b: T against φ_J per N (groups), with cluster-coloured thumbnails.
-pub fn fig2b(dir: &Path, d: &ScatterData, bins: &ClusterBins) -> Result<PathBuf, FigureError> {
-    let p = scatter_panel("translational order against jamming threshold", Axis::linear("φ_J", ""), Axis::linear("T", ""), d);
-    let f = with_thumbnails(Figure::new("2b", "Fig. 2b — T vs φ_J, variable cells (tetrahedra)", vec![p], 1), &d.thumbnails, bins);
+/// Fig. 2b: T against φ_J per N (groups) with the fitted large-N limit T_∞ as a line, T
+/// against N^(-1/2) with that fit and T's random baseline beside it
+/// ([`crate::fig2b_limit`], from `limit`: every realization's N, T and baseline), and
+/// cluster-coloured thumbnails.
+pub fn fig2b(dir: &Path, d: &ScatterData, limit: &[crate::fig2b_limit::TPoint], bins: &ClusterBins) -> Result<PathBuf, FigureError> {
+    let mut p = scatter_panel("translational order against jamming threshold", Axis::linear("φ_J", ""), Axis::linear("T", ""), d);
+    if let Some((t, err)) = crate::fig2b_limit::t_infinity(limit) {
+        let err = err.map(|e| format!(" ± {}", crate::compare::fmt(e))).unwrap_or_default();
+        p.hlines.push((format!("T_∞ = {}{err} (fit over N)", crate::compare::fmt(t)), t));
+    }
+    let panels = vec![p, crate::fig2b_limit::t_limit_panel(limit)];
+    let f = with_thumbnails(Figure::new("2b", "Fig. 2b — T vs φ_J, variable cells (tetrahedra)", panels, 2), &d.thumbnails, bins);
     write_figure(&f, dir)
 }
 
@@ -527,8 +535,11 @@ pub struct MethodRun {
     /// External pressure p_ext in Y (lowest reached).
     pub p_ext: f64,
     pub iterations: u64,
-    /// CPU time in seconds.
-    pub cpu_s: f64,
+    /// Machine-independent cost: grain evaluations, N × energy-and-gradient evaluations (the
+    /// evaluation is most of the work; L-BFGS's own vector algebra is not counted). CPU
+    /// seconds live in the `timings` table, which no figure reads, so figures are the same
+    /// bytes on every machine.
+    pub cost: f64,
     pub converged: bool,
     /// |φ_J − reference|, if the run produced a φ_J.
     pub phi_j_error: Option<f64>,
@@ -553,12 +564,12 @@ fn method_series(i: usize, name: &str, runs: &[&MethodRun], xy: impl Fn(&MethodR
     v
 }
 
-/// Speed against accuracy: |φ_J error| against CPU time per method (log–log); open markers =
-/// not converged.
+/// Speed against accuracy: |φ_J error| against cost (grain evaluations, [`MethodRun::cost`])
+/// per method (log–log); open markers = not converged.
 pub fn fig_speed_accuracy(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, FigureError> {
-    let mut p = Panel::new("φ_J error against cost (open: not converged)", Axis::log("CPU time", "s"), Axis::log("|φ_J − φ_J,ref|", ""));
+    let mut p = Panel::new("φ_J error against cost (open: not converged)", Axis::log("grain evaluations (N × evaluations)", ""), Axis::log("|φ_J − φ_J,ref|", ""));
     for (i, (name, rs)) in by_method(runs).into_iter().enumerate() {
-        p.series.extend(method_series(i, name, &rs, |r| r.phi_j_error.map(|e| (r.cpu_s, e))));
+        p.series.extend(method_series(i, name, &rs, |r| r.phi_j_error.map(|e| (r.cost, e))));
     }
     write_figure(&Figure::new("_speed_accuracy", "Speed against accuracy of the φ_J estimate", vec![p], 1), dir)
 }
@@ -671,9 +682,13 @@ mod tests {
             ],
             ..Default::default()
         };
-        let s = read(&fig2b(dir.path(), &d, &bins).unwrap());
-        assert_eq!(circles(&s), 5 + 2, "5 points and 2 legend markers");
-        for t in ["Fig. 2b", "φ_J", "N = 100", "N = 400", "N = 100, seed 1", "face-face cluster size", "3–4", "≥ 20"] {
+        let limit: Vec<crate::fig2b_limit::TPoint> =
+            d.groups.iter().flat_map(|g| g.points.iter().map(move |p| crate::fig2b_limit::TPoint { n: g.label[4..].parse().unwrap(), t: p.y, t_random: Some(0.5 / g.label[4..].parse::<f64>().unwrap().sqrt()) })).collect();
+        let s = read(&fig2b(dir.path(), &d, &limit, &bins).unwrap());
+        // Left: 5 points + 2 legend markers. Right: the same 5 + 2, the baseline's 2 + 1, T_∞'s
+        // 1 + 1, the paper's 2 + 1.
+        assert_eq!(circles(&s), 5 + 2 + (5 + 2) + (2 + 1) + (1 + 1) + (2 + 1));
+        for t in ["Fig. 2b", "φ_J", "N = 100", "N = 400", "N = 100, seed 1", "face-face cluster size", "3–4", "≥ 20", "N^(-1/2)", "T_∞ = ", "random baseline", "paper: 0.064"] {
             assert!(s.contains(t), "{t}");
         }
         // 4 cubes x 3 visible faces, each a filled polygon.
@@ -851,7 +866,7 @@ mod tests {
     #[test]
     fn method_charts() {
         let dir = tempfile::tempdir().unwrap();
-        let run = |m: &str, p: f64, it: u64, ok: bool, e: Option<f64>| MethodRun { method: m.into(), p_ext: p, iterations: it, cpu_s: it as f64 * 0.01, converged: ok, phi_j_error: e };
+        let run = |m: &str, p: f64, it: u64, ok: bool, e: Option<f64>| MethodRun { method: m.into(), p_ext: p, iterations: it, cost: it as f64 * 120.0, converged: ok, phi_j_error: e };
         let runs = vec![
             run("lbfgs", 1e-4, 500, true, Some(1e-4)),
             run("lbfgs", 1e-6, 900, true, Some(2e-5)),
@@ -861,7 +876,7 @@ mod tests {
         ];
         let s = read(&fig_speed_accuracy(dir.path(), &runs).unwrap());
         assert!(dir.path().join("fig_speed_accuracy.svg").exists());
-        assert!(s.contains("CPU time [s]") && s.contains("lbfgs") && s.contains("fire") && s.contains("cg"));
+        assert!(s.contains("grain evaluations (N × evaluations)") && s.contains("lbfgs") && s.contains("fire") && s.contains("cg"));
         // Points with an error: 4 (3 filled in 3 labelled series + 1 hollow); legend: 3.
         assert_eq!(circles(&s), 4 + 3);
         let s = read(&fig_method_failure(dir.path(), &runs).unwrap());
@@ -875,7 +890,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let empty = ScatterData::default();
         for p in [
-            fig2b(dir.path(), &empty, &ClusterBins::default()).unwrap(),
+            fig2b(dir.path(), &empty, &[], &ClusterBins::default()).unwrap(),
             fig3a(dir.path(), &empty).unwrap(),
             fig3b(dir.path(), &empty).unwrap(),
             fig5a(dir.path(), &empty, &ClusterBins::default()).unwrap(),

@@ -8,6 +8,8 @@
 //!   (`reports/data/README.md`).
 //! * Figures ([`chart`], [`scene`], [`figures`], [`text`]): plotters, SVG backend only, text as
 //!   SVG text, laid out with estimated text extents so that labels do not overlap.
+//! * The comparison with the paper ([`paper`]: its numbers in one table; [`compare`]: ours and
+//!   a verdict; [`finite_size`]: large-N limits; [`report_md`]: `reports/REPORT.md`).
 //!
 //! Units everywhere: Y = 1, V_p = 1, lengths in V_p^(1/3), stresses in Y, compression positive.
 //!
@@ -16,7 +18,7 @@
 //! let rows = vec![MethodRow {
 //!     study: "speed".into(), shape: "tetrahedron".into(), n: 100, seed: 1,
 //!     cell: "variable".into(), minimizer: "lbfgs".into(), lbfgs_memory: Some(10), settings: "tol=1e-8".into(),
-//!     tolerance: 1e-8, ladder_len: 6, p_ext: 1e-6, iterations: 900, cpu_s: 2.0,
+//!     tolerance: 1e-8, ladder_len: 6, p_ext: 1e-6, iterations: 900, evaluations: 950, task_keys: "k1;k2".into(),
 //!     converged: true, status: "converged".into(), phi_j: Some(0.62), phi_j_error: Some(1e-4),
 //! }];
 //! let dir = tempfile::tempdir().unwrap();
@@ -25,8 +27,13 @@
 //! ```
 
 pub mod chart;
+pub mod compare;
 pub mod error;
+pub mod fig2b_limit;
 pub mod figures;
+pub mod finite_size;
+pub mod paper;
+pub mod report_md;
 pub mod scene;
 pub mod summary;
 pub mod release;

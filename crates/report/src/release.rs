@@ -47,6 +47,12 @@ pub fn data_dictionary_of(specs: &[&TableSpec], csv: CsvFormat) -> String {
          not-a-number, an empty field for null. Parquet keeps the exact 64-bit floats.\n",
         csv.float_digits, csv.float_digits
     );
+    s.push_str(
+        "Reproducibility: every table but `timings` depends only on the code and the study \
+         inputs, so regenerating the release anywhere gives the same bytes (and the same cache \
+         keys for the tables and the figures below them). Machine times are in `timings` \
+         alone, written by `jamflow run` beside the release and read by no figure.\n\n",
+    );
     s.push_str("Tables: ");
     let names: Vec<String> = specs.iter().map(|t| format!("`{}`", t.name)).collect();
     s.push_str(&names.join(", "));
@@ -170,6 +176,8 @@ mod tests {
             phi_j_err: Some(2e-4),
             t_order: Some(0.064),
             t_order_literal: Some(0.4),
+            t_order_random: Some(0.019),
+            t_bin_width: Some(0.1),
             z: 6.1,
             z_no_rattlers: 6.3,
             z_ff: 1.2,
@@ -181,7 +189,6 @@ mod tests {
             enthalpy: 0.016,
             iterations: 1234,
             status: "converged".into(),
-            cpu_s: 1.5,
             code_fingerprint: "abc".into(),
             cache_key: format!("key{seed}"),
         }
@@ -202,7 +209,7 @@ mod tests {
         let cols: usize = all_specs().iter().map(|s| s.columns.len()).sum();
         assert_eq!(lines, cols);
         // The issue's packing columns are all there.
-        for c in ["phi_j", "phi_j_err", "t_order", "z", "z_ff", "s2", "tau_max", "p_ratio", "iterations", "status", "cpu_s", "code_fingerprint", "cache_key"] {
+        for c in ["phi_j", "phi_j_err", "t_order", "z", "z_ff", "s2", "tau_max", "p_ratio", "iterations", "status", "code_fingerprint", "cache_key", "t_order_random", "t_bin_width"] {
             assert!(PackingRow::SPEC.index_of(c).is_some(), "{c}");
         }
     }

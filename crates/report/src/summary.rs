@@ -135,10 +135,10 @@ mod tests {
     fn row(shape: &str, seed: u64, phi_j: Option<f64>, s2: Option<f64>, status: &str) -> PackingRow {
         PackingRow {
             study: "st".into(), shape: shape.into(), s: None, n: 100, seed, cell: "variable".into(),
-            p_ext: 1e-4, phi: 0.63, phi_j, phi_j_err: None, t_order: Some(0.06), t_order_literal: None,
+            p_ext: 1e-4, phi: 0.63, phi_j, phi_j_err: None, t_order: Some(0.06), t_order_literal: None, t_order_random: None, t_bin_width: None,
             z: 6.0, z_no_rattlers: 6.2, z_ff: 1.0 + seed as f64, s2, s2_prime: None, s2_random: None,
             tau_max: 1e-7, p_ratio: 1.0, enthalpy: 0.0, iterations: 10, status: status.into(),
-            cpu_s: 1.0, code_fingerprint: "f".into(), cache_key: "k".into(),
+            code_fingerprint: "f".into(), cache_key: "k".into(),
         }
     }
 

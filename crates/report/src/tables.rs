@@ -23,6 +23,8 @@ crate::declare_table! {
         phi_j_err: Option<f64> ["1"] "standard error of the phi_J intercept from the linear fit",
         t_order: Option<f64> ["1"] "translational order T = (1/(r_max - r_min)) int |g(r) - 1| dr over [R_min, 4 R_min], R_min = minimum centroid separation of two touching grains; null for packings not analysed (analysis.at)",
         t_order_literal: Option<f64> ["1"] "T with the paper's literal R_min (half the minimum centroid separation)",
+        t_order_random: Option<f64> ["1"] "random baseline of t_order: T of an ideal gas (N uniformly random points) at the same N, density, bins and normalisation, from Poisson pair counts in closed form; the statistical floor of t_order, falling as 1/sqrt(N t_bin_width)",
+        t_bin_width: Option<f64> ["1"] "bin width of the histogram t_order integrates, in units of R_min (default 0.1; g(r) is normalised by N rho dV_k, N pairs per grain, so an ideal gas of N points reads (N-1)/N)",
         z: f64 ["1"] "mean contact number Z = 2 N_contacts / N, rattlers included",
         z_no_rattlers: f64 ["1"] "mean contact number over non-rattlers (grains with at least 4 contacts, repeated until stable)",
         z_ff: f64 ["1"] "face-face contact number Z_ff = 2 N_ff / N (theta_ff below the face-face threshold)",
@@ -34,7 +36,6 @@ crate::declare_table! {
         enthalpy: f64 ["Y V_p"] "generalized enthalpy H = U + p_ext V + tr(Sigma g)/2 at the end",
         iterations: u64 [""] "minimizer iterations of the run that produced this packing",
         status: String [""] "minimizer status: converged, iteration_cap, line_search_failure, non_finite or interrupted",
-        cpu_s: f64 ["s"] "CPU time of the task's threads in seconds (the cache manifest's cpu_seconds; wall seconds for entries cached before 2026-12-14)",
         code_fingerprint: String [""] "blake3 fingerprint of the crates the task ran",
         cache_key: String [""] "content-hash cache key of the task",
     }
@@ -55,7 +56,6 @@ crate::declare_table! {
         in_fit: bool [""] "whether this step enters the phi_J extrapolation",
         iterations: u64 [""] "minimizer iterations of this step",
         status: String [""] "minimizer status",
-        cpu_s: f64 ["s"] "CPU time of this step's task in seconds (as packings.cpu_s)",
         cache_key: String [""] "cache key of this step's task",
     }
 }
@@ -93,7 +93,7 @@ crate::declare_table! {
         p_ext: f64 ["Y"] "external pressure of the packing",
         r: f64 ["V_p^(1/3)"] "bin centre r (centroid separation, minimum image in the triclinic cell)",
         r_over_rmin: f64 ["1"] "r / R_min, R_min = minimum centroid separation of two touching grains",
-        g: f64 ["1"] "g(r): pair density at r over the ideal-gas density",
+        g: f64 ["1"] "g(r) = n_k / (N rho dV_k): ordered pair count of the bin over N pairs per grain at the ideal-gas density rho = N / V (bins of width analysis.rdf_r_max / analysis.rdf_bins R_min; T uses its own bins, packings.t_bin_width)",
     }
 }
 
@@ -155,7 +155,8 @@ crate::declare_table! {
         ladder_len: u64 [""] "number of ladder pressures used for phi_J",
         p_ext: f64 ["Y"] "lowest external pressure reached",
         iterations: u64 [""] "total minimizer iterations",
-        cpu_s: f64 ["s"] "CPU time of the run's tasks in seconds, summed over the jam and its ladder steps (as packings.cpu_s)",
+        evaluations: u64 [""] "total energy-and-gradient evaluations of the jam and its ladder steps: the machine-independent cost (CPU seconds are in `timings`, by task_keys)",
+        task_keys: String [""] "cache keys of the run's tasks (jam, then the ladder steps), joined by ';': the keys of its rows in `timings`",
         converged: bool [""] "every minimization of the run converged",
         status: String [""] "status of the last minimization",
         phi_j: Option<f64> ["1"] "phi_J obtained; null if the run failed",
@@ -163,9 +164,23 @@ crate::declare_table! {
     }
 }
 
+crate::declare_table! {
+    /// One row per task of the last run that completed the release: the machine times the
+    /// cache recorded for the run that produced the task's entry.
+    pub struct TimingRow => "timings",
+        "machine times: one row per task of the run that wrote the release, as the cache recorded them for the run that produced each entry. Written by `jamflow run` beside the release, not by the tables task, and read by no figure: it is the one table whose bytes differ between machines and runs; join it to the other tables by cache_key",
+        sorted by ["task"] {
+        task: String [""] "task name (its slot in the plan, e.g. jam/tetrahedron/N400/seed1/variable)",
+        kind: String [""] "task kind (jam, relax, phi_j, analyze, shear, analyze_shear, aggregate, figure, tables, report)",
+        cache_key: String [""] "content-hash cache key of the task (packings.cache_key, ladder.cache_key, methods.task_keys)",
+        wall_s: f64 ["s"] "wall time of the run that produced the entry",
+        cpu_s: Option<f64> ["s"] "CPU time of the task's threads in that run; null for entries cached before the executor recorded CPU time",
+    }
+}
+
 /// Every table of the data release, in the order of the data dictionary.
-pub fn all_specs() -> [&'static TableSpec; 9] {
-    static ALL: [TableSpec; 9] = [
+pub fn all_specs() -> [&'static TableSpec; 10] {
+    static ALL: [TableSpec; 10] = [
         PackingRow::SPEC,
         LadderRow::SPEC,
         ShearRow::SPEC,
@@ -175,6 +190,7 @@ pub fn all_specs() -> [&'static TableSpec; 9] {
         TraceRow::SPEC,
         MethodRow::SPEC,
         crate::summary::SummaryRow::SPEC,
+        TimingRow::SPEC,
     ];
     std::array::from_fn(|i| &ALL[i])
 }

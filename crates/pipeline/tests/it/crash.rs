@@ -68,7 +68,7 @@ fn a_killed_run_leaves_no_corrupt_entry_and_finished_tasks_are_not_redone() {
         }
     }
     assert!(sum.executed().contains(&ABORT_AT));
-    assert_eq!(finished.len() + sum.executed().len(), 24);
+    assert_eq!(finished.len() + sum.executed().len(), 25);
     let rep = cache.verify().unwrap();
     assert!(rep.damaged.is_empty() && rep.stale_staging == 0, "{rep:?}");
 }
@@ -86,7 +86,7 @@ fn two_concurrent_runs_on_one_cache_neither_corrupt_it_nor_duplicate_work() {
     let n = names.len();
     names.dedup();
     assert_eq!(n, names.len(), "some task ran twice: {log}");
-    assert_eq!(n, 24);
+    assert_eq!(n, 25);
     assert!(s.cache().verify().unwrap().damaged.is_empty());
     assert!(execute(&s.plan(None), &StandIn::default(), &opts(2)).unwrap().executed().is_empty());
 }

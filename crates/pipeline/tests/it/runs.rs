@@ -16,9 +16,9 @@ const FIXED: &str = "tetrahedron/N8/seed1/fixed";
 fn second_run_executes_nothing_and_publishes_figures() {
     let s = Scratch::new();
     let plan = s.plan(None);
-    assert_eq!(plan.tasks().len(), 24);
+    assert_eq!(plan.tasks().len(), 25);
     let first = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
-    assert_eq!(first.executed().len(), 24, "{}", first.render());
+    assert_eq!(first.executed().len(), 25, "{}", first.render());
     assert_eq!(first.exit_code(), 0);
     let second = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
     assert!(second.executed().is_empty(), "{:?}", second.executed());
@@ -28,7 +28,7 @@ fn second_run_executes_nothing_and_publishes_figures() {
     }
     assert!(s.dir.path().join("reports/data/packings.csv").is_file());
     let e = plan.explain(&s.cache(), &StandIn::default(), &[]).unwrap();
-    assert_eq!(e.counts().get(&State::Cached), Some(&24));
+    assert_eq!(e.counts().get(&State::Cached), Some(&25));
 }
 
 #[test]
@@ -56,7 +56,7 @@ fn changing_one_ladder_pressure_reruns_exactly_the_affected_tasks() {
         expected.push(format!("relax/{pk}/step2"));
         expected.push(format!("phi_j/{pk}"));
     }
-    expected.extend(["aggregate/tiny", "figure/order", "figure/phi", "tables"].map(String::from));
+    expected.extend(["aggregate/tiny", "figure/order", "figure/phi", "tables", "report"].map(String::from));
     assert_eq!(sorted(sum.executed()), sorted(&expected));
 }
 
@@ -73,7 +73,7 @@ fn changed_analysis_fingerprint_reruns_only_analysis_and_downstream() {
 
     let sum = execute(&plan, &v2, &opts(2)).unwrap();
     let mut expected: Vec<String> = [SEED1, SEED2, FIXED].iter().map(|pk| format!("analyze/{pk}/step0")).collect();
-    expected.extend(["aggregate/tiny", "aggregate/tiny-shear", "figure/order", "figure/phi", "figure/shear", "tables"].map(String::from));
+    expected.extend(["aggregate/tiny", "aggregate/tiny-shear", "figure/order", "figure/phi", "figure/shear", "tables", "report"].map(String::from));
     assert_eq!(sorted(sum.executed()), sorted(&expected));
     for t in &sum.tasks {
         if matches!(t.kind, TaskKind::Jam | TaskKind::Relax | TaskKind::PhiJ | TaskKind::Shear | TaskKind::AnalyzeShear) {
@@ -95,7 +95,7 @@ fn early_cutoff_a_rerun_with_identical_output_invalidates_nothing() {
     assert_eq!(e.state_of(&format!("relax/{SEED1}/step1")), Some(State::Waits));
     let sum = execute(&plan, &r, &opts(2)).unwrap();
     assert_eq!(sorted(sum.executed()), sorted([SEED1, SEED2, FIXED].map(|pk| format!("jam/{pk}"))));
-    assert_eq!(sum.tasks.iter().filter(|t| t.outcome == Outcome::Cached).count(), 21);
+    assert_eq!(sum.tasks.iter().filter(|t| t.outcome == Outcome::Cached).count(), 22);
 }
 
 #[test]
@@ -108,11 +108,11 @@ fn a_failure_skips_its_dependents_only_and_a_rerun_finishes_the_rest() {
     assert_eq!(sum.exit_code(), 1);
     assert_eq!(sum.failures(), vec![(bad.as_str(), "stand-in failure: minimizer diverged")]);
     let skipped: Vec<&str> = sum.tasks.iter().filter(|t| matches!(t.outcome, Outcome::Skipped { .. })).map(|t| t.name.as_str()).collect();
-    let expected = [format!("relax/{SEED2}/step2"), format!("phi_j/{SEED2}"), "aggregate/tiny".into(), "figure/order".into(), "figure/phi".into(), "tables".into()];
+    let expected = [format!("relax/{SEED2}/step2"), format!("phi_j/{SEED2}"), "aggregate/tiny".into(), "figure/order".into(), "figure/phi".into(), "tables".into(), "report".into()];
     assert_eq!(sorted(skipped), sorted(&expected));
-    assert_eq!(sum.executed().len(), 24 - 1 - expected.len());
+    assert_eq!(sum.executed().len(), 25 - 1 - expected.len());
     let text = sum.render();
-    assert!(text.contains(&format!("FAILED {bad}: stand-in failure: minimizer diverged")) && text.contains("6 dependent task(s) skipped"), "{text}");
+    assert!(text.contains(&format!("FAILED {bad}: stand-in failure: minimizer diverged")) && text.contains("7 dependent task(s) skipped"), "{text}");
 
     let again = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
     let mut rerun = expected.to_vec();
@@ -247,8 +247,9 @@ fn gc_removes_what_no_profile_references() {
     execute(&s.plan(Some("big")), &StandIn::default(), &opts(2)).unwrap();
     execute(&s.plan(None), &StandIn::default(), &opts(2)).unwrap();
     let before = s.cache().keys().unwrap().len();
-    // 24 tasks in `small`; `big` adds seed 3's five tasks and its own aggregate, figures, tables.
-    assert_eq!(before, 24 + 5 + 4);
+    // 25 tasks in `small`; `big` adds seed 3's five tasks and its own aggregate, figures,
+    // tables and report.
+    assert_eq!(before, 25 + 5 + 5);
     s.edit("studies/tiny.yaml", "seeds: [1, 2]", "seeds: [1, 2, 4]");
     s.edit("pipeline.yaml", "seeds: [1, 2, 3]", "seeds: [1, 2]");
     let mut out = Vec::new();
@@ -256,7 +257,7 @@ fn gc_removes_what_no_profile_references() {
     let text = String::from_utf8(out).unwrap();
     // Now `big` is seeds 1, 2 (the old `small`) and `small` is seeds 1, 2, 4 (seed 4 not run):
     // seed 3's tasks and the old `big` aggregate, figures and tables go; the old `small` stays.
-    assert!(text.starts_with("kept 24 entries; removed 9 entries"), "{text}");
+    assert!(text.starts_with("kept 25 entries; removed 10 entries"), "{text}");
     let again = execute(&s.plan(Some("big")), &StandIn::default(), &opts(2)).unwrap();
     assert!(again.executed().is_empty());
 }
@@ -295,21 +296,21 @@ fn time_budget_defers_the_rest_and_a_rerun_resumes() {
     // A zero budget starts nothing.
     let none = execute(&plan, &StandIn::default(), &ExecOptions { stop_after: Some(Duration::ZERO), ..opts(2) }).unwrap();
     assert!(none.executed().is_empty());
-    assert_eq!(none.deferred(), 24);
+    assert_eq!(none.deferred(), 25);
     assert_eq!(none.exit_code(), 3);
-    assert!(none.render().contains("time budget reached: 24 task(s) not started"), "{}", none.render());
+    assert!(none.render().contains("time budget reached: 25 task(s) not started"), "{}", none.render());
 
     // 100 ms tasks on 2 cores with a 250 ms budget: the first waves run, the rest waits.
     let slow = StandIn { sleep_ms: 100, ..StandIn::default() };
     let part = execute(&plan, &slow, &ExecOptions { stop_after: Some(Duration::from_millis(250)), ..opts(2) }).unwrap();
     let ran = part.executed().len();
-    assert!(ran >= 2 && ran < 24, "{}", part.render());
-    assert_eq!(ran + part.deferred(), 24, "{}", part.render());
+    assert!(ran >= 2 && ran < 25, "{}", part.render());
+    assert_eq!(ran + part.deferred(), 25, "{}", part.render());
     assert_eq!(part.exit_code(), 3);
 
     // The rerun does only the deferred tasks; a zero budget then finds everything cached (exit 0).
     let rest = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
-    assert_eq!(rest.executed().len(), 24 - ran, "{}", rest.render());
+    assert_eq!(rest.executed().len(), 25 - ran, "{}", rest.render());
     assert_eq!(rest.exit_code(), 0);
     let after = execute(&plan, &StandIn::default(), &ExecOptions { stop_after: Some(Duration::ZERO), ..opts(2) }).unwrap();
     assert_eq!(after.exit_code(), 0, "{}", after.render());

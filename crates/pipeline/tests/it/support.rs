@@ -153,11 +153,12 @@ impl StandIn {
                 };
                 write(out, "history.json", &json!({"segment": seg, "end": fixed(base + 1e-4)}))
             }
-            TaskKind::AnalyzeShear | TaskKind::Aggregate | TaskKind::Figure | TaskKind::Tables => {
+            TaskKind::AnalyzeShear | TaskKind::Aggregate | TaskKind::Figure | TaskKind::Tables | TaskKind::Report => {
                 let rows: Vec<String> = inputs.iter().map(|i| format!("{},{}", i.name, &i.output_hash[..16])).collect();
                 let file = match task.kind {
                     TaskKind::Figure => format!("{}.svg", task.params["id"].as_str().unwrap_or("figure")),
                     TaskKind::Tables => "packings.csv".into(),
+                    TaskKind::Report => "REPORT.md".into(),
                     _ => "rows.csv".into(),
                 };
                 std::fs::write(out.join(file), format!("{}\n{}\n", task.name, rows.join("\n")))?;
