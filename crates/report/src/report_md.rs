@@ -40,11 +40,11 @@ pub fn report_markdown(input: &ReportInput) -> String {
             let _ = writeln!(
                 s,
                 "| {id} | {file} | {} | {} | {} | {} | {} |",
-                c.paper.quantity,
-                c.paper.quoted,
-                ours_cell(c),
+                cell(c.paper.quantity),
+                cell(c.paper.quoted),
+                cell(&ours_cell(c)),
                 join(&c.ours.sizes),
-                c.verdict
+                cell(&c.verdict)
             );
         }
     }
@@ -85,14 +85,19 @@ fn sizes_note(comparisons: &[Comparison]) -> String {
     }
 }
 
+/// A Markdown table cell: `|` escaped so that it does not end the cell.
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
 fn ours_cell(c: &Comparison) -> String {
-    let Some(st) = c.ours.stats else {
-        return "—".into();
-    };
-    let mut v = match (c.ours.fit_err, st.sd) {
-        (Some(e), _) => format!("{} ± {} (fit, n = {})", fmt(st.mean), fmt(e), st.n),
-        (None, Some(sd)) => format!("{} ± {} (n = {})", fmt(st.mean), fmt(sd), st.n),
-        (None, None) => format!("{} (n = {})", fmt(st.mean), st.n),
+    let mut v = match (c.ours.stats, c.ours.fit_err) {
+        (None, _) => "—".to_string(),
+        (Some(st), Some(e)) => format!("{} ± {} (fit, n = {})", fmt(st.mean), fmt(e), st.n),
+        (Some(st), None) => match st.sd {
+            Some(sd) => format!("{} ± {} (n = {})", fmt(st.mean), fmt(sd), st.n),
+            None => format!("{} (n = {})", fmt(st.mean), st.n),
+        },
     };
     for note in &c.ours.notes {
         let _ = write!(v, "; {note}");
@@ -210,6 +215,15 @@ mod tests {
         assert!(md.contains("| fig2b | [`figures/fig2b.svg`](figures/fig2b.svg) | mean T, tetrahedra, variable cell, N = 1600 | 0.064 |"));
         assert!(md.contains("| fig6 | [`figures/fig6.svg`](figures/fig6.svg) | yield τ_xy / p, 1600 cubes, ramp | ≈ 0.035 | — |  | no data in this run |"), "{md}");
         assert!(!md.contains("| spheres |"), "only the paper's figures");
+        // Seven cells per row: a verdict's |Δ| is escaped, not a cell boundary.
+        for l in md.lines().filter(|l| l.starts_with("| fig")) {
+            let bars = l
+                .char_indices()
+                .filter(|&(i, c)| c == '|' && !l[..i].ends_with('\\'))
+                .count();
+            assert_eq!(bars, 8, "{l}");
+        }
+        assert_eq!(cell("agrees: |Δ| ≤ 1"), "agrees: \\|Δ\\| ≤ 1");
         // T per N with the baseline: N = 50 has T mean 0.05 + 0.3/√50 + 0.002 = 0.09443.
         assert!(
             md.contains("| 50 | 3 | 0.09443 ± 0.001000 | 0.1075 | -0.01305 |"),
