@@ -439,7 +439,12 @@ fn phi_j_rise(paper: &PaperNumber, rows: &[Jammed]) -> Ours {
 /// Judge `ours` against `paper` by the rule of the module doc.
 pub fn judge(paper: &PaperNumber, ours: Ours) -> Comparison {
     let Some(st) = ours.stats else {
-        let verdict = "no data in this run".to_string();
+        let verdict = if ours.notes.is_empty() {
+            "no data in this run"
+        } else {
+            "nothing to compare: see ours"
+        }
+        .to_string();
         return Comparison {
             paper: *paper,
             ours,
