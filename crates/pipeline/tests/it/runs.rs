@@ -304,7 +304,7 @@ fn time_budget_defers_the_rest_and_a_rerun_resumes() {
     let slow = StandIn { sleep_ms: 100, ..StandIn::default() };
     let part = execute(&plan, &slow, &ExecOptions { stop_after: Some(Duration::from_millis(250)), ..opts(2) }).unwrap();
     let ran = part.executed().len();
-    assert!(ran >= 2 && ran < 25, "{}", part.render());
+    assert!((2..25).contains(&ran), "{}", part.render());
     assert_eq!(ran + part.deferred(), 25, "{}", part.render());
     assert_eq!(part.exit_code(), 3);
 
