@@ -10,6 +10,8 @@
 //!   plotters, SVG backend only, text as SVG text, laid out with estimated text extents so that
 //!   labels do not overlap and long titles wrap.
 //! * Literature values the figures mark, with their sources: [`literature`], one table.
+//! * The comparison with the paper ([`paper`]: its numbers in one table; [`compare`]: ours and
+//!   a verdict; [`finite_size`]: large-N limits; [`report_md`]: `reports/REPORT.md`).
 //!
 //! Units everywhere: Y = 1, V_p = 1, lengths in V_p^(1/3), stresses in Y, compression positive.
 //!
@@ -18,7 +20,7 @@
 //! let rows = vec![MethodRow {
 //!     study: "speed".into(), shape: "tetrahedron".into(), n: 100, seed: 1,
 //!     cell: "variable".into(), minimizer: "lbfgs".into(), lbfgs_memory: Some(10), settings: "tol=1e-8".into(),
-//!     tolerance: 1e-8, ladder_len: 6, p_ext: 1e-6, iterations: 900, cpu_s: 2.0,
+//!     tolerance: 1e-8, ladder_len: 6, p_ext: 1e-6, iterations: 900, evaluations: 950, task_keys: "k1;k2".into(),
 //!     converged: true, status: "converged".into(), phi_j: Some(0.62), phi_j_error: Some(1e-4),
 //! }];
 //! let dir = tempfile::tempdir().unwrap();
@@ -28,10 +30,15 @@
 
 pub mod band;
 pub mod chart;
+pub mod compare;
 pub mod error;
+pub mod fig2b_limit;
 pub mod figures;
 pub mod literature;
 pub mod minimization;
+pub mod finite_size;
+pub mod paper;
+pub mod report_md;
 pub mod scene;
 pub mod summary;
 pub mod release;
