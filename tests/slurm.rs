@@ -175,7 +175,9 @@ fn tables_without_cpu_times(dir: &Path) -> BTreeMap<String, Vec<Vec<String>>> {
     let mut out = BTreeMap::new();
     for e in std::fs::read_dir(dir.join("reports/data")).unwrap() {
         let p = e.unwrap().path();
-        if p.extension().is_some_and(|x| x == "csv") {
+        // `timings` holds the machine's times by design (no task reads it); every other table
+        // must be equal.
+        if p.extension().is_some_and(|x| x == "csv") && p.file_stem().is_some_and(|s| s != "timings") {
             let text = std::fs::read_to_string(&p).unwrap();
             let rows: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
             let keep: Vec<usize> = (0..rows[0].len()).filter(|&k| rows[0][k] != "cpu_s").collect();
@@ -213,16 +215,13 @@ fn real_slurm_gives_the_keys_and_tables_of_the_local_executor() {
     let again = jamflow(d.path(), &["run", "--quiet"], None);
     assert!(String::from_utf8_lossy(&again.stdout).starts_with("0 ran"), "{}", text(&again));
 
-    // Every physics task has the local run's key. The aggregates' outputs carry the tasks'
-    // CPU seconds (issue 17, item 5), so the keys below them (figures, tables) and the
-    // `cpu_s` columns are those of the machine's run; the other columns are equal.
+    // Every task has the local run's key: no output a key covers carries a machine time
+    // (they are in the `timings` table, which no task reads).
     let (a, b) = (keys(local.path()), keys(d.path()));
-    assert_eq!(a.len(), 11);
+    assert_eq!(a.len(), 12);
     for (name, key) in &a {
         assert!(!key.is_empty() && !b[name].is_empty(), "{name} not completed");
-        if !(name.starts_with("figure/") || name == "tables") {
-            assert_eq!(&b[name], key, "{name}: Slurm and local keys differ");
-        }
+        assert_eq!(&b[name], key, "{name}: Slurm and local keys differ");
     }
     let (ta, tb) = (tables_without_cpu_times(local.path()), tables_without_cpu_times(d.path()));
     assert!(ta.contains_key("packings.csv") && ta["packings.csv"].len() == 5, "{:?}", ta.keys());
@@ -238,7 +237,7 @@ fn a_failed_task_on_real_slurm_cancels_its_dependents_and_status_reports_it_with
     std::fs::write(d.path().join("studies/unjammed.yaml"), UNJAMMED).unwrap();
     let (rec, states) = submit_and_drain(&cluster, d.path(), "sub");
     let names: Vec<&str> = rec.jobs.iter().map(|j| j.name.as_str()).collect();
-    assert_eq!(names, ["jam/sphere/N20/seed1/variable@tiny+3", "jam/sphere/N20/seed2/variable+3", "jam/sphere/N20/seed1/variable@unjammed+3", "aggregate/tiny+3"]);
+    assert_eq!(names, ["jam/sphere/N20/seed1/variable@tiny+3", "jam/sphere/N20/seed2/variable+3", "jam/sphere/N20/seed1/variable@unjammed+3", "aggregate/tiny+4"]);
     let state = |k: usize| states.get(rec.jobs[k].job_id.as_deref().unwrap()).map(String::as_str);
     assert_eq!([state(0), state(1), state(2), state(3)], [Some("COMPLETED"), Some("COMPLETED"), Some("FAILED"), Some("CANCELLED")], "{states:?}");
 
@@ -258,7 +257,7 @@ fn a_failed_task_on_real_slurm_cancels_its_dependents_and_status_reports_it_with
     assert!(out.contains(&format!("{failed_id:>10}  FAILED (Slurm: FAILED, NonZeroExitCode)  2/4 task(s) cached")), "{out}");
     assert!(out.contains(&format!("FAILED {shear}: the packing to shear is not jammed (p_int = 0)")), "{out}");
     assert!(out.contains(&format!("log: {}\n", rec.jobs[2].log.display())), "{out}");
-    assert!(out.contains("cancelled (Slurm: CANCELLED, DependencyNeverSatisfied)  0/4 task(s) cached  aggregate/tiny+3"), "{out}");
+    assert!(out.contains("cancelled (Slurm: CANCELLED, DependencyNeverSatisfied)  0/5 task(s) cached  aggregate/tiny+4"), "{out}");
     assert!(out.contains("4 job(s): 2 done, 0 waiting, 1 failed, 1 cancelled"), "{out}");
 }
 
@@ -312,13 +311,13 @@ fn an_interrupted_submission_is_completed_by_submitting_again() {
     let o = on_cluster(&cluster, d.path(), &["slurm", "-o", "sub2", "--time-limit", "5:00"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains(&format!("2 job(s) submitted for 7 task(s); 0 needed task(s) already cached; 4 in earlier jobs still queued or running ({first})")), "{out}");
+    assert!(out.contains(&format!("2 job(s) submitted for 8 task(s); 0 needed task(s) already cached; 4 in earlier jobs still queued or running ({first})")), "{out}");
     let rec = Submission::read(&d.path().join("sub2/submission.json")).unwrap();
     assert_eq!(rec.jobs[1].after_ids, [first]);
     let again: BTreeSet<&str> = rec.jobs.iter().flat_map(|j| j.tasks.iter().map(String::as_str)).collect();
     let before: BTreeSet<&str> = lines.lines().map(|l| l.split('\t').nth(2).unwrap()).collect();
     assert!(again.is_disjoint(&before), "{again:?} repeats {before:?}");
-    assert_eq!(again.len() + before.len(), 11);
+    assert_eq!(again.len() + before.len(), 12);
 
     let released = cluster.command("scontrol").args(["release", first]).output().unwrap();
     assert!(released.status.success(), "{}", text(&released));
