@@ -51,8 +51,13 @@ fn labels(r: &Realization) -> Labels {
 }
 
 /// The realization as a canonical string (serde_json maps are sorted), for matching tasks.
+/// The stop rule is left out: a jam's parameters carry the residual rule whatever its
+/// ladder's rule (the plan normalizes it, so protocols differing only there share jams), and
+/// the jam must still match its own ladder, fits and analyses.
 fn rkey(r: &Realization) -> String {
-    serde_json::to_string(r).unwrap_or_default()
+    let mut r = r.clone();
+    r.protocol.stop = pipeline::study::StopRule::Residuals;
+    serde_json::to_string(&r).unwrap_or_default()
 }
 
 fn bits(h: &[f64]) -> Vec<u64> {
@@ -609,6 +614,25 @@ mod tests {
 
     fn labels() -> Labels {
         Labels { shape: "tetrahedron".into(), s: None, n: 1600, seed: 1, cell: "variable".into() }
+    }
+
+    #[test]
+    fn a_jam_matches_its_ladder_whatever_the_stop_rule() {
+        // The plan gives jams the residual rule (their keys leave the ladder's rule out); the
+        // jam must still find the analyses and fits made under its ladder's `settled` rule.
+        let r: Realization = serde_json::from_value(json!({
+            "shape": {"kind": "tetrahedron"}, "n": 100, "seed": 1, "cell": "variable",
+            "protocol": {"phi_init": 0.001, "minimizer": "lbfgs", "lbfgs_memory": 120, "preconditioning": true,
+                         "tolerances": {"gradient": 1e-4, "stress": 1e-4, "energy": 1e-15},
+                         "max_iterations": 1000, "trace_every": 0, "stop": "settled"}
+        }))
+        .unwrap();
+        let mut jam = r.clone();
+        jam.protocol.stop = pipeline::study::StopRule::Residuals;
+        assert_eq!(rkey(&jam), rkey(&r));
+        let mut other = r.clone();
+        other.seed = 2;
+        assert_ne!(rkey(&other), rkey(&r));
     }
 
     #[test]
