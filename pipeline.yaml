@@ -18,6 +18,8 @@ studies:
   - studies/octahedral.yaml
   - studies/spheres.yaml
   - studies/speed.yaml
+  - studies/protocols-tetrahedra.yaml
+  - studies/protocols-cubes.yaml
 
 # Figure ids studies may feed; every one must be fed in every profile.
 figures:
@@ -84,6 +86,8 @@ profiles:
         sizes: [50]
         seeds: [1]
         sweep: {minimizer: [lbfgs, fire, cg], gradient_tolerance: [1.0e-2, 1.0e-3], ladder_length: [1, 3], lbfgs_memory: [10, 120, 250]}
+      protocols-tetrahedra: {sizes: [50], seeds: [1, 2], sweep: {stop: [settled, residuals], gradient_tolerance: [1.0e-3, 5.0e-4]}}
+      protocols-cubes: {sizes: [50], seeds: [1, 2], sweep: {stop: [settled, residuals], gradient_tolerance: [1.0e-3, 5.0e-4]}}
   paper:
     description: "the paper's sizes and seeds; hours on 2 cores, resumable from the cache; published to reports/paper/ (the committed release)"
     reports_dir: reports/paper

@@ -19,7 +19,7 @@ use std::path::Path;
 use anyhow::Result;
 use serde_json::{json, Value};
 
-use pipeline::study::{CellMode, Minimizer, Shape};
+use pipeline::study::{CellMode, Minimizer, Shape, StopRule};
 use pipeline::task::{AnalyzeParams, AnalyzeShearParams, JamParams, PhiJParams, Realization, RelaxParams};
 use pipeline::{InputArtifact, TaskKind, TaskSpec};
 use report::tables::{ClusterRow, LadderRow, MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
@@ -58,6 +58,12 @@ fn rkey(r: &Realization) -> String {
     let mut r = r.clone();
     r.protocol.stop = pipeline::study::StopRule::Residuals;
     serde_json::to_string(&r).unwrap_or_default()
+}
+
+/// Whether the packing `s` belongs to the run of `r`: the same realization, and, for a ladder
+/// rung, the same stop rule (a jam's history is its one pressure; it serves every stop rule).
+fn in_run(s: &State, r: &Realization) -> bool {
+    rkey(&s.real) == rkey(r) && (s.history.len() == 1 || s.real.protocol.stop == r.protocol.stop)
 }
 
 fn bits(h: &[f64]) -> Vec<u64> {
@@ -127,12 +133,14 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             _ => {}
         }
     }
-    // The best φ_J of a packing: the longest ladder through its history.
-    let best_phi_j = |r: &Realization, h: &[f64]| -> Option<&PhiJ> {
+    // The best φ_J of a packing: the longest ladder through its history, run by the rung's
+    // own stop rule; a jam that several stop rules share takes the residual rule's.
+    let best_phi_j = |st: &State| -> Option<&PhiJ> {
+        let h = &st.history;
         phijs
             .iter()
-            .filter(|p| rkey(&p.real) == rkey(r) && p.pressures.len() >= h.len() && bits(&p.pressures[..h.len()]) == bits(h))
-            .max_by_key(|p| p.pressures.len())
+            .filter(|p| in_run(st, &p.real) && p.pressures.len() >= h.len() && bits(&p.pressures[..h.len()]) == bits(h))
+            .max_by_key(|p| (p.pressures.len(), p.real.protocol.stop == StopRule::Residuals))
     };
 
     let mut packings = Vec::new();
@@ -147,7 +155,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         let sum = &st.state["summary"];
         let rep = &st.state["report"];
         let p_ext = *st.history.last().unwrap_or(&f64::NAN);
-        let pj = best_phi_j(&st.real, &st.history);
+        let pj = best_phi_j(st);
         let an = analyses.get(&(rkey(&st.real), bits(&st.history)));
         let key = cache_key(st.input);
         let iterations = u(&rep["iterations"]) + u(&st.state["precompression"]["iterations"]);
@@ -295,7 +303,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let mut methods = Vec::new();
     for p in &phijs {
         let l = labels(&p.real);
-        let chain: Vec<&State> = states.iter().filter(|s| rkey(&s.real) == rkey(&p.real) && bits(&p.pressures[..s.history.len().min(p.pressures.len())]) == bits(&s.history)).collect();
+        let chain: Vec<&State> = states.iter().filter(|s| in_run(s, &p.real) && bits(&p.pressures[..s.history.len().min(p.pressures.len())]) == bits(&s.history)).collect();
         let iterations: u64 = chain.iter().map(|s| u(&s.state["report"]["iterations"]) + u(&s.state["precompression"]["iterations"])).sum();
         let evaluations: u64 = chain.iter().map(|s| u(&s.state["report"]["evaluations"]) + u(&s.state["precompression"]["evaluations"])).sum();
         let mut ordered = chain.clone();
@@ -319,15 +327,17 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 cell: l.cell.clone(),
                 minimizer: minimizer.into(),
                 settings: format!(
-                    "gradient={:e};stress={:e};ladder={};fit_points={};max_iterations={};preconditioning={};lbfgs_memory={}",
+                    "gradient={:e};stress={:e};ladder={};fit_points={};max_iterations={};preconditioning={};lbfgs_memory={};stop={}",
                     pr.tolerances.gradient,
                     pr.tolerances.stress,
                     p.pressures.len(),
                     p.fit["fit_points"],
                     pr.max_iterations,
                     pr.preconditioning,
-                    pr.lbfgs_memory
+                    pr.lbfgs_memory,
+                    pr.stop.as_str()
                 ),
+                stop: pr.stop.as_str().into(),
                 lbfgs_memory: (pr.minimizer == Minimizer::Lbfgs).then_some(pr.lbfgs_memory),
                 tolerance: pr.tolerances.gradient,
                 ladder_len: p.pressures.len() as u64,
@@ -343,21 +353,22 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         ));
     }
     // Reference of each packing (shape, s, N, seed, cell): its tightest run — smallest
-    // gradient tolerance, then the longest ladder, then L-BFGS first, then the smallest L-BFGS
-    // memory (a fixed choice among memories, which reach different jammed states: the table's
-    // φ_J errors between memories measure that protocol dependence, not an inaccuracy).
+    // gradient tolerance, then the longest ladder, then rungs stopped on residuals (the
+    // settle rule stops earlier), then L-BFGS first, then the smallest L-BFGS memory (a fixed
+    // choice among memories, which reach different jammed states: the table's φ_J errors
+    // between memories measure that protocol dependence, not an inaccuracy).
     let refs: BTreeMap<String, f64> = {
-        let mut best: BTreeMap<String, (f64, i64, u8, u64, f64)> = BTreeMap::new();
+        let mut best: BTreeMap<String, ((f64, i64, u8, u8, u64), f64)> = BTreeMap::new();
         for (p, m) in &methods {
             let Some(phi) = m.phi_j else { continue };
             let k = packing_key(&p.real);
-            let rank = (m.tolerance, -(m.ladder_len as i64), u8::from(m.minimizer != "lbfgs"), m.lbfgs_memory.unwrap_or(0), phi);
-            let e = best.entry(k).or_insert(rank);
-            if (rank.0, rank.1, rank.2, rank.3) < (e.0, e.1, e.2, e.3) {
-                *e = rank;
+            let rank = (m.tolerance, -(m.ladder_len as i64), u8::from(p.real.protocol.stop != StopRule::Residuals), u8::from(m.minimizer != "lbfgs"), m.lbfgs_memory.unwrap_or(0));
+            let e = best.entry(k).or_insert((rank, phi));
+            if rank < e.0 {
+                *e = (rank, phi);
             }
         }
-        best.into_iter().map(|(k, v)| (k, v.4)).collect()
+        best.into_iter().map(|(k, v)| (k, v.1)).collect()
     };
     let methods: Vec<MethodRow> = methods
         .into_iter()
@@ -633,6 +644,16 @@ mod tests {
         let mut other = r.clone();
         other.seed = 2;
         assert_ne!(rkey(&other), rkey(&r));
+        // A jam serves the ladders of every stop rule; a rung only its own rule's run (a stop
+        // sweep runs both ladders from the one jam).
+        let input = InputArtifact { name: String::new(), kind: TaskKind::Jam, params: Value::Null, dir: Default::default(), output_hash: String::new(), files: Vec::new() };
+        let state = |real: &Realization, history: Vec<f64>| State { real: real.clone(), history, state: Value::Null, input: &input };
+        let mut residual = r.clone();
+        residual.protocol.stop = pipeline::study::StopRule::Residuals;
+        assert!(in_run(&state(&jam, vec![1e-4]), &r) && in_run(&state(&jam, vec![1e-4]), &residual));
+        assert!(in_run(&state(&r, vec![1e-4, 5e-5]), &r));
+        assert!(!in_run(&state(&r, vec![1e-4, 5e-5]), &residual));
+        assert!(!in_run(&state(&residual, vec![1e-4, 5e-5]), &r));
     }
 
     #[test]

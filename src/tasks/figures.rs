@@ -486,11 +486,13 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             let m = Rows(load_table(inputs, &MethodRow::SPEC)?);
             let runs: Vec<MethodRun> = (0..m.len())
                 .map(|i| MethodRun {
+                    study: m.s("study", i),
                     method: format!(
-                        "{}{} tol {:e}",
+                        "{}{} tol {:e}, {}",
                         m.s("minimizer", i),
                         m.ou("lbfgs_memory", i).map(|k| format!(" m{k}")).unwrap_or_default(),
-                        m.f("tolerance", i)
+                        m.f("tolerance", i),
+                        m.s("stop", i)
                     ),
                     p_ext: m.f("p_ext", i),
                     iterations: m.u("iterations", i),

@@ -863,9 +863,16 @@ fn expand_sweep(ctx: &mut Ctx, sweep: Option<&(spec::SweepSpec, At<'_>)>, protoc
         }
         None => vec![None],
     };
+    let stops: Vec<Option<StopRule>> = match &sw.stop {
+        Some(v) => {
+            distinct(ctx, v, &key("stop"), "`stop`");
+            v.iter().map(|r| Some(*r)).collect()
+        }
+        None => vec![None],
+    };
     // FIRE and CG have no memory axis (as below).
     let per_tol_and_len: usize = mins.iter().map(|m| if m.unwrap_or(protocol.minimizer) == spec::Minimizer::Lbfgs { mems.len() } else { 1 }).sum();
-    let product = per_tol_and_len.saturating_mul(tols.len()).saturating_mul(lens.len());
+    let product = per_tol_and_len.saturating_mul(tols.len()).saturating_mul(lens.len()).saturating_mul(stops.len());
     if product > MAX_VARIANTS {
         ctx.push(at.src.at_key(&at.path, format!("the sweep expands into {product} variants (the product of its lists): expected at most {MAX_VARIANTS}")));
         return Vec::new();
@@ -877,7 +884,7 @@ fn expand_sweep(ctx: &mut Ctx, sweep: Option<&(spec::SweepSpec, At<'_>)>, protoc
         let mems_here: &[Option<u64>] = if lbfgs { &mems } else { &[None] };
         for t in &tols {
             for l in &lens {
-                for k in mems_here {
+                for (k, r) in mems_here.iter().flat_map(|k| stops.iter().map(move |r| (k, r))) {
                     let mut p = protocol.clone();
                     let mut lad = ladder.clone();
                     let mut label = Vec::new();
@@ -897,6 +904,10 @@ fn expand_sweep(ctx: &mut Ctx, sweep: Option<&(spec::SweepSpec, At<'_>)>, protoc
                     if let Some(k) = k {
                         p.lbfgs_memory = *k;
                         label.push(format!("m{k}"));
+                    }
+                    if let Some(r) = r {
+                        p.stop = *r;
+                        label.push(r.as_str().to_string());
                     }
                     out.push(Variant { label: label.join("-"), protocol: p, ladder: lad });
                 }

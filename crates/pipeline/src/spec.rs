@@ -353,6 +353,9 @@ pub struct SweepSpec {
     /// L-BFGS memories (stored pairs) to compare; they multiply the L-BFGS variants only
     /// (FIRE and CG have no memory).
     pub lbfgs_memory: Option<Vec<u64>>,
+    /// Stop rules of the ladder's rungs to compare (see [`ProtocolSpec::stop`]; jams always
+    /// stop on their residuals, so the variants share their jam).
+    pub stop: Option<Vec<StopRule>>,
 }
 
 /// A loaded file: its name, its text and the outline that locates paths in it.

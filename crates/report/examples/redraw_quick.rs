@@ -114,6 +114,7 @@ fn main() {
     let m = Table::read_parquet(&MethodRow::SPEC, &data.join("methods.parquet")).expect("methods");
     let runs: Vec<MethodRun> = (0..m.len())
         .map(|i| MethodRun {
+            study: text(&m, "study", i),
             method: format!("{} tol {:e}", text(&m, "minimizer", i), num(&m, "tolerance", i)),
             p_ext: num(&m, "p_ext", i),
             iterations: num(&m, "iterations", i) as u64,

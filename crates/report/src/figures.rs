@@ -577,6 +577,9 @@ pub fn fig8c(dir: &Path, by_edge_ratio: &ScatterData, by_s2: &ScatterData) -> Re
 /// One run of a method comparison.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MethodRun {
+    /// The study the run belongs to: the speed figure draws one panel per study, each
+    /// against its own reference runs.
+    pub study: String,
     /// Method name (minimizer and settings), one legend entry each.
     pub method: String,
     /// External pressure p_ext in Y (lowest reached).
@@ -612,13 +615,28 @@ fn method_series(i: usize, name: &str, runs: &[&MethodRun], xy: impl Fn(&MethodR
 }
 
 /// Speed against accuracy: |φ_J error| against cost (grain evaluations, [`MethodRun::cost`])
-/// per method (log–log); open markers = not converged.
+/// per method (log–log), one panel per study (errors are against each study's own reference
+/// runs); open markers = not converged.
 pub fn fig_speed_accuracy(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, FigureError> {
-    let mut p = Panel::new("φ_J error against cost (open: not converged)", Axis::log("grain evaluations (N × evaluations)", ""), Axis::log("|φ_J − φ_J,ref|", ""));
-    for (i, (name, rs)) in by_method(runs).into_iter().enumerate() {
-        p.series.extend(method_series(i, name, &rs, |r| r.phi_j_error.map(|e| (r.cost, e))));
+    let mut studies: BTreeMap<&str, Vec<MethodRun>> = BTreeMap::new();
+    for r in runs {
+        studies.entry(r.study.as_str()).or_default().push(r.clone());
     }
-    write_figure(&Figure::new("_speed_accuracy", "Speed against accuracy of the φ_J estimate", vec![p], 1), dir)
+    if studies.is_empty() {
+        studies.insert("", Vec::new());
+    }
+    let panels = studies
+        .into_iter()
+        .map(|(study, rs)| {
+            let title = if study.is_empty() { "φ_J error against cost (open: not converged)".to_string() } else { format!("{study}: φ_J error against cost (open: not converged)") };
+            let mut p = Panel::new(&title, Axis::log("grain evaluations (N × evaluations)", ""), Axis::log("|φ_J − φ_J,ref|", ""));
+            for (i, (name, rs)) in by_method(&rs).into_iter().enumerate() {
+                p.series.extend(method_series(i, name, &rs, |r| r.phi_j_error.map(|e| (r.cost, e))));
+            }
+            p
+        })
+        .collect();
+    write_figure(&Figure::new("_speed_accuracy", "Speed against accuracy of the φ_J estimate", panels, 1), dir)
 }
 
 /// Sideways offset between neighbouring methods in the converged-fraction panel, in decades
@@ -941,7 +959,7 @@ mod tests {
     #[test]
     fn method_charts() {
         let dir = tempfile::tempdir().unwrap();
-        let run = |m: &str, p: f64, it: u64, ok: bool, e: Option<f64>| MethodRun { method: m.into(), p_ext: p, iterations: it, cost: it as f64 * 120.0, converged: ok, phi_j_error: e };
+        let run = |m: &str, p: f64, it: u64, ok: bool, e: Option<f64>| MethodRun { study: "speed".into(), method: m.into(), p_ext: p, iterations: it, cost: it as f64 * 120.0, converged: ok, phi_j_error: e };
         let runs = vec![
             run("lbfgs", 1e-4, 500, true, Some(1e-4)),
             run("lbfgs", 1e-6, 900, true, Some(2e-5)),
@@ -954,6 +972,12 @@ mod tests {
         assert!(s.contains("grain evaluations (N × evaluations)") && s.contains("lbfgs") && s.contains("fire") && s.contains("cg"));
         // Points with an error: 4 (3 filled in 3 labelled series + 1 hollow); legend: 3.
         assert_eq!(circles(&s), 4 + 3);
+        // A second study gets a panel of its own, titled by the study.
+        let mut two = runs.clone();
+        two.push(MethodRun { study: "protocols".into(), ..run("lbfgs", 1e-6, 700, true, Some(3e-5)) });
+        let s = read(&fig_speed_accuracy(dir.path(), &two).unwrap());
+        assert!(s.contains("protocols: φ_J error") && s.contains("speed: φ_J error"));
+        assert_eq!(circles(&s), 4 + 3 + 1 + 1);
         let s = read(&fig_method_failure(dir.path(), &runs).unwrap());
         assert!(s.contains("p_ext [Y]") && s.contains("converged fraction"));
         // Left: 5 points + 3 legend; right: 5 (method, p_ext) fractions + 3 legend.

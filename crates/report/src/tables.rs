@@ -194,6 +194,7 @@ crate::declare_table! {
         cell: String [""] "cell mode",
         minimizer: String [""] "lbfgs, fire or cg",
         lbfgs_memory: Option<u64> [""] "L-BFGS memory (stored pairs); null for FIRE and CG",
+        stop: String [""] "stop rule of the ladder's rungs: residuals (tolerances met) or settled (also when phi and <delta> have settled; docs/protocol.md); jams stop on residuals",
         settings: String [""] "canonical settings of the run (tolerance, ladder length, caps), key=value joined by ';'",
         tolerance: f64 ["1"] "convergence tolerance on the force residual (protocol.tolerances.gradient: max net grain force over p_ext V_p^(2/3))",
         ladder_len: u64 [""] "number of ladder pressures used for phi_J",

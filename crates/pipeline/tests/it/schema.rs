@@ -87,6 +87,21 @@ fn the_repository_pipeline_validates_in_every_profile() {
         assert_eq!(with.len(), named, "{m}: {with:?}");
         assert!(with.iter().all(|n| n.contains("/lbfgs-")), "{with:?}");
     }
+    // The protocols studies sweep the rungs' stop rule and the tolerance over the paper's N = 400
+    // realizations: 8 tetrahedron and 4 cube realizations x 4 variants. The settled variant at
+    // the profile's tolerance is the tetrahedra (cubes) study's own computation, the residual
+    // one the paper-residuals profile's, and all four variants at a tolerance share one jam.
+    let residuals = &plans[2];
+    for (study, of, realizations) in [("protocols-tetrahedra", "tetrahedra", 8), ("protocols-cubes", "cubes", 4)] {
+        let phij: Vec<_> = paper.tasks().iter().filter(|t| t.kind == TaskKind::PhiJ && t.studies.contains(&study.to_string())).collect();
+        assert_eq!(phij.len(), 4 * realizations, "{study}");
+        let shared = phij.iter().filter(|t| t.studies.contains(&of.to_string())).count();
+        assert_eq!(shared, realizations, "{study}: settled variants at 1e-4 shared with {of}");
+        let in_residuals = |t: &&&pipeline::TaskSpec| residuals.tasks().iter().any(|r| r.identity == t.identity && r.studies.contains(&of.to_string()));
+        assert_eq!(phij.iter().filter(in_residuals).count(), realizations, "{study}: residual variants at 1e-4 are paper-residuals' {of}");
+        let jams = paper.tasks().iter().filter(|t| t.kind == TaskKind::Jam && t.studies.contains(&study.to_string())).count();
+        assert_eq!(jams, 2 * realizations, "{study}: one jam per tolerance");
+    }
     // The shear study's N = 100 jams are the tetrahedra study's (same computation, one task).
     let shared = paper.tasks().iter().filter(|t| t.kind == TaskKind::Jam && t.studies.len() > 1).count();
     assert!(shared >= 2, "{shared}");
