@@ -364,6 +364,10 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
                 let (x, e) = phi_j(i);
                 (x, pk.f("t_order", i), e)
             });
+            // The paper's mean φ_J and the earlier fixed-cell soft tetrahedra: lines across T
+            // (the paper quotes no T for its mean; MRJ's 0.763 lies far outside this range).
+            d.bands.push(literature::band(Mark::PaperTetrahedraPhiJ, &[], BandAxis::X, Colour::Black));
+            d.bands.push(literature::band(Mark::FixedCellTetrahedraPhiJ, &[], BandAxis::X, Colour::Grey));
             d.thumbnails = thumbnails(inputs, &bins, 3, |t| t["cell"] == "variable")?;
             let limit: Vec<report::fig2b_limit::TPoint> =
                 variable.iter().filter_map(|&i| Some(report::fig2b_limit::TPoint { n: pk.u("n", i), t: pk.of("t_order", i)?, t_random: pk.of("t_order_random", i) })).collect();
