@@ -17,7 +17,7 @@ use serde_json::Value;
 use pipeline::task::{AggregateParams, ReportParams};
 use pipeline::{InputArtifact, TaskSpec};
 use report::compare::{jammed_rows, Yield};
-use report::tables::{PackingRow, ShearRow, TimingRow};
+use report::tables::{LadderRow, MethodRow, PackingRow, ShearRow, TimingRow};
 use report::{Table, Value as Cell};
 
 use super::util::{load_table, read_json};
@@ -41,7 +41,9 @@ pub fn report(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
     let p: ReportParams = task.params_as()?;
     let rows = jammed_rows(&load_table(inputs, &PackingRow::SPEC)?);
     let yields = yields(inputs)?;
-    let md = report::report_md::report_markdown(&report::report_md::ReportInput { figures: &p.figures, rows: &rows, yields: &yields });
+    let methods = load_table(inputs, &MethodRow::SPEC)?;
+    let ladder = load_table(inputs, &LadderRow::SPEC)?;
+    let md = report::report_md::report_markdown(&report::report_md::ReportInput { figures: &p.figures, rows: &rows, yields: &yields, methods: &methods, ladder: &ladder });
     std::fs::write(out.join("REPORT.md"), md).context("writing REPORT.md")
 }
 

@@ -52,7 +52,8 @@ pub struct Yield {
     pub step_over_p: f64,
 }
 
-fn num(t: &Table, c: &str, i: usize) -> Option<f64> {
+/// A numeric cell (u64 as f64); `None` when null or absent.
+pub(crate) fn num(t: &Table, c: &str, i: usize) -> Option<f64> {
     match t.column(c).map(|col| col.get(i)) {
         Some(Value::F64(v)) => Some(v),
         Some(Value::U64(v)) => Some(v as f64),
@@ -60,7 +61,8 @@ fn num(t: &Table, c: &str, i: usize) -> Option<f64> {
     }
 }
 
-fn text(t: &Table, c: &str, i: usize) -> String {
+/// A string cell; empty when null or absent.
+pub(crate) fn text(t: &Table, c: &str, i: usize) -> String {
     match t.column(c).map(|col| col.get(i)) {
         Some(Value::Str(s)) => s,
         _ => String::new(),
@@ -523,7 +525,8 @@ pub fn fmt(v: f64) -> String {
     }
 }
 
-fn fmt_signed(v: f64) -> String {
+/// [`fmt`] with an explicit sign.
+pub fn fmt_signed(v: f64) -> String {
     if v >= 0.0 {
         format!("+{}", fmt(v))
     } else {

@@ -38,6 +38,7 @@ pub mod literature;
 pub mod minimization;
 pub mod finite_size;
 pub mod paper;
+pub mod phi_j_gap;
 pub mod report_md;
 pub mod scene;
 pub mod summary;

@@ -18,6 +18,10 @@ pub struct ReportInput<'a> {
     pub rows: &'a [Jammed],
     /// Every shear history's yield.
     pub yields: &'a [Yield],
+    /// The `methods` table (φ_J per protocol variant).
+    pub methods: &'a crate::table::Table,
+    /// The `ladder` table (φ and ⟨δ⟩ per rung).
+    pub ladder: &'a crate::table::Table,
 }
 
 /// The Markdown of `REPORT.md`.
@@ -49,6 +53,7 @@ pub fn report_markdown(input: &ReportInput) -> String {
         }
     }
     s.push_str(&t_section(input.rows));
+    s.push_str(&crate::phi_j_gap::gap_section(&crate::phi_j_gap::GapInput { rows: input.rows, methods: input.methods, ladder: input.ladder }));
     s.push_str("\nSources of the paper's numbers:\n\n");
     for c in &comparisons {
         let _ = writeln!(
@@ -202,10 +207,14 @@ mod tests {
             .iter()
             .map(|s| s.to_string())
             .collect();
+        let no_methods = crate::table::Table::new(&crate::tables::MethodRow::SPEC);
+        let no_ladder = crate::table::Table::new(&crate::tables::LadderRow::SPEC);
         let md = report_markdown(&ReportInput {
             figures: &figures,
             rows: &rows,
             yields: &[],
+            methods: &no_methods,
+            ladder: &no_ladder,
         });
         // φ_J, T at N = 1600, T_∞ and Z_ff (N ≥ 400) are measured at other sizes: 4 flagged.
         assert!(md.contains("This run's sizes and seeds are not the paper's (a reduced profile such as `quick`): 4 of the comparisons"), "{md}");
@@ -236,7 +245,9 @@ mod tests {
             report_markdown(&ReportInput {
                 figures: &figures,
                 rows: &rows,
-                yields: &[]
+                yields: &[],
+                methods: &no_methods,
+                ladder: &no_ladder,
             })
         );
         let at_paper: Vec<Jammed> = [100u64, 400, 1600]
@@ -247,6 +258,8 @@ mod tests {
             figures: &figures,
             rows: &at_paper,
             yields: &[],
+            methods: &no_methods,
+            ladder: &no_ladder,
         });
         assert!(
             paper.contains("Every number below is at the paper's sizes."),
