@@ -1,4 +1,4 @@
-//! Code fingerprints of the task kinds, for the content-hash cache (issue 5 item 3).
+//! Code fingerprints of the task kinds, for the content-hash cache (`pipeline::cache`).
 //!
 //! Each task kind's fingerprint is blake3 over the sources of the crates it runs plus the
 //! runner file that writes its outputs, exported as `JAMFLOW_FP_<KIND>` (`cargo:rustc-env`)

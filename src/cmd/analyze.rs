@@ -5,7 +5,7 @@
 //! without rattlers, the θ_ff PDF, face-face clusters with their lattice winding, nematic S2
 //! (cubic shapes, three conventions, with the random baseline), the σ_int summary and, with
 //! `--reference REF.xyz`, the strain against REF's cell. Definitions: the `analysis` crate
-//! docs (DESIGN §5).
+//! docs (docs/design.md §5).
 //!
 //! `--json` prints one object: `"schema": "jamflow.analyze/1"`, `"file"`, and every field of
 //! `analysis::Analysis` under its Rust name (`rdf`, `translational_order`, `contacts`,

@@ -1,4 +1,4 @@
-//! `jamflow bench`: benchmarks of the kernels against the targets of the issues (BENCHMARKS.md).
+//! `jamflow bench`: benchmarks of the kernels against their speed targets (BENCHMARKS.md).
 //!
 //! `jamflow bench <what> [--repeats N] [--threads 1,2] [--json]`, `what` one of
 //! - `overlap`: ns per [`geom::overlap`] call per shape pair, on overlapping pairs (volume and
@@ -322,7 +322,8 @@ fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
 // ---------------------------------------------------------------------------------------------
 // overlap
 
-/// Targets of issue 2 item 7 (ns per overlapping pair with gradients, one thread).
+/// The kernel's speed targets (ns per overlapping pair with gradients, one thread;
+/// BENCHMARKS.md, "overlap").
 fn overlap_target(label: &str) -> Option<Target> {
     match label {
         "tetra-tetra" => Some(Target::AtMost(500.0)),
@@ -332,7 +333,7 @@ fn overlap_target(label: &str) -> Option<Target> {
     }
 }
 
-/// Target of issue 2 item 7 for rejected pairs (ns).
+/// The kernel's speed target for rejected pairs (ns).
 const REJECTION_TARGET_NS: f64 = 60.0;
 
 fn overlap_pairs() -> anyhow::Result<Vec<(&'static str, Shape, Shape)>> {
@@ -449,7 +450,7 @@ fn bench_pairs(a: &Args) -> anyhow::Result<Section> {
         rows.push(Row::new(format!("N={n}"), "per grain", &per_grain, "ns"));
         pts.push((n as f64, median(&t[k])));
     }
-    rows.push(Row::value("N=400..6400", "exponent b (t ~ N^b)", scaling_exponent(&pts), "").note("no target in the issues"));
+    rows.push(Row::value("N=400..6400", "exponent b (t ~ N^b)", scaling_exponent(&pts), "").note("no target"));
     Ok(Section {
         name: "pairs",
         notes: vec![format!(
@@ -699,7 +700,7 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
 // ---------------------------------------------------------------------------------------------
 // analysis
 
-/// N of the analysis benchmark (issue 4 item 7).
+/// N of the analysis benchmark (the paper's largest systems).
 const ANALYSIS_N: usize = 1600;
 
 /// One timing of the analysis on a one-thread pool: (wall seconds, thread CPU seconds).

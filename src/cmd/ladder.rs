@@ -1,6 +1,6 @@
 //! `jamflow ladder IN.xyz --pressures P1,P2,... -o DIR`: continue a packing down a pressure
 //! ladder (each rung starts from the previous one) and extrapolate φ_J as the intercept of φ
-//! against the mean contact depth ⟨δ⟩ over the lowest `--fit-points` pressures (DESIGN §3).
+//! against the mean contact depth ⟨δ⟩ over the lowest `--fit-points` pressures (docs/design.md §3.8).
 //!
 //! Writes `DIR/step_K.xyz` per rung and `DIR/ladder.json` (`"schema": "jamflow.ladder/1"`):
 //! per rung p_ext, φ, ⟨δ⟩, Z, U, H and the minimizer's report; the fit (φ_J, its standard

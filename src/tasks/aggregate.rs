@@ -1,5 +1,5 @@
-//! The `aggregate` task kind: one study's task outputs gathered into the tables of issue 5
-//! item 5 (`packings`, `ladder`, `shear_history`, `shear_summary`, `rdf`, `theta_ff`,
+//! The `aggregate` task kind: one study's task outputs gathered into the result tables
+//! (`packings`, `ladder`, `shear_history`, `shear_summary`, `rdf`, `theta_ff`,
 //! `clusters`, `trace`, `methods`; declared in `report::tables`), plus what the figures need
 //! beyond the tables.
 //!

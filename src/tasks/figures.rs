@@ -1,10 +1,10 @@
-//! The `figure` task kind: one SVG per figure id of `pipeline.yaml` (DESIGN §6), drawn by the
+//! The `figure` task kind: one SVG per figure id of `pipeline.yaml` (docs/design.md §6), drawn by the
 //! `report` crate from the tables of the aggregates that feed it. Output: the figure's
 //! `fig<id>.svg` (published to `reports/figures/`).
 //!
 //! Selection rules (documented here because the tables hold more than a figure shows): a
 //! packing is "analysed" when its `t_order` is not null; scatter figures use analysed packings
-//! at their ladder's first pressure (the jammed state, DESIGN §6); curves (RDF, trace) use the
+//! at their ladder's first pressure (the jammed state); curves (RDF, trace) use the
 //! smallest seed of each N and cell; the yield marks of Figs. 4 and 6 are the
 //! `shear_summary` rows of their histories. The `spheres` validation figure is drawn here on the
 //! report crate's chart API (`fig_spheres.svg`: φ_J and Z against N with O'Hern et al.'s φ_J

@@ -2,7 +2,7 @@
 //!
 //! A [`Contact`] is one overlapping pair (i, j, n): grain i at `s_i` and the image of grain j at
 //! `s_j + n` (n the integer lattice shift), with the masks of the faces of each grain that bound
-//! the intersection polyhedron I (DESIGN §3, `geom::Overlap::faces_a/faces_b`).
+//! the intersection polyhedron I (docs/design.md §3.3, `geom::Overlap::faces_a/faces_b`).
 //!
 //! θ_ff = min over face pairs (f of A, f' of B, both bounding I) of the angle between the
 //! outward normals n_f and -n_f' (lab frame), in degrees; 0 for perfectly opposed faces. It is

@@ -1,4 +1,4 @@
-//! Structure and mechanics observables of a packing (the paper's Sec. III; DESIGN §5).
+//! Structure and mechanics observables of a packing (the paper's Sec. III; docs/design.md §5).
 //!
 //! Everything here works on plain inputs — a cell matrix, fractional positions, orientations,
 //! a contact list with the faces bounding each overlap, a stress tensor — collected in a

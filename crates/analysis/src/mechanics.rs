@@ -1,6 +1,6 @@
 //! Stress, strain and the response to shear histories.
 //!
-//! Signs and frames (DESIGN §3): stresses are Cartesian, compression positive, in units of Y.
+//! Signs and frames (docs/design.md §3.4, §3.6): stresses are Cartesian, compression positive, in units of Y.
 //! σ_int = (1/V) Σ_contacts F_{a<-b} ⊗ (r_a - r_b) is symmetric only at torque balance: its
 //! symmetric part (σ + σ^T)/2 is analysed and the Frobenius norm of the antisymmetric part
 //! |(σ - σ^T)/2| is reported. Principal stresses σ_1 >= σ_2 >= σ_3 are the eigenvalues of the

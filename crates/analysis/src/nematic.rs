@@ -14,7 +14,7 @@
 //! axes of a few grains spread through the list ([`NematicSettings::starts`]); the start with
 //! the largest Σ_k λ_max(Q'_k) wins.
 //!
-//! Two conventions (DESIGN §5), both reported for every director:
+//! Two conventions (docs/design.md §5), both reported for every director:
 //! - S2 = λ_max(Q_k), Q_k = (1/N) Σ (3/2 u u^T - I/2) = (3/2) Q'_k - I/2: the standard uniaxial
 //!   order parameter, 1 for perfect alignment, 0 for isotropic without sorting;
 //! - S2' = 2 λ_max(Q'_k) - 1, the paper's "2 λ_max - 1" applied to Q'. Since

@@ -1,6 +1,6 @@
 //! Periodic-image geometry of a triclinic cell, as the analysis needs it.
 //!
-//! Convention (DESIGN §3): the columns of `h` are the lattice vectors, Cartesian positions are
+//! Convention (docs/design.md §3.2): the columns of `h` are the lattice vectors, Cartesian positions are
 //! `r = h s` with `s` fractional, and the pair (i, j, n) means grain i at `s_i` and the image of
 //! grain j at `s_j + n` (n an integer lattice shift), separated by `h (s_j + n - s_i)`.
 //!

@@ -22,7 +22,7 @@
 //!
 //! T = (1/(r_max - r_min)) ∫_{r_min}^{r_max} |g(r) - 1| dr, integrated exactly over the
 //! piecewise-constant histogram, r in units of R_min (so T is dimensionless and independent of
-//! the unit). Main reading (DESIGN §5): [r_min, r_max] = [1, 4] R_min. Literal reading of the
+//! the unit). Main reading (docs/design.md §5): [r_min, r_max] = [1, 4] R_min. Literal reading of the
 //! paper's text (R'_min = R_min / 2, integrate R'_min..4 R'_min): [0.5, 2] R_min, reported as
 //! `t_literal`. T is evaluated on a histogram of its own, of width
 //! [`RdfSettings::t_bin_width`] (default 0.1 R_min; why: its doc), independent of the plotted
@@ -48,7 +48,7 @@ pub struct RdfSettings {
     /// Upper end of the histogram (units of R_min). Default 5, beyond T's upper limit 4. The
     /// histogram is extended to cover both T ranges if they reach further.
     pub r_max: f64,
-    /// T's integration range [r_min, r_max] (units of R_min). Default [1, 4] (DESIGN §5).
+    /// T's integration range [r_min, r_max] (units of R_min). Default [1, 4] (docs/design.md §5).
     pub t_range: [f64; 2],
     /// Range of the literal reading of T (units of R_min). Default [0.5, 2].
     pub t_literal_range: [f64; 2],

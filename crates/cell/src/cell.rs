@@ -1,6 +1,6 @@
 //! The periodic triclinic cell described by its metric tensor.
 //!
-//! Frames and units (DESIGN §3): lengths in V_p^(1/3), so g is in V_p^(2/3) and volumes in
+//! Frames and units (docs/design.md §3.1, §3.2): lengths in V_p^(1/3), so g is in V_p^(2/3) and volumes in
 //! V_p. Columns of a cell matrix are lattice vectors; a grain's Cartesian position is
 //! r = h~ s with s its fractional (lattice) coordinates. The cell matrix is always the
 //! symmetric square root h~ = g^(1/2) of the metric g = h^T h: g fixes the cell's shape and

@@ -1,6 +1,6 @@
 //! The periodic triclinic cell of jamflow and the periodic-image pair search.
 //!
-//! Conventions (DESIGN §3): lengths in V_p^(1/3) (V_p = 1), the cell is described by its
+//! Conventions (docs/design.md §3.2): lengths in V_p^(1/3) (V_p = 1), the cell is described by its
 //! metric g = h^T h (symmetric positive definite, 6 degrees of freedom), positions by
 //! fractional coordinates s with r = h~ s, where h~ = g^(1/2) is the symmetric square root
 //! (columns are lattice vectors) and V = sqrt(det g). Strain eps = 0.5 (h0^-T g h0^-1 - I),

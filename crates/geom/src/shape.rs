@@ -1,4 +1,4 @@
-//! The grain shapes, each scaled to unit volume (DESIGN §4).
+//! The grain shapes, each scaled to unit volume (docs/design.md §4).
 //!
 //! Every shape is built in its **body frame** with its centroid at the origin and volume
 //! `V_p = 1`, so all lengths here are in `V_p^(1/3)`.
@@ -358,7 +358,7 @@ impl Shape {
 
     /// Edge-to-face ratio `l_e / l_f` of the octahedral family (paper Fig. 8c), dimensionless.
     ///
-    /// Our reading (DESIGN §4): `l_e` is the length of the <100> edge shared by two {100}
+    /// Our reading (docs/design.md §4): `l_e` is the length of the <100> edge shared by two {100}
     /// faces, `l_f` the width of a {100} face (its extent along a <100> direction in its
     /// plane). With `a = 1`, for `s >= 1/2` the <100> edge runs from `-(2s-1)` to `2s-1`
     /// (`l_e = 2(2s-1)`) and the face spans `[-1, 1]` (`l_f = 2`); for `s <= 1/2` no two {100}

@@ -1,4 +1,4 @@
-//! Integration tests of the grain shapes (DESIGN §4): every property is measured from the built
+//! Integration tests of the grain shapes (docs/design.md §4): every property is measured from the built
 //! geometry (vertices, faces, planes) and compared with counts or closed forms known
 //! independently.
 

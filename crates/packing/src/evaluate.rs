@@ -1,4 +1,4 @@
-//! Energy, forces, torques and internal stress of a packing (DESIGN §3).
+//! Energy, forces, torques and internal stress of a packing (docs/design.md §3.3, §3.4).
 //!
 //! For every overlapping pair of periodic images (a grain's own images in a thin cell
 //! included), with V_ab the intersection volume from [`geom::overlap`]:
@@ -439,7 +439,7 @@ mod tests {
     }
 
     /// Central difference of f along a unit step, Richardson-combined over steps h and h/2
-    /// (truncation ~h^4 instead of ~h^2; DESIGN §3 on near-parallel faces).
+    /// (truncation ~h^4 instead of ~h^2; docs/design.md §3.3 on nearly parallel faces).
     fn richardson(f: impl Fn(f64) -> f64, h: f64) -> f64 {
         let d1 = (f(h) - f(-h)) / (2.0 * h);
         let d2 = (f(0.5 * h) - f(-0.5 * h)) / h;

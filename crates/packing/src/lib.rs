@@ -8,7 +8,7 @@
 //!   (compression positive), p_int, τ_max, Z and the mean contact depth ⟨δ⟩.
 //! - [`xyz`]: the extended XYZ text format that ASE and OVITO read; strings only, no file I/O.
 //!
-//! Units (DESIGN §3): Y = 1, V_p = 1, lengths in V_p^(1/3), energies in Y V_p, stresses in Y.
+//! Units (docs/design.md §3.1): Y = 1, V_p = 1, lengths in V_p^(1/3), energies in Y V_p, stresses in Y.
 //! All vectors are in the lab (Cartesian) frame unless called fractional.
 //!
 //! ```

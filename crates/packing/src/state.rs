@@ -6,7 +6,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::PackingError;
 
-/// How the cell is allowed to deform during a minimization (DESIGN §3, "Cells").
+/// How the cell is allowed to deform during a minimization (docs/design.md §3.6).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum CellMode {
     /// All six independent entries of the metric g vary. File name `variable`.
@@ -67,7 +67,7 @@ impl Default for Meta {
     }
 }
 
-/// N grains of one shape in a periodic triclinic cell (DESIGN §3).
+/// N grains of one shape in a periodic triclinic cell (docs/design.md §3.2).
 ///
 /// Grain i sits at fractional (lattice) coordinates `s[i]`; its lab-frame centroid is
 /// r_i = h~ s_i with h~ = g^(1/2) the symmetric cell matrix of `cell`. `q[i]` rotates body to

@@ -151,7 +151,7 @@ pub struct ShapeSpec {
     pub s: Option<Vec<f64>>,
 }
 
-/// Shape families (DESIGN §4); every grain is scaled to unit volume V_p = 1.
+/// Shape families (docs/design.md §4); every grain is scaled to unit volume V_p = 1.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ShapeKind {
@@ -172,7 +172,7 @@ pub enum CellMode {
     /// All six entries of the metric tensor g vary.
     Variable,
     /// g = L^2 I: only the volume varies (the paper's fixed cubic cell). Also spelled
-    /// `fixed-shape` (DESIGN §3).
+    /// `fixed-shape` (docs/design.md §3.6).
     #[serde(alias = "fixed-shape")]
     Fixed,
 }
@@ -187,7 +187,7 @@ impl CellMode {
     }
 }
 
-/// Minimizers (DESIGN §3).
+/// Minimizers (docs/design.md §3.7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Minimizer {

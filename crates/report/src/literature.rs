@@ -246,7 +246,7 @@ mod tests {
         }
     }
 
-    /// The values of issue 18 item 7, as the paper quotes them.
+    /// The values as the paper quotes them (docs/design.md §7).
     #[test]
     fn values_are_the_quoted_ones() {
         let v = |m: Mark| (m.value().value, m.value().uncertainty);

@@ -1,4 +1,4 @@
-//! The paper's own numbers (Smith, Srivastava, Fisher and Alam; DESIGN §7 and the figure
+//! The paper's own numbers (Smith, Srivastava, Fisher and Alam; docs/design.md §7 and the figure
 //! captions), in one table: what `REPORT.md` compares the reproduction against
 //! ([`crate::report_md`]). Literature values the paper quotes from other work (maximally random
 //! jammed tetrahedra and the like) are not the paper's results and are not here.

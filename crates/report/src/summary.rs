@@ -1,4 +1,4 @@
-//! Per-configuration means over seeds: the numbers compared with the paper's (DESIGN §7), e.g.
+//! Per-configuration means over seeds: the numbers compared with the paper's (docs/design.md §7), e.g.
 //! mean φ_J of tetrahedra in variable cells. Grouped in plain Rust (a few hundred rows at most),
 //! so that polars needs no `lazy` feature; the result is a [`Table`] like every other.
 

@@ -1,4 +1,4 @@
-//! The project's result tables (issue 5 item 5) and the speed-versus-accuracy table, declared
+//! The project's result tables (the data release) and the speed-versus-accuracy table, declared
 //! once each: field name = column name, with its unit and meaning. The data dictionary
 //! `reports/data/README.md` is generated from these declarations ([`crate::data_dictionary`]).
 //!

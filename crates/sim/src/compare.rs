@@ -27,7 +27,7 @@
 //! cap, both written into each row. A capped run is data: [`Status::IterationCap`],
 //! `converged = false`.
 //!
-//! Convergence is the jam criterion of the issue for every method: net force and torque on
+//! Convergence is the engine's jam criterion (docs/design.md §3.7) for every method: net force and torque on
 //! every grain below `tol · p_ext d²` (resp. `d³`), `|p_int/p_ext − 1| ≤ tol` and, for the
 //! variable cell, every component of `σ_int − σ_ext` below `tol · p_ext` (see
 //! [`crate::minimize::Residuals`]).
@@ -142,7 +142,7 @@ pub struct CompareSpec {
     /// Budgets.
     pub caps: Caps,
     /// Tolerance of the force, torque, pressure and stress residuals (each relative to p_ext,
-    /// dimensionless). Default 1e-3 (the issue's jam criterion).
+    /// dimensionless). Default 1e-3 (the engine's jam criterion, docs/design.md §3.7).
     pub tol: f64,
     /// Initial packing fraction φ_0 (dimensionless). Default 0.001.
     pub phi0: f64,

@@ -1,4 +1,4 @@
-//! The generalized enthalpy of a periodic packing as an [`Objective`] (DESIGN §3, paper Sec. II).
+//! The generalized enthalpy of a periodic packing as an [`Objective`] (docs/design.md §3.5, paper Sec. II).
 //!
 //! ```text
 //!   H(s, θ, g) = U(s, θ, g) + p_ext sqrt(det g) + ½ tr(Σ g),     Σ = V_0 h_0⁻¹ τ_ext h_0⁻ᵀ

@@ -1,7 +1,7 @@
 //! The jamming engine: generic minimizers, the generalized enthalpy of a periodic packing, and
 //! the protocols built on them.
 //!
-//! Units (the project's contract, ARCHITECTURE.md and DESIGN §3): elastic modulus `Y = 1`,
+//! Units (the project's contract, docs/design.md §3.1): elastic modulus `Y = 1`,
 //! grain volume `V_p = 1`; lengths in `V_p^(1/3)`, energies and enthalpies in `Y V_p`, stresses
 //! and pressures in `Y`, compression positive. Orientations are unit quaternions body -> lab;
 //! rotation vectors and torques are lab-frame.

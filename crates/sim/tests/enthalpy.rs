@@ -34,7 +34,7 @@ fn sheared(l: f64, tilt: f64) -> Matrix3<f64> {
 }
 
 /// Central difference along coordinate k with step h, Richardson-combined with step h/2
-/// (truncation ~h⁴; DESIGN §3 on nearly parallel faces).
+/// (truncation ~h⁴; docs/design.md §3.3 on nearly parallel faces).
 fn fd(obj: &mut Enthalpy, x: &[f64], k: usize, h: f64) -> f64 {
     let mut g = vec![0.0; x.len()];
     let mut at = |t: f64| {

@@ -1,4 +1,4 @@
-//! The protocols on small systems: jam (both cell modes, the convergence definition),
+//! The protocols on small systems: jam (both cell modes, the convergence definition of docs/design.md §3.7),
 //! determinism across thread counts, the ladder's φ_J on spheres (random close packing), shear
 //! response, and what the minimizers do on the same jam.
 

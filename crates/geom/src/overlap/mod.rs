@@ -1,4 +1,4 @@
-//! The exact overlap-volume kernel (DESIGN §3).
+//! The exact overlap-volume kernel (docs/design.md §3.3).
 //!
 //! For two grains A and B at poses (r_A, q_A), (r_B, q_B) the kernel returns the volume of the
 //! intersection polyhedron I = A ∩ B and its exact first derivatives. Writing the faces of I

@@ -155,8 +155,8 @@ pub struct Criterion {
     pub force: f64,
     /// Tolerance on [`Residuals::torque`] (net grain torque over `p_ext d³`). Default 1e-3.
     pub torque: f64,
-    /// Tolerance on [`Residuals::pressure`] (`|p_int/p_ext - 1|`). Default 1e-3 (the issue's
-    /// jam criterion).
+    /// Tolerance on [`Residuals::pressure`] (`|p_int/p_ext - 1|`). Default 1e-3 (the jam
+    /// criterion, docs/design.md §3.7).
     pub pressure: f64,
     /// Tolerance on [`Residuals::stress`] (largest `|σ_int - σ_ext|_ij / p_ext`). Default 1e-3.
     pub stress: f64,

@@ -1,4 +1,4 @@
-//! The pressure ladder and the jamming density (DESIGN §3, "phi_J").
+//! The pressure ladder and the jamming density (docs/design.md §3.8).
 //!
 //! From a packing, minimize the enthalpy at each pressure of a list in turn (each step starts
 //! from the previous step's packing), recording φ, ⟨δ⟩, Z, U and H. The paper follows Smith et
