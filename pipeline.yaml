@@ -48,7 +48,7 @@ defaults:
   protocol:
     phi_init: 0.001                                      # dilute random start (paper)
     minimizer: lbfgs                                     # preconditioned L-BFGS (paper)
-    lbfgs_memory: 120                                  # stored pairs; BENCHMARKS.md "L-BFGS memory" (10 until 14 Dec 2026)
+    lbfgs_memory: 120                                    # stored pairs; BENCHMARKS.md "L-BFGS memory"
     preconditioning: true
     tolerances:
       gradient: 1.0e-4                                   # max net grain force / (p_ext V_p^(2/3)), torque alike

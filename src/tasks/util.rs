@@ -1,7 +1,7 @@
 //! Helpers shared by every task kind (part of every kind's code fingerprint): files, JSON,
 //! and the translation of the pipeline's study types into the engine's.
 //!
-//! Output files must be byte-identical for the same inputs (early cutoff, DESIGN §2): JSON is
+//! Output files must be byte-identical for the same inputs (early cutoff, docs/design.md §2): JSON is
 //! written with `serde_json`'s pretty printer (object keys in insertion order of `json!`,
 //! which is fixed by the code; floats in shortest round-trip form), never with a time or a path.
 
@@ -97,8 +97,8 @@ pub fn relax_options(p: &Protocol, mode: packing::CellMode) -> RelaxOptions {
 }
 
 /// The seconds the cache recorded for an upstream task's run (its `manifest.json`, beside the
-/// output directory): its CPU seconds (`cpu_seconds`), else its wall seconds (entries from
-/// before 2026-12-14, which equal CPU time for a one-thread task that ran undisturbed). The
+/// output directory): its CPU seconds (`cpu_seconds`), else its wall seconds (entries of the older
+/// manifest layout, which equal CPU time for a one-thread task that ran undisturbed). The
 /// side channel for CPU times: they are not in any task's output files (which must be
 /// byte-identical on reruns), so they reach the tables through the manifest. `None` when the
 /// manifest is missing or malformed.

@@ -133,8 +133,8 @@ pub struct Manifest {
     /// Wall time of the run, seconds.
     pub seconds: f64,
     /// CPU time of the task's threads during the run, seconds
-    /// ([`crate::cputime::thread_cpu_seconds`] summed over the task's pool). Absent in entries
-    /// written before 2026-12-14 and where the clock is missing.
+    /// ([`crate::cputime::thread_cpu_seconds`] summed over the task's pool). Absent where the
+    /// clock is missing and in entries of the older manifest layout without this field.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cpu_seconds: Option<f64>,
 }

@@ -1,4 +1,4 @@
-//! One function per figure of DESIGN §6 (the paper's Figs. 1c–8c and our method charts). Each
+//! One function per figure of docs/design.md §6 (the paper's Figs. 1c–8c and our method charts). Each
 //! takes plain data, writes `<dir>/fig<id>.svg` (dir = `reports/`) and returns its path.
 //! Empty or non-finite data yields panels saying "no data", never a panic; inconsistent
 //! lengths of parallel arrays are [`FigureError::LengthMismatch`].
@@ -826,9 +826,8 @@ mod tests {
         assert_eq!(circles(&s), (3 + 1) + (2 + 1));
     }
 
-    /// The quick profile's cubes (N = 50 and 100) have S2 between 0.72 and 0.85, far above the
-    /// fixed 0.1 the detail panel used to show: it was empty. The data-relative window shows
-    /// the smaller half.
+    /// The quick profile's cubes (N = 50 and 100) have S2 between 0.72 and 0.85, so a detail
+    /// panel fixed at S2 ≤ 0.1 would be empty: the data-relative window shows the smaller half.
     #[test]
     fn fig5b_detail_panel_follows_the_data() {
         let dir = tempfile::tempdir().unwrap();

@@ -1,11 +1,10 @@
-//! Where the methods fail (issue 3, item 7), pinned on cheap cases: 20 tetrahedra in a
+//! Where the methods fail (docs/methods.md), pinned on cheap cases: 20 tetrahedra in a
 //! variable cell, jammed at p = 1e-3 from φ_0 = 0.001 and relaxed to 1e-4 from the common
 //! L-BFGS packing (`sim::compare`). docs/methods.md has the measured table at N = 100 and 400;
 //! these tests pin the qualitative findings with margins, not the counts.
 //!
-//! Measured on seeds 1, 2, 3 when these were written (iterations; caps 5000; the engine of
-//! 13 Dec 2026 with the Gauss–Newton block preconditioner; counts move as the engine changes,
-//! the margins below should not):
+//! Measured on seeds 1, 2, 3 with the Gauss–Newton block preconditioner (iterations; caps
+//! 5000; counts move as the engine changes, the margins below should not):
 //! - jam at 1e-3: lbfgs 459 / 752 / 626, lbfgs-nopre 4667 / 4586 / 1919 (3.1–10x), FIRE
 //!   capped / capped / 3989, CG 1602 / 1056 / 650 with 2.2–2.3 evaluations per iteration
 //!   (lbfgs 1.05–1.09);
@@ -40,8 +39,8 @@ fn find<'a>(rows: &'a [Row], method: &str, scenario: Scenario, p: f64) -> &'a Ro
 #[test]
 fn unpreconditioned_lbfgs_needs_at_least_one_and_a_half_times_the_iterations_to_jam() {
     // Summed over three seeds: one jam's count scatters by up to 4x under rounding-only changes
-    // (seed 1's preconditioned jam took 459 iterations with sequential dot products and 2049
-    // with the blocked ones of 14 Dec 2026), the sum much less.
+    // (seed 1's preconditioned jam takes 459 iterations with sequential dot products and 2049
+    // with the blocked ones), the sum much less.
     let (mut pre_sum, mut nopre_sum) = (0, 0);
     for seed in [1, 2, 3] {
         let mut s = spec(&[MethodId::LbfgsNoPre], &[1e-3], 8000);

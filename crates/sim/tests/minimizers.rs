@@ -379,12 +379,12 @@ impl Objective for FarMinimum {
     }
 }
 
-/// Regression (docs/methods.md, finding 4: FIRE in a fixed-shape cell from φ = 0.001 ended
+/// Regression (docs/methods.md, finding 4: FIRE in a fixed-shape cell from φ = 0.001 could end
 /// with a fractional coordinate of 3.7e8). Far from the minimum every FIRE step is cut by the
-/// objective's step cap while the velocity kept growing by `Δt F`; at the first uphill step
-/// FIRE moved back by `Δt v / 2`, the uncapped velocity, i.e. thousands of times the step it
-/// had taken. A capped step now caps the velocity too, so the back-step undoes half the step
-/// actually taken and no trial leaves the region the steps have explored.
+/// objective's step cap; if the velocity kept growing by `Δt F` regardless, the first uphill
+/// step would move back by `Δt v / 2`, the uncapped velocity, i.e. thousands of times the step
+/// taken. A capped step caps the velocity too, so the back-step undoes half the step actually
+/// taken and no trial leaves the region the steps have explored.
 #[test]
 fn fire_never_jumps_beyond_its_capped_steps() {
     let mut obj = FarMinimum { max_abs_x: 0.0 };
