@@ -251,7 +251,7 @@ fn num(v: f64) -> String {
     let a = v.abs();
     if a == 0.0 {
         "0".into()
-    } else if a >= 1e6 || a < 1e-3 {
+    } else if !(1e-3..1e6).contains(&a) {
         format!("{v:.2e}")
     } else if a >= 100.0 {
         format!("{v:.0}")
@@ -917,7 +917,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     if args.repeats == 0 {
         return Err(bad("--repeats must be at least 1".into()));
     }
-    if args.threads.is_empty() || args.threads.iter().any(|&t| t == 0) {
+    if args.threads.is_empty() || args.threads.contains(&0) {
         return Err(bad("--threads must be a list of positive thread counts, e.g. 1,2".into()));
     }
     if args.pairs == 0 {

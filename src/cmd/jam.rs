@@ -153,7 +153,7 @@ pub(crate) fn spinner(quiet: bool, prefix: String) -> indicatif::ProgressBar {
 
 /// Update the spinner from a minimizer's progress (every 20 iterations).
 pub(crate) fn show(pb: &indicatif::ProgressBar, p: &Progress<'_>) {
-    if p.iteration % 20 != 0 {
+    if !p.iteration.is_multiple_of(20) {
         return;
     }
     let r = &p.residuals;

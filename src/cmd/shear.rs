@@ -55,7 +55,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     let p = read_packing(&args.input)?;
     let ev = packing::evaluate(&p).with_context(|| format!("evaluating {}", args.input.display()))?;
     let pressure = ev.p_int;
-    if !(pressure > 0.0) {
+    if pressure.is_nan() || pressure <= 0.0 {
         return Err(anyhow::Error::new(BadInput(format!("{} is not jammed (p_int = {pressure})", args.input.display()))));
     }
     let schedule = match (&args.oscillatory, &args.ramp) {

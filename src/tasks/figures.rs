@@ -90,7 +90,9 @@ fn unreliable(pk: &Rows, i: usize) -> bool {
 
 /// Analysed packings at their first (jamming) pressure: the largest p_ext of each realization.
 fn jammed(p: &Rows) -> Vec<usize> {
-    let mut top: BTreeMap<(String, String, String, u64, u64, String), (f64, usize)> = BTreeMap::new();
+    /// A realization: study, shape, s (as text), N, seed, cell.
+    type RealizationLabels = (String, String, String, u64, u64, String);
+    let mut top: BTreeMap<RealizationLabels, (f64, usize)> = BTreeMap::new();
     for i in 0..p.len() {
         if p.of("t_order", i).is_none() {
             continue;

@@ -21,15 +21,27 @@
 //! Code fingerprints per kind are computed by `build.rs` over the sources each kind runs; the
 //! report kind shares the tables kind's (its code is the report crate and `tables.rs`).
 
+// The five modules marked `#[rustfmt::skip]` feed the code fingerprints of the paper run's
+// jams, rungs and shear steps (build.rs): until the paper release they stay byte for byte as
+// they are, since rustfmt moves spaces between tokens, which the fingerprints count. After the
+// release, remove the marks (and the lint exceptions, which wait on code changes there) and
+// run `cargo fmt --all`.
 pub mod aggregate;
 pub mod analyze;
+#[rustfmt::skip]
 pub mod engine;
 pub mod figures;
+#[rustfmt::skip]
 pub mod phi_j;
+#[rustfmt::skip]
+#[expect(clippy::neg_cmp_op_on_partial_ord, reason = "frozen until the paper release: `!(p > 0.0)` is meant to be true for NaN")]
 pub mod shear;
+#[rustfmt::skip]
 pub mod state_json;
 pub mod tables;
 pub mod timings;
+#[rustfmt::skip]
+#[expect(dead_code, reason = "frozen until the paper release: `recorded_seconds` has no caller (the timings table reads `TaskResult::recorded_seconds`)")]
 pub mod util;
 
 use std::path::Path;

@@ -89,8 +89,9 @@ pub fn lattice_basis(vectors: &[[i64; 3]]) -> Vec<[i64; 3]> {
             let p = nz[0];
             for &r in &nz[1..] {
                 let f = rows[r][col] / rows[p][col];
-                for c in 0..3 {
-                    rows[r][c] -= f * rows[p][c];
+                let pivot = rows[p];
+                for (x, y) in rows[r].iter_mut().zip(pivot) {
+                    *x -= f * y;
                 }
             }
         }

@@ -373,7 +373,7 @@ mod tests {
     #[test]
     fn stats_of_a_small_contact_list() {
         let geo = GrainGeometry { name: "cube".into(), face_normals: cube_normals(), axes_100: None, r_min: 1.0 };
-        let q = vec![UnitQuaternion::identity(); 3];
+        let q = [UnitQuaternion::identity(); 3];
         let tilt = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5f64.to_radians());
         let q = vec![q[0], tilt, UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3)];
         let c = |i, j, fa, fb, v| Contact { i, j, shift: [0, 0, 0], faces_a: fa, faces_b: fb, volume: v };

@@ -75,7 +75,7 @@ pub fn strain(g: &Matrix3<f64>, h0: &Matrix3<f64>) -> Result<Strain> {
     let det0 = h0.determinant();
     let h0_inv = h0.try_inverse().filter(|_| det0 > 0.0).ok_or(AnalysisError::BadCell(det0))?;
     let detg = g.determinant();
-    if !(detg > 0.0) {
+    if detg.is_nan() || detg <= 0.0 {
         return Err(AnalysisError::BadCell(detg));
     }
     let e = (h0_inv.transpose() * g * h0_inv - Matrix3::identity()) * 0.5;
@@ -118,7 +118,7 @@ pub fn linear_fit(x: &[f64], y: &[f64], window: Range<usize>) -> Result<LinearFi
     let sxx: f64 = xs.iter().map(|v| (v - mx).powi(2)).sum();
     let sxy: f64 = xs.iter().zip(ys).map(|(a, b)| (a - mx) * (b - my)).sum();
     let syy: f64 = ys.iter().map(|v| (v - my).powi(2)).sum();
-    if !(sxx > 0.0) {
+    if sxx.is_nan() || sxx <= 0.0 {
         return Err(AnalysisError::Setting { name: "window", reason: "x does not vary in the window".into() });
     }
     let slope = sxy / sxx;
@@ -265,7 +265,7 @@ mod tests {
         assert!((shear_modulus(&eps, &tau2, 25..50).unwrap().slope - 0.8).abs() < 1e-10);
         assert!(shear_modulus(&eps, &tau, 3..4).is_err());
         assert!(shear_modulus(&eps, &tau, 40..60).is_err());
-        assert!(shear_modulus(&vec![1.0; 5], &vec![1.0; 5], 0..5).is_err());
+        assert!(shear_modulus(&[1.0; 5], &[1.0; 5], 0..5).is_err());
     }
 
     /// Pins the least-squares standard error with three points worked by hand (the φ_J

@@ -32,7 +32,7 @@ impl CellGeom {
     pub fn new(h: Matrix3<f64>) -> Result<Self> {
         crate::error::check_finite("cell matrix entry", h.as_slice())?;
         let volume = h.determinant();
-        if !(volume > 0.0) {
+        if volume.is_nan() || volume <= 0.0 {
             return Err(AnalysisError::BadCell(volume));
         }
         let h_inv = h.try_inverse().ok_or(AnalysisError::BadCell(volume))?;

@@ -387,10 +387,12 @@ fn text_style(size: u32, pos: Pos) -> TextStyle<'static> {
     TextStyle::from((FONT, size).into_font()).color(&BLACK).pos(pos)
 }
 
+/// A drawable point: (x, y, x error interval, y error interval) in plot coordinates.
+type PlotPoint = (f64, f64, Option<(f64, f64)>, Option<(f64, f64)>);
+
 /// A series reduced to drawable points in plot coordinates (log10 applied).
 struct Prepared {
-    /// (x, y, x error interval, y error interval) in plot coordinates.
-    pts: Vec<(f64, f64, Option<(f64, f64)>, Option<(f64, f64)>)>,
+    pts: Vec<PlotPoint>,
 }
 
 /// Error interval [v - e, v + e] in plot coordinates; on a log axis the lower end is clipped
@@ -562,7 +564,7 @@ pub fn tick_label(v: f64, scale: Scale, step: f64, mag: f64) -> String {
                 return "0".into();
             }
             let sd = step.log10().floor() as i32;
-            if mag >= 1e5 || mag < 1e-3 {
+            if !(1e-3..1e5).contains(&mag) {
                 let e = v.abs().log10().floor() as i32;
                 let dec = (e - sd).max(0) as usize;
                 format!("{:.dec$}e{e}", v / 10f64.powi(e))

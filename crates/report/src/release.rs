@@ -241,14 +241,14 @@ mod tests {
     fn export_each_format() {
         let src = tempfile::tempdir().unwrap();
         let t = Table::from_rows(&[packing(1, 0.6)]);
-        write_release(src.path(), &[t.clone()]).unwrap();
+        write_release(src.path(), std::slice::from_ref(&t)).unwrap();
         let dst = tempfile::tempdir().unwrap();
         let paths = export_from_release(src.path(), dst.path(), "csv".parse().unwrap()).unwrap();
         assert_eq!(paths.len(), 3, "packings.csv, summary.csv, README.md");
         assert!(dst.path().join("packings.csv").exists());
         assert!(!dst.path().join("packings.parquet").exists());
         let dst2 = tempfile::tempdir().unwrap();
-        export(&[t.clone()], dst2.path(), Format::Parquet).unwrap();
+        export(std::slice::from_ref(&t), dst2.path(), Format::Parquet).unwrap();
         let back = Table::read_parquet(&PackingRow::SPEC, &dst2.path().join("packings.parquet")).unwrap();
         assert_eq!(back, t);
         assert!("xml".parse::<Format>().is_err());

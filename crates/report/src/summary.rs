@@ -86,8 +86,10 @@ pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
         converged: u64,
         unreliable: u64,
     }
+    /// A configuration: study, shape, s, cell, N, p_ext (floats by their bit patterns).
+    type Configuration = (String, String, Option<u64>, String, u64, u64);
     // Keyed by the configuration, floats by their bit patterns (exact grouping, as polars does).
-    let mut groups: BTreeMap<(String, String, Option<u64>, String, u64, u64), Group> = BTreeMap::new();
+    let mut groups: BTreeMap<Configuration, Group> = BTreeMap::new();
     for i in 0..packings.len() {
         let key = (
             str_at(study, i),

@@ -34,7 +34,7 @@ fn main() {
         opts.enthalpy.gauss_newton_every = k;
     }
     let mut mon = |p: &sim::minimize::Progress| {
-        if p.iteration % 500 == 0 {
+        if p.iteration.is_multiple_of(500) {
             eprintln!("it {} ev {} H {:.6e} {:?}", p.iteration, p.evaluations, p.value, p.residuals);
         }
         true

@@ -38,9 +38,8 @@ fn main() {
     let opts = RelaxOptions { method, criterion, ..RelaxOptions::default() };
     let spec = JamSpec { shape, n, seed, mode, ..JamSpec::default() };
 
-    let mut stage = 0usize;
     let row = |stage: usize, pr: &Progress| {
-        if pr.iteration % every == 0 {
+        if pr.iteration.is_multiple_of(every) {
             let o = pr.observables;
             let r = &pr.residuals;
             let g = |v: Option<f64>| v.unwrap_or(f64::NAN);
@@ -66,9 +65,8 @@ fn main() {
     }
     let mut o = opts.clone();
     o.enthalpy.mode = mode;
-    for p_ext in std::iter::once(spec.p_ext).chain(pressures) {
-        stage += 1;
-        let s = stage;
+    for (k, p_ext) in std::iter::once(spec.p_ext).chain(pressures).enumerate() {
+        let s = k + 1;
         let mut m = |pr: &Progress| row(s, pr);
         let r = relax(p, ExternalStress::hydrostatic(p_ext), &o, Some(&mut m)).expect("relax");
         eprintln!(

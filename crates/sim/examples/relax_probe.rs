@@ -32,7 +32,7 @@ fn main() {
     }
     let every: usize = env("EVERY").unwrap_or(500);
     let mut mon = |pr: &sim::minimize::Progress| {
-        if pr.iteration % every == 0 {
+        if pr.iteration.is_multiple_of(every) {
             let r = &pr.residuals;
             eprintln!("it {:6} H {:.10e} F {:.2e} T {:.2e} P {:.2e} S {:.2e}", pr.iteration, pr.value, r.force.unwrap_or(0.0), r.torque.unwrap_or(0.0), r.pressure.unwrap_or(0.0), r.stress.unwrap_or(0.0));
         }

@@ -333,10 +333,10 @@ impl Objective for Angles {
     fn rebase(&mut self, x: &mut [f64], _grad: &mut [f64], _tangents: &mut [&mut [f64]]) -> bool {
         // A translation of the chart: gradient and tangents are unchanged.
         let mut any = false;
-        for k in 0..x.len() {
-            if x[k].abs() > 0.3 {
-                self.reference[k] += x[k];
-                x[k] = 0.0;
+        for (r, xk) in self.reference.iter_mut().zip(x.iter_mut()) {
+            if xk.abs() > 0.3 {
+                *r += *xk;
+                *xk = 0.0;
                 self.rebased += 1;
                 any = true;
             }
@@ -353,8 +353,8 @@ fn rebase_hook_is_called_and_counted() {
         let r = run(&m, &mut obj, &mut x, &grad_crit(1e-9));
         assert_eq!(r.status, Status::Converged, "{}: {r:?}", m.name());
         assert!(r.rebases > 0 && obj.rebased >= r.rebases, "{}", m.name());
-        for k in 0..3 {
-            let a = obj.reference[k] + x[k] - obj.target[k];
+        for ((r, xk), t) in obj.reference.iter().zip(&x).zip(&obj.target) {
+            let a = r + xk - t;
             assert!(a.sin().abs() < 1e-8 && a.cos() > 0.0, "{}: residual angle {a}", m.name());
         }
     }

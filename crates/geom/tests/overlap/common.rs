@@ -179,14 +179,14 @@ pub fn turned(p: &Pose, k: usize, h: f64) -> Pose {
 pub fn fd_gradients(a: &Shape, pa: &Pose, b: &Shape, pb: &Pose, h: f64) -> [V3; 4] {
     let central = |f: &dyn Fn(f64) -> f64, h: f64| (f(h) - f(-h)) / (2.0 * h);
     let rich = |f: &dyn Fn(f64) -> f64| (4.0 * central(f, 0.5 * h) - central(f, h)) / 3.0;
-    let mut g = [V3::zeros(); 4];
-    for k in 0..3 {
-        g[0][k] = rich(&|s| vol(a, &shifted(pa, k, s), b, pb));
-        g[1][k] = rich(&|s| vol(a, &turned(pa, k, s), b, pb));
-        g[2][k] = rich(&|s| vol(a, pa, b, &shifted(pb, k, s)));
-        g[3][k] = rich(&|s| vol(a, pa, b, &turned(pb, k, s)));
-    }
-    g
+    // Component k of one gradient: the volume's derivative along coordinate k.
+    let grad = |f: &dyn Fn(usize, f64) -> f64| V3::from_fn(|k, _| rich(&|s| f(k, s)));
+    [
+        grad(&|k, s| vol(a, &shifted(pa, k, s), b, pb)),
+        grad(&|k, s| vol(a, &turned(pa, k, s), b, pb)),
+        grad(&|k, s| vol(a, pa, b, &shifted(pb, k, s))),
+        grad(&|k, s| vol(a, pa, b, &turned(pb, k, s))),
+    ]
 }
 
 /// Smallest angle between a face of A and a face of B (either orientation) among the faces

@@ -5,6 +5,7 @@
 //! Along `φ(α) = f(x + α d)` with `φ'(0) < 0` it returns a step of
 //! - *sufficient decrease* (Armijo): `φ(α) ≤ φ(0) + c1 α φ'(0)`, and when possible
 //! - *strong curvature*: `|φ'(α)| ≤ c2 |φ'(0)|`.
+//!
 //! The accepted point is always one of sufficient decrease, so the method descends; when no
 //! such point is found the search reports [`LineSearchOutcome::Failed`] and the caller restarts.
 //!
