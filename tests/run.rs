@@ -7,7 +7,7 @@ use std::process::Command;
 
 use common::{jamflow, text, tiny_setup as setup, TINY_STUDY as STUDY};
 
-use report::tables::PackingRow;
+use report::result_tables::PackingRow;
 use report::Table;
 
 #[test]

@@ -1,6 +1,6 @@
 //! The `aggregate` task kind: one study's task outputs gathered into the result tables
 //! (`packings`, `ladder`, `shear_history`, `shear_summary`, `rdf`, `theta_ff`,
-//! `clusters`, `trace`, `methods`; declared in `report::tables`), plus what the figures need
+//! `clusters`, `trace`, `methods`; declared in `report::result_tables`), plus what the figures need
 //! beyond the tables.
 //!
 //! Outputs: `<table>.parquet` for each table (rows sorted by the table's keys, so the bytes
@@ -22,7 +22,7 @@ use serde_json::{json, Value};
 use pipeline::study::{CellMode, Minimizer, Shape};
 use pipeline::task::{AnalyzeParams, AnalyzeShearParams, JamParams, PhiJParams, Realization, RelaxParams};
 use pipeline::{InputArtifact, TaskKind, TaskSpec};
-use report::tables::{ClusterRow, LadderRow, MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
+use report::result_tables::{ClusterRow, LadderRow, MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
 use report::Table;
 
 use super::util::{cache_key, read_json, read_packing, write_json};

@@ -28,7 +28,7 @@ use report::chart::{write_figure, Axis, Colour, Figure, Marker, Panel, Series, T
 use report::figures::{self as fig, CellFreedMark, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve, ScatterData, ShapeView, ShearHistory, TraceData, XyPoint};
 use report::literature::{self, Mark};
 use report::scene::{Scene, SceneGrain};
-use report::tables::{MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
+use report::result_tables::{MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
 use report::{Table, Value as Cell};
 
 use super::util::{load_table, read_json};

@@ -17,7 +17,7 @@ use serde_json::Value;
 use pipeline::task::{AggregateParams, ReportParams};
 use pipeline::{InputArtifact, TaskSpec};
 use report::compare::{jammed_rows, Yield};
-use report::tables::{PackingRow, ShearRow, TimingRow};
+use report::result_tables::{PackingRow, ShearRow, TimingRow};
 use report::{Table, Value as Cell};
 
 use super::util::{load_table, read_json};
@@ -25,7 +25,7 @@ use super::util::{load_table, read_json};
 /// Write the release of every study feeding `task`.
 pub fn tables(_task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()> {
     let mut all = Vec::new();
-    for spec in report::tables::all_specs() {
+    for spec in report::result_tables::all_specs() {
         // `summary` is derived by write_release from `packings`; `timings` is not an output.
         if spec.name == report::summary::SummaryRow::SPEC.name || spec.name == TimingRow::SPEC.name {
             continue;

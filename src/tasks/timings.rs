@@ -13,7 +13,7 @@ use std::path::Path;
 use anyhow::{anyhow, Result};
 
 use pipeline::exec::{Outcome, Summary};
-use report::tables::TimingRow;
+use report::result_tables::TimingRow;
 use report::{CsvFormat, Table};
 
 /// Whether `summary` completed the release (`tables`).

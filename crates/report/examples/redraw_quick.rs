@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use report::chart::{Figure, Thumbnail, PALETTE};
 use report::figures::{self, ClusterBins, Group, MethodRun, ScatterData, SmallS2Window, XyPoint};
 use report::scene::{unit_cube_faces, Scene, SceneGrain};
-use report::tables::{MethodRow, PackingRow};
+use report::result_tables::{MethodRow, PackingRow};
 use report::{Table, Value};
 
 fn num(t: &Table, c: &str, i: usize) -> f64 {

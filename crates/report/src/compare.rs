@@ -724,7 +724,7 @@ mod tests {
 
     #[test]
     fn jammed_rows_take_the_analysed_row_at_the_highest_pressure() {
-        use crate::tables::PackingRow;
+        use crate::result_tables::PackingRow;
         let p = |p_ext: f64, t: Option<f64>| PackingRow {
             p_ext,
             phi: 0.6,
@@ -738,7 +738,7 @@ mod tests {
             tau_max: 0.0,
             enthalpy: 0.0,
             iterations: 1,
-            ..crate::tables::tests::packing_row()
+            ..crate::result_tables::tests::packing_row()
         };
         let t = Table::from_rows(&[p(1e-5, Some(0.2)), p(1e-4, Some(0.1)), p(1e-3, None)]);
         let j = jammed_rows(&t);

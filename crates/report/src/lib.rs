@@ -2,7 +2,7 @@
 //!
 //! This crate knows nothing of the physics: the binary hands it plain rows and series.
 //!
-//! * Tables ([`table`], [`tables`], [`release`]): each table is declared once with
+//! * Tables ([`table`], [`result_tables`], [`release`]): each table is declared once with
 //!   [`declare_table!`] (column name, type, unit, meaning); rows are written as CSV and Parquet
 //!   through polars, deterministically, with a generated data dictionary
 //!   (`reports/data/README.md`).
@@ -16,7 +16,7 @@
 //! Units everywhere: Y = 1, V_p = 1, lengths in V_p^(1/3), stresses in Y, compression positive.
 //!
 //! ```
-//! use report::{tables::MethodRow, Table};
+//! use report::{result_tables::MethodRow, Table};
 //! let rows = vec![MethodRow {
 //!     study: "speed".into(), shape: "tetrahedron".into(), n: 100, seed: 1,
 //!     cell: "variable".into(), minimizer: "lbfgs".into(), lbfgs_memory: Some(10), settings: "tol=1e-8".into(),
@@ -43,7 +43,7 @@ pub mod scene;
 pub mod summary;
 pub mod release;
 pub mod table;
-pub mod tables;
+pub mod result_tables;
 pub mod text;
 
 pub use error::{FigureError, TableError};

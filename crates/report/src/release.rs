@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::TableError;
 use crate::table::{write_atomic, CsvFormat, Table, TableSpec};
-use crate::tables::all_specs;
+use crate::result_tables::all_specs;
 
 /// File format of an export.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -160,7 +160,7 @@ pub fn export_from_release(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tables::*;
+    use crate::result_tables::*;
 
     fn packing(seed: u64, phi: f64) -> PackingRow {
         PackingRow {
@@ -183,7 +183,7 @@ mod tests {
             status: "converged".into(),
             code_fingerprint: "abc".into(),
             cache_key: format!("key{seed}"),
-            ..crate::tables::tests::packing_row()
+            ..crate::result_tables::tests::packing_row()
         }
     }
 

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use crate::error::TableError;
 use crate::table::{ColumnData, Table, Value};
-use crate::tables::PackingRow;
+use crate::result_tables::PackingRow;
 
 crate::declare_table! {
     /// Means over the seeds of one configuration.
@@ -140,7 +140,7 @@ mod tests {
     use crate::table::{ColumnData, Value};
 
     fn row(shape: &str, seed: u64, phi_j: Option<f64>, s2: Option<f64>, status: &str) -> PackingRow {
-        PackingRow { shape: shape.into(), seed, phi_j, s2_literal: s2, z_ff: 1.0 + seed as f64, status: status.into(), ..crate::tables::tests::packing_row() }
+        PackingRow { shape: shape.into(), seed, phi_j, s2_literal: s2, z_ff: 1.0 + seed as f64, status: status.into(), ..crate::result_tables::tests::packing_row() }
     }
 
     #[test]
@@ -171,7 +171,7 @@ mod tests {
 
     #[test]
     fn wrong_table_is_typed_error() {
-        let t = Table::new(crate::tables::all_specs()[1]);
+        let t = Table::new(crate::result_tables::all_specs()[1]);
         assert!(matches!(summarize_packings(&t), Err(TableError::UnknownTable(_))));
     }
 }

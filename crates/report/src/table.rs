@@ -1,5 +1,6 @@
-//! Typed tables: a column dictionary declared once ([`TableSpec`]), filled by rows or columns
-//! ([`Table`]), written as CSV and Parquet through polars, read back from Parquet.
+//! Typed tables, the machinery: a column dictionary declared once ([`TableSpec`]), filled by
+//! rows or columns ([`Table`]), written as CSV and Parquet through polars, read back from
+//! Parquet. The project's own tables are declared with it in [`crate::result_tables`].
 //!
 //! Determinism: rows are sorted by the spec's key columns (a stable sort, nulls first, floats
 //! by `f64::total_cmp`) before writing, so the file bytes depend only on the set of rows and on

@@ -3,7 +3,7 @@
 //! identical bytes.
 
 use report::release::{read_release, write_release};
-use report::tables::all_specs;
+use report::result_tables::all_specs;
 use report::{DType, Table, Value};
 
 /// Row `i` of a table: a value per column derived from its type, null in nullable columns on
