@@ -25,7 +25,7 @@ use pipeline::task::FigureParams;
 use pipeline::{InputArtifact, TaskSpec};
 use report::band::{Band, BandAxis};
 use report::chart::{write_figure, Axis, Colour, Figure, Marker, Panel, Series, Thumbnail};
-use report::figures::{self as fig, CellFreedMark, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve, ScatterData, ShapeView, ShearHistory, TraceData, XyPoint};
+use report::figures::{self as fig, CellFreedMark, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve, ScatterData, ShapeView, ShearSeries, TraceData, XyPoint};
 use report::literature::{self, Mark};
 use report::scene::{Scene, SceneGrain};
 use report::result_tables::{MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
@@ -382,9 +382,9 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
         "fig4a" | "fig4b" => {
             let sh = Rows(load_table(inputs, &ShearRow::SPEC)?);
             let summary = Rows(load_table(inputs, &ShearSummaryRow::SPEC)?);
-            let hs: Vec<ShearHistory> = shear_histories(&sh, &summary, "oscillatory")
+            let hs: Vec<ShearSeries> = shear_histories(&sh, &summary, "oscillatory")
                 .into_iter()
-                .map(|h| ShearHistory {
+                .map(|h| ShearSeries {
                     label: h.label,
                     t: h.rows.iter().map(|&i| sh.f("t", i)).collect(),
                     dtau_over_p: h.rows.iter().map(|&i| sh.f("dtau_xy", i) / sh.f("p_ext", i)).collect(),

@@ -5,7 +5,7 @@
 
 use nalgebra::Matrix3;
 
-use crate::contacts::{Contact, GrainGeometry};
+use crate::contacts::{ContactGeometry, GrainGeometry};
 use crate::{Analysis, Result, Settings, Snapshot};
 
 /// The snapshot of a packing and its evaluation; `reference_cell` is h_0 for the strain
@@ -18,7 +18,7 @@ pub fn snapshot(p: &packing::Packing, ev: &packing::Evaluation, reference_cell: 
         contacts: ev
             .contacts
             .iter()
-            .map(|c| Contact {
+            .map(|c| ContactGeometry {
                 i: c.i,
                 j: c.j,
                 shift: c.shift,

@@ -1,8 +1,8 @@
 //! Contacts: the face-face alignment angle θ_ff, face-face contacts, contact numbers and rattlers.
 //!
-//! A [`Contact`] is one overlapping pair (i, j, n): grain i at `s_i` and the image of grain j at
-//! `s_j + n` (n the integer lattice shift), with the masks of the faces of each grain that bound
-//! the intersection polyhedron I (docs/design.md §3.3, `geom::Overlap::faces_a/faces_b`).
+//! A [`ContactGeometry`] is one overlapping pair (i, j, n): grain i at `s_i` and the image of
+//! grain j at `s_j + n` (n the integer lattice shift), with the masks of the faces of each grain
+//! that bound the intersection polyhedron I (docs/design.md §3.3, `geom::Overlap::faces_a/faces_b`).
 //!
 //! θ_ff = min over face pairs (f of A, f' of B, both bounding I) of the angle between the
 //! outward normals n_f and -n_f' (lab frame), in degrees; 0 for perfectly opposed faces. It is
@@ -29,7 +29,7 @@ use crate::error::{AnalysisError, Result};
 
 /// One overlapping pair, as produced by the packing's contact evaluation.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Contact {
+pub struct ContactGeometry {
     /// Grain A.
     pub i: usize,
     /// Grain B (an image of it).
@@ -151,7 +151,7 @@ pub fn theta_ff(normals: &[Vector3<f64>], qa: &UnitQuaternion<f64>, qb: &UnitQua
 }
 
 /// Check a contact list against N grains and the shape's face count.
-pub(crate) fn check_contacts(contacts: &[Contact], n: usize, n_faces: usize) -> Result<()> {
+pub(crate) fn check_contacts(contacts: &[ContactGeometry], n: usize, n_faces: usize) -> Result<()> {
     let allowed = if n_faces >= 64 { u64::MAX } else { (1u64 << n_faces) - 1 };
     for (k, c) in contacts.iter().enumerate() {
         for g in [c.i, c.j] {
@@ -213,7 +213,7 @@ pub fn rattlers(n: usize, pairs: &[(usize, usize)], min_contacts: usize) -> Vec<
 pub fn contact_stats(
     geometry: &GrainGeometry,
     q: &[UnitQuaternion<f64>],
-    contacts: &[Contact],
+    contacts: &[ContactGeometry],
     settings: &ContactSettings,
 ) -> Result<ContactStats> {
     if !(settings.face_face_deg.is_finite() && settings.face_face_deg >= 0.0) {
@@ -343,7 +343,7 @@ mod tests {
     fn z_without_rattlers_by_hand() {
         let geo = GrainGeometry { name: "cube".into(), face_normals: cube_normals(), axes_100: None, r_min: 1.0 };
         let q = vec![UnitQuaternion::identity(); 7];
-        let c = |i, j, shift, v| Contact { i, j, shift, faces_a: 1, faces_b: 2, volume: v };
+        let c = |i, j, shift, v| ContactGeometry { i, j, shift, faces_a: 1, faces_b: 2, volume: v };
         let mut contacts = Vec::new();
         for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3), (4, 0), (4, 1), (4, 2), (4, 3), (5, 4), (6, 5), (6, 0), (6, 1), (6, 2)] {
             contacts.push(c(i, j, [0, 0, 0], 1e-3));
@@ -376,7 +376,7 @@ mod tests {
         let q = [UnitQuaternion::identity(); 3];
         let tilt = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5f64.to_radians());
         let q = vec![q[0], tilt, UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3)];
-        let c = |i, j, fa, fb, v| Contact { i, j, shift: [0, 0, 0], faces_a: fa, faces_b: fb, volume: v };
+        let c = |i, j, fa, fb, v| ContactGeometry { i, j, shift: [0, 0, 0], faces_a: fa, faces_b: fb, volume: v };
         let contacts = vec![c(0, 1, 1, 2, 1e-3), c(1, 2, 1, 2, 1e-3), c(0, 2, 4, 8, 0.0)];
         let st = contact_stats(&geo, &q, &contacts, &ContactSettings::default()).unwrap();
         assert_eq!(st.n_contacts, 2);

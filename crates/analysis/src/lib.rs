@@ -22,7 +22,7 @@
 //! ChaCha8 seed).
 //!
 //! ```
-//! use analysis::{analyze, contacts::{Contact, GrainGeometry}, Settings, Snapshot};
+//! use analysis::{analyze, contacts::{ContactGeometry, GrainGeometry}, Settings, Snapshot};
 //! use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 //! // two unit cubes face to face along x in a 2 x 4 x 4 cell, touching across the boundary too
 //! let geometry = GrainGeometry::cube_for_tests();
@@ -31,8 +31,8 @@
 //!     s: vec![Vector3::new(0.0, 0.5, 0.5), Vector3::new(0.5, 0.5, 0.5)],
 //!     q: vec![UnitQuaternion::identity(); 2],
 //!     contacts: vec![
-//!         Contact { i: 0, j: 1, shift: [0, 0, 0], faces_a: 0b01, faces_b: 0b10, volume: 0.01 },
-//!         Contact { i: 1, j: 0, shift: [1, 0, 0], faces_a: 0b01, faces_b: 0b10, volume: 0.01 },
+//!         ContactGeometry { i: 0, j: 1, shift: [0, 0, 0], faces_a: 0b01, faces_b: 0b10, volume: 0.01 },
+//!         ContactGeometry { i: 1, j: 0, shift: [1, 0, 0], faces_a: 0b01, faces_b: 0b10, volume: 0.01 },
 //!     ],
 //!     stress: None,
 //!     reference_cell: None,
@@ -60,7 +60,7 @@ pub use error::{AnalysisError, Result};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use contacts::{Contact, ContactSettings, ContactStats, GrainGeometry};
+use contacts::{ContactGeometry, ContactSettings, ContactStats, GrainGeometry};
 
 /// Version of the serialised [`Analysis`] layout; bump when a field changes meaning or name.
 pub const SCHEMA_VERSION: u32 = 2;
@@ -75,7 +75,7 @@ pub struct Snapshot {
     /// Orientations, body -> lab.
     pub q: Vec<UnitQuaternion<f64>>,
     /// Overlapping pairs with the faces bounding each intersection.
-    pub contacts: Vec<Contact>,
+    pub contacts: Vec<ContactGeometry>,
     /// Internal stress σ_int (units of Y, compression positive), when known.
     pub stress: Option<Matrix3<f64>>,
     /// Reference cell matrix h_0 for the strain, when known.

@@ -12,7 +12,7 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::contacts::{Contact, GrainGeometry};
+use crate::contacts::{ContactGeometry, GrainGeometry};
 use crate::periodic::{for_each_pair_within, CellGeom};
 use crate::{Settings, Snapshot};
 
@@ -58,7 +58,7 @@ pub fn cube_snapshot(n: usize, seed: u64) -> (GrainGeometry, Snapshot) {
             }
             1u64 << best.0
         };
-        contacts.push(Contact {
+        contacts.push(ContactGeometry {
             i,
             j,
             shift,

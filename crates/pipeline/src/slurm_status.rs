@@ -76,19 +76,19 @@ pub fn read_record(dir: &Path) -> Result<Submission, SlurmError> {
 /// The status of the submission recorded in `dir`: its pipeline loaded again with the record's
 /// profile, the cache explained with `runner` (which tasks are complete), Slurm asked with
 /// [`squeue_for`].
-pub fn of_dir(dir: &Path, runner: &dyn TaskRunner) -> Result<Status, SlurmError> {
+pub fn of_dir(dir: &Path, runner: &dyn TaskRunner) -> Result<SubmissionStatus, SlurmError> {
     let rec = read_record(dir)?;
     let plan = crate::load(&rec.pipeline, Some(&rec.profile))?;
     let cache = crate::cli::open_cache(&plan)?;
     let e = plan.explain(&cache, runner, &[])?;
     let cached: BTreeSet<&str> = e.items.iter().filter(|i| i.state == State::Cached).map(|i| i.name.as_str()).collect();
     let ids = rec.job_ids();
-    Ok(Status::gather(&rec, &|t| cached.contains(t), query_squeue(&squeue_for(&rec), &ids)))
+    Ok(SubmissionStatus::gather(&rec, &|t| cached.contains(t), query_squeue(&squeue_for(&rec), &ids)))
 }
 
 /// What a job came to.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Verdict {
+pub enum JobVerdict {
     /// Every task of the job is in the cache.
     Done,
     /// Queued or running (Slurm's state says which).
@@ -124,12 +124,12 @@ pub struct JobStatus {
     /// The `FAILED <task>: <error>` lines of its log.
     pub failures: Vec<String>,
     /// The verdict.
-    pub verdict: Verdict,
+    pub verdict: JobVerdict,
 }
 
 /// A submission's status.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Status {
+pub struct SubmissionStatus {
     /// Per job, in submission order.
     pub jobs: Vec<JobStatus>,
     /// Why Slurm could not be asked, if it could not.
@@ -139,25 +139,25 @@ pub struct Status {
 /// Slurm states of a job that has not ended.
 pub(crate) const WAITING: [&str; 7] = ["PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "SUSPENDED", "REQUEUED", "RESIZING"];
 
-fn verdict(all_cached: bool, submitted: bool, slurm: Option<&SlurmState>, failures: &[String]) -> Verdict {
+fn verdict(all_cached: bool, submitted: bool, slurm: Option<&SlurmState>, failures: &[String]) -> JobVerdict {
     if all_cached {
-        return Verdict::Done;
+        return JobVerdict::Done;
     }
     if !submitted {
-        return Verdict::NotSubmitted;
+        return JobVerdict::NotSubmitted;
     }
     match slurm.map(|s| s.state.as_str()) {
-        Some(s) if WAITING.contains(&s) => Verdict::Waiting,
-        Some("CANCELLED") => Verdict::Cancelled,
-        Some("COMPLETED") | None if failures.is_empty() => Verdict::Unknown,
-        _ => Verdict::Failed,
+        Some(s) if WAITING.contains(&s) => JobVerdict::Waiting,
+        Some("CANCELLED") => JobVerdict::Cancelled,
+        Some("COMPLETED") | None if failures.is_empty() => JobVerdict::Unknown,
+        _ => JobVerdict::Failed,
     }
 }
 
-impl Status {
+impl SubmissionStatus {
     /// The status of `rec`'s jobs: `cached(task name)` tells whether the cache holds a task,
     /// `slurm` is what [`query_squeue`] returned for the submitted ids.
-    pub fn gather(rec: &Submission, cached: &dyn Fn(&str) -> bool, slurm: Result<BTreeMap<String, SlurmState>, String>) -> Status {
+    pub fn gather(rec: &Submission, cached: &dyn Fn(&str) -> bool, slurm: Result<BTreeMap<String, SlurmState>, String>) -> SubmissionStatus {
         let (states, slurm_error) = match slurm {
             Ok(m) => (m, None),
             Err(e) => (BTreeMap::new(), Some(e)),
@@ -173,11 +173,11 @@ impl Status {
                 JobStatus { index: j.index, name: j.name.clone(), job_id: j.job_id.clone(), slurm, tasks: j.tasks.len(), cached: n_cached, log: j.log.clone(), failures, verdict }
             })
             .collect();
-        Status { jobs, slurm_error }
+        SubmissionStatus { jobs, slurm_error }
     }
 
     /// How many jobs have each verdict.
-    pub fn counts(&self) -> BTreeMap<Verdict, usize> {
+    pub fn counts(&self) -> BTreeMap<JobVerdict, usize> {
         let mut c = BTreeMap::new();
         for j in &self.jobs {
             *c.entry(j.verdict.clone()).or_insert(0) += 1;
@@ -189,9 +189,9 @@ impl Status {
     /// 1: some job failed, was cancelled or was never submitted.
     pub fn exit_code(&self) -> i32 {
         let c = self.counts();
-        if [Verdict::Failed, Verdict::Cancelled, Verdict::NotSubmitted].iter().any(|v| c.contains_key(v)) {
+        if [JobVerdict::Failed, JobVerdict::Cancelled, JobVerdict::NotSubmitted].iter().any(|v| c.contains_key(v)) {
             1
-        } else if c.keys().all(|v| *v == Verdict::Done) {
+        } else if c.keys().all(|v| *v == JobVerdict::Done) {
             0
         } else {
             3
@@ -206,15 +206,15 @@ impl Status {
             let id = j.job_id.as_deref().unwrap_or("-");
             let slurm = j.slurm.as_ref().map_or(String::new(), |x| if x.reason == "None" { format!(" (Slurm: {})", x.state) } else { format!(" (Slurm: {}, {})", x.state, x.reason) });
             let verdict = match j.verdict {
-                Verdict::Done => "done",
-                Verdict::Waiting => "waiting",
-                Verdict::Failed => "FAILED",
-                Verdict::Cancelled => "cancelled",
-                Verdict::NotSubmitted => "not submitted",
-                Verdict::Unknown => "unknown",
+                JobVerdict::Done => "done",
+                JobVerdict::Waiting => "waiting",
+                JobVerdict::Failed => "FAILED",
+                JobVerdict::Cancelled => "cancelled",
+                JobVerdict::NotSubmitted => "not submitted",
+                JobVerdict::Unknown => "unknown",
             };
             let _ = writeln!(s, "{id:>10}  {verdict}{slurm}  {}/{} task(s) cached  {}", j.cached, j.tasks, j.name);
-            if j.verdict == Verdict::Failed {
+            if j.verdict == JobVerdict::Failed {
                 for f in &j.failures {
                     let _ = writeln!(s, "{:>12}{f}", "");
                 }
@@ -225,17 +225,17 @@ impl Status {
             let _ = writeln!(s, "Slurm was not asked ({e}); verdicts from the cache and the logs");
         }
         let c = self.counts();
-        let n = |v: Verdict| c.get(&v).copied().unwrap_or(0);
+        let n = |v: JobVerdict| c.get(&v).copied().unwrap_or(0);
         let _ = write!(
             s,
             "{} job(s): {} done, {} waiting, {} failed, {} cancelled, {} not submitted, {} unknown",
             self.jobs.len(),
-            n(Verdict::Done),
-            n(Verdict::Waiting),
-            n(Verdict::Failed),
-            n(Verdict::Cancelled),
-            n(Verdict::NotSubmitted),
-            n(Verdict::Unknown)
+            n(JobVerdict::Done),
+            n(JobVerdict::Waiting),
+            n(JobVerdict::Failed),
+            n(JobVerdict::Cancelled),
+            n(JobVerdict::NotSubmitted),
+            n(JobVerdict::Unknown)
         );
         if self.exit_code() == 1 {
             s.push_str("; fix the cause and run `jamflow slurm` again: it submits only what the cache lacks");
@@ -300,9 +300,9 @@ mod tests {
         let cached = |t: &str| ["jam/a", "relax/a", "jam/b"].contains(&t);
         let slurm: BTreeMap<String, SlurmState> =
             [("11".into(), st("COMPLETED", "None")), ("12".into(), st("FAILED", "NonZeroExitCode")), ("13".into(), st("CANCELLED", "DependencyNeverSatisfied"))].into();
-        let s = Status::gather(&rec, &cached, Ok(slurm));
-        let verdicts: Vec<Verdict> = s.jobs.iter().map(|j| j.verdict.clone()).collect();
-        assert_eq!(verdicts, vec![Verdict::Done, Verdict::Failed, Verdict::Cancelled, Verdict::Unknown, Verdict::NotSubmitted]);
+        let s = SubmissionStatus::gather(&rec, &cached, Ok(slurm));
+        let verdicts: Vec<JobVerdict> = s.jobs.iter().map(|j| j.verdict.clone()).collect();
+        assert_eq!(verdicts, vec![JobVerdict::Done, JobVerdict::Failed, JobVerdict::Cancelled, JobVerdict::Unknown, JobVerdict::NotSubmitted]);
         assert_eq!(s.exit_code(), 1);
         let text = s.render();
         let log = rec.jobs[1].log.display().to_string();
@@ -312,9 +312,9 @@ mod tests {
         assert!(text.ends_with("5 job(s): 1 done, 0 waiting, 1 failed, 1 cancelled, 1 not submitted, 1 unknown; fix the cause and run `jamflow slurm` again: it submits only what the cache lacks\n"), "{text}");
 
         // Slurm forgot the jobs (or cannot be asked): the failed job is still known by its log.
-        let s = Status::gather(&rec, &cached, Err("cannot run squeue: not found".into()));
-        assert_eq!(s.jobs[1].verdict, Verdict::Failed);
-        assert_eq!(s.jobs[2].verdict, Verdict::Unknown);
+        let s = SubmissionStatus::gather(&rec, &cached, Err("cannot run squeue: not found".into()));
+        assert_eq!(s.jobs[1].verdict, JobVerdict::Failed);
+        assert_eq!(s.jobs[2].verdict, JobVerdict::Unknown);
         assert!(s.render().contains("Slurm was not asked (cannot run squeue: not found)"));
     }
 
@@ -338,11 +338,11 @@ mod tests {
         let mut rec = record(tmp.path());
         rec.jobs.truncate(2);
         let all = |_: &str| true;
-        assert_eq!(Status::gather(&rec, &all, Ok(BTreeMap::new())).exit_code(), 0);
+        assert_eq!(SubmissionStatus::gather(&rec, &all, Ok(BTreeMap::new())).exit_code(), 0);
         let none = |_: &str| false;
         let running: BTreeMap<String, SlurmState> = [("11".into(), st("RUNNING", "None")), ("12".into(), st("PENDING", "Dependency"))].into();
-        let s = Status::gather(&rec, &none, Ok(running));
-        assert!(s.jobs.iter().all(|j| j.verdict == Verdict::Waiting));
+        let s = SubmissionStatus::gather(&rec, &none, Ok(running));
+        assert!(s.jobs.iter().all(|j| j.verdict == JobVerdict::Waiting));
         assert_eq!(s.exit_code(), 3);
         assert!(s.render().contains("waiting (Slurm: PENDING, Dependency)"));
     }

@@ -16,7 +16,7 @@ use crate::table::{Table, Value};
 
 /// One realization's jammed packing.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Jammed {
+pub struct JammedPacking {
     pub study: String,
     pub shape: String,
     pub s: Option<f64>,
@@ -69,7 +69,7 @@ fn text(t: &Table, c: &str, i: usize) -> String {
 
 /// The jammed packing of every analysed realization of a `packings` table (its row with a T
 /// at the highest p_ext), in row order.
-pub fn jammed_rows(p: &Table) -> Vec<Jammed> {
+pub fn jammed_rows(p: &Table) -> Vec<JammedPacking> {
     let key = |i: usize| {
         (
             text(p, "study", i),
@@ -90,7 +90,7 @@ pub fn jammed_rows(p: &Table) -> Vec<Jammed> {
         }
     }
     best.iter()
-        .map(|&(i, _)| Jammed {
+        .map(|&(i, _)| JammedPacking {
             study: text(p, "study", i),
             shape: text(p, "shape", i),
             s: num(p, "s", i),
@@ -175,7 +175,7 @@ fn pick_sizes(sizes: Sizes, available: &[u64]) -> (Vec<u64>, bool) {
     }
 }
 
-fn sizes_of<'a>(rows: impl Iterator<Item = &'a Jammed>) -> Vec<u64> {
+fn sizes_of<'a>(rows: impl Iterator<Item = &'a JammedPacking>) -> Vec<u64> {
     let mut v: Vec<u64> = rows.map(|r| r.n).collect();
     v.sort_unstable();
     v.dedup();
@@ -184,13 +184,13 @@ fn sizes_of<'a>(rows: impl Iterator<Item = &'a Jammed>) -> Vec<u64> {
 
 /// Rows of `study`, `shape` and cell (`None`: both) at the claim's sizes.
 fn select<'a>(
-    rows: &'a [Jammed],
+    rows: &'a [JammedPacking],
     paper: &PaperNumber,
     study: &str,
     shape: &str,
     cell: Option<&str>,
-) -> (Vec<&'a Jammed>, Vec<u64>, bool) {
-    let base: Vec<&Jammed> = rows
+) -> (Vec<&'a JammedPacking>, Vec<u64>, bool) {
+    let base: Vec<&JammedPacking> = rows
         .iter()
         .filter(|r| r.study == study && r.shape == shape && cell.is_none_or(|c| r.cell == c))
         .collect();
@@ -214,7 +214,7 @@ fn ours(values: Vec<f64>, sizes: Vec<u64>, paper_sizes: bool) -> Ours {
 }
 
 /// Our value of `paper`'s number from the jammed rows and the yields.
-pub fn measure(paper: &PaperNumber, rows: &[Jammed], yields: &[Yield]) -> Ours {
+pub fn measure(paper: &PaperNumber, rows: &[JammedPacking], yields: &[Yield]) -> Ours {
     let tetra_variable = || select(rows, paper, "tetrahedra", "tetrahedron", Some("variable"));
     match paper.claim {
         Claim::TetraPhiJ => {
@@ -285,7 +285,7 @@ pub fn measure(paper: &PaperNumber, rows: &[Jammed], yields: &[Yield]) -> Ours {
 }
 
 /// The mean random baseline of T and the bin width, beside T.
-fn t_floor_note(r: &[&Jammed]) -> Option<String> {
+fn t_floor_note(r: &[&JammedPacking]) -> Option<String> {
     let floor = Stats::of(&r.iter().filter_map(|x| x.t_random).collect::<Vec<_>>())?;
     let width = r.iter().find_map(|x| x.t_bin_width).unwrap_or(f64::NAN);
     Some(format!(
@@ -295,8 +295,8 @@ fn t_floor_note(r: &[&Jammed]) -> Option<String> {
 }
 
 /// T's large-N limit (fit over realizations), with the fitted limit of the baseline.
-fn t_limit(r: &[&Jammed], sizes: Vec<u64>, same: bool) -> Ours {
-    let fit = |f: &dyn Fn(&Jammed) -> Option<f64>| {
+fn t_limit(r: &[&JammedPacking], sizes: Vec<u64>, same: bool) -> Ours {
+    let fit = |f: &dyn Fn(&JammedPacking) -> Option<f64>| {
         large_n_limit(
             &r.iter()
                 .filter_map(|x| Some((x.n, f(x)?)))
@@ -331,7 +331,7 @@ fn t_limit(r: &[&Jammed], sizes: Vec<u64>, same: bool) -> Ours {
 
 /// S2 in the paper's convention 2 λ_max(Q) − 1, with its random baseline and the count near
 /// 0.2 (within the quotation's rounding).
-fn cube_s2(paper: &PaperNumber, rows: &[Jammed]) -> Ours {
+fn cube_s2(paper: &PaperNumber, rows: &[JammedPacking]) -> Ours {
     let (r, sizes, same) = select(rows, paper, "cubes", "cube", Some("variable"));
     let lit: Vec<f64> = r
         .iter()
@@ -393,7 +393,7 @@ fn yield_of(
 
 /// Mean φ_J per s, and the s interval over which it rises most steeply (its midpoint is the
 /// value compared with the paper's s ≈ 0.5).
-fn phi_j_rise(paper: &PaperNumber, rows: &[Jammed]) -> Ours {
+fn phi_j_rise(paper: &PaperNumber, rows: &[JammedPacking]) -> Ours {
     let (r, sizes, same) = select(rows, paper, "octahedral", "octahedral", Some("variable"));
     let mut by_s: Vec<(f64, Vec<f64>)> = Vec::new();
     for x in &r {
@@ -494,7 +494,7 @@ pub fn judge(paper: &PaperNumber, ours: Ours) -> Comparison {
 }
 
 /// Every number of the paper, measured and judged.
-pub fn compare_all(rows: &[Jammed], yields: &[Yield]) -> Vec<Comparison> {
+pub fn compare_all(rows: &[JammedPacking], yields: &[Yield]) -> Vec<Comparison> {
     crate::paper::PAPER
         .iter()
         .map(|p| judge(p, measure(p, rows, yields)))
@@ -536,8 +536,8 @@ mod tests {
     use super::*;
     use crate::paper::number;
 
-    fn row(study: &str, shape: &str, n: u64, seed: u64, cell: &str) -> Jammed {
-        Jammed {
+    fn row(study: &str, shape: &str, n: u64, seed: u64, cell: &str) -> JammedPacking {
+        JammedPacking {
             study: study.into(),
             shape: shape.into(),
             s: None,
@@ -561,8 +561,8 @@ mod tests {
     fn a_mean_is_judged_against_the_combined_standard_error() {
         // ±0.003 · √(11/12) about 0.645, six each way: sample sd exactly 0.003.
         let d = 0.003 * (11.0f64 / 12.0).sqrt();
-        let rows: Vec<Jammed> = (0..12)
-            .map(|k| Jammed {
+        let rows: Vec<JammedPacking> = (0..12)
+            .map(|k| JammedPacking {
                 phi_j: Some(0.645 + if k % 2 == 0 { d } else { -d }),
                 ..row(
                     "tetrahedra",
@@ -587,9 +587,9 @@ mod tests {
             "differs by +0.01800, 14.7 σ (tolerance 0.002949)"
         );
         // The same spread about 0.628 agrees.
-        let near: Vec<Jammed> = rows
+        let near: Vec<JammedPacking> = rows
             .iter()
-            .map(|r| Jammed {
+            .map(|r| JammedPacking {
                 phi_j: r.phi_j.map(|p| p - 0.017),
                 ..r.clone()
             })
@@ -623,7 +623,7 @@ mod tests {
             pick_sizes(Sizes::All(&[100, 400]), &[100, 400]),
             (vec![100, 400], true)
         );
-        let rows = vec![Jammed {
+        let rows = vec![JammedPacking {
             t: Some(0.07),
             t_random: Some(0.02),
             ..row("tetrahedra", "tetrahedron", 200, 1, "variable")
@@ -647,10 +647,10 @@ mod tests {
     #[test]
     fn s2_is_read_in_the_papers_convention_with_its_count() {
         // λ_max(Q) = 0.6, 0.62, 0.9 -> 2 λ − 1 = 0.2, 0.24, 0.8; two of three within 0.2 ± 0.05.
-        let rows: Vec<Jammed> = [0.6, 0.62, 0.9]
+        let rows: Vec<JammedPacking> = [0.6, 0.62, 0.9]
             .iter()
             .enumerate()
-            .map(|(k, &s2)| Jammed {
+            .map(|(k, &s2)| JammedPacking {
                 s2: Some(s2),
                 s2_random: Some(0.56),
                 ..row("cubes", "cube", 1600, k as u64, "variable")
@@ -672,7 +672,7 @@ mod tests {
             (0.625, 0.66),
             (1.0, 0.70),
         ] {
-            rows.push(Jammed {
+            rows.push(JammedPacking {
                 s: Some(s),
                 phi_j: Some(p),
                 ..row("octahedral", "octahedral", 1600, 1, "variable")

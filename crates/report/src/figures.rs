@@ -259,7 +259,7 @@ pub fn fig3b(dir: &Path, d: &ScatterData) -> Result<PathBuf, FigureError> {
 
 /// One shear history (Figs. 4a, 4b).
 #[derive(Debug, Clone, PartialEq)]
-pub struct ShearHistory {
+pub struct ShearSeries {
     /// e.g. "variable cell".
     pub label: String,
     /// Pseudo-time t.
@@ -277,14 +277,14 @@ pub struct ShearHistory {
 }
 
 /// The yield annotation of a history: its label, with the bracket when there is one.
-fn yield_text(h: &ShearHistory) -> String {
+fn yield_text(h: &ShearSeries) -> String {
     match h.yield_bracket {
         Some((lo, hi)) => format!("yield, Δτ_xy/p ∈ ({lo:.1e}, {hi:.1e}] ({})", h.label),
         None => format!("yield ({})", h.label),
     }
 }
 
-fn check_history(fig: &str, h: &ShearHistory) -> Result<(), FigureError> {
+fn check_history(fig: &str, h: &ShearSeries) -> Result<(), FigureError> {
     let n = h.t.len();
     check_len(fig, &format!("dtau_over_p of `{}`", h.label), n, h.dtau_over_p.len())?;
     check_len(fig, &format!("eps_xy of `{}`", h.label), n, h.eps_xy.len())?;
@@ -292,7 +292,7 @@ fn check_history(fig: &str, h: &ShearHistory) -> Result<(), FigureError> {
 }
 
 /// Fig. 4a: Δτ_xy/p, ε_xy and ε_V against pseudo-time, one colour per history.
-pub fn fig4a(dir: &Path, hs: &[ShearHistory]) -> Result<PathBuf, FigureError> {
+pub fn fig4a(dir: &Path, hs: &[ShearSeries]) -> Result<PathBuf, FigureError> {
     let t = Axis::linear("pseudo-time t", "");
     let mut panels = vec![
         Panel::new("applied shear-stress difference", t.clone(), Axis::linear("Δτ_xy / p_ext", "")),
@@ -315,7 +315,7 @@ pub fn fig4a(dir: &Path, hs: &[ShearHistory]) -> Result<PathBuf, FigureError> {
 }
 
 /// Fig. 4b: Lissajous–Bowditch curves ε_xy against Δτ_xy/p, yield point marked.
-pub fn fig4b(dir: &Path, hs: &[ShearHistory]) -> Result<PathBuf, FigureError> {
+pub fn fig4b(dir: &Path, hs: &[ShearSeries]) -> Result<PathBuf, FigureError> {
     let mut p = Panel::new("Lissajous–Bowditch curves", Axis::linear("Δτ_xy / p_ext", ""), Axis::linear("ε_xy", ""));
     for (i, h) in hs.iter().enumerate() {
         check_history("4b", h)?;
@@ -747,9 +747,9 @@ mod tests {
         assert_eq!(circles(&s), 3 + 2);
     }
 
-    fn history(label: &str, yield_index: Option<usize>) -> ShearHistory {
+    fn history(label: &str, yield_index: Option<usize>) -> ShearSeries {
         let t: Vec<f64> = (0..60).map(|i| i as f64 / 10.0).collect();
-        ShearHistory {
+        ShearSeries {
             label: label.into(),
             dtau_over_p: t.iter().map(|t| 5e-4 * t.sin()).collect(),
             eps_xy: t.iter().map(|t| 1e-5 * t.sin()).collect(),

@@ -5,7 +5,7 @@
 
 use std::fmt::Write as _;
 
-use crate::compare::{compare_all, fmt, join, Comparison, Jammed, Stats, Yield};
+use crate::compare::{compare_all, fmt, join, Comparison, JammedPacking, Stats, Yield};
 use crate::finite_size::large_n_limit;
 use crate::paper::{number, Claim};
 
@@ -15,7 +15,7 @@ pub struct ReportInput<'a> {
     /// Figure ids of the plan (paper figures start with `fig`).
     pub figures: &'a [String],
     /// Every realization's jammed packing ([`crate::compare::jammed_rows`]).
-    pub rows: &'a [Jammed],
+    pub rows: &'a [JammedPacking],
     /// Every shear history's yield.
     pub yields: &'a [Yield],
 }
@@ -93,10 +93,10 @@ fn cell(s: &str) -> String {
 fn ours_cell(c: &Comparison) -> String {
     let mut v = match (c.ours.stats, c.ours.fit_err) {
         (None, _) => "—".to_string(),
-        (Some(st), Some(e)) => format!("{} ± {} (fit, n = {})", fmt(st.mean), fmt(e), st.n),
-        (Some(st), None) => match st.sd {
-            Some(sd) => format!("{} ± {} (n = {})", fmt(st.mean), fmt(sd), st.n),
-            None => format!("{} (n = {})", fmt(st.mean), st.n),
+        (Some(stats), Some(e)) => format!("{} ± {} (fit, n = {})", fmt(stats.mean), fmt(e), stats.n),
+        (Some(stats), None) => match stats.sd {
+            Some(sd) => format!("{} ± {} (n = {})", fmt(stats.mean), fmt(sd), stats.n),
+            None => format!("{} (n = {})", fmt(stats.mean), stats.n),
         },
     };
     for note in &c.ours.notes {
@@ -106,8 +106,8 @@ fn ours_cell(c: &Comparison) -> String {
 }
 
 /// Fig. 2b's T per N with its random baseline, and the large-N fit.
-fn t_section(rows: &[Jammed]) -> String {
-    let r: Vec<&Jammed> = rows
+fn t_section(rows: &[JammedPacking]) -> String {
+    let r: Vec<&JammedPacking> = rows
         .iter()
         .filter(|x| x.study == "tetrahedra" && x.shape == "tetrahedron" && x.cell == "variable")
         .collect();
@@ -128,7 +128,7 @@ fn t_section(rows: &[Jammed]) -> String {
     ns.sort_unstable();
     ns.dedup();
     for n in ns {
-        let at: Vec<&&Jammed> = r.iter().filter(|x| x.n == n).collect();
+        let at: Vec<&&JammedPacking> = r.iter().filter(|x| x.n == n).collect();
         let t = Stats::of(&at.iter().filter_map(|x| x.t).collect::<Vec<_>>());
         let b = Stats::of(&at.iter().filter_map(|x| x.t_random).collect::<Vec<_>>());
         let (Some(t), Some(b)) = (t, b) else { continue };
@@ -172,8 +172,8 @@ fn t_section(rows: &[Jammed]) -> String {
 mod tests {
     use super::*;
 
-    fn tetra(n: u64, seed: u64, t: f64) -> Jammed {
-        Jammed {
+    fn tetra(n: u64, seed: u64, t: f64) -> JammedPacking {
+        JammedPacking {
             study: "tetrahedra".into(),
             shape: "tetrahedron".into(),
             s: None,
@@ -192,7 +192,7 @@ mod tests {
 
     #[test]
     fn every_paper_figure_gets_a_row_and_the_quick_profile_says_its_sizes_differ() {
-        let rows: Vec<Jammed> = [50u64, 100, 200]
+        let rows: Vec<JammedPacking> = [50u64, 100, 200]
             .iter()
             .flat_map(|&n| {
                 (1..=3).map(move |k| tetra(n, k, 0.05 + 0.3 / (n as f64).sqrt() + 0.001 * k as f64))
@@ -239,7 +239,7 @@ mod tests {
                 yields: &[]
             })
         );
-        let at_paper: Vec<Jammed> = [100u64, 400, 1600]
+        let at_paper: Vec<JammedPacking> = [100u64, 400, 1600]
             .iter()
             .flat_map(|&n| (1..=4).map(move |k| tetra(n, k, 0.06 + 0.001 * k as f64)))
             .collect();

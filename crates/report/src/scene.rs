@@ -18,7 +18,7 @@ use crate::error::FigureError;
 
 /// The body of one grain, lab frame, lengths in V_p^(1/3).
 #[derive(Debug, Clone, PartialEq)]
-pub enum Body {
+pub enum SceneBody {
     /// A convex polyhedron: each face its vertices in order around the face (either
     /// orientation), and optionally a colour index per face (overrides the grain's colour;
     /// empty = unused).
@@ -31,7 +31,7 @@ pub enum Body {
 /// One grain: its body and colour index.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneGrain {
-    pub body: Body,
+    pub body: SceneBody,
     /// Colour index of the grain into the figure's thumbnail palette (e.g. a cluster-size bin).
     pub colour: usize,
 }
@@ -39,21 +39,21 @@ pub struct SceneGrain {
 impl SceneGrain {
     /// A polyhedral grain of one colour.
     pub fn polyhedron(faces: Vec<Vec<[f64; 3]>>, colour: usize) -> Self {
-        SceneGrain { body: Body::Polyhedron { faces, face_colours: Vec::new() }, colour }
+        SceneGrain { body: SceneBody::Polyhedron { faces, face_colours: Vec::new() }, colour }
     }
     /// A polyhedral grain coloured face by face (`face_colours[i]` for face i).
     pub fn polyhedron_by_face(faces: Vec<Vec<[f64; 3]>>, face_colours: Vec<usize>) -> Self {
-        SceneGrain { body: Body::Polyhedron { faces, face_colours }, colour: 0 }
+        SceneGrain { body: SceneBody::Polyhedron { faces, face_colours }, colour: 0 }
     }
     /// A sphere of radius `radius` centred at `centre` (V_p^(1/3)).
     pub fn sphere(centre: [f64; 3], radius: f64, colour: usize) -> Self {
-        SceneGrain { body: Body::Sphere { centre, radius }, colour }
+        SceneGrain { body: SceneBody::Sphere { centre, radius }, colour }
     }
     /// Centroid used for the painter's order: the mean vertex, or the sphere's centre.
     fn centre(&self) -> V3 {
         match &self.body {
-            Body::Polyhedron { faces, .. } => centroid(faces.iter().flatten().copied()),
-            Body::Sphere { centre, .. } => *centre,
+            SceneBody::Polyhedron { faces, .. } => centroid(faces.iter().flatten().copied()),
+            SceneBody::Sphere { centre, .. } => *centre,
         }
     }
 }
@@ -184,7 +184,7 @@ pub fn project(scene: &Scene, view: &View, figure: &str) -> Result<Vec<Projected
     let mut order: Vec<(f64, usize)> = Vec::with_capacity(scene.grains.len());
     for (gi, g) in scene.grains.iter().enumerate() {
         match &g.body {
-            Body::Polyhedron { faces, face_colours } => {
+            SceneBody::Polyhedron { faces, face_colours } => {
                 if !face_colours.is_empty() && face_colours.len() != faces.len() {
                     return Err(bad(format!("grain {gi}: {} face colours for {} faces", face_colours.len(), faces.len())));
                 }
@@ -194,7 +194,7 @@ pub fn project(scene: &Scene, view: &View, figure: &str) -> Result<Vec<Projected
                     }
                 }
             }
-            Body::Sphere { centre, radius } => {
+            SceneBody::Sphere { centre, radius } => {
                 if centre.iter().any(|c| !c.is_finite()) || !(radius.is_finite() && *radius > 0.0) {
                     return Err(bad(format!("grain {gi}: sphere needs a finite centre and a positive radius, has radius {radius}")));
                 }
@@ -207,14 +207,14 @@ pub fn project(scene: &Scene, view: &View, figure: &str) -> Result<Vec<Projected
     for &(_, gi) in &order {
         let g = &scene.grains[gi];
         match &g.body {
-            Body::Sphere { centre, radius } => {
+            SceneBody::Sphere { centre, radius } => {
                 out.push(Projected {
                     flat: Flat::Disc { centre: (dot(*centre, right), dot(*centre, up)), radius: *radius },
                     colour: g.colour,
                     shade: SPHERE_RIM_SHADE,
                 });
             }
-            Body::Polyhedron { faces, face_colours } => {
+            SceneBody::Polyhedron { faces, face_colours } => {
                 let c = g.centre();
                 for (fi, f) in faces.iter().enumerate() {
                     let mut n = norm(newell(f));
@@ -385,7 +385,7 @@ pub(crate) mod tests {
     #[test]
     fn bad_faces_are_typed_errors() {
         let mut g = cube([0.0; 3], 0);
-        if let Body::Polyhedron { faces, .. } = &mut g.body {
+        if let SceneBody::Polyhedron { faces, .. } = &mut g.body {
             faces[0].truncate(2);
         }
         let s = Scene { grains: vec![g], ..Default::default() };
