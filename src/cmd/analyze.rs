@@ -124,16 +124,16 @@ fn text_report(path: &str, a: &analysis::Analysis) -> String {
     }
     let sizes: Vec<String> = cl.size_counts.iter().map(|(s, n)| format!("{s}:{n}")).collect();
     let _ = writeln!(o, "sizes (size:count) {}", sizes.join(" "));
-    if let Some(nem) = &a.nematic {
-        let od = &nem.order;
+    if let Some(nematic) = &a.nematic {
+        let order = &nematic.order;
         let _ = writeln!(o, "\n# nematic order (largest director first)");
-        let _ = writeln!(o, "S2 = lambda_max(Q)        {:.6}", od.s2);
-        let _ = writeln!(o, "S2' = 2 lambda_max(Q')-1  {:.6}", od.s2_prime);
-        let _ = writeln!(o, "S2_lit = 2 lambda_max(Q)-1 {:.6}", od.s2_literal);
-        for d in &od.directors {
+        let _ = writeln!(o, "S2 = lambda_max(Q)        {:.6}", order.s2);
+        let _ = writeln!(o, "S2' = 2 lambda_max(Q')-1  {:.6}", order.s2_prime);
+        let _ = writeln!(o, "S2_lit = 2 lambda_max(Q)-1 {:.6}", order.s2_literal);
+        for d in &order.directors {
             let _ = writeln!(o, "  director [{:+.4} {:+.4} {:+.4}]  S2 {:.6}", d.axis[0], d.axis[1], d.axis[2], d.s2);
         }
-        if let Some(b) = &nem.baseline {
+        if let Some(b) = &nematic.baseline {
             let _ = writeln!(o, "random baseline (N = {}, {} draws): S2 {:.4} ± {:.4}, S2' {:.4} ± {:.4}, S2_lit {:.4} ± {:.4}", b.n, b.draws, b.s2_mean, b.s2_std, b.s2_prime_mean, b.s2_prime_std, b.s2_literal_mean, b.s2_literal_std);
         }
     }

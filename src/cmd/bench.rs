@@ -370,11 +370,11 @@ fn bench_overlap(a: &Args) -> anyhow::Result<Section> {
     let mut rows = Vec::new();
     for (k, (label, _, _)) in pairs.iter().enumerate() {
         let s = &samples[k];
-        let mut ov = Row::new(*label, "overlapping", &times[k][0], "ns").note(format!("{} pairs", s.overlapping.len()));
+        let mut overlapping_row = Row::new(*label, "overlapping", &times[k][0], "ns").note(format!("{} pairs", s.overlapping.len()));
         if let Some(t) = overlap_target(label) {
-            ov = ov.target(t);
+            overlapping_row = overlapping_row.target(t);
         }
-        rows.push(ov);
+        rows.push(overlapping_row);
         rows.push(Row::new(*label, "contact (δ < 1% reach)", &times[k][1], "ns").note(format!("{} pairs", s.contact.len())));
         rows.push(
             Row::new(*label, "rejected", &times[k][2], "ns")

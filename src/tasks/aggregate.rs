@@ -54,7 +54,7 @@ fn labels(r: &Realization) -> Labels {
 /// The stop rule is left out: a jam's parameters carry the residual rule whatever its
 /// ladder's rule (the plan normalizes it, so protocols differing only there share jams), and
 /// the jam must still match its own ladder, fits and analyses.
-fn rkey(r: &Realization) -> String {
+fn realization_key(r: &Realization) -> String {
     let mut r = r.clone();
     r.protocol.stop = pipeline::study::StopRule::Residuals;
     serde_json::to_string(&r).unwrap_or_default()
@@ -64,8 +64,9 @@ fn bits(h: &[f64]) -> Vec<u64> {
     h.iter().map(|p| p.to_bits()).collect()
 }
 
-/// A packing: a jam or relax output.
-struct State<'a> {
+/// One step of a ladder (step 0 the jam, step k its k-th relax): the task's realization,
+/// its pressures so far, its `state.json` and the task input it came from.
+struct StepOutput<'a> {
     real: Realization,
     history: Vec<f64>,
     state: Value,
@@ -95,7 +96,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let study: pipeline::task::AggregateParams = task.params_as()?;
     let study = study.study;
     let engine_fp = env!("JAMFLOW_FP_ENGINE");
-    let mut states: Vec<State> = Vec::new();
+    let mut steps: Vec<StepOutput> = Vec::new();
     let mut analyses: BTreeMap<(String, Vec<u64>), Value> = BTreeMap::new();
     let mut phijs: Vec<PhiJ> = Vec::new();
     let mut shears: Vec<(AnalyzeShearParams, Value, String)> = Vec::new();
@@ -104,17 +105,17 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         match i.kind {
             TaskKind::Jam => {
                 let p: JamParams = spec.params_as()?;
-                states.push(State { real: p.realization, history: vec![p.p_ext], state: read_json(&i.file("state.json"))?, input: i });
+                steps.push(StepOutput { real: p.realization, history: vec![p.p_ext], state: read_json(&i.file("state.json"))?, input: i });
             }
             TaskKind::Relax => {
                 let p: RelaxParams = spec.params_as()?;
                 let mut h = p.history.clone();
                 h.push(p.p_ext);
-                states.push(State { real: p.realization, history: h, state: read_json(&i.file("state.json"))?, input: i });
+                steps.push(StepOutput { real: p.realization, history: h, state: read_json(&i.file("state.json"))?, input: i });
             }
             TaskKind::Analyze => {
                 let p: AnalyzeParams = spec.params_as()?;
-                analyses.insert((rkey(&p.realization), bits(&p.history)), read_json(&i.file("analysis.json"))?);
+                analyses.insert((realization_key(&p.realization), bits(&p.history)), read_json(&i.file("analysis.json"))?);
             }
             TaskKind::PhiJ => {
                 let p: PhiJParams = spec.params_as()?;
@@ -131,7 +132,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let best_phi_j = |r: &Realization, h: &[f64]| -> Option<&PhiJ> {
         phijs
             .iter()
-            .filter(|p| rkey(&p.real) == rkey(r) && p.pressures.len() >= h.len() && bits(&p.pressures[..h.len()]) == bits(h))
+            .filter(|p| realization_key(&p.real) == realization_key(r) && p.pressures.len() >= h.len() && bits(&p.pressures[..h.len()]) == bits(h))
             .max_by_key(|p| p.pressures.len())
     };
 
@@ -142,18 +143,18 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let mut clusters = Vec::new();
     let mut trace = Vec::new();
     let mut thumbs: BTreeMap<(String, String, u64, String), (u64, Value)> = BTreeMap::new();
-    for st in &states {
-        let l = labels(&st.real);
-        let sum = &st.state["summary"];
-        let rep = &st.state["report"];
-        let p_ext = *st.history.last().unwrap_or(&f64::NAN);
-        let pj = best_phi_j(&st.real, &st.history);
-        let an = analyses.get(&(rkey(&st.real), bits(&st.history)));
-        let key = cache_key(st.input);
-        let iterations = u(&rep["iterations"]) + u(&st.state["precompression"]["iterations"]);
-        let fit = pj.map(|p| FitRungs::read(&p.fit));
-        let freed = CellFreed::read(&st.state["cell_freed"]);
-        let nem = an.map(|a| Nematic::read(&a["nematic"])).unwrap_or_default();
+    for step in &steps {
+        let l = labels(&step.real);
+        let sum = &step.state["summary"];
+        let rep = &step.state["report"];
+        let p_ext = *step.history.last().unwrap_or(&f64::NAN);
+        let phi_j_fit = best_phi_j(&step.real, &step.history);
+        let analysis = analyses.get(&(realization_key(&step.real), bits(&step.history)));
+        let key = cache_key(step.input);
+        let iterations = u(&rep["iterations"]) + u(&step.state["precompression"]["iterations"]);
+        let fit = phi_j_fit.map(|p| FitRungs::read(&p.fit));
+        let freed = CellFreedJson::read(&step.state["cell_freed"]);
+        let nematic = analysis.map(|a| NematicJson::read(&a["nematic"])).unwrap_or_default();
         packings.push(PackingRow {
             study: study.clone(),
             shape: l.shape.clone(),
@@ -163,27 +164,27 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             cell: l.cell.clone(),
             p_ext,
             phi: f(&sum["phi"]),
-            phi_j: pj.and_then(|p| p.fit["phi_j"].as_f64()),
-            phi_j_err: pj.and_then(|p| p.fit["phi_j_stderr"].as_f64()),
+            phi_j: phi_j_fit.and_then(|p| p.fit["phi_j"].as_f64()),
+            phi_j_err: phi_j_fit.and_then(|p| p.fit["phi_j_stderr"].as_f64()),
             phi_j_reliable: fit.as_ref().and_then(|r| r.reliable),
             phi_j_rungs_used: fit.as_ref().map(|r| r.used.len() as u64),
             phi_j_pressures_used: fit.as_ref().map(FitRungs::pressures_text),
-            t_order: an.and_then(|a| a["translational_order"]["t"].as_f64()),
-            t_order_literal: an.and_then(|a| a["translational_order"]["t_literal"].as_f64()),
-            t_order_random: an.and_then(|a| a["translational_order"]["t_random"].as_f64()),
-            t_bin_width: an.and_then(|a| a["translational_order"]["bin_width"].as_f64()),
+            t_order: analysis.and_then(|a| a["translational_order"]["t"].as_f64()),
+            t_order_literal: analysis.and_then(|a| a["translational_order"]["t_literal"].as_f64()),
+            t_order_random: analysis.and_then(|a| a["translational_order"]["t_random"].as_f64()),
+            t_bin_width: analysis.and_then(|a| a["translational_order"]["bin_width"].as_f64()),
             z: f(&sum["z"]),
-            z_no_rattlers: an.map_or(f64::NAN, |a| f(&a["contacts"]["z_no_rattlers"])),
-            z_ff: an.map_or(f64::NAN, |a| f(&a["contacts"]["z_ff"])),
-            s2_lambda_q: nem.order.lambda_q,
-            s2_prime: nem.order.prime,
-            s2_literal: nem.order.literal,
-            s2_lambda_q_random: nem.random.lambda_q,
-            s2_lambda_q_random_sd: nem.random_sd.lambda_q,
-            s2_prime_random: nem.random.prime,
-            s2_prime_random_sd: nem.random_sd.prime,
-            s2_literal_random: nem.random.literal,
-            s2_literal_random_sd: nem.random_sd.literal,
+            z_no_rattlers: analysis.map_or(f64::NAN, |a| f(&a["contacts"]["z_no_rattlers"])),
+            z_ff: analysis.map_or(f64::NAN, |a| f(&a["contacts"]["z_ff"])),
+            s2_lambda_q: nematic.order.lambda_q,
+            s2_prime: nematic.order.prime,
+            s2_literal: nematic.order.literal,
+            s2_lambda_q_random: nematic.random.lambda_q,
+            s2_lambda_q_random_sd: nematic.random_sd.lambda_q,
+            s2_prime_random: nematic.random.prime,
+            s2_prime_random_sd: nematic.random_sd.prime,
+            s2_literal_random: nematic.random.literal,
+            s2_literal_random_sd: nematic.random_sd.literal,
             tau_max: f(&sum["tau_max"]),
             p_ratio: f(&sum["p_int_over_p_ext"]),
             cell_freed_iteration: freed.as_ref().and_then(|c| c.iteration),
@@ -204,7 +205,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             n: l.n,
             seed: l.seed,
             cell: l.cell.clone(),
-            step: st.history.len() as u64 - 1,
+            step: step.history.len() as u64 - 1,
             p_ext,
             phi: f(&sum["phi"]),
             mean_depth: f(&sum["mean_depth"]),
@@ -215,10 +216,10 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             status: s_of(&rep["status"]),
             cache_key: key.clone(),
         });
-        if let Some(tr) = st.state.get("trace").filter(|t| !t.is_null() && st.history.len() == 1) {
+        if let Some(tr) = step.state.get("trace").filter(|t| !t.is_null() && step.history.len() == 1) {
             trace.extend(trace_rows(&study, &l, p_ext, tr));
         }
-        let Some(a) = an else { continue };
+        let Some(a) = analysis else { continue };
         let rmin = f(&a["rdf"]["r_min_length"]);
         let g = a["rdf"]["g"].as_array().cloned().unwrap_or_default();
         for (k, r) in a["rdf"]["r"].as_array().cloned().unwrap_or_default().iter().enumerate() {
@@ -266,10 +267,10 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             });
         }
         // One thumbnail per (shape, s, N, cell): the jammed packing of the smallest seed.
-        if st.history.len() == 1 {
+        if step.history.len() == 1 {
             let tk = (l.shape.clone(), format!("{:?}", l.s), l.n, l.cell.clone());
             if thumbs.get(&tk).is_none_or(|(seed, _)| l.seed < *seed) {
-                let p = read_packing(&st.input.file("packing.xyz"))?;
+                let p = read_packing(&step.input.file("packing.xyz"))?;
                 let h = p.cell.h();
                 // Centroids wrapped into the cell (r = h~ (s - floor s)) so the thumbnail is the cell.
                 let r: Vec<[f64; 3]> = p.s.iter().map(|s| h * s.map(|x| x - x.floor())).map(|v| [v.x, v.y, v.z]).collect();
@@ -280,8 +281,8 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                     (
                         l.seed,
                         json!({
-                            "shape": st.real.shape, "n": l.n, "seed": l.seed, "cell": l.cell, "s": l.s,
-                            "phi_j": pj.and_then(|p| p.fit["phi_j"].as_f64()),
+                            "shape": step.real.shape, "n": l.n, "seed": l.seed, "cell": l.cell, "s": l.s,
+                            "phi_j": phi_j_fit.and_then(|p| p.fit["phi_j"].as_f64()),
                             "lattice": lattice, "positions": r, "orientations": q,
                             "cluster_size": a["clusters"]["size_of_grain"],
                         }),
@@ -295,7 +296,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let mut methods = Vec::new();
     for p in &phijs {
         let l = labels(&p.real);
-        let chain: Vec<&State> = states.iter().filter(|s| rkey(&s.real) == rkey(&p.real) && bits(&p.pressures[..s.history.len().min(p.pressures.len())]) == bits(&s.history)).collect();
+        let chain: Vec<&StepOutput> = steps.iter().filter(|s| realization_key(&s.real) == realization_key(&p.real) && bits(&p.pressures[..s.history.len().min(p.pressures.len())]) == bits(&s.history)).collect();
         let iterations: u64 = chain.iter().map(|s| u(&s.state["report"]["iterations"]) + u(&s.state["precompression"]["iterations"])).sum();
         let evaluations: u64 = chain.iter().map(|s| u(&s.state["report"]["evaluations"]) + u(&s.state["precompression"]["evaluations"])).sum();
         let mut ordered = chain.clone();
@@ -376,7 +377,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     for (p, a, key) in &shears {
         let l = labels(&p.realization);
         let protocol = protocol_name(&p.schedule);
-        for (k, st) in a["steps"].as_array().cloned().unwrap_or_default().iter().enumerate() {
+        for (k, shear_step) in a["steps"].as_array().cloned().unwrap_or_default().iter().enumerate() {
             shear_rows.push(ShearRow {
                 study: study.clone(),
                 shape: l.shape.clone(),
@@ -386,22 +387,22 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 cell: l.cell.clone(),
                 protocol: protocol.into(),
                 step: k as u64,
-                t: f(&st["pseudo_time"]),
+                t: f(&shear_step["pseudo_time"]),
                 p_ext: p.p_ext,
-                dtau_xy: f(&st["dtau_xy"]),
-                tau_xy: f(&st["tau_xy"]),
-                eps_xy: f(&st["eps_xy"]),
-                eps_v: f(&st["eps_v"]),
-                sigma_int_xy: f(&st["sigma_int_xy"]),
-                phi: f(&st["phi"]),
-                z_ff: f(&st["z_ff"]),
-                s2_lambda_q: st["s2"].as_f64(),
-                s2_prime: st["s2"].as_f64().and_then(|x| S2Conventions::from_lambda_q(x).prime),
-                s2_literal: st["s2"].as_f64().and_then(|x| S2Conventions::from_lambda_q(x).literal),
-                iterations: u(&st["iterations"]),
-                status: s_of(&st["status"]),
-                stable: st["stable"].as_bool().unwrap_or(false),
-                strain_jump: st["strain_jump"].as_f64(),
+                dtau_xy: f(&shear_step["dtau_xy"]),
+                tau_xy: f(&shear_step["tau_xy"]),
+                eps_xy: f(&shear_step["eps_xy"]),
+                eps_v: f(&shear_step["eps_v"]),
+                sigma_int_xy: f(&shear_step["sigma_int_xy"]),
+                phi: f(&shear_step["phi"]),
+                z_ff: f(&shear_step["z_ff"]),
+                s2_lambda_q: shear_step["s2"].as_f64(),
+                s2_prime: shear_step["s2"].as_f64().and_then(|x| S2Conventions::from_lambda_q(x).prime),
+                s2_literal: shear_step["s2"].as_f64().and_then(|x| S2Conventions::from_lambda_q(x).literal),
+                iterations: u(&shear_step["iterations"]),
+                status: s_of(&shear_step["status"]),
+                stable: shear_step["stable"].as_bool().unwrap_or(false),
+                strain_jump: shear_step["strain_jump"].as_f64(),
                 cache_key: key.clone(),
             });
         }
@@ -458,12 +459,12 @@ fn shear_summary(study: &str, p: &AnalyzeShearParams, a: &Value, key: &str) -> S
         schedule: p.schedule.name().into(),
         p_ext: p.p_ext,
         steps: steps.len() as u64,
-        max_dtau_over_p: steps.iter().map(|st| f(&st["dtau_xy"]).abs() / p.p_ext).fold(0.0, f64::max),
+        max_dtau_over_p: steps.iter().map(|step| f(&step["dtau_xy"]).abs() / p.p_ext).fold(0.0, f64::max),
         modulus: a["modulus"]["slope"].as_f64(),
         yielded: y.is_object(),
         yield_reason: y["reason"].as_str().map(String::from),
         yield_step: y["index"].as_u64(),
-        yield_t: y["index"].as_u64().and_then(|k| steps.get(k as usize)).and_then(|st| st["pseudo_time"].as_f64()),
+        yield_t: y["index"].as_u64().and_then(|k| steps.get(k as usize)).and_then(|step| step["pseudo_time"].as_f64()),
         tau_y_last_stable_over_p: y["last_stable_over_p"].as_f64(),
         tau_y_first_unstable_over_p: y["first_unstable_over_p"].as_f64(),
         tau_y_bracketed: y["bracketed"].as_bool(),
@@ -502,7 +503,7 @@ impl FitRungs {
 /// The state of the cell when a variable-cell jam freed its shape (`state.json`'s
 /// `cell_freed`: iteration, phi, z, p_int_over_p_ext, reason); `None` when null or absent.
 #[derive(Debug, Clone, PartialEq)]
-struct CellFreed {
+struct CellFreedJson {
     iteration: Option<u64>,
     phi: Option<f64>,
     z: Option<f64>,
@@ -510,11 +511,11 @@ struct CellFreed {
     reason: Option<String>,
 }
 
-impl CellFreed {
+impl CellFreedJson {
     fn read(v: &Value) -> Option<Self> {
         let o = v.as_object()?;
         let reason = o.get("reason").filter(|r| !r.is_null()).map(|r| r.as_str().map_or_else(|| r.to_string(), str::to_string));
-        Some(CellFreed {
+        Some(CellFreedJson {
             iteration: o.get("iteration").and_then(Value::as_u64),
             phi: o.get("phi").and_then(Value::as_f64),
             z: o.get("z").and_then(Value::as_f64),
@@ -552,16 +553,16 @@ impl S2Conventions {
 /// A packing's nematic order and the random baseline at its N (mean and sample sd over the
 /// draws), each in the three conventions; all `None` for shapes without cubic symmetry.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct Nematic {
+struct NematicJson {
     order: S2Conventions,
     random: S2Conventions,
     random_sd: S2Conventions,
 }
 
-impl Nematic {
+impl NematicJson {
     /// From `analysis.json`'s `nematic` (`order`, `baseline`; null when absent).
     fn read(n: &Value) -> Self {
-        Nematic { order: S2Conventions::read(&n["order"], ""), random: S2Conventions::read(&n["baseline"], "_mean"), random_sd: S2Conventions::read(&n["baseline"], "_std") }
+        NematicJson { order: S2Conventions::read(&n["order"], ""), random: S2Conventions::read(&n["baseline"], "_mean"), random_sd: S2Conventions::read(&n["baseline"], "_std") }
     }
 }
 
@@ -629,10 +630,10 @@ mod tests {
         .unwrap();
         let mut jam = r.clone();
         jam.protocol.stop = pipeline::study::StopRule::Residuals;
-        assert_eq!(rkey(&jam), rkey(&r));
+        assert_eq!(realization_key(&jam), realization_key(&r));
         let mut other = r.clone();
         other.seed = 2;
-        assert_ne!(rkey(&other), rkey(&r));
+        assert_ne!(realization_key(&other), realization_key(&r));
     }
 
     #[test]
@@ -658,11 +659,11 @@ mod tests {
 
     #[test]
     fn cell_freed_is_read_or_none() {
-        let c = CellFreed::read(&json!({"iteration": 52, "phi": 0.081, "z": 1.02, "p_int_over_p_ext": 0.1, "reason": "p_int >= 0.1 p_ext"})).unwrap();
+        let c = CellFreedJson::read(&json!({"iteration": 52, "phi": 0.081, "z": 1.02, "p_int_over_p_ext": 0.1, "reason": "p_int >= 0.1 p_ext"})).unwrap();
         assert_eq!((c.iteration, c.phi, c.z, c.p_ratio), (Some(52), Some(0.081), Some(1.02), Some(0.1)));
         assert_eq!(c.reason.as_deref(), Some("p_int >= 0.1 p_ext"));
-        assert_eq!(CellFreed::read(&Value::Null), None);
-        assert_eq!(CellFreed::read(&json!({"iteration": 3, "reason": {"phi": 0.2}})).unwrap().reason.as_deref(), Some(r#"{"phi":0.2}"#));
+        assert_eq!(CellFreedJson::read(&Value::Null), None);
+        assert_eq!(CellFreedJson::read(&json!({"iteration": 3, "reason": {"phi": 0.2}})).unwrap().reason.as_deref(), Some(r#"{"phi":0.2}"#));
     }
 
     #[test]
@@ -698,6 +699,6 @@ mod tests {
         let (m, sd) = (S2Conventions::read(&v, "_mean"), S2Conventions::read(&v, "_std"));
         assert_eq!((m.lambda_q, m.prime, m.literal), (Some(b.s2_mean), Some(b.s2_prime_mean), Some(b.s2_literal_mean)));
         assert_eq!(sd.literal, Some(b.s2_literal_std));
-        assert_eq!(Nematic::read(&Value::Null), Nematic::default());
+        assert_eq!(NematicJson::read(&Value::Null), NematicJson::default());
     }
 }

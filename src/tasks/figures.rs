@@ -131,12 +131,12 @@ fn groups_of(rows: &[usize], label: impl Fn(usize) -> String, point: impl Fn(usi
 /// note for open markers.
 fn phi_j_scatter(pk: &Rows, rows: &[usize], label: &dyn Fn(usize) -> String, other: &dyn Fn(usize) -> f64, phi_j_on_x: bool) -> ScatterData {
     let groups = groups_of(rows, label, |i| {
-        let (pj, err) = (pk.f("phi_j", i), pk.of("phi_j_err", i));
+        let (phi_j, err) = (pk.f("phi_j", i), pk.of("phi_j_err", i));
         let open = unreliable(pk, i);
         if phi_j_on_x {
-            XyPoint { x: pj, y: other(i), x_err: err, y_err: None, open }
+            XyPoint { x: phi_j, y: other(i), x_err: err, y_err: None, open }
         } else {
-            XyPoint { x: other(i), y: pj, x_err: None, y_err: err, open }
+            XyPoint { x: other(i), y: phi_j, x_err: None, y_err: err, open }
         }
     });
     ScatterData { groups, open_note: Some(OPEN_PHI_J.into()), ..ScatterData::default() }

@@ -350,24 +350,24 @@ mod tests {
         }
         contacts.push(c(0, 0, [1, 0, 0], 2e-3));
         contacts.push(c(6, 3, [0, 0, 0], 0.0));
-        let st = contact_stats(&geo, &q, &contacts, &ContactSettings::default()).unwrap();
-        assert_eq!(st.n_contacts, 16);
-        assert!((st.z - 32.0 / 7.0).abs() < 1e-15, "Z = {}", st.z);
-        assert_eq!(st.rattler, vec![false, false, false, false, false, true, true]);
-        assert_eq!(st.n_rattlers, 2);
-        assert!((st.z_no_rattlers - 22.0 / 5.0).abs() < 1e-15, "Z' = {}", st.z_no_rattlers);
+        let stats = contact_stats(&geo, &q, &contacts, &ContactSettings::default()).unwrap();
+        assert_eq!(stats.n_contacts, 16);
+        assert!((stats.z - 32.0 / 7.0).abs() < 1e-15, "Z = {}", stats.z);
+        assert_eq!(stats.rattler, vec![false, false, false, false, false, true, true]);
+        assert_eq!(stats.n_rattlers, 2);
+        assert!((stats.z_no_rattlers - 22.0 / 5.0).abs() < 1e-15, "Z' = {}", stats.z_no_rattlers);
         // A volume threshold of 1.5e-3 keeps only the own-image contact (2e-3): grain 0 then
         // has 2 < 4 contacts, so every grain is a rattler and Z' = 0.
         let high = ContactSettings { min_volume: 1.5e-3, ..Default::default() };
-        let st = contact_stats(&geo, &q, &contacts, &high).unwrap();
-        assert_eq!((st.n_contacts, st.n_rattlers, st.z_no_rattlers), (1, 7, 0.0));
-        assert!((st.z - 2.0 / 7.0).abs() < 1e-15);
+        let stats = contact_stats(&geo, &q, &contacts, &high).unwrap();
+        assert_eq!((stats.n_contacts, stats.n_rattlers, stats.z_no_rattlers), (1, 7, 0.0));
+        assert!((stats.z - 2.0 / 7.0).abs() < 1e-15);
         // With the threshold at 3 instead of 4, grain 6 keeps 0, 1, 2 after 5 goes (5 still has
         // only 1): N' = 6, N_c' = 11 + 3 = 14, Z' = 28/6.
         let three = ContactSettings { rattler_min_contacts: 3, ..Default::default() };
-        let st = contact_stats(&geo, &q, &contacts, &three).unwrap();
-        assert_eq!(st.n_rattlers, 1);
-        assert!((st.z_no_rattlers - 28.0 / 6.0).abs() < 1e-15, "Z' = {}", st.z_no_rattlers);
+        let stats = contact_stats(&geo, &q, &contacts, &three).unwrap();
+        assert_eq!(stats.n_rattlers, 1);
+        assert!((stats.z_no_rattlers - 28.0 / 6.0).abs() < 1e-15, "Z' = {}", stats.z_no_rattlers);
     }
 
     #[test]
@@ -378,14 +378,14 @@ mod tests {
         let q = vec![q[0], tilt, UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3)];
         let c = |i, j, fa, fb, v| ContactGeometry { i, j, shift: [0, 0, 0], faces_a: fa, faces_b: fb, volume: v };
         let contacts = vec![c(0, 1, 1, 2, 1e-3), c(1, 2, 1, 2, 1e-3), c(0, 2, 4, 8, 0.0)];
-        let st = contact_stats(&geo, &q, &contacts, &ContactSettings::default()).unwrap();
-        assert_eq!(st.n_contacts, 2);
-        assert_eq!(st.n_face_face, 1);
-        assert!((st.z_ff - 2.0 / 3.0).abs() < 1e-15 && (st.z - 4.0 / 3.0).abs() < 1e-15);
-        assert!((st.theta_ff_deg[0].unwrap() - 0.5).abs() < 1e-10);
-        assert_eq!(st.theta_ff_deg[2], None);
-        assert_eq!(st.n_rattlers, 3);
-        assert_eq!(st.z_no_rattlers, 0.0);
+        let stats = contact_stats(&geo, &q, &contacts, &ContactSettings::default()).unwrap();
+        assert_eq!(stats.n_contacts, 2);
+        assert_eq!(stats.n_face_face, 1);
+        assert!((stats.z_ff - 2.0 / 3.0).abs() < 1e-15 && (stats.z - 4.0 / 3.0).abs() < 1e-15);
+        assert!((stats.theta_ff_deg[0].unwrap() - 0.5).abs() < 1e-10);
+        assert_eq!(stats.theta_ff_deg[2], None);
+        assert_eq!(stats.n_rattlers, 3);
+        assert_eq!(stats.z_no_rattlers, 0.0);
         let bad = vec![c(0, 7, 1, 2, 1.0)];
         assert!(matches!(contact_stats(&geo, &q, &bad, &ContactSettings::default()), Err(AnalysisError::GrainIndex { .. })));
         let bad = vec![c(0, 1, 1 << 6, 2, 1.0)];

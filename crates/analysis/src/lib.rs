@@ -164,7 +164,7 @@ pub fn analyze(geometry: &GrainGeometry, snap: &Snapshot, settings: &Settings) -
         .map(|(c, _)| (c.i, c.j, c.shift))
         .collect();
     let cl = clusters::clusters(&clusters::face_face_graph(n, &ff_edges));
-    let nem = match (&geometry.axes_100, n) {
+    let nematic = match (&geometry.axes_100, n) {
         (Some(axes), n) if n > 0 => Some(nematic::nematic(&snap.q, axes, &settings.nematic)?),
         _ => None,
     };
@@ -184,7 +184,7 @@ pub fn analyze(geometry: &GrainGeometry, snap: &Snapshot, settings: &Settings) -
         contacts: cs,
         theta_ff_pdf: pdf,
         clusters: cl,
-        nematic: nem,
+        nematic,
         stress,
         strain,
     })

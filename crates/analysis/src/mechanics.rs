@@ -233,21 +233,21 @@ mod tests {
         // h = F h0 with F = (1 + a) I: ε = ((1+a)² - 1)/2 I, ε_V = (1+a)³ - 1
         let a = 0.01;
         let h = h0 * (1.0 + a);
-        let st = strain(&(h.transpose() * h), &h0).unwrap();
+        let measured = strain(&(h.transpose() * h), &h0).unwrap();
         for i in 0..3 {
             for j in 0..3 {
                 let e = if i == j { ((1.0 + a) * (1.0 + a) - 1.0) / 2.0 } else { 0.0 };
-                assert!((st.eps[i][j] - e).abs() < 1e-14);
+                assert!((measured.eps[i][j] - e).abs() < 1e-14);
             }
         }
-        assert!((st.eps_v - ((1.0 + a).powi(3) - 1.0)).abs() < 1e-13);
+        assert!((measured.eps_v - ((1.0 + a).powi(3) - 1.0)).abs() < 1e-13);
         // h = h0 + γ e_x e_y^T h0 ... in the frame of h0: h = h0 (I + γ e_x e_y^T) gives
         // h0^-T g h0^-1 - I -> with h0 = I: ε_xy = γ/2, ε_yy = γ²/2, ε_V = 0.
         let g = 0.02;
         let hs = Matrix3::new(1.0, g, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
-        let st = strain(&(hs.transpose() * hs), &Matrix3::identity()).unwrap();
-        assert!((st.eps[0][1] - g / 2.0).abs() < 1e-15 && (st.eps[1][1] - g * g / 2.0).abs() < 1e-15);
-        assert!(st.eps_v.abs() < 1e-15);
+        let measured = strain(&(hs.transpose() * hs), &Matrix3::identity()).unwrap();
+        assert!((measured.eps[0][1] - g / 2.0).abs() < 1e-15 && (measured.eps[1][1] - g * g / 2.0).abs() < 1e-15);
+        assert!(measured.eps_v.abs() < 1e-15);
         assert!(strain(&Matrix3::identity(), &Matrix3::zeros()).is_err());
     }
 

@@ -197,11 +197,11 @@ pub fn nematic_order(u: &[[Vector3<f64>; 3]], settings: &NematicSettings) -> Res
     }
     let mut assign = vec![u8::MAX; n];
     let mut best: Option<(f64, Sorted)> = None;
-    for st in 0..settings.starts {
-        let d0 = if st == 0 {
+    for start in 0..settings.starts {
+        let d0 = if start == 0 {
             Matrix3::identity()
         } else {
-            let g = &u[(st * n / settings.starts).min(n - 1)];
+            let g = &u[(start * n / settings.starts).min(n - 1)];
             Matrix3::from_columns(g)
         };
         let s = sort_from(u, d0, settings.max_iter, &mut assign);

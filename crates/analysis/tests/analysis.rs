@@ -194,10 +194,10 @@ mod synthetic_packing {
         assert!(a.contacts.z > 5.0 && a.contacts.z < 8.0, "Z = {}", a.contacts.z);
         assert!(a.contacts.z_ff > 0.5, "Z_ff = {}", a.contacts.z_ff);
         assert!(a.clusters.largest > 10);
-        let nem = a.nematic.as_ref().unwrap();
-        let base = nem.baseline.as_ref().unwrap();
+        let nematic = a.nematic.as_ref().unwrap();
+        let base = nematic.baseline.as_ref().unwrap();
         // half the grains aligned: well above the random baseline
-        assert!(nem.order.s2 > base.s2_mean + 5.0 * base.s2_std);
+        assert!(nematic.order.s2 > base.s2_mean + 5.0 * base.s2_std);
         // a lattice: g has its first peak near r = 1.02 (spacing) / R_min = 1
         let k = a.rdf.g.iter().enumerate().max_by(|x, y| x.1.total_cmp(y.1)).unwrap().0;
         assert!((a.rdf.r[k] - 1.02).abs() < 0.1, "peak at {}", a.rdf.r[k]);

@@ -165,7 +165,7 @@ impl Explanation {
             let _ = writeln!(s, "{:<6} {:<13} {:<w$}  {}", t.state.as_str(), t.kind.as_str(), t.name, why.join(" | "));
         }
         let c = self.counts();
-        let g = |st| c.get(&st).copied().unwrap_or(0);
+        let g = |state| c.get(&state).copied().unwrap_or(0);
         let _ = write!(
             s,
             "{} tasks: {} cached, {} to run, {} waiting on upstream",
@@ -307,7 +307,7 @@ impl Plan {
             let fp = &fps[&t.kind];
             let known: Option<Vec<String>> = self.deps(i).iter().map(|&d| outputs[d].clone()).collect();
             let slot = cache.slot(&t.name);
-            let (st, key, why) = match known {
+            let (task_state, key, why) = match known {
                 Some(hashes) => {
                     let ing = ingredients(self, i, fp, &hashes);
                     let key = ing.key();
@@ -324,19 +324,19 @@ impl Plan {
                     let mut why: Vec<Reason> = reasons(slot.as_ref().map(|s| &s.ingredients), &ing, false);
                     // With a change of its own it runs (its key cannot be the last one); without,
                     // it waits to see whether its inputs' outputs change.
-                    let st = if why.is_empty() { State::Waits } else { State::Run };
+                    let task_state = if why.is_empty() { State::Waits } else { State::Run };
                     if why.is_empty() {
                         // Nothing of its own changed: it reruns only if an upstream output does.
                         let up: Vec<String> =
                             self.deps(i).iter().filter(|&&d| outputs[d].is_none()).map(|&d| self.tasks()[d].name.clone()).collect();
                         why.push(Reason::UpstreamRuns(up));
                     }
-                    (st, None, why)
+                    (task_state, None, why)
                 }
             };
-            state[i] = st;
-            let last_key = if st == State::Waits { slot.map(|s| s.key) } else { None };
-            items.push(TaskStatus { task: i, name: t.name.clone(), kind: t.kind, state: st, key, last_key, reasons: why });
+            state[i] = task_state;
+            let last_key = if task_state == State::Waits { slot.map(|s| s.key) } else { None };
+            items.push(TaskStatus { task: i, name: t.name.clone(), kind: t.kind, state: task_state, key, last_key, reasons: why });
         }
         Ok(Explanation { items, expected: crate::estimate::expected_times(self, cache) })
     }

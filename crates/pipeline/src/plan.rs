@@ -67,7 +67,7 @@ impl Plan {
         let mut targets = BTreeMap::new();
         for (id, caption) in &res.figures {
             let feeding: Vec<&(String, usize)> =
-                aggregates.iter().filter(|(s, _)| res.studies.iter().any(|st| &st.name == s && st.figures.contains(id))).collect();
+                aggregates.iter().filter(|(s, _)| res.studies.iter().any(|study| &study.name == s && study.figures.contains(id))).collect();
             let params = FigureParams { id: id.clone(), caption: caption.clone(), studies: feeding.iter().map(|(s, _)| s.clone()).collect() };
             let mut t = TaskSpec::new(format!("figure/{id}"), TaskKind::Figure, &params);
             t.publish = Some("figures".into());

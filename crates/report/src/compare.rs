@@ -438,7 +438,7 @@ fn phi_j_rise(paper: &PaperNumber, rows: &[JammedPacking]) -> Ours {
 
 /// Judge `ours` against `paper` by the rule of the module doc.
 pub fn judge(paper: &PaperNumber, ours: Ours) -> Comparison {
-    let Some(st) = ours.stats else {
+    let Some(stats) = ours.stats else {
         let verdict = if ours.notes.is_empty() {
             "no data in this run"
         } else {
@@ -452,10 +452,10 @@ pub fn judge(paper: &PaperNumber, ours: Ours) -> Comparison {
             verdict,
         };
     };
-    let se = ours.fit_err.or(st.sd.map(|sd| sd / (st.n as f64).sqrt()));
-    let sigma = se.map(|e| e * (1.0 + st.n as f64 / paper.realizations as f64).sqrt());
+    let se = ours.fit_err.or(stats.sd.map(|sd| sd / (stats.n as f64).sqrt()));
+    let sigma = se.map(|e| e * (1.0 + stats.n as f64 / paper.realizations as f64).sqrt());
     let tol = 2.0 * sigma.unwrap_or(0.0) + paper.rounding + ours.resolution;
-    let diff = st.mean - paper.value;
+    let diff = stats.mean - paper.value;
     let agrees = diff.abs() <= tol;
     let mut why = Vec::new();
     if !ours.paper_sizes {
@@ -577,9 +577,9 @@ mod tests {
             number(Claim::TetraPhiJ),
             measure(number(Claim::TetraPhiJ), &rows, &[]),
         );
-        let st = c.ours.stats.unwrap();
+        let stats = c.ours.stats.unwrap();
         assert!(
-            (st.mean - 0.645).abs() < 1e-12 && (st.sd.unwrap() - 0.003).abs() < 1e-12 && st.n == 12
+            (stats.mean - 0.645).abs() < 1e-12 && (stats.sd.unwrap() - 0.003).abs() < 1e-12 && stats.n == 12
         );
         assert_eq!(c.agrees, Some(false));
         assert_eq!(

@@ -151,28 +151,28 @@ fn oscillatory_shear_of_tetrahedra_applies_the_scheduled_stress_in_every_compone
     assert!((h0 - h0.transpose()).amax() == 0.0, "h_0 is the symmetric h~ of the jammed cell");
     let (tol, tol_t) = (o.criterion.stress, o.criterion.torque);
     let mut largest_departure = 0.0f64;
-    for st in &h.steps {
-        assert_eq!(st.report.status, Status::Converged, "t = {}: {:?}", st.t, st.report);
-        assert!(st.report.residuals.torque.unwrap() <= tol_t);
-        let g = h0.transpose() * (st.strain * 2.0 + nalgebra::Matrix3::identity()) * h0;
+    for step in &h.steps {
+        assert_eq!(step.report.status, Status::Converged, "t = {}: {:?}", step.t, step.report);
+        assert!(step.report.residuals.torque.unwrap() <= tol_t);
+        let g = h0.transpose() * (step.strain * 2.0 + nalgebra::Matrix3::identity()) * h0;
         let c = cell::Cell::from_metric(g).unwrap();
-        assert!((c.volume() / st.summary.volume - 1.0).abs() < 1e-12, "the strain reproduces the cell");
+        assert!((c.volume() / step.summary.volume - 1.0).abs() < 1e-12, "the strain reproduces the cell");
         let f = c.h() * h0.try_inverse().unwrap();
-        let nominal = h.sigma0 + e_xy * st.dtau;
-        let eff = nalgebra::Matrix3::from_diagonal_element(p) + f * (tau0 + e_xy * st.dtau) * f.transpose() * (h0.determinant() / c.volume());
+        let nominal = h.sigma0 + e_xy * step.dtau;
+        let eff = nalgebra::Matrix3::from_diagonal_element(p) + f * (tau0 + e_xy * step.dtau) * f.transpose() * (h0.determinant() / c.volume());
         let departure = (eff - nominal).amax();
         largest_departure = largest_departure.max(departure);
-        let balance = (st.summary.stress_sym - eff).amax();
-        assert!(balance <= tol * p * (1.0 + 1e-9), "t = {}: |sym σ − σ_eff| = {balance:e} > {:e}", st.t, tol * p);
-        let d = st.summary.stress_sym - nominal;
-        assert!(d.amax() <= tol * p * (1.0 + 1e-9) + departure, "t = {}: sym σ − σ⁰ − Δτ E = {d:e} (departure {departure:e})", st.t);
+        let balance = (step.summary.stress_sym - eff).amax();
+        assert!(balance <= tol * p * (1.0 + 1e-9), "t = {}: |sym σ − σ_eff| = {balance:e} > {:e}", step.t, tol * p);
+        let d = step.summary.stress_sym - nominal;
+        assert!(d.amax() <= tol * p * (1.0 + 1e-9) + departure, "t = {}: sym σ − σ⁰ − Δτ E = {d:e} (departure {departure:e})", step.t);
     }
     // The loads were real (Δτ = ±amp at t = 1, 3). The departure is O(|ε| Δτ): measured 5.2e-8
     // at t = 1 (2.6 % of Δτ, half of tol p) with |ε|_max = 1.7e-2 — this small packing is soft
     // and yields (ε_xy does not return at t = 2), so the strains are not the 1e-3 the enthalpy
     // module doc has in mind and the departure is not negligible against tol p.
     assert!((h.steps[1].dtau - amp).abs() < 1e-12 * amp && (h.steps[3].dtau + amp).abs() < 1e-12 * amp);
-    let eps_max = h.steps.iter().map(|st| st.strain.amax()).fold(0.0, f64::max);
+    let eps_max = h.steps.iter().map(|step| step.strain.amax()).fold(0.0, f64::max);
     assert!(largest_departure <= 3.0 * eps_max * (amp + tau0.amax()), "finite-strain departure {largest_departure:e}, |ε| {eps_max:e}");
 }
 
