@@ -1,4 +1,4 @@
-//! `jamflow bench`: benchmarks of the kernels against the targets of the issues (BENCHMARKS.md).
+//! `jamflow bench`: benchmarks of the kernels against their speed targets (BENCHMARKS.md).
 //!
 //! `jamflow bench <what> [--repeats N] [--threads 1,2] [--json]`, `what` one of
 //! - `overlap`: ns per [`geom::overlap`] call per shape pair, on overlapping pairs (volume and
@@ -251,7 +251,7 @@ fn num(v: f64) -> String {
     let a = v.abs();
     if a == 0.0 {
         "0".into()
-    } else if a >= 1e6 || a < 1e-3 {
+    } else if !(1e-3..1e6).contains(&a) {
         format!("{v:.2e}")
     } else if a >= 100.0 {
         format!("{v:.0}")
@@ -322,7 +322,8 @@ fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
 // ---------------------------------------------------------------------------------------------
 // overlap
 
-/// Targets of issue 2 item 7 (ns per overlapping pair with gradients, one thread).
+/// The kernel's speed targets (ns per overlapping pair with gradients, one thread;
+/// BENCHMARKS.md, "overlap").
 fn overlap_target(label: &str) -> Option<Target> {
     match label {
         "tetra-tetra" => Some(Target::AtMost(500.0)),
@@ -332,7 +333,7 @@ fn overlap_target(label: &str) -> Option<Target> {
     }
 }
 
-/// Target of issue 2 item 7 for rejected pairs (ns).
+/// The kernel's speed target for rejected pairs (ns).
 const REJECTION_TARGET_NS: f64 = 60.0;
 
 fn overlap_pairs() -> anyhow::Result<Vec<(&'static str, Shape, Shape)>> {
@@ -369,11 +370,11 @@ fn bench_overlap(a: &Args) -> anyhow::Result<Section> {
     let mut rows = Vec::new();
     for (k, (label, _, _)) in pairs.iter().enumerate() {
         let s = &samples[k];
-        let mut ov = Row::new(*label, "overlapping", &times[k][0], "ns").note(format!("{} pairs", s.overlapping.len()));
+        let mut overlapping_row = Row::new(*label, "overlapping", &times[k][0], "ns").note(format!("{} pairs", s.overlapping.len()));
         if let Some(t) = overlap_target(label) {
-            ov = ov.target(t);
+            overlapping_row = overlapping_row.target(t);
         }
-        rows.push(ov);
+        rows.push(overlapping_row);
         rows.push(Row::new(*label, "contact (δ < 1% reach)", &times[k][1], "ns").note(format!("{} pairs", s.contact.len())));
         rows.push(
             Row::new(*label, "rejected", &times[k][2], "ns")
@@ -449,7 +450,7 @@ fn bench_pairs(a: &Args) -> anyhow::Result<Section> {
         rows.push(Row::new(format!("N={n}"), "per grain", &per_grain, "ns"));
         pts.push((n as f64, median(&t[k])));
     }
-    rows.push(Row::value("N=400..6400", "exponent b (t ~ N^b)", scaling_exponent(&pts), "").note("no target in the issues"));
+    rows.push(Row::value("N=400..6400", "exponent b (t ~ N^b)", scaling_exponent(&pts), "").note("no target"));
     Ok(Section {
         name: "pairs",
         notes: vec![format!(
@@ -699,7 +700,7 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
 // ---------------------------------------------------------------------------------------------
 // analysis
 
-/// N of the analysis benchmark (issue 4 item 7).
+/// N of the analysis benchmark (the paper's largest systems).
 const ANALYSIS_N: usize = 1600;
 
 /// One timing of the analysis on a one-thread pool: (wall seconds, thread CPU seconds).
@@ -916,7 +917,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     if args.repeats == 0 {
         return Err(bad("--repeats must be at least 1".into()));
     }
-    if args.threads.is_empty() || args.threads.iter().any(|&t| t == 0) {
+    if args.threads.is_empty() || args.threads.contains(&0) {
         return Err(bad("--threads must be a list of positive thread counts, e.g. 1,2".into()));
     }
     if args.pairs == 0 {

@@ -1,10 +1,10 @@
-//! The `figure` task kind: one SVG per figure id of `pipeline.yaml` (DESIGN §6), drawn by the
+//! The `figure` task kind: one SVG per figure id of `pipeline.yaml` (docs/design.md §6), drawn by the
 //! `report` crate from the tables of the aggregates that feed it. Output: the figure's
 //! `fig<id>.svg` (published to `reports/figures/`).
 //!
 //! Selection rules (documented here because the tables hold more than a figure shows): a
 //! packing is "analysed" when its `t_order` is not null; scatter figures use analysed packings
-//! at their ladder's first pressure (the jammed state, DESIGN §6); curves (RDF, trace) use the
+//! at their ladder's first pressure (the jammed state); curves (RDF, trace) use the
 //! smallest seed of each N and cell; the yield marks of Figs. 4 and 6 are the
 //! `shear_summary` rows of their histories. The `spheres` validation figure is drawn here on the
 //! report crate's chart API (`fig_spheres.svg`: φ_J and Z against N with O'Hern et al.'s φ_J
@@ -25,10 +25,10 @@ use pipeline::task::FigureParams;
 use pipeline::{InputArtifact, TaskSpec};
 use report::band::{Band, BandAxis};
 use report::chart::{write_figure, Axis, Colour, Figure, Marker, Panel, Series, Thumbnail};
-use report::figures::{self as fig, CellFreedMark, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve, ScatterData, ShapeView, ShearHistory, TraceData, XyPoint};
+use report::figures::{self as fig, CellFreedMark, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve, ScatterData, ShapeView, ShearSeries, TraceData, XyPoint};
 use report::literature::{self, Mark};
 use report::scene::{Scene, SceneGrain};
-use report::tables::{MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
+use report::result_tables::{MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
 use report::{Table, Value as Cell};
 
 use super::util::{load_table, read_json};
@@ -90,7 +90,9 @@ fn unreliable(pk: &Rows, i: usize) -> bool {
 
 /// Analysed packings at their first (jamming) pressure: the largest p_ext of each realization.
 fn jammed(p: &Rows) -> Vec<usize> {
-    let mut top: BTreeMap<(String, String, String, u64, u64, String), (f64, usize)> = BTreeMap::new();
+    /// A realization: study, shape, s (as text), N, seed, cell.
+    type RealizationLabels = (String, String, String, u64, u64, String);
+    let mut top: BTreeMap<RealizationLabels, (f64, usize)> = BTreeMap::new();
     for i in 0..p.len() {
         if p.of("t_order", i).is_none() {
             continue;
@@ -129,12 +131,12 @@ fn groups_of(rows: &[usize], label: impl Fn(usize) -> String, point: impl Fn(usi
 /// note for open markers.
 fn phi_j_scatter(pk: &Rows, rows: &[usize], label: &dyn Fn(usize) -> String, other: &dyn Fn(usize) -> f64, phi_j_on_x: bool) -> ScatterData {
     let groups = groups_of(rows, label, |i| {
-        let (pj, err) = (pk.f("phi_j", i), pk.of("phi_j_err", i));
+        let (phi_j, err) = (pk.f("phi_j", i), pk.of("phi_j_err", i));
         let open = unreliable(pk, i);
         if phi_j_on_x {
-            XyPoint { x: pj, y: other(i), x_err: err, y_err: None, open }
+            XyPoint { x: phi_j, y: other(i), x_err: err, y_err: None, open }
         } else {
-            XyPoint { x: other(i), y: pj, x_err: None, y_err: err, open }
+            XyPoint { x: other(i), y: phi_j, x_err: None, y_err: err, open }
         }
     });
     ScatterData { groups, open_note: Some(OPEN_PHI_J.into()), ..ScatterData::default() }
@@ -384,9 +386,9 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
         "fig4a" | "fig4b" => {
             let sh = Rows(load_table(inputs, &ShearRow::SPEC)?);
             let summary = Rows(load_table(inputs, &ShearSummaryRow::SPEC)?);
-            let hs: Vec<ShearHistory> = shear_histories(&sh, &summary, "oscillatory")
+            let hs: Vec<ShearSeries> = shear_histories(&sh, &summary, "oscillatory")
                 .into_iter()
-                .map(|h| ShearHistory {
+                .map(|h| ShearSeries {
                     label: h.label,
                     t: h.rows.iter().map(|&i| sh.f("t", i)).collect(),
                     dtau_over_p: h.rows.iter().map(|&i| sh.f("dtau_xy", i) / sh.f("p_ext", i)).collect(),

@@ -1,6 +1,6 @@
 //! Stress, strain and the response to shear histories.
 //!
-//! Signs and frames (DESIGN §3): stresses are Cartesian, compression positive, in units of Y.
+//! Signs and frames (docs/design.md §3.4, §3.6): stresses are Cartesian, compression positive, in units of Y.
 //! σ_int = (1/V) Σ_contacts F_{a<-b} ⊗ (r_a - r_b) is symmetric only at torque balance: its
 //! symmetric part (σ + σ^T)/2 is analysed and the Frobenius norm of the antisymmetric part
 //! |(σ - σ^T)/2| is reported. Principal stresses σ_1 >= σ_2 >= σ_3 are the eigenvalues of the
@@ -75,7 +75,7 @@ pub fn strain(g: &Matrix3<f64>, h0: &Matrix3<f64>) -> Result<Strain> {
     let det0 = h0.determinant();
     let h0_inv = h0.try_inverse().filter(|_| det0 > 0.0).ok_or(AnalysisError::BadCell(det0))?;
     let detg = g.determinant();
-    if !(detg > 0.0) {
+    if detg.is_nan() || detg <= 0.0 {
         return Err(AnalysisError::BadCell(detg));
     }
     let e = (h0_inv.transpose() * g * h0_inv - Matrix3::identity()) * 0.5;
@@ -118,7 +118,7 @@ pub fn linear_fit(x: &[f64], y: &[f64], window: Range<usize>) -> Result<LinearFi
     let sxx: f64 = xs.iter().map(|v| (v - mx).powi(2)).sum();
     let sxy: f64 = xs.iter().zip(ys).map(|(a, b)| (a - mx) * (b - my)).sum();
     let syy: f64 = ys.iter().map(|v| (v - my).powi(2)).sum();
-    if !(sxx > 0.0) {
+    if sxx.is_nan() || sxx <= 0.0 {
         return Err(AnalysisError::Setting { name: "window", reason: "x does not vary in the window".into() });
     }
     let slope = sxy / sxx;
@@ -233,21 +233,21 @@ mod tests {
         // h = F h0 with F = (1 + a) I: ε = ((1+a)² - 1)/2 I, ε_V = (1+a)³ - 1
         let a = 0.01;
         let h = h0 * (1.0 + a);
-        let st = strain(&(h.transpose() * h), &h0).unwrap();
+        let measured = strain(&(h.transpose() * h), &h0).unwrap();
         for i in 0..3 {
             for j in 0..3 {
                 let e = if i == j { ((1.0 + a) * (1.0 + a) - 1.0) / 2.0 } else { 0.0 };
-                assert!((st.eps[i][j] - e).abs() < 1e-14);
+                assert!((measured.eps[i][j] - e).abs() < 1e-14);
             }
         }
-        assert!((st.eps_v - ((1.0 + a).powi(3) - 1.0)).abs() < 1e-13);
+        assert!((measured.eps_v - ((1.0 + a).powi(3) - 1.0)).abs() < 1e-13);
         // h = h0 + γ e_x e_y^T h0 ... in the frame of h0: h = h0 (I + γ e_x e_y^T) gives
         // h0^-T g h0^-1 - I -> with h0 = I: ε_xy = γ/2, ε_yy = γ²/2, ε_V = 0.
         let g = 0.02;
         let hs = Matrix3::new(1.0, g, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
-        let st = strain(&(hs.transpose() * hs), &Matrix3::identity()).unwrap();
-        assert!((st.eps[0][1] - g / 2.0).abs() < 1e-15 && (st.eps[1][1] - g * g / 2.0).abs() < 1e-15);
-        assert!(st.eps_v.abs() < 1e-15);
+        let measured = strain(&(hs.transpose() * hs), &Matrix3::identity()).unwrap();
+        assert!((measured.eps[0][1] - g / 2.0).abs() < 1e-15 && (measured.eps[1][1] - g * g / 2.0).abs() < 1e-15);
+        assert!(measured.eps_v.abs() < 1e-15);
         assert!(strain(&Matrix3::identity(), &Matrix3::zeros()).is_err());
     }
 
@@ -265,7 +265,7 @@ mod tests {
         assert!((shear_modulus(&eps, &tau2, 25..50).unwrap().slope - 0.8).abs() < 1e-10);
         assert!(shear_modulus(&eps, &tau, 3..4).is_err());
         assert!(shear_modulus(&eps, &tau, 40..60).is_err());
-        assert!(shear_modulus(&vec![1.0; 5], &vec![1.0; 5], 0..5).is_err());
+        assert!(shear_modulus(&[1.0; 5], &[1.0; 5], 0..5).is_err());
     }
 
     /// Pins the least-squares standard error with three points worked by hand (the φ_J

@@ -1,4 +1,4 @@
-//! Per-configuration means over seeds: the numbers compared with the paper's (DESIGN §7), e.g.
+//! Per-configuration means over seeds: the numbers compared with the paper's (docs/design.md §7), e.g.
 //! mean φ_J of tetrahedra in variable cells. Grouped in plain Rust (a few hundred rows at most),
 //! so that polars needs no `lazy` feature; the result is a [`Table`] like every other.
 
@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use crate::error::TableError;
 use crate::table::{ColumnData, Table, Value};
-use crate::tables::PackingRow;
+use crate::result_tables::PackingRow;
 
 crate::declare_table! {
     /// Means over the seeds of one configuration.
@@ -86,8 +86,10 @@ pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
         converged: u64,
         unreliable: u64,
     }
+    /// A configuration: study, shape, s, cell, N, p_ext (floats by their bit patterns).
+    type Configuration = (String, String, Option<u64>, String, u64, u64);
     // Keyed by the configuration, floats by their bit patterns (exact grouping, as polars does).
-    let mut groups: BTreeMap<(String, String, Option<u64>, String, u64, u64), Group> = BTreeMap::new();
+    let mut groups: BTreeMap<Configuration, Group> = BTreeMap::new();
     for i in 0..packings.len() {
         let key = (
             str_at(study, i),
@@ -138,7 +140,7 @@ mod tests {
     use crate::table::{ColumnData, Value};
 
     fn row(shape: &str, seed: u64, phi_j: Option<f64>, s2: Option<f64>, status: &str) -> PackingRow {
-        PackingRow { shape: shape.into(), seed, phi_j, s2_literal: s2, z_ff: 1.0 + seed as f64, status: status.into(), ..crate::tables::tests::packing_row() }
+        PackingRow { shape: shape.into(), seed, phi_j, s2_literal: s2, z_ff: 1.0 + seed as f64, status: status.into(), ..crate::result_tables::tests::packing_row() }
     }
 
     #[test]
@@ -169,7 +171,7 @@ mod tests {
 
     #[test]
     fn wrong_table_is_typed_error() {
-        let t = Table::new(crate::tables::all_specs()[1]);
+        let t = Table::new(crate::result_tables::all_specs()[1]);
         assert!(matches!(summarize_packings(&t), Err(TableError::UnknownTable(_))));
     }
 }

@@ -333,10 +333,10 @@ impl Objective for Angles {
     fn rebase(&mut self, x: &mut [f64], _grad: &mut [f64], _tangents: &mut [&mut [f64]]) -> bool {
         // A translation of the chart: gradient and tangents are unchanged.
         let mut any = false;
-        for k in 0..x.len() {
-            if x[k].abs() > 0.3 {
-                self.reference[k] += x[k];
-                x[k] = 0.0;
+        for (r, xk) in self.reference.iter_mut().zip(x.iter_mut()) {
+            if xk.abs() > 0.3 {
+                *r += *xk;
+                *xk = 0.0;
                 self.rebased += 1;
                 any = true;
             }
@@ -353,8 +353,8 @@ fn rebase_hook_is_called_and_counted() {
         let r = run(&m, &mut obj, &mut x, &grad_crit(1e-9));
         assert_eq!(r.status, Status::Converged, "{}: {r:?}", m.name());
         assert!(r.rebases > 0 && obj.rebased >= r.rebases, "{}", m.name());
-        for k in 0..3 {
-            let a = obj.reference[k] + x[k] - obj.target[k];
+        for ((r, xk), t) in obj.reference.iter().zip(&x).zip(&obj.target) {
+            let a = r + xk - t;
             assert!(a.sin().abs() < 1e-8 && a.cos() > 0.0, "{}: residual angle {a}", m.name());
         }
     }
@@ -379,12 +379,12 @@ impl Objective for FarMinimum {
     }
 }
 
-/// Regression (docs/methods.md, finding 4: FIRE in a fixed-shape cell from φ = 0.001 ended
+/// Regression (docs/methods.md, finding 4: FIRE in a fixed-shape cell from φ = 0.001 could end
 /// with a fractional coordinate of 3.7e8). Far from the minimum every FIRE step is cut by the
-/// objective's step cap while the velocity kept growing by `Δt F`; at the first uphill step
-/// FIRE moved back by `Δt v / 2`, the uncapped velocity, i.e. thousands of times the step it
-/// had taken. A capped step now caps the velocity too, so the back-step undoes half the step
-/// actually taken and no trial leaves the region the steps have explored.
+/// objective's step cap; if the velocity kept growing by `Δt F` regardless, the first uphill
+/// step would move back by `Δt v / 2`, the uncapped velocity, i.e. thousands of times the step
+/// taken. A capped step caps the velocity too, so the back-step undoes half the step actually
+/// taken and no trial leaves the region the steps have explored.
 #[test]
 fn fire_never_jumps_beyond_its_capped_steps() {
     let mut obj = FarMinimum { max_abs_x: 0.0 };
