@@ -77,13 +77,13 @@ fn jam_flags_are_checked_before_the_jam_and_name_the_flag() {
     let d = setup();
     let out = ["-o", "out/p.xyz"];
     for (args, msg) in [
-        (vec!["--precompress", "NaN"], "--precompress NaN: expected a fraction of p_ext in [0, 1)"),
+        (vec!["--precompress", "NaN"], "invalid value 'NaN' for '--precompress <PRECOMPRESS>': expected a finite number"),
         (vec!["--precompress", "5"], "--precompress 5: expected a fraction of p_ext in [0, 1)"),
         (vec!["--pressure=-1"], "--pressure -1: expected a positive finite p_ext"),
         (vec!["--n", "0"], "--n 0: expected a number of grains from 1 to 1000000"),
         (vec!["--n", "2000000"], "--n 2000000: expected a number of grains from 1 to 1000000"),
         (vec!["--n", "12", "--phi0", "0.3"], "--n 12 --phi0 0.3: invalid input: N = 12 is too small"),
-        (vec!["--phi0", "0.7"], "--phi0 0.7: expected an initial packing fraction in (0, 0.5)"),
+        (vec!["--phi0", "0.7"], "--phi0 0.7: expected an initial packing fraction in [1e-6, 0.5)"),
     ] {
         let mut a = vec!["jam", "--quiet"];
         a.extend(&args);
@@ -113,10 +113,12 @@ fn analyze_flags_name_the_flag() {
     let input = &example();
     let o = jamflow(d.path(), &["analyze", input, "--bin-width", "1e-12"], &[]);
     bad_input(&o, &["--bin-width 0.000000000001: expected a positive width of at least 5e-6 R_min"]);
-    for deg in ["1000", "0", "NaN"] {
+    for deg in ["1000", "0"] {
         let o = jamflow(d.path(), &["analyze", input, "--face-face-deg", deg], &[]);
         bad_input(&o, &[&format!("--face-face-deg {deg}: expected an angle in (0, 90] degrees")]);
     }
+    let o = jamflow(d.path(), &["analyze", input, "--face-face-deg", "NaN"], &[]);
+    bad_input(&o, &["invalid value 'NaN' for '--face-face-deg <DEG>': expected a finite number"]);
 }
 
 #[test]
@@ -133,7 +135,7 @@ fn the_dilute_cell_rule_of_check_matches_the_engine_geometry() {
         assert!((mine.circumradius() - r).abs() < 1e-9, "{mine:?}: {} vs geom {r}", mine.circumradius());
         // The smallest N check accepts is the smallest the engine does not call too small
         // (the engine may still find phi_init too dense for random sequential addition).
-        let n = mine.min_dilute_n(0.3) as usize;
+        let n = mine.min_dilute_n(0.3).expect("a valid shape has a smallest N") as usize;
         let too_small = |n| {
             let spec = sim::protocol::JamSpec { shape: theirs, n, phi0: 0.3, ..Default::default() };
             sim::protocol::initial_state(&spec).err().is_some_and(|e| e.to_string().contains("too small"))
@@ -141,4 +143,24 @@ fn the_dilute_cell_rule_of_check_matches_the_engine_geometry() {
         assert!(too_small(n - 1), "{mine:?}: N = {} not too small for the engine", n - 1);
         assert!(!too_small(n), "{mine:?}: N = {n} too small for the engine");
     }
+}
+
+#[test]
+fn the_largest_rdf_range_check_accepts_is_analysed_promptly() {
+    // The analyze task's settings at `rdf_r_max` = r (src/tasks/analyze.rs: bins of r / 50,
+    // T integrated over [1, r]) on a shipped packing: the analysis takes the check's limit.
+    let text = std::fs::read_to_string(example()).unwrap();
+    let p = packing::xyz::from_xyz(&text).unwrap();
+    let at = |r: f64| {
+        let mut s = analysis::Settings::default();
+        s.rdf.r_max = r;
+        s.rdf.bin_width = r / 50.0;
+        s.rdf.t_range = [1.0, r];
+        s.nematic.baseline_draws = 0;
+        analysis::adapt::analyze_packing(&p, None, &s).map(|_| ())
+    };
+    let max = pipeline::resolve::MAX_RDF_R_MAX;
+    let t0 = std::time::Instant::now();
+    assert!(at(max).is_ok(), "{:?}", at(max));
+    assert!(t0.elapsed().as_secs_f64() < 10.0, "27 grains at rdf_r_max = {max} took {:?}", t0.elapsed());
 }

@@ -34,13 +34,13 @@ pub struct Args {
     #[arg(long, value_name = "REF.xyz")]
     pub reference: Option<std::path::PathBuf>,
     /// Face-face threshold: a contact is face-face when θ_ff is below this (degrees).
-    #[arg(long, default_value_t = 1.0, value_name = "DEG")]
+    #[arg(long, default_value_t = 1.0, value_name = "DEG", value_parser = super::finite)]
     pub face_face_deg: f64,
     /// RDF bin width (units of R_min).
-    #[arg(long, default_value_t = 0.02, value_name = "DR")]
+    #[arg(long, default_value_t = 0.02, value_name = "DR", value_parser = super::finite)]
     pub bin_width: f64,
     /// Bin width of the histogram T integrates (units of R_min; `analysis::rdf::T_BIN_WIDTH`).
-    #[arg(long, default_value_t = analysis::rdf::T_BIN_WIDTH, value_name = "DR")]
+    #[arg(long, default_value_t = analysis::rdf::T_BIN_WIDTH, value_name = "DR", value_parser = super::finite)]
     pub t_bin_width: f64,
 }
 

@@ -90,7 +90,7 @@ pub struct Args {
     #[arg(long, default_value_t = 512)]
     pub pairs: usize,
     /// overlap: minimum seconds of timing per class and repeat.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, value_parser = super::finite)]
     pub seconds: f64,
     /// Seed of the benchmark inputs.
     #[arg(long, default_value_t = 1)]

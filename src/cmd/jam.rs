@@ -27,7 +27,7 @@ pub struct Args {
     #[arg(long, default_value = "tetrahedron")]
     pub shape: String,
     /// Octahedral-family parameter s in [0, 1] (0 octahedron, 0.5 cuboctahedron, 1 cube).
-    #[arg(long)]
+    #[arg(long, value_parser = super::finite)]
     pub s: Option<f64>,
     /// Number of grains.
     #[arg(long, default_value_t = 400)]
@@ -36,7 +36,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// External pressure p_ext (units of Y).
-    #[arg(long, default_value_t = 1e-4)]
+    #[arg(long, default_value_t = 1e-4, value_parser = super::finite)]
     pub pressure: f64,
     /// Cell mode: variable (6 metric entries) or fixed (cubic shape, volume only).
     #[arg(long, default_value = "variable")]
@@ -47,10 +47,10 @@ pub struct Args {
     #[command(flatten)]
     pub common: CommonArgs,
     /// Initial packing fraction.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, value_parser = super::finite)]
     pub phi0: f64,
     /// Variable cell: fixed-shape precompression until p_int >= this fraction of p_ext (0: off).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, value_parser = super::finite)]
     pub precompress: f64,
     /// Output packing file (extended XYZ); the report goes to the same name with `.json`.
     #[arg(short = 'o', long = "output")]
@@ -61,7 +61,7 @@ pub struct Args {
 #[derive(clap::Args, Clone)]
 pub struct CommonArgs {
     /// Tolerance of the force, torque, pressure and stress residuals (each relative to p_ext).
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, value_parser = super::finite)]
     pub tol: f64,
     /// Iteration cap of each minimization.
     #[arg(long, default_value_t = 200_000)]
@@ -228,8 +228,8 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     if !(args.pressure.is_finite() && args.pressure > 0.0) {
         return Err(bad(format!("--pressure {}: expected a positive finite p_ext (units of Y)", args.pressure)));
     }
-    if !(args.phi0 > 0.0 && args.phi0 < 0.5) {
-        return Err(bad(format!("--phi0 {}: expected an initial packing fraction in (0, 0.5)", args.phi0)));
+    if !(pipeline::resolve::MIN_PHI_INIT..0.5).contains(&args.phi0) {
+        return Err(bad(format!("--phi0 {}: expected an initial packing fraction in [{:e}, 0.5)", pipeline::error::show_f64(args.phi0), pipeline::resolve::MIN_PHI_INIT)));
     }
     if !(0.0..1.0).contains(&args.precompress) {
         return Err(bad(format!("--precompress {}: expected a fraction of p_ext in [0, 1) (0: off)", args.precompress)));

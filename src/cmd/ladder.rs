@@ -22,7 +22,7 @@ pub struct Args {
     /// Input packing (extended XYZ).
     pub input: PathBuf,
     /// Pressures in units of Y, comma separated, in the order to run (e.g. 1e-4,3e-5,1e-5,3e-6,1e-6).
-    #[arg(long, value_delimiter = ',', required = true)]
+    #[arg(long, value_delimiter = ',', required = true, value_parser = super::finite)]
     pub pressures: Vec<f64>,
     /// Number of lowest pressures the φ_J fit uses.
     #[arg(long, default_value_t = 4)]

@@ -28,7 +28,7 @@ pub struct Args {
     #[arg(long, default_value = "tetrahedron")]
     pub shape: String,
     /// Octahedral-family parameter s in [0, 1].
-    #[arg(long)]
+    #[arg(long, value_parser = super::finite)]
     pub s: Option<f64>,
     /// Numbers of grains, comma-separated.
     #[arg(long, default_value = "100")]
@@ -64,7 +64,7 @@ pub struct Args {
     #[arg(long)]
     pub jam_eval_cap: Option<usize>,
     /// Tolerance of the force, torque, pressure and stress residuals (relative to p_ext).
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, value_parser = super::finite)]
     pub tol: f64,
     /// Print the rows as JSON on stdout instead of the table.
     #[arg(long)]
@@ -206,6 +206,9 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     let ns: Vec<usize> = list("--n", &args.n)?;
     let seeds: Vec<u64> = list("--seeds", &args.seeds)?;
     let pressures: Vec<f64> = list("--pressures", &args.pressures)?;
+    if let Some(p) = pressures.iter().find(|p| !p.is_finite()) {
+        return Err(bad(format!("--pressures {:?}: expected finite pressures, found {p} (NaN and infinities are accepted nowhere)", args.pressures)));
+    }
     let mode = packing::CellMode::from_name(&args.cell).ok_or_else(|| bad(format!("--cell {:?}: expected variable or fixed", args.cell)))?;
     let method_names: Vec<String> = list("--methods", &args.methods)?;
     let methods = method_names

@@ -26,6 +26,17 @@ pub fn exit_code(e: &anyhow::Error) -> i32 {
     }
 }
 
+/// clap's parser of every floating-point argument: a number, and a finite one (NaN and
+/// infinities are accepted nowhere, as in the pipeline's YAML). clap names the flag in the
+/// error and exits with code 2.
+pub fn finite(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err("expected a finite number (NaN and infinities are accepted nowhere)".into()),
+        Err(e) => Err(format!("expected a finite number: {e}")),
+    }
+}
+
 /// Marker error: the user's input (a file or an argument) is malformed. Wrap with
 /// `anyhow::Error::new(BadInput(msg))` or `.context(...)` on top of it.
 #[derive(Debug)]

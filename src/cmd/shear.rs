@@ -25,10 +25,10 @@ pub struct Args {
     /// Input packing (extended XYZ), jammed.
     pub input: PathBuf,
     /// Oscillatory schedule: AMPLITUDE/p, STEPS_PER_PERIOD, CYCLES (e.g. 5e-4,20,2).
-    #[arg(long, value_delimiter = ',', num_args = 3, conflicts_with = "ramp", required_unless_present = "ramp")]
+    #[arg(long, value_delimiter = ',', num_args = 3, conflicts_with = "ramp", required_unless_present = "ramp", value_parser = super::finite)]
     pub oscillatory: Option<Vec<f64>>,
     /// Ramp schedule: MAX/p, STEPS_UP (e.g. 0.05,25): up to MAX and back to 0.
-    #[arg(long, value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_delimiter = ',', num_args = 2, value_parser = super::finite)]
     pub ramp: Option<Vec<f64>>,
     /// Minimizer: lbfgs, lbfgs-nopre, fire, cg.
     #[arg(long, default_value = "lbfgs")]

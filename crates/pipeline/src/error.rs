@@ -49,6 +49,16 @@ impl fmt::Display for Diagnostics {
     }
 }
 
+/// A number for a message: as written for ordinary magnitudes, in exponent form outside
+/// [1e-4, 1e9) (so 1e-300 is not three hundred digits).
+pub fn show_f64(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// Errors of the pipeline library.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {

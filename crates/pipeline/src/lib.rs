@@ -43,6 +43,7 @@ pub mod cache;
 pub mod canonical;
 pub mod cputime;
 pub mod cli;
+pub mod dirs;
 pub mod error;
 pub mod estimate;
 pub mod exec;

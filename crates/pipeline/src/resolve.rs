@@ -4,7 +4,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use crate::error::{Diagnostic, Diagnostics, Error, Result};
+use crate::error::{show_f64, Diagnostic, Diagnostics, Error, Result};
 use crate::spec::{
     self, AnalysisSpec, DefaultsSpec, LadderSpec, OverrideSpec, PipelineSpec, ProfileSpec, ProtocolSpec, ShapeKind,
     ShearKind, Source, StudySpec,
@@ -137,6 +137,17 @@ pub const MAX_THREADS: u64 = 1024;
 /// Largest number of RDF bins the analysis accepts (`analysis::rdf`: at most 10^6 bins of
 /// width `rdf_r_max / rdf_bins`).
 pub const MAX_RDF_BINS: u64 = 1_000_000;
+
+/// Smallest `protocol.phi_init`: a start more dilute only adds compression before the jam
+/// (measured: 20 spheres from 1e-20 had not compressed at all after 100 iterations), and below
+/// about 1e-150 the initial cell's metric overflows (the jam then fails on a non-finite metric).
+pub const MIN_PHI_INIT: f64 = 1e-6;
+
+/// Largest `analysis.rdf_r_max` (R_min), five times the paper's 4. The pair search of g(r)
+/// costs ~ N r_max^3: measured 0.06 s for 64 spheres at 20 R_min and 0.38 s at 40, and 337 s
+/// for 27 tetrahedra at 1000 (the analysis' own limit, `analysis::rdf::RdfSettings`), which
+/// for N = 1600 would be hours. A root test runs the analysis at this limit.
+pub const MAX_RDF_R_MAX: f64 = 20.0;
 
 /// Largest number of protocol variants a sweep may expand into (the product of its lists).
 pub const MAX_VARIANTS: usize = 10_000;
@@ -302,21 +313,54 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
         }
     }
 
+    // The cache and report directories: blank values name the pipeline's own directory, and
+    // the cache must be a directory of its own (crate::dirs).
+    let blank = |at: YamlPath, key: &str| psrc.at(&at, format!("`{key}` is blank: expected a directory path, relative to pipeline.yaml (such as `{key}: {}`)", key.trim_end_matches("_dir")));
+    for (v, key) in [(&pspec.cache_dir, "cache_dir"), (&pspec.reports_dir, "reports_dir")] {
+        if v.as_deref().is_some_and(crate::dirs::is_blank) {
+            ctx.push(blank(r.key(key), key));
+        }
+    }
+    for (pname, p) in &profiles {
+        if p.reports_dir.as_deref().is_some_and(crate::dirs::is_blank) {
+            ctx.push(blank(r.key("profiles").key(pname).key("reports_dir"), "reports_dir"));
+        }
+    }
+    let dir = |v: &Option<String>, dflt: &str| root.join(v.as_deref().unwrap_or(dflt));
+    let (reports_dir, reports_at) = match profile_name.as_ref().and_then(|p| profiles[p].reports_dir.as_ref().map(|d| (p, d))) {
+        Some((p, d)) => (root.join(d), Some(r.key("profiles").key(p).key("reports_dir"))),
+        None => (dir(&pspec.reports_dir, "reports"), pspec.reports_dir.as_ref().map(|_| r.key("reports_dir"))),
+    };
+    // A blank JAMFLOW_CACHE_DIR is reported after the files' problems.
+    let env_value = cache_dir_override(&root, std::env::var_os(CACHE_DIR_ENV).as_deref());
+    let env_cache = env_value.as_ref().ok().cloned().flatten();
+    let cache_dir = env_cache.clone().unwrap_or_else(|| dir(&pspec.cache_dir, "cache"));
+    let cache_problem = ctx.diags.is_empty().then(|| crate::dirs::cache_dir_problem(&cache_dir, &root, &reports_dir)).flatten();
+    if let (Some(problem), None) = (&cache_problem, &env_cache) {
+        // Point at the key that chose the cache directory, else at the report directory that
+        // collides with the default one, else at the file.
+        let at = match (&pspec.cache_dir, &reports_at) {
+            (Some(_), _) => r.key("cache_dir"),
+            (None, Some(at)) => at.clone(),
+            (None, None) => r.clone(),
+        };
+        ctx.push(psrc.at(&at, format!("cache directory {problem}")));
+    }
     if !ctx.diags.is_empty() {
         let mut d = Diagnostics(ctx.diags);
         d.normalize();
         return Err(Error::Invalid(d));
     }
-    let dir = |v: &Option<String>, dflt: &str| root.join(v.as_deref().unwrap_or(dflt));
-    let reports_dir = match profile_name.as_ref().and_then(|p| profiles[p].reports_dir.as_ref()) {
-        Some(d) => root.join(d),
-        None => dir(&pspec.reports_dir, "reports"),
-    };
+    env_value?;
+    if let (Some(problem), Some(_)) = (cache_problem, &env_cache) {
+        let value = std::env::var_os(CACHE_DIR_ENV).unwrap_or_default().to_string_lossy().into_owned();
+        return Err(Error::BadEnv { var: CACHE_DIR_ENV, value, expected: format!("the cache directory {problem}") });
+    }
     Ok(Resolved {
         profile: profile_name.unwrap_or_default(),
         profiles: profiles.keys().cloned().collect(),
         root: root.clone(),
-        cache_dir: cache_dir_override(&root, std::env::var_os(CACHE_DIR_ENV).as_deref())?.unwrap_or_else(|| dir(&pspec.cache_dir, "cache")),
+        cache_dir,
         reports_dir,
         figures,
         studies,
@@ -390,10 +434,13 @@ fn resolve_study(
                         let (values, vat) = s_override.unwrap_or((values, At { src, path: at.key("s") }));
                         distinct(ctx, values, &vat, "`s`");
                         for (j, &x) in values.iter().enumerate() {
-                            if !(0.0..=1.0).contains(&x) {
+                            // Only valid shapes go on to the checks below that compute with
+                            // their geometry (the dilute-cell rule).
+                            if (0.0..=1.0).contains(&x) {
+                                shapes.push(Shape::Octahedral { s: x });
+                            } else {
                                 ctx.push(vat.item(j).diag(format!("shape parameter s must lie in [0, 1], found {x}")));
                             }
-                            shapes.push(Shape::Octahedral { s: x });
                         }
                     }
                     (k, Some(_)) => ctx.push(src.at_key(
@@ -491,11 +538,11 @@ fn resolve_study(
                 .filter(|sh| !sh.fits_dilute_cell(n, p.phi_init))
                 .max_by(|a, b| a.circumradius().total_cmp(&b.circumradius()));
             if let Some(sh) = tightest {
+                let least = sh.min_dilute_n(p.phi_init).map_or(String::new(), |m| format!("N >= {m} (or a smaller phi_init)"));
                 ctx.push(at.item(i).diag(format!(
-                    "N = {n} is too small for the dilute initial cell of {} at phi_init = {}: expected N >= {} (or a smaller phi_init)",
+                    "N = {n} is too small for the dilute initial cell of {} at phi_init = {}: expected {least}",
                     sh.label(),
                     p.phi_init,
-                    sh.min_dilute_n(p.phi_init)
                 )));
             }
         }
@@ -720,9 +767,10 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
         };
     }
     let phi_init = req!(layers, phi_init, "protocol.phi_init").map(|(v, at)| {
-        // The engine's random sequential addition needs a dilute state (sim::protocol::jam).
-        if !(v > 0.0 && v < 0.5) {
-            ctx.push(at.diag(format!("`phi_init` must lie in (0, 0.5), found {v}")));
+        // The engine's random sequential addition needs a dilute state (sim::protocol::jam);
+        // see MIN_PHI_INIT for the lower end.
+        if !(MIN_PHI_INIT..0.5).contains(&v) {
+            ctx.push(at.diag(format!("`phi_init` must lie in [{MIN_PHI_INIT:e}, 0.5), found {}", show_f64(v))));
         }
         v
     });
@@ -784,8 +832,8 @@ fn resolve_analysis(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, AnalysisSpe
     });
     let bins = req!(rdf_bins).map(|(v, at)| ctx.in_range(v, 1, MAX_RDF_BINS, &at, "`rdf_bins`"));
     let rmax = req!(rdf_r_max).map(|(v, at)| {
-        if !(v.is_finite() && v > 1.0) {
-            ctx.push(at.diag(format!("`rdf_r_max` (in R_min) must exceed 1, found {v}")));
+        if !(v > 1.0 && v <= MAX_RDF_R_MAX) {
+            ctx.push(at.diag(format!("`rdf_r_max` (in R_min) must lie in (1, {MAX_RDF_R_MAX}], found {}", show_f64(v))));
         }
         v
     });
@@ -793,7 +841,7 @@ fn resolve_analysis(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, AnalysisSpe
         // The analysis task's bin width and the analysis crate's test, exactly
         // (src/tasks/analyze.rs, analysis::rdf): r_max / bin_width may round above 10^6.
         let width = r / b.max(1) as f64;
-        if b <= MAX_RDF_BINS && r.is_finite() && r > 1.0 && r / width > 1e6 {
+        if b <= MAX_RDF_BINS && r > 1.0 && r <= MAX_RDF_R_MAX && r / width > 1e6 {
             ctx.push(bat.diag(format!("`rdf_bins` must lie in 1..={} here (the analysis' limit of 10^6 bins of width rdf_r_max / rdf_bins), found {b}", MAX_RDF_BINS - 1)));
         }
     }

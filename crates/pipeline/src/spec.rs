@@ -430,7 +430,11 @@ fn split_serde_message(e: &serde_yaml::Error) -> (Option<YamlPath>, String) {
 /// field at the enclosing mapping and lets a repeated map key, e.g. a profile name, silently
 /// replace the first). A file nested deeper than [`MAX_DEPTH`] lists and mappings is rejected
 /// at the first collection too deep, before serde_yaml reads it.
-pub fn parse_file<T: DeserializeOwned>(src: &Source) -> Result<T, Vec<Diagnostic>> {
+///
+/// No number of any file may be NaN or infinite (YAML's `.nan`, `.inf`, `-.inf`): every one
+/// is reported here, at its position and with its field, whatever the field (see
+/// [`non_finite`]), so no later stage ever computes with one.
+pub fn parse_file<T: DeserializeOwned + Serialize>(src: &Source) -> Result<T, Vec<Diagnostic>> {
     if let Some(p) = src.outline.too_deep() {
         return Err(vec![Diagnostic { file: src.path.clone(), line: p.line, column: p.col, message: too_deep_message() }]);
     }
@@ -449,8 +453,12 @@ pub fn parse_file<T: DeserializeOwned>(src: &Source) -> Result<T, Vec<Diagnostic
         })
         .collect();
     let first = match serde_yaml::from_str::<T>(&src.text) {
-        Ok(t) if dups.is_empty() => return Ok(t),
-        Ok(_) => return Err(dups),
+        Ok(t) => {
+            let mut bad = dups;
+            bad.extend(non_finite(src, &t));
+            bad.sort();
+            return if bad.is_empty() { Ok(t) } else { Err(bad) };
+        }
         Err(e) => e,
     };
     let mut out = serde_diagnostics::<T>(src, &first);
@@ -460,6 +468,41 @@ pub fn parse_file<T: DeserializeOwned>(src: &Source) -> Result<T, Vec<Diagnostic
         out.extend(dups);
     }
     Err(out)
+}
+
+/// Every NaN or infinite number of a parsed file, located at its value. The typed value is
+/// walked (serialized back to YAML values, so strings that merely read like numbers are not
+/// numbers here, and every float field of every file is covered without naming it).
+fn non_finite<T: Serialize>(src: &Source, t: &T) -> Vec<Diagnostic> {
+    let Ok(v) = serde_yaml::to_value(t) else { return Vec::new() };
+    let mut out = Vec::new();
+    // An explicit stack: the value is as deep as the file, which is at most MAX_DEPTH.
+    let mut stack = vec![(YamlPath::root(), &v)];
+    while let Some((path, v)) = stack.pop() {
+        match v {
+            serde_yaml::Value::Number(n) => {
+                if let Some(x) = n.as_f64().filter(|x| !x.is_finite()) {
+                    let found = if x.is_nan() { ".nan" } else if x > 0.0 { ".inf" } else { "-.inf" };
+                    out.push(src.at(&path, format!("{path}: expected a finite number, found {found} (NaN and infinities are accepted nowhere)")));
+                }
+            }
+            serde_yaml::Value::Sequence(items) => stack.extend(items.iter().enumerate().map(|(i, x)| (path.index(i), x))),
+            serde_yaml::Value::Mapping(m) => {
+                for (k, x) in m {
+                    let key = match k {
+                        serde_yaml::Value::String(s) => s.clone(),
+                        serde_yaml::Value::Number(n) => n.to_string(),
+                        serde_yaml::Value::Bool(b) => b.to_string(),
+                        _ => continue,
+                    };
+                    stack.push((path.key(&key), x));
+                }
+            }
+            serde_yaml::Value::Tagged(t) => stack.push((path.clone(), &t.value)),
+            serde_yaml::Value::Null | serde_yaml::Value::Bool(_) | serde_yaml::Value::String(_) => {}
+        }
+    }
+    out
 }
 
 fn too_deep_message() -> String {
@@ -577,6 +620,27 @@ mod tests {
         let errs = parse_file::<PipelineSpec>(&src).unwrap_err();
         assert_eq!(errs.len(), 1, "{errs:#?}");
         assert_eq!((errs[0].line, errs[0].column, errs[0].message.as_str()), (4, 3, "figures: duplicate key `a` (first given at line 3, column 3): expected each key once"));
+    }
+
+    #[test]
+    fn a_non_finite_number_is_located_in_any_field() {
+        let text = "name: t\nshapes:\n  - kind: octahedral\n    s: [0.5, .nan]\nladder: {p_jam: -.inf}\nshear:\n  - {name: a, kind: ramp, max_over_p: .inf, steps: 2}\ndescription: .inf\n";
+        let src = Source::new("s.yaml", text.to_string());
+        let errs = parse_file::<StudySpec>(&src).unwrap_err();
+        let got: Vec<(usize, usize, &str)> = errs.iter().map(|d| (d.line, d.column, d.message.as_str())).collect();
+        let tail = "(NaN and infinities are accepted nowhere)";
+        assert_eq!(
+            got,
+            vec![
+                (4, 14, &*format!("shapes[0].s[1]: expected a finite number, found .nan {tail}")),
+                (5, 17, &*format!("ladder.p_jam: expected a finite number, found -.inf {tail}")),
+                (7, 39, &*format!("shear[0].max_over_p: expected a finite number, found .inf {tail}")),
+            ],
+            "{errs:#?}"
+        );
+        // A string field that reads like a number is text, not a number.
+        let src = Source::new("s.yaml", "name: t\ndescription: .nan\n".to_string());
+        assert!(parse_file::<StudySpec>(&src).is_ok());
     }
 
     #[test]

@@ -11,6 +11,10 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::spec::{AnalyzeAt, CellMode, Minimizer, StopRule};
 
+/// Steps past the closed form that [`Shape::min_dilute_n`] tries: the closed form is off by
+/// rounding only (one step in practice).
+pub const DILUTE_ROUNDING_STEPS: u64 = 4;
+
 /// A grain shape, scaled to unit volume V_p = 1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
@@ -71,14 +75,19 @@ impl Shape {
         2.0 * self.circumradius() / edge < 0.25
     }
 
-    /// The smallest N for which [`Shape::fits_dilute_cell`] holds at `phi_init` (in (0, 1)).
-    pub fn min_dilute_n(&self, phi_init: f64) -> u64 {
-        // edge > 8 R  <=>  N > 512 R^3 phi_init; step past rounding at the boundary.
-        let mut n = (512.0 * self.circumradius().powi(3) * phi_init).floor().max(0.0) as u64;
-        while !self.fits_dilute_cell(n.max(1), phi_init) {
-            n += 1;
+    /// The smallest N for which [`Shape::fits_dilute_cell`] holds at `phi_init`, or `None`
+    /// when there is none to find: `phi_init` outside (0, 1) or a shape whose circumradius is
+    /// not finite (an octahedral s that is NaN or infinite). The closed form lands within
+    /// rounding of the boundary, so at most [`DILUTE_ROUNDING_STEPS`] steps settle it; the
+    /// search never depends on the inputs being valid to end.
+    pub fn min_dilute_n(&self, phi_init: f64) -> Option<u64> {
+        let r = self.circumradius();
+        if !(r.is_finite() && phi_init > 0.0 && phi_init < 1.0) {
+            return None;
         }
-        n.max(1)
+        // edge > 8 R  <=>  N > 512 R^3 phi_init; step past rounding at the boundary.
+        let n0 = (512.0 * r.powi(3) * phi_init).floor().max(0.0) as u64;
+        (n0..n0.saturating_add(DILUTE_ROUNDING_STEPS)).map(|n| n.max(1)).find(|&n| self.fits_dilute_cell(n, phi_init))
     }
 }
 
@@ -233,4 +242,26 @@ pub struct Study {
     pub shear: Vec<ShearSchedule>,
     /// Figures fed.
     pub figures: Vec<String>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_smallest_dilute_n_ends_on_any_input() {
+        // A NaN or infinite s once made this search run forever (`jamflow check` spun).
+        for s in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert_eq!(Shape::Octahedral { s }.min_dilute_n(0.01), None, "s = {s}");
+        }
+        for phi in [f64::NAN, 0.0, -1.0, 1.0, f64::INFINITY] {
+            assert_eq!(Shape::Cube.min_dilute_n(phi), None, "phi_init = {phi}");
+        }
+        for shape in [Shape::Tetrahedron, Shape::Cube, Shape::Sphere, Shape::Octahedral { s: 0.25 }] {
+            for phi in [1e-6, 1e-3, 0.3, 0.49] {
+                let n = shape.min_dilute_n(phi).unwrap();
+                assert!(shape.fits_dilute_cell(n, phi) && (n == 1 || !shape.fits_dilute_cell(n - 1, phi)), "{shape:?} at {phi}: {n}");
+            }
+        }
+    }
 }
