@@ -1,8 +1,9 @@
 //! The `jamflow` binary: glue between the library crates and the command line.
 //!
 //! Exit codes: 0 success, 1 some tasks failed (or a run did not converge where that is an
-//! error), 2 bad input (unreadable or malformed files, invalid arguments), 3 `run
-//! --stop-after` reached its time budget with tasks left (rerun to resume).
+//! error, or the file system filled up), 2 bad input (unreadable or malformed files, invalid
+//! arguments), 3 `run --stop-after` reached its time budget with tasks left (rerun to resume),
+//! 130 / 143 `run` stopped by SIGINT (Ctrl-C) / SIGTERM (rerun to resume).
 
 use clap::{Parser, Subcommand};
 

@@ -3,9 +3,11 @@
 //! and publishing figures to `reports/figures/` and tables to `reports/data/`.
 //!
 //! Exit codes: 0 every needed task succeeded (or was cached), 1 some task failed (the summary
-//! lists each failure; independent tasks still ran), 2 bad input (the YAML, an unknown
-//! target), 3 the `--stop-after` time budget left tasks unstarted. An interrupted or
-//! budget-stopped run resumes from the cache: rerun the same command.
+//! lists each failure; independent tasks still ran) or the file system filled up (the run
+//! stops starting tasks and names the path), 2 bad input (the YAML, an unknown target), 3 the
+//! `--stop-after` time budget left tasks unstarted, 130 / 143 stopped by SIGINT (Ctrl-C) /
+//! SIGTERM (running tasks end, their staging directories are removed). An interrupted,
+//! budget-stopped or disk-full run resumes from the cache: rerun the same command.
 
 use std::path::{Path, PathBuf};
 
@@ -38,8 +40,14 @@ pub fn pipeline_error(e: pipeline::Error) -> anyhow::Error {
     }
 }
 
+/// The exit codes, for `jamflow run --help`.
+const EXIT_CODES: &str = "Exit codes: 0 done; 1 a task failed, or the file system filled up (the run stops and names the path); \
+2 bad input; 3 the --stop-after budget left tasks; 130 Ctrl-C (SIGINT), 143 SIGTERM: running tasks stop and their staging \
+directories are removed. In every case rerunning the same command resumes from the cache.";
+
 /// Arguments of `jamflow run`.
 #[derive(clap::Args)]
+#[command(after_help = EXIT_CODES)]
 pub struct Args {
     #[command(flatten)]
     pub pipeline: PipelineArg,
@@ -75,6 +83,7 @@ pub fn run(a: Args) -> anyhow::Result<i32> {
         targets: a.targets.clone(),
         progress: if a.quiet { pipeline::ProgressMode::Never } else { pipeline::ProgressMode::Auto },
         stop_after: a.stop_after,
+        stop_on_signal: true,
         ..Default::default()
     };
     let mut out = std::io::stdout();

@@ -25,6 +25,12 @@
 //! directory, which the next run of that key (holding its lock) or `gc` removes. An entry is
 //! valid only if `COMPLETE` exists; `verify` re-hashes everything.
 //!
+//! A write that fails (a full file system: ENOSPC, or an exhausted quota) fails the task or
+//! the commit, and the staging directory is removed; nothing is renamed into `entries/`, so a
+//! full disk leaves no entry a later run would take as complete, and a rerun after space is
+//! freed runs exactly the tasks that were not stored. A run stopped by SIGINT or SIGTERM
+//! removes the staging directories of its running tasks ([`Cache::discard_own_staging`]).
+//!
 //! # Concurrency
 //! Before running a key, a process takes `locks/<key>.lock` exclusively, waiting if another
 //! process holds it, then looks for the entry again: two runs on one cache never run the same
@@ -242,20 +248,36 @@ fn write_atomic_with(path: &Path, bytes: &[u8], sync: bool) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let n = STAGING_COUNTER.fetch_add(1, Ordering::Relaxed);
     let tmp = dir.join(format!(".{}.{}.{n}.tmp", path.file_name().and_then(|s| s.to_str()).unwrap_or("f"), std::process::id()));
-    {
+    let written = (|| {
         let mut f = io(&tmp, File::create(&tmp))?;
         io(&tmp, f.write_all(bytes))?;
         if sync {
             io(&tmp, f.sync_all())?;
         }
+        io(path, fs::rename(&tmp, path))
+    })();
+    if written.is_err() {
+        // A full file system must not also keep the partial temporary file.
+        let _ = fs::remove_file(&tmp);
     }
-    io(path, fs::rename(&tmp, path))
+    written
 }
 
 fn write_synced(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut f = io(path, File::create(path))?;
     io(path, f.write_all(bytes))?;
     io(path, f.sync_all())
+}
+
+/// Hash a staging directory's outputs and write its key.json, manifest.json and, last,
+/// COMPLETE (each synced).
+fn write_records(staging: &Staging, ing: &KeyIngredients, seconds: f64, cpu_seconds: Option<f64>) -> Result<Manifest> {
+    let files = hash_outputs(&staging.out_dir())?;
+    let m = Manifest { key: staging.key.clone(), output_hash: output_hash(&files), files, seconds, cpu_seconds };
+    write_synced(&staging.dir.join("key.json"), &pretty(ing))?;
+    write_synced(&staging.dir.join("manifest.json"), &pretty(&m))?;
+    write_synced(&staging.dir.join("COMPLETE"), format!("{}\n", m.output_hash).as_bytes())?;
+    Ok(m)
 }
 
 fn sync_dir(dir: &Path) {
@@ -379,13 +401,16 @@ impl Cache {
     }
 
     /// Hash the staged outputs, write key.json, manifest.json and COMPLETE, and move the
-    /// staging directory into place. Returns the manifest.
+    /// staging directory into place. Returns the manifest. On any error (a full file system
+    /// while writing the records, say) the staging directory is removed and no entry appears.
     pub fn commit(&self, staging: Staging, ing: &KeyIngredients, seconds: f64, cpu_seconds: Option<f64>) -> Result<Manifest> {
-        let files = hash_outputs(&staging.out_dir())?;
-        let m = Manifest { key: staging.key.clone(), output_hash: output_hash(&files), files, seconds, cpu_seconds };
-        write_synced(&staging.dir.join("key.json"), &pretty(ing))?;
-        write_synced(&staging.dir.join("manifest.json"), &pretty(&m))?;
-        write_synced(&staging.dir.join("COMPLETE"), format!("{}\n", m.output_hash).as_bytes())?;
+        let m = match write_records(&staging, ing, seconds, cpu_seconds) {
+            Ok(m) => m,
+            Err(e) => {
+                self.abandon(staging);
+                return Err(e);
+            }
+        };
         let dest = self.entry_dir(&staging.key);
         if dest.exists() {
             if self.lookup(&staging.key).is_some() {
@@ -393,9 +418,15 @@ impl Cache {
                 let _ = fs::remove_dir_all(&staging.dir);
                 return Ok(self.lookup(&staging.key).unwrap_or(m));
             }
-            self.discard(&dest)?;
+            if let Err(e) = self.discard(&dest) {
+                self.abandon(staging);
+                return Err(e);
+            }
         }
-        io(&dest, fs::rename(&staging.dir, &dest))?;
+        if let Err(e) = fs::rename(&staging.dir, &dest) {
+            self.abandon(staging);
+            return Err(Error::io(&dest, e));
+        }
         sync_dir(&self.root.join("entries"));
         Ok(m)
     }
@@ -403,6 +434,28 @@ impl Cache {
     /// Drop a staging directory (the task failed).
     pub fn abandon(&self, staging: Staging) {
         let _ = fs::remove_dir_all(&staging.dir);
+    }
+
+    /// Remove the staging directories of `key` that this process made, while their task may
+    /// still be writing into them (a run stopped by a signal): each is first renamed out of
+    /// the way, so later writes into its old path fail instead of filling it again. Returns
+    /// how many there were.
+    pub fn discard_own_staging(&self, key: &str) -> usize {
+        let tmp = self.root.join("tmp");
+        let prefix = format!("{key}.{}.", std::process::id());
+        let mut k = 0;
+        for e in fs::read_dir(&tmp).into_iter().flatten().flatten() {
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                let n = STAGING_COUNTER.fetch_add(1, Ordering::Relaxed);
+                let trash = tmp.join(format!("trash.{}.{n}", std::process::id()));
+                let gone = match fs::rename(e.path(), &trash) {
+                    Ok(()) => fs::remove_dir_all(&trash),
+                    Err(_) => fs::remove_dir_all(e.path()),
+                };
+                k += usize::from(gone.is_ok());
+            }
+        }
+        k
     }
 
     /// Move a directory out of `entries/` then delete it, so no reader sees half of it.

@@ -138,9 +138,54 @@ impl Error {
 /// Convenience alias.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+/// Whether an I/O error says the file system is full or the user's quota is exhausted.
+pub fn io_storage_full(e: &std::io::Error) -> bool {
+    matches!(e.kind(), std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded)
+}
+
+/// Whether `e` or a cause in its chain is a full file system (or an exhausted quota): an
+/// [`std::io::Error`] of that kind, this crate's [`Error::Io`] holding one, or, for errors
+/// that reached here as text, the C library's message for it (ENOSPC, EDQUOT).
+pub fn is_storage_full(e: &(dyn std::error::Error + 'static)) -> bool {
+    let mut cur = Some(e);
+    while let Some(c) = cur {
+        if let Some(io) = c.downcast_ref::<std::io::Error>() {
+            if io_storage_full(io) {
+                return true;
+            }
+        }
+        if let Some(Error::Io { error, .. }) = c.downcast_ref::<Error>() {
+            if io_storage_full(error) {
+                return true;
+            }
+        }
+        let text = c.to_string();
+        if ["No space left on device", "Disk quota exceeded"].iter().any(|m| text.contains(m)) {
+            return true;
+        }
+        cur = c.source();
+    }
+    false
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_full_file_system_is_recognised_through_the_chain() {
+        let full = std::io::Error::from_raw_os_error(28);
+        assert!(is_storage_full(&full));
+        assert!(is_storage_full(&Error::io("/x/cache/entries", std::io::Error::from_raw_os_error(28))));
+        assert!(is_storage_full(&Error::io("/x", std::io::Error::from_raw_os_error(122))));
+        assert!(!is_storage_full(&Error::io("/x", std::io::Error::from_raw_os_error(20))));
+        #[derive(Debug, thiserror::Error)]
+        #[error("writing state.json")]
+        struct Wrapped(#[source] std::io::Error);
+        assert!(is_storage_full(&Wrapped(std::io::Error::from_raw_os_error(28))));
+        let text: Box<dyn std::error::Error + Send + Sync> = "polars: No space left on device (os error 28)".into();
+        assert!(is_storage_full(text.as_ref()));
+    }
 
     #[test]
     fn an_io_error_prints_its_cause_once_in_a_full_chain() {

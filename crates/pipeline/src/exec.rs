@@ -17,19 +17,29 @@
 //!   the [`Summary`] lists each failure with its error.
 //! - Outputs are whatever the runner writes, so they are the same whatever `-j` is as long as
 //!   the runner is deterministic; the executor adds nothing order-dependent.
+//! - A full file system (a task's or the cache's write failing with ENOSPC or EDQUOT,
+//!   [`crate::error::is_storage_full`]) stops the run: that task fails with the error, which
+//!   names the path, no task starts after it (the rest is [`Outcome::Deferred`]), running
+//!   tasks finish, [`Summary::halted`] says why, and the exit code is 1. No entry is stored
+//!   for a task whose writes failed, so a rerun once space is freed resumes where it stopped.
+//! - With [`ExecOptions::stop_on_signal`], SIGINT or SIGTERM stops the run: the staging
+//!   directories of the running tasks are removed and the process exits with 128 + the
+//!   signal's number (130, 143), ending those tasks ([`crate::interrupt`]); completed tasks
+//!   are in the cache, so rerunning resumes.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use std::sync::{mpsc, RwLock};
 use std::time::{Duration, Instant};
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::cache::{Cache, KeyIngredients, Manifest, SlotRecord};
-use crate::error::{Error, Result};
+use crate::error::{is_storage_full, Error, Result};
+use crate::interrupt::Watch;
 use crate::explain::{fingerprints, ingredients};
 use crate::plan::Plan;
 use crate::task::{InputArtifact, RunContext, TaskKind, TaskRunner};
@@ -65,6 +75,10 @@ pub struct ExecOptions {
     /// started (tasks already running finish and are cached; cached tasks still complete), and
     /// what is left is [`Outcome::Deferred`]. `None`: no budget. Rerunning resumes.
     pub stop_after: Option<Duration>,
+    /// Stop on SIGINT and SIGTERM: remove the running tasks' staging directories and end the
+    /// process with exit code 128 + the signal ([`crate::interrupt`]). For a program's main
+    /// run only (it ends the process); off by default.
+    pub stop_on_signal: bool,
 }
 
 impl Default for ExecOptions {
@@ -77,6 +91,7 @@ impl Default for ExecOptions {
             cache_dir: None,
             reports_dir: None,
             stop_after: None,
+            stop_on_signal: false,
         }
     }
 }
@@ -141,6 +156,9 @@ pub struct Summary {
     pub seconds: f64,
     /// The error of [`TaskRunner::after_run`], if it failed.
     pub after_run_error: Option<String>,
+    /// Why the run stopped starting tasks before the end, other than the time budget: the
+    /// file system filled up (the failing task and its error, which names the path).
+    pub halted: Option<String>,
 }
 
 impl Summary {
@@ -168,7 +186,7 @@ impl Summary {
     /// 0 when every needed task completed, 1 when some task failed (or was skipped for it),
     /// 3 when none failed but the time budget left tasks [`Outcome::Deferred`].
     pub fn exit_code(&self) -> i32 {
-        if self.after_run_error.is_some() || self.tasks.iter().any(|t| matches!(t.outcome, Outcome::Failed { .. } | Outcome::Skipped { .. })) {
+        if self.halted.is_some() || self.after_run_error.is_some() || self.tasks.iter().any(|t| matches!(t.outcome, Outcome::Failed { .. } | Outcome::Skipped { .. })) {
             1
         } else if self.deferred() > 0 {
             3
@@ -210,7 +228,10 @@ impl Summary {
             skipped.values().sum::<usize>(),
             self.seconds
         );
-        if self.deferred() > 0 {
+        if let Some(why) = &self.halted {
+            let left = self.deferred() + skipped.values().sum::<usize>();
+            let _ = writeln!(s, "STOPPED: {why}\n         {left} task(s) left; free space, then rerun the same command to resume from the cache");
+        } else if self.deferred() > 0 {
             let _ = writeln!(
                 s,
                 "time budget reached: {} task(s) not started; rerun the same command to resume from the cache",
@@ -238,6 +259,17 @@ enum Done {
     Ran(Manifest, f64, Option<f64>),
     ByOther(Manifest),
     Failed(String),
+    /// Failed because the file system is full (or the quota exhausted): the run stops.
+    Full(String),
+}
+
+/// `Failed`, or `Full` when the error is a full file system.
+fn failed(full: bool, error: String) -> Done {
+    if full {
+        Done::Full(error)
+    } else {
+        Done::Failed(error)
+    }
 }
 
 fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
@@ -263,18 +295,22 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
-fn run_one(cache: &Cache, plan: &Plan, runner: &dyn TaskRunner, i: usize, ing: &KeyIngredients, inputs: &[InputArtifact], threads: usize) -> Done {
+/// Run task `i` into a staging directory and commit it. Commits happen under `stopping`'s
+/// read lock; a run stopped by a signal takes the write lock (waiting for commits under way)
+/// and sets it, so no entry is committed after the stop begins.
+#[allow(clippy::too_many_arguments)]
+fn run_one(cache: &Cache, plan: &Plan, runner: &dyn TaskRunner, i: usize, ing: &KeyIngredients, inputs: &[InputArtifact], threads: usize, stopping: &RwLock<bool>) -> Done {
     let key = ing.key();
     let lock = match cache.lock_task(&key) {
         Ok(l) => l,
-        Err(e) => return Done::Failed(format!("cannot lock the cache entry: {e}")),
+        Err(e) => return failed(is_storage_full(&e), format!("cannot lock the cache entry: {e}")),
     };
     if let Some(m) = cache.lookup(&key) {
         return Done::ByOther(m);
     }
     let staging = match cache.stage(&key, &lock) {
         Ok(s) => s,
-        Err(e) => return Done::Failed(format!("cannot stage the cache entry: {e}")),
+        Err(e) => return failed(is_storage_full(&e), format!("cannot stage the cache entry: {e}")),
     };
     let task = &plan.tasks()[i];
     // The task's own pool: its rayon parallelism runs on exactly the threads reserved for it.
@@ -292,13 +328,20 @@ fn run_one(cache: &Cache, plan: &Plan, runner: &dyn TaskRunner, i: usize, ing: &
     let secs = t0.elapsed().as_secs_f64();
     let cpu: Option<f64> = cpu0.iter().zip(&cpu1).map(|(a, b)| Some(b.as_ref()? - a.as_ref()?)).sum();
     match r {
-        Ok(Ok(())) => match cache.commit(staging, ing, secs, cpu) {
-            Ok(m) => Done::Ran(m, secs, cpu),
-            Err(e) => Done::Failed(format!("storing outputs: {e}")),
-        },
+        Ok(Ok(())) => {
+            let stopped = stopping.read().unwrap_or_else(|p| p.into_inner());
+            if *stopped {
+                cache.abandon(staging);
+                return Done::Failed("stopped by a signal before its outputs were stored".into());
+            }
+            match cache.commit(staging, ing, secs, cpu) {
+                Ok(m) => Done::Ran(m, secs, cpu),
+                Err(e) => failed(is_storage_full(&e), format!("storing outputs: {e}")),
+            }
+        }
         Ok(Err(e)) => {
             cache.abandon(staging);
-            Done::Failed(error_chain(e.as_ref()))
+            failed(is_storage_full(e.as_ref()), error_chain(e.as_ref()))
         }
         Err(p) => {
             cache.abandon(staging);
@@ -408,6 +451,28 @@ fn fmt_secs(s: f64) -> String {
     }
 }
 
+/// A signal stops the run ([`ExecOptions::stop_on_signal`]): no commit may start (waiting for
+/// those under way), the running tasks' staging directories are removed, and the process ends
+/// with 128 + the signal, which ends the running tasks too.
+#[allow(clippy::too_many_arguments)]
+fn stop_by_signal(sig: i32, stopping: &RwLock<bool>, ui: &mut Ui, cache: &Cache, plan: &Plan, running: &HashMap<usize, Instant>, keys: &[Option<String>], finished: u64) -> ! {
+    let mut closed = stopping.write().unwrap_or_else(|p| p.into_inner());
+    *closed = true;
+    ui.close();
+    let mut names: Vec<&str> = running.keys().map(|&i| plan.tasks()[i].name.as_str()).collect();
+    names.sort_unstable();
+    let removed: usize = running.keys().filter_map(|&i| keys[i].as_deref()).map(|k| cache.discard_own_staging(k)).sum();
+    eprintln!(
+        "interrupted by {}: stopped {} running task(s){} and removed {removed} staging director{} in {}; {finished} task(s) had completed (they are in the cache); rerun the same command to resume",
+        crate::interrupt::name(sig),
+        names.len(),
+        if names.is_empty() { String::new() } else { format!(" ({})", names.join(", ")) },
+        if removed == 1 { "y" } else { "ies" },
+        cache.root().join("tmp").display(),
+    );
+    std::process::exit(crate::interrupt::exit_code(sig))
+}
+
 /// Run the tasks `opts.targets` need (all when empty). Errors only for an unusable cache or
 /// an unknown target; task failures are in the [`Summary`].
 pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Result<Summary> {
@@ -443,6 +508,10 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
     let mut free = jobs;
     let mut finished = 0u64;
     let mut failed = 0usize;
+    // Set when the file system fills up: nothing starts after it.
+    let mut halted: Option<String> = None;
+    let stopping = RwLock::new(false);
+    let watch = if opts.stop_on_signal { Some(Watch::start().map_err(|e| Error::io("<signal handlers>", e))?) } else { None };
 
     // Record a completion and release dependents.
     let complete = |i: usize,
@@ -453,7 +522,8 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                     outcome: &mut Vec<Option<Outcome>>,
                     remaining: &mut Vec<usize>,
                     ready: &mut BTreeSet<(usize, usize)>,
-                    ing: &KeyIngredients| {
+                    ing: &KeyIngredients,
+                    halted: &mut Option<String>| {
         let t = &plan.tasks()[i];
         let mut oc = oc;
         let rec = SlotRecord { ingredients: ing.clone(), key: key.clone(), output_hash: m.output_hash.clone(), seconds: m.seconds, cpu_seconds: m.cpu_seconds };
@@ -461,7 +531,11 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
         let _ = cache.record_slot(&rec);
         if let (true, Some(sub)) = (opts.publish, &t.publish) {
             if let Err(e) = publish(&cache, &key, &m, &reports.join(sub)) {
-                oc = Outcome::Failed { error: format!("publishing to {}: {e}", reports.join(sub).display()) };
+                let error = format!("publishing to {}: {e}", reports.join(sub).display());
+                if is_storage_full(&e) && halted.is_none() {
+                    *halted = Some(format!("the file system is full: {} failed: {error}", t.name));
+                }
+                oc = Outcome::Failed { error };
             }
         }
         let ok = !matches!(oc, Outcome::Failed { .. });
@@ -496,12 +570,20 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
     std::thread::scope(|scope| loop {
         let mut deferred = Vec::new();
         while let Some((r, i)) = ready.pop_first() {
+            if let Some(sig) = watch.as_ref().and_then(Watch::received) {
+                stop_by_signal(sig, &stopping, &mut ui, &cache, plan, &running, &keys, finished);
+            }
+            if halted.is_some() {
+                // The file system is full: start nothing more (a rerun resumes).
+                outcome[i] = Some(Outcome::Deferred);
+                continue;
+            }
             let hashes: Vec<String> = plan.deps(i).iter().map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone()).collect();
             let ing = ingredients(plan, i, &fps[&plan.tasks()[i].kind], &hashes);
             let key = ing.key();
             keys[i] = Some(key.clone());
             if let Some(m) = cache.lookup(&key) {
-                let ok = complete(i, key, m, Outcome::Cached, &mut done, &mut outcome, &mut remaining, &mut ready, &ing);
+                let ok = complete(i, key, m, Outcome::Cached, &mut done, &mut outcome, &mut remaining, &mut ready, &ing, &mut halted);
                 finished += 1;
                 if !ok {
                     failed += 1;
@@ -544,9 +626,9 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                 })
                 .collect();
             let (tx, tx_spawn, key_spawn) = (tx.clone(), tx.clone(), key.clone());
-            let cache = &cache;
+            let (cache, stopping) = (&cache, &stopping);
             let spawned = std::thread::Builder::new().name(format!("jamflow-dispatch-{i}")).spawn_scoped(scope, move || {
-                let result = run_one(cache, plan, runner, i, &ing, &inputs, demand);
+                let result = run_one(cache, plan, runner, i, &ing, &inputs, demand, stopping);
                 let _ = tx.send(Msg::Done { task: i, key, result });
             });
             if let Err(e) = spawned {
@@ -557,6 +639,9 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
         ready.extend(deferred);
         let left: Vec<usize> = (0..n).filter(|&i| need[i] && outcome[i].is_none()).collect();
         ui.update(finished, &running, left.len() - running.len(), failed, &left);
+        if let Some(sig) = watch.as_ref().and_then(Watch::received) {
+            stop_by_signal(sig, &stopping, &mut ui, &cache, plan, &running, &keys, finished);
+        }
         if running.is_empty() {
             debug_assert!(ready.is_empty(), "a ready task always fits when nothing runs");
             break;
@@ -570,9 +655,14 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                 let hashes: Vec<String> = plan.deps(i).iter().map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone()).collect();
                 let ing = ingredients(plan, i, &fps[&plan.tasks()[i].kind], &hashes);
                 let ok = match result {
-                    Done::Ran(m, secs, cpu) => complete(i, key, m, Outcome::Ran { seconds: secs, cpu_seconds: cpu }, &mut done, &mut outcome, &mut remaining, &mut ready, &ing),
-                    Done::ByOther(m) => complete(i, key, m, Outcome::CachedByOther, &mut done, &mut outcome, &mut remaining, &mut ready, &ing),
+                    Done::Ran(m, secs, cpu) => complete(i, key, m, Outcome::Ran { seconds: secs, cpu_seconds: cpu }, &mut done, &mut outcome, &mut remaining, &mut ready, &ing, &mut halted),
+                    Done::ByOther(m) => complete(i, key, m, Outcome::CachedByOther, &mut done, &mut outcome, &mut remaining, &mut ready, &ing, &mut halted),
                     Done::Failed(error) => {
+                        outcome[i] = Some(Outcome::Failed { error });
+                        false
+                    }
+                    Done::Full(error) => {
+                        halted.get_or_insert_with(|| format!("the file system is full: {} failed: {error}", plan.tasks()[i].name));
                         outcome[i] = Some(Outcome::Failed { error });
                         false
                     }
@@ -592,6 +682,9 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
         }
     });
     ui.close();
+    // From here a signal has its default action again: what is left only reads the cache
+    // and publishes the machine times.
+    drop(watch);
 
     let tasks = plan
         .tasks()
@@ -608,8 +701,8 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
             recorded_cpu_seconds: done[i].as_ref().and_then(|(_, m)| m.cpu_seconds),
         })
         .collect();
-    let mut summary = Summary { tasks, seconds: t_start.elapsed().as_secs_f64(), after_run_error: None };
-    if opts.publish {
+    let mut summary = Summary { tasks, seconds: t_start.elapsed().as_secs_f64(), after_run_error: None, halted };
+    if opts.publish && summary.halted.is_none() {
         summary.after_run_error = runner.after_run(plan, &summary, &reports).err().map(|e| error_chain(e.as_ref()));
     }
     Ok(summary)

@@ -49,6 +49,7 @@ pub mod estimate;
 pub mod exec;
 pub mod explain;
 pub mod fingerprint;
+pub mod interrupt;
 pub mod plan;
 pub mod resolve;
 pub mod slurm;

@@ -2,7 +2,7 @@
 //! child mode (`child_process`, ignored unless asked for).
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
+use std::process::Child;
 
 use pipeline::{execute, Outcome};
 
@@ -13,14 +13,7 @@ const DIR_ENV: &str = "PIPELINE_TEST_DIR";
 const ABORT_AT: &str = "phi_j/tetrahedron/N8/seed2/variable";
 
 fn spawn(mode: &str, dir: &Path) -> Child {
-    Command::new(std::env::current_exe().unwrap())
-        .args(["--ignored", "--exact", "crash::child_process", "--test-threads=1", "--nocapture"])
-        .env(CHILD_ENV, mode)
-        .env(DIR_ENV, dir)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap()
+    child_test("crash::child_process", &[(CHILD_ENV, mode.as_ref()), (DIR_ENV, dir.as_os_str())]).stderr(std::process::Stdio::null()).spawn().unwrap()
 }
 
 /// Child side: `abort` runs with -j1 and aborts the process inside one task;

@@ -4,4 +4,5 @@
 mod crash;
 mod runs;
 mod schema;
+mod stops;
 mod support;

@@ -22,6 +22,9 @@ pub struct StandIn {
     pub fail_on: Option<String>,
     /// Task that writes half an output and aborts the process.
     pub abort_on: Option<String>,
+    /// Task whose output write fails as on a full file system (it writes to /dev/full, which
+    /// returns ENOSPC).
+    pub full_on: Option<String>,
     /// Sleep per task, milliseconds (to make runs overlap).
     pub sleep_ms: u64,
     /// Append each executed task's name to this file (counts across processes).
@@ -44,6 +47,7 @@ impl Default for StandIn {
             analyze_version: 1,
             fail_on: None,
             abort_on: None,
+            full_on: None,
             sleep_ms: 0,
             log: None,
             runs: Mutex::new(Vec::new()),
@@ -103,6 +107,11 @@ impl StandIn {
         }
         if self.fail_on.as_deref() == Some(task.name.as_str()) {
             return Err("stand-in failure: minimizer diverged".into());
+        }
+        if self.full_on.as_deref() == Some(task.name.as_str()) {
+            std::fs::write(out.join("partial.json"), b"{\"half\": ")?;
+            let full = Path::new("/dev/full");
+            std::fs::write(full, b"the rest of the output").map_err(|e| -> TaskError { format!("writing {}: {e}", full.display()).into() })?;
         }
         match task.kind {
             TaskKind::Jam => {
@@ -203,6 +212,17 @@ impl Scratch {
         assert!(s.contains(from), "{file} does not contain {from:?}");
         std::fs::write(&p, s.replacen(from, to, 1)).unwrap();
     }
+}
+
+/// This test binary run again as a child process that runs only the ignored test `test`
+/// (`module::name`), with `env` set: how the crash and signal tests get a real process.
+pub fn child_test(test: &str, env: &[(&str, &std::ffi::OsStr)]) -> std::process::Command {
+    let mut c = std::process::Command::new(std::env::current_exe().unwrap());
+    c.args(["--ignored", "--exact", test, "--test-threads=1", "--nocapture"]).stdout(std::process::Stdio::null());
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c
 }
 
 pub fn opts(jobs: usize) -> ExecOptions {
