@@ -8,7 +8,7 @@
 //! `case.txt`: `# what the case is`, then `run: ARGS` (one command, arguments split on
 //! blanks; `run: ARGS => TEXT` adds a text only that command's error must contain),
 //! `expect: TEXT` (every command's error contains it), `env: NAME=VALUE`, `cwd: DIR` (run in
-//! that subdirectory of the copy).
+//! that subdirectory of the copy), `fifo: PATH` (make a FIFO there, which git cannot hold).
 
 
 use std::path::{Path, PathBuf};
@@ -25,12 +25,13 @@ struct Case {
     expect: Vec<String>,
     env: Vec<(String, String)>,
     cwd: Option<String>,
+    fifos: Vec<String>,
 }
 
 fn load(dir: &Path) -> Case {
     let name = dir.file_name().unwrap().to_string_lossy().into_owned();
     let text = std::fs::read_to_string(dir.join("case.txt")).unwrap_or_else(|e| panic!("{name}/case.txt: {e}"));
-    let mut c = Case { name: name.clone(), dir: dir.to_path_buf(), runs: Vec::new(), expect: Vec::new(), env: Vec::new(), cwd: None };
+    let mut c = Case { name: name.clone(), dir: dir.to_path_buf(), runs: Vec::new(), expect: Vec::new(), env: Vec::new(), cwd: None, fifos: Vec::new() };
     for (k, line) in text.lines().enumerate() {
         if line.starts_with('#') || line.trim().is_empty() {
             continue;
@@ -50,6 +51,7 @@ fn load(dir: &Path) -> Case {
                 c.env.push((n.to_string(), v.to_string()));
             }
             "cwd" => c.cwd = Some(value.to_string()),
+            "fifo" => c.fifos.push(value.to_string()),
             other => panic!("{name}/case.txt:{}: unknown key `{other}`", k + 1),
         }
     }
@@ -127,6 +129,11 @@ fn every_bad_input_is_a_prompt_located_error() {
             // A fresh copy per command: no command sees what another left.
             let tmp = tempfile::tempdir().unwrap();
             copy_dir(&c.dir, tmp.path());
+            for f in &c.fifos {
+                let p = tmp.path().join(f);
+                std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+                assert!(Command::new("mkfifo").arg(&p).status().unwrap().success(), "mkfifo {}", p.display());
+            }
             let cwd = c.cwd.as_ref().map_or(tmp.path().to_path_buf(), |d| tmp.path().join(d));
             let (code, err, took) = run_limited(&c, &cwd, args);
             let what = format!("{} `jamflow {}`", c.name, args.join(" "));

@@ -20,6 +20,7 @@
 use anyhow::Context;
 use serde_json::Value;
 
+use super::jam::read_packing;
 use super::BadInput;
 
 /// Arguments of `jamflow analyze`.
@@ -42,12 +43,6 @@ pub struct Args {
     /// Bin width of the histogram T integrates (units of R_min; `analysis::rdf::T_BIN_WIDTH`).
     #[arg(long, default_value_t = analysis::rdf::T_BIN_WIDTH, value_name = "DR", value_parser = super::finite)]
     pub t_bin_width: f64,
-}
-
-fn read_packing(path: &std::path::Path) -> anyhow::Result<packing::Packing> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| anyhow::Error::new(BadInput(format!("cannot read {name}: {e}"))))?;
-    packing::xyz::from_xyz(&text).map_err(|e| anyhow::Error::new(BadInput(format!("{name}: {e}"))))
 }
 
 /// Run the command.

@@ -16,7 +16,6 @@ use anyhow::Context;
 use nalgebra::{Matrix3, Vector3};
 use serde_json::{json, Value};
 
-use super::BadInput;
 
 /// Arguments of `jamflow inspect`.
 #[derive(clap::Args)]
@@ -54,9 +53,7 @@ fn mat_text(name: &str, m: &Matrix3<f64>) -> String {
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<i32> {
     let path = args.file.display().to_string();
-    let text = std::fs::read_to_string(&args.file)
-        .map_err(|e| anyhow::Error::new(BadInput(format!("cannot read {path}: {e}"))))?;
-    let p = packing::xyz::from_xyz(&text).map_err(|e| anyhow::Error::new(BadInput(format!("{path}: {e}"))))?;
+    let p = super::jam::read_packing(&args.file)?;
     let ev = packing::evaluate(&p).with_context(|| format!("evaluating {path}"))?;
 
     if args.json {

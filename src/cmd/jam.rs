@@ -209,10 +209,14 @@ pub(crate) fn write_packing(path: &Path, p: &packing::Packing) -> anyhow::Result
     write_atomic(path, &text)
 }
 
-/// Read a packing file (errors are bad input, naming the file).
+/// Largest packing file read (bytes): 10^6 grains (the largest N) of about 250 bytes a line.
+const MAX_PACKING_BYTES: u64 = 1 << 30;
+
+/// Read a packing file (errors are bad input, naming the file): a regular file, so that a
+/// FIFO or a device cannot make the command wait or read forever.
 pub(crate) fn read_packing(path: &Path) -> anyhow::Result<packing::Packing> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read {name}: {e}")))?;
+    let text = pipeline::spec::read_regular_text(path, MAX_PACKING_BYTES).map_err(|e| bad(format!("cannot read {name}: {e}")))?;
     packing::xyz::from_xyz(&text).map_err(|e| bad(format!("{name}: {e}")))
 }
 

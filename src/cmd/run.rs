@@ -25,7 +25,8 @@ impl PipelineArg {
     /// The pipeline path, checked to exist (a missing file is bad input).
     pub fn path(&self) -> anyhow::Result<&Path> {
         if !self.pipeline.is_file() {
-            return Err(anyhow::Error::new(BadInput(format!("{}: no such pipeline file", self.pipeline.display()))));
+            let what = if self.pipeline.exists() { "is not a regular file: expected a pipeline file" } else { "no such pipeline file" };
+            return Err(anyhow::Error::new(BadInput(format!("{}: {what}", self.pipeline.display()))));
         }
         Ok(&self.pipeline)
     }

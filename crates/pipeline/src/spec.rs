@@ -355,6 +355,27 @@ pub struct SweepSpec {
     pub lbfgs_memory: Option<Vec<u64>>,
 }
 
+/// Largest pipeline or study file read (bytes): the largest real one is a few kB.
+pub const MAX_YAML_BYTES: u64 = 64 << 20;
+
+/// The text of the regular file `path`, of at most `max_bytes`. Anything else is an error
+/// saying what was expected: a FIFO would make the read wait forever for a writer, a device
+/// such as /dev/zero would never end, and a directory is no file.
+pub fn read_regular_text(path: &Path, max_bytes: u64) -> std::io::Result<String> {
+    let meta = std::fs::metadata(path)?;
+    let other = |what: String| std::io::Error::new(std::io::ErrorKind::InvalidInput, what);
+    if meta.is_dir() {
+        return Err(other("is a directory: expected a regular file".into()));
+    }
+    if !meta.is_file() {
+        return Err(other("is not a regular file (a FIFO, socket or device): expected a regular file".into()));
+    }
+    if meta.len() > max_bytes {
+        return Err(other(format!("has {} bytes: expected a file of at most {} MiB", meta.len(), max_bytes >> 20)));
+    }
+    std::fs::read_to_string(path)
+}
+
 /// A loaded file: its name, its text and the outline that locates paths in it.
 #[derive(Debug)]
 pub struct Source {
@@ -372,9 +393,9 @@ impl Source {
         Source { path: path.into(), text, outline }
     }
 
-    /// Read a file.
+    /// Read a file (a regular one of at most [`MAX_YAML_BYTES`]: see [`read_regular_text`]).
     pub fn read(path: &Path) -> std::io::Result<Source> {
-        Ok(Source::new(path, std::fs::read_to_string(path)?))
+        Ok(Source::new(path, read_regular_text(path, MAX_YAML_BYTES)?))
     }
 
     /// A diagnostic at the value (or key) `path`.
