@@ -10,7 +10,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use crate::compare::{fmt, fmt_signed, num, text, Jammed, Stats};
+use crate::compare::{fmt, fmt_signed, num, text, JammedPacking, Stats};
 use crate::paper::{number, Claim};
 use crate::table::{Table, Value};
 
@@ -18,7 +18,7 @@ use crate::table::{Table, Value};
 #[derive(Debug, Clone, Copy)]
 pub struct GapInput<'a> {
     /// Every realization's jammed packing.
-    pub rows: &'a [Jammed],
+    pub rows: &'a [JammedPacking],
     /// The `methods` table (one row per φ_J estimate of a sweep).
     pub methods: &'a Table,
     /// The `ladder` table (one row per rung).
