@@ -15,6 +15,9 @@
 //!   the entry exists the task is a hit and does not run.
 //! - A failing (or panicking) task does not stop the others: its dependents are skipped, and
 //!   the [`Summary`] lists each failure with its error.
+//! - The progress line (a terminal only) shows an ETA from [`crate::estimate`], redone as
+//!   tasks finish from the recorded times of this run's finished tasks and the slots', and
+//!   corrected by the share of the cores' time that has gone into tasks so far.
 //! - Outputs are whatever the runner writes, so they are the same whatever `-j` is as long as
 //!   the runner is deterministic; the executor adds nothing order-dependent.
 
@@ -30,6 +33,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::cache::{Cache, KeyIngredients, Manifest, SlotRecord};
 use crate::error::{Error, Result};
+use crate::estimate::{Estimator, Eta, Expected};
 use crate::explain::{fingerprints, ingredients};
 use crate::plan::Plan;
 use crate::task::{InputArtifact, RunContext, TaskKind, TaskRunner};
@@ -325,27 +329,81 @@ struct Ui {
     mp: Option<MultiProgress>,
     main: ProgressBar,
     bars: HashMap<usize, ProgressBar>,
-    expected: Vec<Option<f64>>,
+    /// Only while progress is shown (nothing else reads it).
+    eta: Option<EtaState>,
     jobs: usize,
 }
 
+/// The ETA's inputs: each task's recorded task-seconds (its slot's at the start, replaced by
+/// its run in this run as it finishes), and the estimate made from them, redone as tasks
+/// finish ([`EtaState::REFRESH`]) so that a first run on an empty cache gets one from its own
+/// finished tasks.
+struct EtaState {
+    estimator: Estimator,
+    own: Vec<Option<f64>>,
+    expected: Vec<Expected>,
+    /// Recorded tasks at the last estimate, and when it was made.
+    at: (usize, Option<Instant>),
+    recorded: usize,
+    /// Task-seconds of the tasks run in this run, and when the first one started.
+    ran: f64,
+    started: Option<Instant>,
+}
+
+impl EtaState {
+    /// Re-estimate at most this often, unless the number of timed tasks grew by a quarter.
+    const REFRESH: Duration = Duration::from_secs(1);
+
+    fn new(plan: &Plan, own: Vec<Option<f64>>) -> EtaState {
+        let estimator = Estimator::new(plan);
+        let expected = estimator.estimate(&own);
+        let recorded = own.iter().flatten().count();
+        EtaState { estimator, own, expected, at: (recorded, Some(Instant::now())), recorded, ran: 0.0, started: None }
+    }
+
+    /// Task `i` completed with `seconds` task-seconds recorded, its run in this run if `ran`.
+    fn record(&mut self, i: usize, seconds: f64, ran: bool) {
+        if ran {
+            self.ran += seconds;
+        }
+        if self.own[i].is_none() {
+            self.recorded += 1;
+        }
+        self.own[i] = Some(seconds);
+        if self.recorded >= self.at.0 + self.at.0.div_ceil(4) || self.at.1.is_none_or(|t| t.elapsed() >= Self::REFRESH) {
+            self.refresh();
+        }
+    }
+
+    fn refresh(&mut self) {
+        self.expected = self.estimator.estimate(&self.own);
+        self.at = (self.recorded, Some(Instant::now()));
+    }
+}
+
 impl Ui {
-    fn new(mode: ProgressMode, total: u64, expected: Vec<Option<f64>>, jobs: usize) -> Ui {
+    fn new(mode: ProgressMode, total: u64, plan: &Plan, cache: &Cache, jobs: usize) -> Ui {
         let on = match mode {
             ProgressMode::Auto => std::io::stderr().is_terminal(),
             ProgressMode::Always => true,
             ProgressMode::Never => false,
         };
         if !on {
-            return Ui { mp: None, main: ProgressBar::hidden(), bars: HashMap::new(), expected, jobs };
+            return Ui { mp: None, main: ProgressBar::hidden(), bars: HashMap::new(), eta: None, jobs };
         }
+        // Recorded times from the slots; this run's completions are added as they finish.
+        let own: Vec<Option<f64>> = plan.tasks().iter().map(|t| cache.slot(&t.name).map(|r| r.task_seconds())).collect();
+        let eta = Some(EtaState::new(plan, own));
         let mp = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
         let main = mp.add(ProgressBar::new(total));
         main.set_style(ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} {msg}").expect("valid template").progress_chars("=> "));
-        Ui { mp: Some(mp), main, bars: HashMap::new(), expected, jobs }
+        Ui { mp: Some(mp), main, bars: HashMap::new(), eta, jobs }
     }
 
     fn start(&mut self, i: usize, name: &str) {
+        if let Some(e) = &mut self.eta {
+            e.started.get_or_insert_with(Instant::now);
+        }
         if let Some(mp) = &self.mp {
             let b = mp.add(ProgressBar::new_spinner());
             b.set_style(ProgressStyle::with_template("  {spinner} {elapsed:>4} {msg}").expect("valid template"));
@@ -364,29 +422,26 @@ impl Ui {
         }
     }
 
-    /// Update the totals line; the ETA is the expected work left over the cores, with each
-    /// task's time taken from its slot's last run (the mean of its kind when it never ran).
-    fn update(&self, done: u64, running: &HashMap<usize, Instant>, pending: usize, failed: usize, left: &[usize]) {
-        if self.mp.is_none() {
-            return;
-        }
-        self.main.set_position(done);
-        let mut work = 0.0;
-        let mut unknown = 0;
-        for &i in left {
-            match self.expected[i] {
-                Some(e) => work += running.get(&i).map_or(e, |t0| (e - t0.elapsed().as_secs_f64()).max(0.0)),
-                None => unknown += 1,
+    /// Task `i` completed in this run with `seconds` task-seconds recorded (its run, or the
+    /// entry of a hit whose slot had no time): an input to the estimate of the tasks left.
+    fn timed(&mut self, i: usize, seconds: f64, ran: bool) {
+        if let Some(e) = &mut self.eta {
+            if ran || e.own[i].is_none() {
+                e.record(i, seconds, ran);
             }
         }
-        let eta = work / self.jobs as f64;
-        let eta = if unknown > 0 && work == 0.0 {
-            "ETA ?".to_string()
-        } else {
-            let plus = if unknown > 0 { format!(" + {unknown} never timed") } else { String::new() };
-            format!("ETA {}{plus}", fmt_secs(eta))
-        };
-        self.main.set_message(format!("done · {} running · {pending} pending · {failed} failed · {eta}", running.len()));
+    }
+
+    /// Update the totals line; the ETA is the expected work left over the cores
+    /// ([`crate::estimate::Eta`]), with how many of the tasks left are estimated on each basis.
+    fn update(&self, done: u64, running: &HashMap<usize, Instant>, pending: usize, failed: usize, left: &[usize]) {
+        let Some(e) = &self.eta else { return };
+        self.main.set_position(done);
+        let elapsed = |i: &usize| running.get(i).map(|t0| t0.elapsed().as_secs_f64());
+        let wall = e.started.map_or(0.0, |t| t.elapsed().as_secs_f64());
+        let efficiency = crate::estimate::efficiency(e.ran, running.keys().filter_map(elapsed).sum(), self.jobs, wall);
+        let eta = Eta::of(&e.expected, left, |i| elapsed(&i), self.jobs, efficiency);
+        self.main.set_message(format!("done · {} running · {pending} pending · {failed} failed · {}", running.len(), eta.render()));
     }
 
     fn close(&mut self) {
@@ -394,17 +449,6 @@ impl Ui {
             b.finish_and_clear();
         }
         self.main.finish_and_clear();
-    }
-}
-
-fn fmt_secs(s: f64) -> String {
-    let s = s.round() as u64;
-    if s >= 3600 {
-        format!("{}h{:02}m", s / 3600, (s % 3600) / 60)
-    } else if s >= 60 {
-        format!("{}m{:02}s", s / 60, s % 60)
-    } else {
-        format!("{s}s")
     }
 }
 
@@ -432,10 +476,8 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
     let mut keys: Vec<Option<String>> = vec![None; n];
     let mut ready: BTreeSet<(usize, usize)> = (0..n).filter(|&i| need[i] && remaining[i] == 0).map(|i| (rank[i], i)).collect();
 
-    // Expected durations for the ETA (`crate::estimate`).
-    let expected: Vec<Option<f64>> = crate::estimate::expected_times(plan, &cache).iter().map(|e| e.seconds).collect();
     let total = need.iter().filter(|&&x| x).count();
-    let mut ui = Ui::new(opts.progress, total as u64, expected, jobs);
+    let mut ui = Ui::new(opts.progress, total as u64, plan, &cache, jobs);
 
     let (tx, rx) = mpsc::channel::<Msg>();
     let mut running: HashMap<usize, Instant> = HashMap::new();
@@ -501,6 +543,7 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
             let key = ing.key();
             keys[i] = Some(key.clone());
             if let Some(m) = cache.lookup(&key) {
+                ui.timed(i, m.task_seconds(), false);
                 let ok = complete(i, key, m, Outcome::Cached, &mut done, &mut outcome, &mut remaining, &mut ready, &ing);
                 finished += 1;
                 if !ok {
@@ -570,8 +613,14 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                 let hashes: Vec<String> = plan.deps(i).iter().map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone()).collect();
                 let ing = ingredients(plan, i, &fps[&plan.tasks()[i].kind], &hashes);
                 let ok = match result {
-                    Done::Ran(m, secs, cpu) => complete(i, key, m, Outcome::Ran { seconds: secs, cpu_seconds: cpu }, &mut done, &mut outcome, &mut remaining, &mut ready, &ing),
-                    Done::ByOther(m) => complete(i, key, m, Outcome::CachedByOther, &mut done, &mut outcome, &mut remaining, &mut ready, &ing),
+                    Done::Ran(m, secs, cpu) => {
+                        ui.timed(i, cpu.unwrap_or(secs), true);
+                        complete(i, key, m, Outcome::Ran { seconds: secs, cpu_seconds: cpu }, &mut done, &mut outcome, &mut remaining, &mut ready, &ing)
+                    }
+                    Done::ByOther(m) => {
+                        ui.timed(i, m.task_seconds(), false);
+                        complete(i, key, m, Outcome::CachedByOther, &mut done, &mut outcome, &mut remaining, &mut ready, &ing)
+                    }
                     Done::Failed(error) => {
                         outcome[i] = Some(Outcome::Failed { error });
                         false
@@ -613,4 +662,29 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
         summary.after_run_error = runner.after_run(plan, &summary, &reports).err().map(|e| error_chain(e.as_ref()));
     }
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::Basis;
+    use crate::task::TaskSpec;
+
+    /// A first run's ETA state: nothing is estimated before a task finishes, and the first
+    /// finished task prices its like tasks at once (re-estimates are then spaced out by the
+    /// growth of the timed tasks and by time, which this test does not depend on).
+    #[test]
+    fn the_eta_is_re_estimated_as_tasks_finish() {
+        let names = ["jam/sphere/N20/seed1/variable", "jam/sphere/N20/seed2/variable", "relax/sphere/N20/seed1/variable/step1"];
+        let kinds = [TaskKind::Jam, TaskKind::Jam, TaskKind::Relax];
+        let tasks: Vec<TaskSpec> = names.iter().zip(kinds).map(|(n, k)| TaskSpec::new(*n, k, &serde_json::json!({ "name": n }))).collect();
+        let plan = Plan::from_tasks(tasks, vec![vec![], vec![], vec![0]], BTreeMap::new()).unwrap();
+        let mut eta = EtaState::new(&plan, vec![None; 3]);
+        assert!(eta.expected.iter().all(|e| e.basis == Basis::Unknown));
+        eta.record(0, 4.0, true);
+        assert_eq!(eta.expected[1], Expected { seconds: Some(4.0), basis: Basis::Like });
+        assert_eq!(eta.expected[2].basis, Basis::Unknown);
+        let left = [1, 2];
+        assert_eq!(Eta::of(&eta.expected, &left, |_| None, 2, 1.0).render(), "ETA 2s (1 like · 1 untimed)");
+    }
 }
