@@ -77,3 +77,38 @@ fn bad_arguments_exit_with_code_2() {
     let out = bench(&["overlap", "--threads", "0"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// `jamflow bench pipeline` on a small generated study: every row is reported, the cache is
+/// complete, and `--write-only` writes a study `jamflow check` accepts. No timing is asserted.
+#[test]
+fn pipeline_bench_reports_every_row_and_writes_its_study() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let out = bench(&["pipeline", "--realizations", "10", "--repeats", "1", "--dir", d, "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let j: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = j["sections"]["pipeline"]["rows"].as_array().unwrap();
+    for (item, metric) in [
+        ("first run", "overhead per task"),
+        ("tiny tasks", "overhead per task"),
+        ("check", "wall"),
+        ("plan (all cached)", "wall"),
+        ("no-op run (all cached)", "wall"),
+        ("no-op run (all cached)", "CPU"),
+        ("cache", "files per entry"),
+    ] {
+        let r = rows.iter().find(|r| r["item"] == item && r["metric"] == metric).unwrap_or_else(|| panic!("{item} {metric}"));
+        assert!(r["median"].as_f64().is_some_and(f64::is_finite), "{item} {metric}: {r}");
+    }
+    let files = rows.iter().find(|r| r["metric"] == "files per entry").unwrap();
+    assert!(files["note"].as_str().unwrap().contains("74 entries"), "{files}");
+
+    let w = tempfile::tempdir().unwrap();
+    let out = bench(&["pipeline", "--realizations", "20", "--write-only", "--dir", w.path().to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let yaml = String::from_utf8(out.stdout).unwrap();
+    let check = Command::new(env!("CARGO_BIN_EXE_jamflow")).args(["check", "--pipeline", yaml.trim()]).output().unwrap();
+    assert!(String::from_utf8_lossy(&check.stdout).contains("144 tasks"), "{}", String::from_utf8_lossy(&check.stdout));
+    let bad = bench(&["pipeline", "--realizations", "15", "--write-only", "--dir", w.path().to_str().unwrap()]);
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -14,7 +14,10 @@
 //!   fresh process, the random S2 baseline not yet memoised) and warm.
 //! - `jam`: [`sim::protocol::jam`] of N = 100, 400 tetrahedra at p_ext = 1e-4 (and 1600 with
 //!   `--full`): wall time, iterations, evaluations.
-//! - `all`: every section above (without the `--full` items).
+//! - `pipeline`: the orchestrator on a generated study of 8404 tiny tasks (no-op run, check,
+//!   plan, per-task executor overhead, files per cache entry; `--write-only` writes the study):
+//!   see [`super::bench_pipeline`].
+//! - `all`: every section above but `pipeline` (and without the `--full` items).
 //!
 //! Timing on a shared, noisy machine: every number is a median over `--repeats` samples, the
 //! variants being compared are interleaved within each repeat (so a burst of load hits all of
@@ -61,7 +64,9 @@ pub enum What {
     Analysis,
     /// Full jams of tetrahedra at p_ext = 1e-4.
     Jam,
-    /// Every section (without the --full items).
+    /// The orchestrator on a generated study of thousands of tiny tasks.
+    Pipeline,
+    /// Every section but pipeline (without the --full items).
     All,
     /// Internal: one cold analysis timing in this fresh process, printed as JSON.
     #[value(hide = true)]
@@ -98,6 +103,22 @@ pub struct Args {
     /// Directory caching the jammed packings of `evaluate` (default `$TMPDIR/jamflow-bench`).
     #[arg(long)]
     pub cache: Option<PathBuf>,
+    /// pipeline: realizations of the generated study (a multiple of 10; 7 tasks each).
+    #[arg(long, default_value_t = 1200)]
+    pub realizations: usize,
+    /// pipeline: directory of the generated study and its caches (default
+    /// `$TMPDIR/jamflow-bench-pipeline/R<realizations>`).
+    #[arg(long)]
+    pub dir: Option<PathBuf>,
+    /// pipeline: cores of the runs (`-j`).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// pipeline: reuse a complete cache instead of timing a first run from an empty one.
+    #[arg(long)]
+    pub keep_cache: bool,
+    /// pipeline: only write the study (its directory is printed) and exit.
+    #[arg(long)]
+    pub write_only: bool,
 }
 
 fn bad(msg: String) -> anyhow::Error {
@@ -109,7 +130,7 @@ fn bad(msg: String) -> anyhow::Error {
 
 /// A target a measured value is compared with.
 #[derive(Clone, Copy, Debug)]
-enum Target {
+pub(super) enum Target {
     /// value ≤ bound.
     AtMost(f64),
     /// value < bound.
@@ -137,7 +158,7 @@ impl Target {
 
 /// One measured quantity.
 #[derive(Clone, Debug)]
-struct Row {
+pub(super) struct Row {
     /// What was measured (e.g. `tetra-tetra`, `cube N=400`).
     item: String,
     /// Which quantity (e.g. `overlapping`, `ns/pair`).
@@ -156,7 +177,7 @@ struct Row {
 }
 
 impl Row {
-    fn new(item: impl Into<String>, metric: impl Into<String>, samples: &[f64], unit: &'static str) -> Row {
+    pub(super) fn new(item: impl Into<String>, metric: impl Into<String>, samples: &[f64], unit: &'static str) -> Row {
         Row {
             item: item.into(),
             metric: metric.into(),
@@ -168,16 +189,16 @@ impl Row {
             note: String::new(),
         }
     }
-    fn value(item: impl Into<String>, metric: impl Into<String>, v: f64, unit: &'static str) -> Row {
+    pub(super) fn value(item: impl Into<String>, metric: impl Into<String>, v: f64, unit: &'static str) -> Row {
         let mut r = Row::new(item, metric, &[v], unit);
         r.min = f64::NAN;
         r
     }
-    fn target(mut self, t: Target) -> Row {
+    pub(super) fn target(mut self, t: Target) -> Row {
         self.target = Some(t);
         self
     }
-    fn note(mut self, n: impl Into<String>) -> Row {
+    pub(super) fn note(mut self, n: impl Into<String>) -> Row {
         self.note = n.into();
         self
     }
@@ -206,12 +227,12 @@ impl Row {
 }
 
 /// One section of the report.
-struct Section {
-    name: &'static str,
+pub(super) struct Section {
+    pub(super) name: &'static str,
     /// What the section measured and how, one line each.
-    notes: Vec<String>,
-    rows: Vec<Row>,
-    wall_seconds: f64,
+    pub(super) notes: Vec<String>,
+    pub(super) rows: Vec<Row>,
+    pub(super) wall_seconds: f64,
 }
 
 /// Median (mean of the two middle values for an even count); NaN for no finite value.
@@ -925,6 +946,18 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     if !(args.seconds.is_finite() && args.seconds >= 0.0) {
         return Err(bad(format!("--seconds = {} must be finite and >= 0", args.seconds)));
     }
+    if args.what == What::Pipeline && (args.realizations == 0 || !args.realizations.is_multiple_of(10)) {
+        return Err(bad(format!("--realizations {}: expected a positive multiple of 10 (5 sizes x 2 cells x seeds)", args.realizations)));
+    }
+    if args.jobs == 0 || args.jobs > pipeline::cli::MAX_JOBS {
+        return Err(bad(format!("--jobs {}: expected 1 to {}", args.jobs, pipeline::cli::MAX_JOBS)));
+    }
+    if args.what == What::Pipeline && args.write_only {
+        let dir = super::bench_pipeline::bench_dir(&args);
+        super::bench_pipeline::write_study(&dir, args.realizations)?;
+        println!("{}", dir.join("pipeline.yaml").display());
+        return Ok(0);
+    }
     if args.what == What::AnalysisCold {
         let (wall, cpu) = analysis_once(args.seed)?;
         println!("{}", json!({ "wall_seconds": wall, "cpu_seconds": if cpu.is_finite() { json!(cpu) } else { Value::Null } }));
@@ -944,6 +977,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
             What::Evaluate => bench_evaluate(&args),
             What::Analysis => bench_analysis(&args),
             What::Jam => bench_jam(&args),
+            What::Pipeline => super::bench_pipeline::bench_pipeline(&args),
             What::All | What::AnalysisCold => unreachable!("expanded above"),
         }?;
         if !args.json {
@@ -972,7 +1006,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
                 "schema": "jamflow.bench/1",
                 "machine": machine,
                 "args": { "repeats": args.repeats, "threads": args.threads, "full": args.full, "pairs": args.pairs,
-                          "seconds": args.seconds, "seed": args.seed },
+                          "seconds": args.seconds, "seed": args.seed, "realizations": args.realizations, "jobs": args.jobs },
                 "sections": secs,
             }))?
         );

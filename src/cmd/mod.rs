@@ -8,6 +8,7 @@ pub mod ladder;
 pub mod shear;
 pub mod methods;
 pub mod bench;
+pub mod bench_pipeline;
 pub mod run;
 pub mod plan;
 pub mod check;

@@ -1,4 +1,5 @@
-//! CPU time of the calling thread, for the time a task's threads spent computing.
+//! CPU time of the calling thread, for the time a task's threads spent computing (and of the
+//! process or its children, for benchmarks of the executor itself).
 //!
 //! Unlike wall time it does not count the time a task waited for a core (a loaded host) or
 //! was stopped (`SIGSTOP`, a suspended job): a task's recorded time should describe the task,
@@ -12,6 +13,31 @@ pub fn thread_cpu_seconds() -> Option<f64> {
     // exclusive for the call; it has no other effect.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     (rc == 0).then(|| ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+}
+
+/// Whose CPU time [`rusage_seconds`] reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Who {
+    /// The calling process, all its threads.
+    Process,
+    /// The calling process's children that have been waited for (their descendants
+    /// included where those were waited for in turn).
+    Children,
+}
+
+/// User plus system CPU seconds of `who` (`getrusage`), `None` if the call fails.
+pub fn rusage_seconds(who: Who) -> Option<f64> {
+    // SAFETY: `rusage` is plain data, for which all-zero bytes are a valid value.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    let w = match who {
+        Who::Process => libc::RUSAGE_SELF,
+        Who::Children => libc::RUSAGE_CHILDREN,
+    };
+    // SAFETY: `getrusage` writes one `rusage` through the pointer, which is valid and
+    // exclusive for the call; it has no other effect.
+    let rc = unsafe { libc::getrusage(w, &mut ru) };
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    (rc == 0).then(|| tv(ru.ru_utime) + tv(ru.ru_stime))
 }
 
 #[cfg(test)]
