@@ -37,7 +37,8 @@ fn fingerprint(root: &Path, sources: &[String]) -> String {
         println!("cargo:rerun-if-changed={}", p.display());
     }
     let roots: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
-    codehash::hash_sources(&roots, &["rs", "toml"]).unwrap_or_else(|e| panic!("fingerprint sources under {}: {e}", root.display()))
+    codehash::hash_sources(&roots, &["rs", "toml"])
+        .unwrap_or_else(|e| panic!("fingerprint sources under {}: {e}", root.display()))
 }
 
 /// The parts of a library crate that are compiled into it (relative to `crates/<name>`).
@@ -45,18 +46,27 @@ const CRATE_SOURCES: [&str; 2] = ["src", "Cargo.toml"];
 
 /// The fingerprint sources of a kind: each crate's [`CRATE_SOURCES`], then the root files.
 fn sources(crates: &[&str], files: &[&str]) -> Vec<String> {
-    let mut v: Vec<String> = crates.iter().flat_map(|c| CRATE_SOURCES.iter().map(move |s| format!("crates/{c}/{s}"))).collect();
+    let mut v: Vec<String> = crates
+        .iter()
+        .flat_map(|c| CRATE_SOURCES.iter().map(move |s| format!("crates/{c}/{s}")))
+        .collect();
     v.extend(files.iter().map(|f| f.to_string()));
     v
 }
 
 fn main() {
-    let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+    let root =
+        PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
     let sim = ["geom", "cell", "packing", "sim"];
-    let engine = sources(&sim, &["src/tasks/engine.rs", "src/tasks/state_json.rs", "src/tasks/util.rs"]);
+    let engine =
+        sources(&sim, &["src/tasks/engine.rs", "src/tasks/state_json.rs", "src/tasks/util.rs"]);
     let phi_j = sources(&sim, &["src/tasks/phi_j.rs", "src/tasks/util.rs"]);
-    let shear = sources(&sim, &["src/tasks/shear.rs", "src/tasks/state_json.rs", "src/tasks/util.rs"]);
-    let analysis = sources(&["geom", "cell", "packing", "analysis"], &["src/tasks/analyze.rs", "src/tasks/util.rs"]);
+    let shear =
+        sources(&sim, &["src/tasks/shear.rs", "src/tasks/state_json.rs", "src/tasks/util.rs"]);
+    let analysis = sources(
+        &["geom", "cell", "packing", "analysis"],
+        &["src/tasks/analyze.rs", "src/tasks/util.rs"],
+    );
     let aggregate = sources(&["report"], &["src/tasks/aggregate.rs", "src/tasks/util.rs"]);
     let figure = sources(&["report", "geom"], &["src/tasks/figures.rs", "src/tasks/util.rs"]);
     let tables = sources(&["report"], &["src/tasks/tables.rs", "src/tasks/util.rs"]);

@@ -11,7 +11,11 @@ mod cmd;
 mod tasks;
 
 #[derive(Parser)]
-#[command(name = "jamflow", version, about = "Stress-controlled jamming of soft polyhedral grains: studies, analysis, figures")]
+#[command(
+    name = "jamflow",
+    version,
+    about = "Stress-controlled jamming of soft polyhedral grains: studies, analysis, figures"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -21,13 +21,17 @@ fn jamflow(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Output {
 
 /// A shipped example packing, as an argument.
 fn example() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/packings/tetrahedra-27-triclinic.xyz").display().to_string()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples/packings/tetrahedra-27-triclinic.xyz")
+        .display()
+        .to_string()
 }
 
 fn setup() -> tempfile::TempDir {
     let d = tempfile::tempdir().unwrap();
     std::fs::create_dir_all(d.path().join("studies")).unwrap();
-    std::fs::write(d.path().join("pipeline.yaml"), tiny_pipeline("bad input", "", "5.0e-4", 2)).unwrap();
+    std::fs::write(d.path().join("pipeline.yaml"), tiny_pipeline("bad input", "", "5.0e-4", 2))
+        .unwrap();
     std::fs::write(d.path().join("studies/tiny.yaml"), STUDY).unwrap();
     std::fs::write(d.path().join("afile"), "a regular file").unwrap();
     d
@@ -45,7 +49,10 @@ fn bad_input(o: &Output, needles: &[&str]) {
 #[test]
 fn deep_nesting_in_a_study_is_a_located_error_not_a_crash() {
     let d = setup();
-    for deep in [format!("{STUDY}sizes: {}\n", "[".repeat(200_000)), format!("{STUDY}extra:\n  {}1\n", "- ".repeat(200_000))] {
+    for deep in [
+        format!("{STUDY}sizes: {}\n", "[".repeat(200_000)),
+        format!("{STUDY}extra:\n  {}1\n", "- ".repeat(200_000)),
+    ] {
         std::fs::write(d.path().join("studies/tiny.yaml"), deep).unwrap();
         let o = jamflow(d.path(), &["check"], &[]);
         bad_input(&o, &["studies/tiny.yaml:", "nested deeper than 128 lists and mappings"]);
@@ -77,12 +84,18 @@ fn jam_flags_are_checked_before_the_jam_and_name_the_flag() {
     let d = setup();
     let out = ["-o", "out/p.xyz"];
     for (args, msg) in [
-        (vec!["--precompress", "NaN"], "invalid value 'NaN' for '--precompress <PRECOMPRESS>': expected a finite number"),
+        (
+            vec!["--precompress", "NaN"],
+            "invalid value 'NaN' for '--precompress <PRECOMPRESS>': expected a finite number",
+        ),
         (vec!["--precompress", "5"], "--precompress 5: expected a fraction of p_ext in [0, 1)"),
         (vec!["--pressure=-1"], "--pressure -1: expected a positive finite p_ext"),
         (vec!["--n", "0"], "--n 0: expected a number of grains from 1 to 1000000"),
         (vec!["--n", "2000000"], "--n 2000000: expected a number of grains from 1 to 1000000"),
-        (vec!["--n", "12", "--phi0", "0.3"], "--n 12 --phi0 0.3: invalid input: N = 12 is too small"),
+        (
+            vec!["--n", "12", "--phi0", "0.3"],
+            "--n 12 --phi0 0.3: invalid input: N = 12 is too small",
+        ),
         (vec!["--phi0", "0.7"], "--phi0 0.7: expected an initial packing fraction in [1e-6, 0.5)"),
     ] {
         let mut a = vec!["jam", "--quiet"];
@@ -99,11 +112,33 @@ fn jam_flags_are_checked_before_the_jam_and_name_the_flag() {
 fn ladder_and_shear_outputs_are_probed_before_computing() {
     let d = setup();
     let input = &example();
-    let o = jamflow(d.path(), &["ladder", input, "--pressures", "1e-4,5e-5", "--fit-points", "2", "--quiet", "-o", "afile/dir"], &[]);
+    let o = jamflow(
+        d.path(),
+        &[
+            "ladder",
+            input,
+            "--pressures",
+            "1e-4,5e-5",
+            "--fit-points",
+            "2",
+            "--quiet",
+            "-o",
+            "afile/dir",
+        ],
+        &[],
+    );
     bad_input(&o, &["-o afile/dir: cannot create the directory"]);
-    let o = jamflow(d.path(), &["shear", input, "--ramp", "0.01", "2", "--quiet", "-o", "afile/dir"], &[]);
+    let o = jamflow(
+        d.path(),
+        &["shear", input, "--ramp", "0.01", "2", "--quiet", "-o", "afile/dir"],
+        &[],
+    );
     bad_input(&o, &["-o afile/dir: cannot create the directory"]);
-    let o = jamflow(d.path(), &["shear", input, "--oscillatory", "1e-3", "1000000", "1000000", "--quiet", "-o", "sh"], &[]);
+    let o = jamflow(
+        d.path(),
+        &["shear", input, "--oscillatory", "1e-3", "1000000", "1000000", "--quiet", "-o", "sh"],
+        &[],
+    );
     bad_input(&o, &["--oscillatory STEPS_PER_PERIOD must be a whole number in 4..=100000"]);
 }
 
@@ -112,7 +147,10 @@ fn analyze_flags_name_the_flag() {
     let d = setup();
     let input = &example();
     let o = jamflow(d.path(), &["analyze", input, "--bin-width", "1e-12"], &[]);
-    bad_input(&o, &["--bin-width 0.000000000001: expected a positive width of at least 5e-6 R_min"]);
+    bad_input(
+        &o,
+        &["--bin-width 0.000000000001: expected a positive width of at least 5e-6 R_min"],
+    );
     for deg in ["1000", "0"] {
         let o = jamflow(d.path(), &["analyze", input, "--face-face-deg", deg], &[]);
         bad_input(&o, &[&format!("--face-face-deg {deg}: expected an angle in (0, 90] degrees")]);
@@ -127,18 +165,28 @@ fn the_dilute_cell_rule_of_check_matches_the_engine_geometry() {
     let shapes: Vec<(Shape, geom::ShapeKind)> = [0.0, 0.1, 0.25, 0.4, 0.5, 0.6, 0.75, 0.9, 1.0]
         .iter()
         .map(|&s| (Shape::Octahedral { s }, geom::ShapeKind::Octahedral { s }))
-        .chain([(Shape::Tetrahedron, geom::ShapeKind::Tetrahedron), (Shape::Cube, geom::ShapeKind::Cube), (Shape::Sphere, geom::ShapeKind::Sphere)])
+        .chain([
+            (Shape::Tetrahedron, geom::ShapeKind::Tetrahedron),
+            (Shape::Cube, geom::ShapeKind::Cube),
+            (Shape::Sphere, geom::ShapeKind::Sphere),
+        ])
         .collect();
     for (mine, theirs) in shapes {
         let g = geom::Shape::new(theirs).unwrap();
         let r = g.circumradius() / g.volume().cbrt();
-        assert!((mine.circumradius() - r).abs() < 1e-9, "{mine:?}: {} vs geom {r}", mine.circumradius());
+        assert!(
+            (mine.circumradius() - r).abs() < 1e-9,
+            "{mine:?}: {} vs geom {r}",
+            mine.circumradius()
+        );
         // The smallest N check accepts is the smallest the engine does not call too small
         // (the engine may still find phi_init too dense for random sequential addition).
         let n = mine.min_dilute_n(0.3).expect("a valid shape has a smallest N") as usize;
         let too_small = |n| {
             let spec = sim::protocol::JamSpec { shape: theirs, n, phi0: 0.3, ..Default::default() };
-            sim::protocol::initial_state(&spec).err().is_some_and(|e| e.to_string().contains("too small"))
+            sim::protocol::initial_state(&spec)
+                .err()
+                .is_some_and(|e| e.to_string().contains("too small"))
         };
         assert!(too_small(n - 1), "{mine:?}: N = {} not too small for the engine", n - 1);
         assert!(!too_small(n), "{mine:?}: N = {n} too small for the engine");
@@ -162,5 +210,9 @@ fn the_largest_rdf_range_check_accepts_is_analysed_promptly() {
     let max = pipeline::resolve::MAX_RDF_R_MAX;
     let t0 = std::time::Instant::now();
     assert!(at(max).is_ok(), "{:?}", at(max));
-    assert!(t0.elapsed().as_secs_f64() < 10.0, "27 grains at rdf_r_max = {max} took {:?}", t0.elapsed());
+    assert!(
+        t0.elapsed().as_secs_f64() < 10.0,
+        "27 grains at rdf_r_max = {max} took {:?}",
+        t0.elapsed()
+    );
 }

@@ -10,7 +10,6 @@
 //! `expect: TEXT` (every command's error contains it), `env: NAME=VALUE`, `cwd: DIR` (run in
 //! that subdirectory of the copy), `fifo: PATH` (make a FIFO there, which git cannot hold).
 
-
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -30,13 +29,24 @@ struct Case {
 
 fn load(dir: &Path) -> Case {
     let name = dir.file_name().unwrap().to_string_lossy().into_owned();
-    let text = std::fs::read_to_string(dir.join("case.txt")).unwrap_or_else(|e| panic!("{name}/case.txt: {e}"));
-    let mut c = Case { name: name.clone(), dir: dir.to_path_buf(), runs: Vec::new(), expect: Vec::new(), env: Vec::new(), cwd: None, fifos: Vec::new() };
+    let text = std::fs::read_to_string(dir.join("case.txt"))
+        .unwrap_or_else(|e| panic!("{name}/case.txt: {e}"));
+    let mut c = Case {
+        name: name.clone(),
+        dir: dir.to_path_buf(),
+        runs: Vec::new(),
+        expect: Vec::new(),
+        env: Vec::new(),
+        cwd: None,
+        fifos: Vec::new(),
+    };
     for (k, line) in text.lines().enumerate() {
         if line.starts_with('#') || line.trim().is_empty() {
             continue;
         }
-        let (key, value) = line.split_once(": ").unwrap_or_else(|| panic!("{name}/case.txt:{}: expected `key: value`", k + 1));
+        let (key, value) = line
+            .split_once(": ")
+            .unwrap_or_else(|| panic!("{name}/case.txt:{}: expected `key: value`", k + 1));
         match key {
             "run" => {
                 let (args, own) = match value.split_once(" => ") {
@@ -47,7 +57,9 @@ fn load(dir: &Path) -> Case {
             }
             "expect" => c.expect.push(value.to_string()),
             "env" => {
-                let (n, v) = value.split_once('=').unwrap_or_else(|| panic!("{name}/case.txt:{}: expected env: NAME=VALUE", k + 1));
+                let (n, v) = value.split_once('=').unwrap_or_else(|| {
+                    panic!("{name}/case.txt:{}: expected env: NAME=VALUE", k + 1)
+                });
                 c.env.push((n.to_string(), v.to_string()));
             }
             "cwd" => c.cwd = Some(value.to_string()),
@@ -89,7 +101,12 @@ fn cache_tags(dir: &Path) -> Vec<PathBuf> {
 /// Run one command of a case with the time limit: exit code (None when killed), stderr.
 fn run_limited(c: &Case, cwd: &Path, args: &[String]) -> (Option<i32>, String, Duration) {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_jamflow"));
-    cmd.current_dir(cwd).args(args).env_remove("JAMFLOW_CACHE_DIR").stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+    cmd.current_dir(cwd)
+        .args(args)
+        .env_remove("JAMFLOW_CACHE_DIR")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
     for (k, v) in &c.env {
         cmd.env(k, v);
     }
@@ -118,7 +135,11 @@ fn run_limited(c: &Case, cwd: &Path, args: &[String]) -> (Option<i32>, String, D
 #[test]
 fn every_bad_input_is_a_prompt_located_error() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bad-input");
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&root).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
+        .collect();
     dirs.sort();
     assert!(dirs.len() >= 30, "the corpus has {} cases", dirs.len());
     let mut failures = Vec::new();
@@ -132,7 +153,11 @@ fn every_bad_input_is_a_prompt_located_error() {
             for f in &c.fifos {
                 let p = tmp.path().join(f);
                 std::fs::create_dir_all(p.parent().unwrap()).unwrap();
-                assert!(Command::new("mkfifo").arg(&p).status().unwrap().success(), "mkfifo {}", p.display());
+                assert!(
+                    Command::new("mkfifo").arg(&p).status().unwrap().success(),
+                    "mkfifo {}",
+                    p.display()
+                );
             }
             let cwd = c.cwd.as_ref().map_or(tmp.path().to_path_buf(), |d| tmp.path().join(d));
             let (code, err, took) = run_limited(&c, &cwd, args);
@@ -143,7 +168,9 @@ fn every_bad_input_is_a_prompt_located_error() {
             match code {
                 None => failures.push(format!("{what}: still running after {LIMIT:?}, killed")),
                 Some(2) => {}
-                Some(k) => failures.push(format!("{what}: exit code {k}, expected 2 (bad input)\n{err}")),
+                Some(k) => {
+                    failures.push(format!("{what}: exit code {k}, expected 2 (bad input)\n{err}"))
+                }
             }
             for needle in c.expect.iter().chain(own) {
                 if !err.contains(needle.as_str()) {
@@ -156,6 +183,11 @@ fn every_bad_input_is_a_prompt_located_error() {
             }
         }
     }
-    eprintln!("{} cases; slowest command {:.2} s: {}", dirs.len(), slowest.0.as_secs_f64(), slowest.1);
+    eprintln!(
+        "{} cases; slowest command {:.2} s: {}",
+        dirs.len(),
+        slowest.0.as_secs_f64(),
+        slowest.1
+    );
     assert!(failures.is_empty(), "{} failure(s):\n{}", failures.len(), failures.join("\n\n"));
 }

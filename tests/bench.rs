@@ -5,12 +5,24 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 
-const PAIRS: [&str; 8] =
-    ["tetra-tetra", "cube-cube", "s0.5-s0.5", "s0-s0", "s0.25-s0.25", "s0.75-s0.75", "sphere-sphere", "tetra-cube"];
+const PAIRS: [&str; 8] = [
+    "tetra-tetra",
+    "cube-cube",
+    "s0.5-s0.5",
+    "s0-s0",
+    "s0.25-s0.25",
+    "s0.75-s0.75",
+    "sphere-sphere",
+    "tetra-cube",
+];
 const METRICS: [&str; 3] = ["overlapping", "contact (δ < 1% reach)", "rejected"];
 
 fn bench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jamflow")).arg("bench").args(args).output().expect("run jamflow")
+    Command::new(env!("CARGO_BIN_EXE_jamflow"))
+        .arg("bench")
+        .args(args)
+        .output()
+        .expect("run jamflow")
 }
 
 /// Few pairs and no minimum timing time, so the run takes well under a second of kernel work.
@@ -25,16 +37,23 @@ fn overlap_table_has_every_row() {
         assert!(text.contains(key), "missing `{key}` in\n{text}");
     }
     for pair in PAIRS {
-        let lines: Vec<&str> = text.lines().filter(|l| l.starts_with(&format!("{pair} "))).collect();
+        let lines: Vec<&str> =
+            text.lines().filter(|l| l.starts_with(&format!("{pair} "))).collect();
         for m in METRICS {
             assert_eq!(lines.iter().filter(|l| l.contains(m)).count(), 1, "{pair} {m} in\n{text}");
         }
     }
     // The three targeted pairs and every rejection row carry a status; spheres cannot be
     // rejected (a sphere is its own bounding sphere), so theirs is n/a.
-    let statuses = text.lines().filter(|l| l.contains("  met  ") || l.contains("  NOT MET  ")).count();
+    let statuses =
+        text.lines().filter(|l| l.contains("  met  ") || l.contains("  NOT MET  ")).count();
     assert_eq!(statuses, 3 + PAIRS.len() - 1, "{text}");
-    assert!(text.lines().any(|l| l.starts_with("sphere-sphere ") && l.contains("rejected") && l.contains("n/a")), "{text}");
+    assert!(
+        text.lines().any(|l| l.starts_with("sphere-sphere ")
+            && l.contains("rejected")
+            && l.contains("n/a")),
+        "{text}"
+    );
 }
 
 #[test]
@@ -54,7 +73,10 @@ fn overlap_json_has_every_row_with_finite_medians() {
     assert_eq!(rows.len(), PAIRS.len() * METRICS.len());
     for pair in PAIRS {
         for m in METRICS {
-            let r = rows.iter().find(|r| r["item"] == pair && r["metric"] == m).unwrap_or_else(|| panic!("{pair} {m}"));
+            let r = rows
+                .iter()
+                .find(|r| r["item"] == pair && r["metric"] == m)
+                .unwrap_or_else(|| panic!("{pair} {m}"));
             assert_eq!(r["samples"], 1);
             assert_eq!(r["unit"], "ns");
             if pair == "sphere-sphere" && m == "rejected" {
@@ -65,7 +87,8 @@ fn overlap_json_has_every_row_with_finite_medians() {
             assert!(r["median"].as_f64().is_some_and(|v| v > 0.0), "{pair} {m}: {r}");
         }
     }
-    let tetra = rows.iter().find(|r| r["item"] == "tetra-tetra" && r["metric"] == "overlapping").unwrap();
+    let tetra =
+        rows.iter().find(|r| r["item"] == "tetra-tetra" && r["metric"] == "overlapping").unwrap();
     assert_eq!(tetra["target"], "<= 500");
     assert!(["met", "NOT MET"].contains(&tetra["status"].as_str().unwrap()));
 }
@@ -97,18 +120,42 @@ fn pipeline_bench_reports_every_row_and_writes_its_study() {
         ("no-op run (all cached)", "CPU"),
         ("cache", "files per entry"),
     ] {
-        let r = rows.iter().find(|r| r["item"] == item && r["metric"] == metric).unwrap_or_else(|| panic!("{item} {metric}"));
+        let r = rows
+            .iter()
+            .find(|r| r["item"] == item && r["metric"] == metric)
+            .unwrap_or_else(|| panic!("{item} {metric}"));
         assert!(r["median"].as_f64().is_some_and(f64::is_finite), "{item} {metric}: {r}");
     }
     let files = rows.iter().find(|r| r["metric"] == "files per entry").unwrap();
     assert!(files["note"].as_str().unwrap().contains("74 entries"), "{files}");
 
     let w = tempfile::tempdir().unwrap();
-    let out = bench(&["pipeline", "--realizations", "20", "--write-only", "--dir", w.path().to_str().unwrap()]);
+    let out = bench(&[
+        "pipeline",
+        "--realizations",
+        "20",
+        "--write-only",
+        "--dir",
+        w.path().to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let yaml = String::from_utf8(out.stdout).unwrap();
-    let check = Command::new(env!("CARGO_BIN_EXE_jamflow")).args(["check", "--pipeline", yaml.trim()]).output().unwrap();
-    assert!(String::from_utf8_lossy(&check.stdout).contains("144 tasks"), "{}", String::from_utf8_lossy(&check.stdout));
-    let bad = bench(&["pipeline", "--realizations", "15", "--write-only", "--dir", w.path().to_str().unwrap()]);
+    let check = Command::new(env!("CARGO_BIN_EXE_jamflow"))
+        .args(["check", "--pipeline", yaml.trim()])
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&check.stdout).contains("144 tasks"),
+        "{}",
+        String::from_utf8_lossy(&check.stdout)
+    );
+    let bad = bench(&[
+        "pipeline",
+        "--realizations",
+        "15",
+        "--write-only",
+        "--dir",
+        w.path().to_str().unwrap(),
+    ]);
     assert_eq!(bad.status.code(), Some(2));
 }

@@ -14,7 +14,11 @@ fn example(name: &str) -> PathBuf {
 }
 
 fn inspect(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jamflow")).arg("inspect").args(args).output().expect("run jamflow")
+    Command::new(env!("CARGO_BIN_EXE_jamflow"))
+        .arg("inspect")
+        .args(args)
+        .output()
+        .expect("run jamflow")
 }
 
 fn load(path: &Path) -> packing::Packing {
@@ -93,7 +97,10 @@ fn text_output_lists_every_quantity() {
         let p = load(&path);
         let ev = packing::evaluate(&p).unwrap();
         let value = |label: &str| -> f64 {
-            let line = text.lines().find(|l| l.starts_with(label)).unwrap_or_else(|| panic!("no {label} in\n{text}"));
+            let line = text
+                .lines()
+                .find(|l| l.starts_with(label))
+                .unwrap_or_else(|| panic!("no {label} in\n{text}"));
             line[label.len()..].split_whitespace().next().unwrap().parse().unwrap()
         };
         assert_eq!(value("N ") as usize, p.n());
@@ -102,7 +109,10 @@ fn text_output_lists_every_quantity() {
         assert!((value("energy U ") - ev.energy).abs() <= 1e-6 * ev.energy);
         assert!((value("p_int ") - ev.p_int).abs() <= 1e-6 * ev.p_int.abs());
         assert!((value("tau_max ") - ev.tau_max).abs() <= 1e-6 * ev.tau_max);
-        assert!((value("|antisym sigma| ") - ev.stress_antisym_norm).abs() <= 1e-6 * ev.stress_antisym_norm);
+        assert!(
+            (value("|antisym sigma| ") - ev.stress_antisym_norm).abs()
+                <= 1e-6 * ev.stress_antisym_norm
+        );
         assert_eq!(value("contacts ") as usize, ev.n_contacts);
         assert!((value("Z ") - ev.z).abs() <= 5e-7);
         assert!((value("mean depth ") - ev.mean_depth).abs() <= 1e-6 * ev.mean_depth);
@@ -184,14 +194,22 @@ fn malformed_file_exits_2_and_names_file_and_line() {
     let out = inspect(&[path.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("bad.xyz") && err.contains("line 5") && err.contains("expected a finite float"), "{err}");
+    assert!(
+        err.contains("bad.xyz")
+            && err.contains("line 5")
+            && err.contains("expected a finite float"),
+        "{err}"
+    );
 
     let path = dir.path().join("noshape.xyz");
     std::fs::write(&path, text.replace("shape=cube", "shape=blob")).unwrap();
     let out = inspect(&[path.to_str().unwrap(), "--json"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("noshape.xyz") && err.contains("line 2") && err.contains("unknown shape"), "{err}");
+    assert!(
+        err.contains("noshape.xyz") && err.contains("line 2") && err.contains("unknown shape"),
+        "{err}"
+    );
 
     let missing = dir.path().join("missing.xyz");
     let out = inspect(&[missing.to_str().unwrap()]);

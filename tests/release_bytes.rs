@@ -68,11 +68,7 @@ fn two_runs_from_empty_caches_differ_in_the_timings_table_only() {
         .and_then(|h| h.rsplit(' ').next())
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("{out}"));
-    assert_eq!(
-        ta.lines().count(),
-        1 + tasks,
-        "a header and one row per task\n{ta}"
-    );
+    assert_eq!(ta.lines().count(), 1 + tasks, "a header and one row per task\n{ta}");
     assert!(ta.lines().next().unwrap() == "task,kind,cache_key,wall_s,cpu_s");
     // No other table carries a time.
     for t in ["packings", "ladder", "methods"] {

@@ -25,7 +25,15 @@ fn tiny_study_runs_end_to_end_then_is_cached() {
     let summary = String::from_utf8_lossy(&first.stdout).to_string();
     assert!(summary.contains(" 0 failed"), "{summary}");
 
-    for f in ["figures/fig2b.svg", "figures/fig_spheres.svg", "data/packings.csv", "data/packings.parquet", "data/ladder.parquet", "data/rdf.csv", "data/README.md"] {
+    for f in [
+        "figures/fig2b.svg",
+        "figures/fig_spheres.svg",
+        "data/packings.csv",
+        "data/packings.parquet",
+        "data/ladder.parquet",
+        "data/rdf.csv",
+        "data/README.md",
+    ] {
         let p = d.path().join("reports").join(f);
         assert!(p.is_file(), "{} missing\n{}", p.display(), text(&first));
     }
@@ -33,7 +41,8 @@ fn tiny_study_runs_end_to_end_then_is_cached() {
     assert!(svg.starts_with("<svg") || svg.contains("<svg"), "not an SVG");
 
     // The Parquet table reads back: 2 shapes x 3 pressures, φ_J fitted for each realization.
-    let t = Table::read_parquet(&PackingRow::SPEC, &d.path().join("reports/data/packings.parquet")).unwrap();
+    let t = Table::read_parquet(&PackingRow::SPEC, &d.path().join("reports/data/packings.parquet"))
+        .unwrap();
     assert_eq!(t.len(), 6, "{t:?}");
     let phi_j = match t.column("phi_j").unwrap() {
         report::ColumnData::F64(v) => v.clone(),
@@ -42,11 +51,15 @@ fn tiny_study_runs_end_to_end_then_is_cached() {
     assert!(phi_j.iter().all(|p| matches!(p, Some(x) if (0.3..0.9).contains(x))), "{phi_j:?}");
     // Which rungs entered each fit: a count (2 or 3 of the 3-step ladder) and that many
     // pressures, listed.
-    let (count, used) = (t.column("phi_j_rungs_used").unwrap(), t.column("phi_j_pressures_used").unwrap());
+    let (count, used) =
+        (t.column("phi_j_rungs_used").unwrap(), t.column("phi_j_pressures_used").unwrap());
     for i in 0..6 {
         let report::Value::U64(k) = count.get(i) else { panic!("row {i}: {count:?}") };
         assert!((2..=3).contains(&k), "row {i}: {k} rungs");
-        assert!(matches!(used.get(i), report::Value::Str(s) if s.split(';').count() == k as usize), "row {i}: {used:?}");
+        assert!(
+            matches!(used.get(i), report::Value::Str(s) if s.split(';').count() == k as usize),
+            "row {i}: {used:?}"
+        );
     }
     let t_order = match t.column("t_order").unwrap() {
         report::ColumnData::F64(v) => v.iter().filter(|x| x.is_some()).count(),
@@ -69,7 +82,9 @@ fn tiny_study_runs_end_to_end_then_is_cached() {
     // export writes one format with the dictionary.
     let ex = jamflow(d.path(), &["export", "--format", "csv", "out"]);
     assert_eq!(ex.status.code(), Some(0), "{}", text(&ex));
-    assert!(d.path().join("out/packings.csv").is_file() && d.path().join("out/README.md").is_file());
+    assert!(
+        d.path().join("out/packings.csv").is_file() && d.path().join("out/README.md").is_file()
+    );
     assert!(!d.path().join("out/packings.parquet").exists());
 
     // plan lists the cached tasks; dag writes Graphviz.

@@ -46,16 +46,27 @@ fn csv_rows(path: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
 fn run_study(study: &str, figures: &str) -> tempfile::TempDir {
     let d = tempfile::tempdir().unwrap();
     std::fs::create_dir_all(d.path().join("studies")).unwrap();
-    std::fs::write(d.path().join("pipeline.yaml"), tiny_pipeline("tiny shear pipeline", figures, "", 2)).unwrap();
+    std::fs::write(
+        d.path().join("pipeline.yaml"),
+        tiny_pipeline("tiny shear pipeline", figures, "", 2),
+    )
+    .unwrap();
     std::fs::write(d.path().join("studies/tiny.yaml"), study).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_jamflow")).current_dir(d.path()).args(["run", "--quiet", "-j", "2"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_jamflow"))
+        .current_dir(d.path())
+        .args(["run", "--quiet", "-j", "2"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
     d
 }
 
 #[test]
 fn shear_response_has_a_positive_modulus_and_dissipates() {
-    let d = run_study(STUDY, "  fig4a: \"strain against pseudo-time\"\n  fig4b: \"Lissajous curves\"\n");
+    let d = run_study(
+        STUDY,
+        "  fig4a: \"strain against pseudo-time\"\n  fig4b: \"Lissajous curves\"\n",
+    );
     for f in ["figures/fig4a.svg", "figures/fig4b.svg", "data/shear_history.csv"] {
         assert!(d.path().join("reports").join(f).is_file(), "{f} missing");
     }
@@ -66,7 +77,9 @@ fn shear_response_has_a_positive_modulus_and_dissipates() {
     for e in std::fs::read_dir(d.path().join("cache/entries")).unwrap() {
         let f = e.unwrap().path().join("out/shear.json");
         if f.is_file() {
-            if let serde_json::Value::Array(v) = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap() {
+            if let serde_json::Value::Array(v) =
+                serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap()
+            {
                 summaries.extend(v);
             }
         }
@@ -86,11 +99,16 @@ fn shear_response_has_a_positive_modulus_and_dissipates() {
         let col = |c: &str| mine.iter().map(|r| r[c].parse::<f64>().unwrap()).collect::<Vec<f64>>();
         let (dtau, eps) = (col("dtau_xy"), col("eps_xy"));
         let amplitude = dtau.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let span = eps.iter().copied().fold(f64::NEG_INFINITY, f64::max) - eps.iter().copied().fold(f64::INFINITY, f64::min);
+        let span = eps.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - eps.iter().copied().fold(f64::INFINITY, f64::min);
         assert!(amplitude > 0.0 && span > 0.0, "{shape}: {amplitude} {span}");
         for l in loops {
             let w = l["work"].as_f64().unwrap();
-            assert!(w >= -1e-2 * amplitude * span, "{shape}: loop work {w} against the box {}", amplitude * span);
+            assert!(
+                w >= -1e-2 * amplitude * span,
+                "{shape}: loop work {w} against the box {}",
+                amplitude * span
+            );
         }
         // G from the first two published rows of the table, by hand: the table keeps ε_xy
         // itself, so the response is −ε_xy (the modulus is fitted on the first two samples,
@@ -99,7 +117,10 @@ fn shear_response_has_a_positive_modulus_and_dissipates() {
         let mine: Vec<_> = rows.iter().filter(|r| r["shape"] == shape).collect();
         let f = |k: usize, c: &str| mine[k][c].parse::<f64>().unwrap();
         let by_hand = (f(1, "dtau_xy") - f(0, "dtau_xy")) / -(f(1, "eps_xy") - f(0, "eps_xy"));
-        assert!((by_hand / g - 1.0).abs() < 1e-8, "{shape}: G = {g} against {by_hand} from the table");
+        assert!(
+            (by_hand / g - 1.0).abs() < 1e-8,
+            "{shape}: G = {g} against {by_hand} from the table"
+        );
         // And the measured stress follows the applied one, with the same sign.
         assert!(f(1, "sigma_int_xy") > 0.0 && f(1, "dtau_xy") > 0.0, "{shape}: {:?}", mine[1]);
     }
@@ -137,29 +158,62 @@ fn a_cube_ramp_yields_and_unloads_from_the_bracket() {
     let d = run_study(YIELD_STUDY, "  fig6: \"ramp\"\n  fig4b: \"Lissajous curves\"\n");
     let data = d.path().join("reports/data");
     let summary = csv_rows(&data.join("shear_summary.csv"));
-    let of = |protocol: &str| summary.iter().find(|r| r["protocol"] == protocol).unwrap_or_else(|| panic!("no {protocol} row in {summary:?}"));
-    let num = |r: &std::collections::BTreeMap<String, String>, c: &str| r[c].parse::<f64>().unwrap_or_else(|_| panic!("{c} = {:?}", r[c]));
+    let of = |protocol: &str| {
+        summary
+            .iter()
+            .find(|r| r["protocol"] == protocol)
+            .unwrap_or_else(|| panic!("no {protocol} row in {summary:?}"))
+    };
+    let num = |r: &std::collections::BTreeMap<String, String>, c: &str| {
+        r[c].parse::<f64>().unwrap_or_else(|_| panic!("{c} = {:?}", r[c]))
+    };
 
     let ramp = of("ramp");
-    assert_eq!((ramp["yielded"].as_str(), ramp["yield_reason"].as_str(), ramp["yield_step"].as_str()), ("true", "strain_jump", "3"), "{ramp:?}");
-    assert!((num(ramp, "tau_y_last_stable_over_p") - 0.010).abs() < 1e-12 && (num(ramp, "tau_y_first_unstable_over_p") - 0.015).abs() < 1e-12, "{ramp:?}");
+    assert_eq!(
+        (ramp["yielded"].as_str(), ramp["yield_reason"].as_str(), ramp["yield_step"].as_str()),
+        ("true", "strain_jump", "3"),
+        "{ramp:?}"
+    );
+    assert!(
+        (num(ramp, "tau_y_last_stable_over_p") - 0.010).abs() < 1e-12
+            && (num(ramp, "tau_y_first_unstable_over_p") - 0.015).abs() < 1e-12,
+        "{ramp:?}"
+    );
     assert_eq!(ramp["tau_y_bracketed"], "true");
     assert!(num(ramp, "yield_strain_jump") > 3.0, "{ramp:?}");
     // Up to t = 3, then down from there: t = 4, 5, 6 at 0.010, 0.005, 0 — not on to 0.1.
     assert_eq!(ramp["steps"], "7");
     assert!((num(ramp, "max_dtau_over_p") - 0.015).abs() < 1e-12);
-    let rows: Vec<_> = csv_rows(&data.join("shear_history.csv")).into_iter().filter(|r| r["protocol"] == "ramp").collect();
+    let rows: Vec<_> = csv_rows(&data.join("shear_history.csv"))
+        .into_iter()
+        .filter(|r| r["protocol"] == "ramp")
+        .collect();
     let dtau: Vec<f64> = rows.iter().map(|r| num(r, "dtau_xy") / num(r, "p_ext")).collect();
     let want = [0.0, 0.005, 0.010, 0.015, 0.010, 0.005, 0.0];
-    assert!(dtau.len() == want.len() && dtau.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12), "{dtau:?}");
+    assert!(
+        dtau.len() == want.len() && dtau.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12),
+        "{dtau:?}"
+    );
     let stable: Vec<&str> = rows.iter().map(|r| r["stable"].as_str()).collect();
     assert_eq!(&stable[..4], ["true", "true", "true", "false"]);
     assert!(num(&rows[2], "strain_jump") < 1.0, "{:?}", rows[2]);
     // The plastic event compacts the packing and adds face-face contacts (the paper's Sec. III.B).
-    assert!(num(&rows[3], "eps_v") < -1e-2 && num(&rows[3], "z_ff") > num(&rows[2], "z_ff"), "{:?}", rows[3]);
+    assert!(
+        num(&rows[3], "eps_v") < -1e-2 && num(&rows[3], "z_ff") > num(&rows[2], "z_ff"),
+        "{:?}",
+        rows[3]
+    );
 
     let osc = of("oscillatory");
-    assert_eq!((osc["yielded"].as_str(), osc["yield_step"].as_str(), osc["tau_y_last_stable_over_p"].as_str()), ("false", "", ""), "{osc:?}");
+    assert_eq!(
+        (
+            osc["yielded"].as_str(),
+            osc["yield_step"].as_str(),
+            osc["tau_y_last_stable_over_p"].as_str()
+        ),
+        ("false", "", ""),
+        "{osc:?}"
+    );
     assert_eq!(osc["steps"], "9");
     assert!(num(osc, "modulus") > 0.0);
 

@@ -15,18 +15,33 @@ use std::time::{Duration, Instant};
 use common::{jamflow, text, tiny_setup};
 
 fn jamflow_env(dir: &Path, args: &[&str], cache: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_jamflow")).current_dir(dir).args(args).env("JAMFLOW_CACHE_DIR", cache).output().expect("jamflow runs")
+    Command::new(env!("CARGO_BIN_EXE_jamflow"))
+        .current_dir(dir)
+        .args(args)
+        .env("JAMFLOW_CACHE_DIR", cache)
+        .output()
+        .expect("jamflow runs")
 }
 
 /// Entry directories of a cache, sorted.
 fn entries(cache: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(cache.join("entries")).into_iter().flatten().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> = std::fs::read_dir(cache.join("entries"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
     v.sort();
     v
 }
 
 fn staging(cache: &Path) -> Vec<String> {
-    std::fs::read_dir(cache.join("tmp")).into_iter().flatten().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect()
+    std::fs::read_dir(cache.join("tmp"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect()
 }
 
 /// Bytes a tmpfs needs for the files below `dir` (whole pages per file).
@@ -49,7 +64,11 @@ struct Tmpfs(PathBuf);
 impl Tmpfs {
     fn mount(dir: &Path, bytes: u64) -> Result<Tmpfs, String> {
         std::fs::create_dir_all(dir).unwrap();
-        let o = Command::new("mount").args(["-t", "tmpfs", "-o", &format!("size={bytes}"), "tmpfs"]).arg(dir).output().map_err(|e| e.to_string())?;
+        let o = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={bytes}"), "tmpfs"])
+            .arg(dir)
+            .output()
+            .map_err(|e| e.to_string())?;
         if !o.status.success() {
             return Err(String::from_utf8_lossy(&o.stderr).trim().to_string());
         }
@@ -57,7 +76,11 @@ impl Tmpfs {
     }
 
     fn resize(&self, bytes: u64) {
-        let o = Command::new("mount").args(["-o", &format!("remount,size={bytes}")]).arg(&self.0).output().unwrap();
+        let o = Command::new("mount")
+            .args(["-o", &format!("remount,size={bytes}")])
+            .arg(&self.0)
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
 }
@@ -94,10 +117,18 @@ fn a_full_disk_stops_the_run_with_the_path_and_a_rerun_resumes_once_space_is_fre
     assert_eq!(o.status.code(), Some(1), "{out}");
     assert!(out.contains("STOPPED: the file system is full"), "{out}");
     assert!(out.contains("No space left on device"), "{out}");
-    assert!(out.contains(&mnt.display().to_string()), "the error names the path on the full disk\n{out}");
+    assert!(
+        out.contains(&mnt.display().to_string()),
+        "the error names the path on the full disk\n{out}"
+    );
     // What is stored is complete and intact; nothing half-written is left.
     let stored = entries(&cache);
-    assert!(!stored.is_empty() && stored.len() < entries(&ref_cache).len(), "{} of {} entries\n{out}", stored.len(), entries(&ref_cache).len());
+    assert!(
+        !stored.is_empty() && stored.len() < entries(&ref_cache).len(),
+        "{} of {} entries\n{out}",
+        stored.len(),
+        entries(&ref_cache).len()
+    );
     assert!(staging(&cache).is_empty(), "{:?}", staging(&cache));
     let v = jamflow_env(d.path(), &["cache", "verify"], &cache);
     assert_eq!(v.status.code(), Some(0), "{}", text(&v));
@@ -109,13 +140,19 @@ fn a_full_disk_stops_the_run_with_the_path_and_a_rerun_resumes_once_space_is_fre
     let out = text(&o);
     assert_eq!(o.status.code(), Some(0), "{out}");
     assert!(out.contains(&format!("{} cached", stored.len())), "{out}");
-    assert_eq!(entries(&cache), entries(&ref_cache), "the resumed run made other entries than an uninterrupted one");
+    assert_eq!(
+        entries(&cache),
+        entries(&ref_cache),
+        "the resumed run made other entries than an uninterrupted one"
+    );
 }
 
 /// A pipeline whose jams of 100 tetrahedra take a few seconds each (time to send a signal).
 fn slow_setup() -> tempfile::TempDir {
     let d = tiny_setup();
-    let study = std::fs::read_to_string(d.path().join("studies/tiny.yaml")).unwrap().replace("sizes: [20]", "sizes: [100]");
+    let study = std::fs::read_to_string(d.path().join("studies/tiny.yaml"))
+        .unwrap()
+        .replace("sizes: [20]", "sizes: [100]");
     std::fs::write(d.path().join("studies/tiny.yaml"), study).unwrap();
     d
 }
@@ -137,14 +174,20 @@ fn interrupt_with(signal: &str, code: i32, name: &str) {
         assert!(t0.elapsed() < Duration::from_secs(60), "no task started");
         std::thread::sleep(Duration::from_millis(5));
     }
-    let k = Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap();
+    let k = Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(k.success());
     let t_signal = Instant::now();
     let o = child.wait_with_output().unwrap();
     let took = t_signal.elapsed();
     let out = text(&o);
     assert_eq!(o.status.code(), Some(code), "{out}");
-    assert!(out.contains(&format!("interrupted by {name}")) && out.contains("running task(s) (jam/"), "{out}");
+    assert!(
+        out.contains(&format!("interrupted by {name}")) && out.contains("running task(s) (jam/"),
+        "{out}"
+    );
     // Promptly: not after the running jam finishes (the executor looks every 250 ms).
     assert!(took < Duration::from_secs(5), "took {took:?} to stop\n{out}");
     assert!(staging(&cache).is_empty(), "{:?}", staging(&cache));

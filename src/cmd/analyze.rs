@@ -57,7 +57,10 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     // The flags' ranges, checked here so the message names the flag (the YAML's analysis
     // settings have the same limits).
     if !(args.face_face_deg > 0.0 && args.face_face_deg <= 90.0) {
-        return Err(anyhow::Error::new(BadInput(format!("--face-face-deg {}: expected an angle in (0, 90] degrees", args.face_face_deg))));
+        return Err(anyhow::Error::new(BadInput(format!(
+            "--face-face-deg {}: expected an angle in (0, 90] degrees",
+            args.face_face_deg
+        ))));
     }
     let r_max = settings.rdf.r_max;
     // The analysis' own test: at most 10^6 bins up to r_max.
@@ -74,7 +77,9 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     settings.rdf.t_bin_width = args.t_bin_width;
     let a = match analysis::adapt::analyze_packing(&p, h0, &settings) {
         Ok(a) => a,
-        Err(e @ analysis::AnalysisError::Setting { .. }) => return Err(anyhow::Error::new(BadInput(e.to_string()))),
+        Err(e @ analysis::AnalysisError::Setting { .. }) => {
+            return Err(anyhow::Error::new(BadInput(e.to_string())))
+        }
         Err(e) => return Err(e).with_context(|| format!("analysing {path}")),
     };
     if args.json {
@@ -98,22 +103,38 @@ fn text_report(path: &str, a: &analysis::Analysis) -> String {
     let _ = writeln!(o, "shape            {}", a.shape);
     let _ = writeln!(o, "phi              {:.6}  (V = {:.6} V_p)", a.phi, a.volume);
     let t = &a.translational_order;
-    let _ = writeln!(o, "\n# translational order (r in units of R_min = {:.6} V_p^(1/3))", a.rdf.r_min_length);
-    let _ = writeln!(o, "T                {:.6}  over r/R_min in [{}, {}], bins of {} R_min", t.t, t.t_range[0], t.t_range[1], t.bin_width);
+    let _ = writeln!(
+        o,
+        "\n# translational order (r in units of R_min = {:.6} V_p^(1/3))",
+        a.rdf.r_min_length
+    );
+    let _ = writeln!(
+        o,
+        "T                {:.6}  over r/R_min in [{}, {}], bins of {} R_min",
+        t.t, t.t_range[0], t.t_range[1], t.bin_width
+    );
     let _ = writeln!(o, "T_random         {:.6}  (ideal gas at the same N, density and bins: T's counting-noise floor)", t.t_random);
     let _ = writeln!(o, "T_literal        {:.6}  over r/R_min in [{}, {}] (R_min read as half the contact separation)", t.t_literal, t.t_literal_range[0], t.t_literal_range[1]);
     let c = &a.contacts;
     let _ = writeln!(o, "\n# contacts");
     let _ = writeln!(o, "contacts         {}", c.n_contacts);
     let _ = writeln!(o, "Z                {:.6}", c.z);
-    let _ = writeln!(o, "rattlers         {}  (fewer than 4 contacts, removed iteratively)", c.n_rattlers);
+    let _ = writeln!(
+        o,
+        "rattlers         {}  (fewer than 4 contacts, removed iteratively)",
+        c.n_rattlers
+    );
     let _ = writeln!(o, "Z (no rattlers)  {:.6}", c.z_no_rattlers);
     let _ = writeln!(o, "face-face        {}  (theta_ff < {} deg)", c.n_face_face, c.face_face_deg);
     let _ = writeln!(o, "Z_ff             {:.6}", c.z_ff);
     let cl = &a.clusters;
     let _ = writeln!(o, "\n# face-face clusters");
     let _ = writeln!(o, "largest          {}  ({:.4} of N)", cl.largest, cl.largest_fraction);
-    let _ = writeln!(o, "percolating      {}  (max winding rank {})", cl.n_percolating, cl.max_winding_rank);
+    let _ = writeln!(
+        o,
+        "percolating      {}  (max winding rank {})",
+        cl.n_percolating, cl.max_winding_rank
+    );
     for (k, x) in cl.clusters.iter().enumerate().filter(|(_, x)| x.winding_rank > 0) {
         let _ = writeln!(o, "  cluster {k}: size {}, winding basis {:?}", x.size, x.winding_basis);
     }
@@ -126,7 +147,11 @@ fn text_report(path: &str, a: &analysis::Analysis) -> String {
         let _ = writeln!(o, "S2' = 2 lambda_max(Q')-1  {:.6}", order.s2_prime);
         let _ = writeln!(o, "S2_lit = 2 lambda_max(Q)-1 {:.6}", order.s2_literal);
         for d in &order.directors {
-            let _ = writeln!(o, "  director [{:+.4} {:+.4} {:+.4}]  S2 {:.6}", d.axis[0], d.axis[1], d.axis[2], d.s2);
+            let _ = writeln!(
+                o,
+                "  director [{:+.4} {:+.4} {:+.4}]  S2 {:.6}",
+                d.axis[0], d.axis[1], d.axis[2], d.s2
+            );
         }
         if let Some(b) = &nematic.baseline {
             let _ = writeln!(o, "random baseline (N = {}, {} draws): S2 {:.4} ± {:.4}, S2' {:.4} ± {:.4}, S2_lit {:.4} ± {:.4}", b.n, b.draws, b.s2_mean, b.s2_std, b.s2_prime_mean, b.s2_prime_std, b.s2_literal_mean, b.s2_literal_std);
@@ -135,7 +160,11 @@ fn text_report(path: &str, a: &analysis::Analysis) -> String {
     if let Some(s) = &a.stress {
         let _ = writeln!(o, "\n# stress (Y, compression positive)");
         let _ = writeln!(o, "p_int            {:.6e}", s.pressure);
-        let _ = writeln!(o, "principal        {:.6e} {:.6e} {:.6e}", s.principal[0], s.principal[1], s.principal[2]);
+        let _ = writeln!(
+            o,
+            "principal        {:.6e} {:.6e} {:.6e}",
+            s.principal[0], s.principal[1], s.principal[2]
+        );
         let _ = writeln!(o, "tau_max          {:.6e}", s.tau_max);
         let _ = writeln!(o, "|antisym|        {:.6e}", s.antisymmetric_norm);
     }
@@ -152,10 +181,23 @@ fn text_report(path: &str, a: &analysis::Analysis) -> String {
         let hi = (k + step).min(a.rdf.r.len());
         let n: u64 = a.rdf.counts[k..hi].iter().sum();
         let g: f64 = a.rdf.g[k..hi].iter().sum::<f64>() / (hi - k) as f64;
-        let _ = writeln!(o, "  r/R_min {:5.2}-{:5.2}  g {:8.4}  pairs {n}", k as f64 * a.rdf.bin_width, hi as f64 * a.rdf.bin_width, g);
+        let _ = writeln!(
+            o,
+            "  r/R_min {:5.2}-{:5.2}  g {:8.4}  pairs {n}",
+            k as f64 * a.rdf.bin_width,
+            hi as f64 * a.rdf.bin_width,
+            g
+        );
     }
     let pdf = &a.theta_ff_pdf;
-    let _ = writeln!(o, "\n# theta_ff PDF (bounded KDE, bandwidth {:.4} deg, {} samples, {} above {} deg)", pdf.bandwidth, pdf.n_samples, pdf.n_outside, pdf.x.last().copied().unwrap_or(0.0));
+    let _ = writeln!(
+        o,
+        "\n# theta_ff PDF (bounded KDE, bandwidth {:.4} deg, {} samples, {} above {} deg)",
+        pdf.bandwidth,
+        pdf.n_samples,
+        pdf.n_outside,
+        pdf.x.last().copied().unwrap_or(0.0)
+    );
     for (x, d) in pdf.x.iter().zip(&pdf.density).step_by(8) {
         let _ = writeln!(o, "  {x:6.2} deg  {d:.6e} /deg");
     }

@@ -177,7 +177,12 @@ pub(super) struct Row {
 }
 
 impl Row {
-    pub(super) fn new(item: impl Into<String>, metric: impl Into<String>, samples: &[f64], unit: &'static str) -> Row {
+    pub(super) fn new(
+        item: impl Into<String>,
+        metric: impl Into<String>,
+        samples: &[f64],
+        unit: &'static str,
+    ) -> Row {
         Row {
             item: item.into(),
             metric: metric.into(),
@@ -189,7 +194,12 @@ impl Row {
             note: String::new(),
         }
     }
-    pub(super) fn value(item: impl Into<String>, metric: impl Into<String>, v: f64, unit: &'static str) -> Row {
+    pub(super) fn value(
+        item: impl Into<String>,
+        metric: impl Into<String>,
+        v: f64,
+        unit: &'static str,
+    ) -> Row {
         let mut r = Row::new(item, metric, &[v], unit);
         r.min = f64::NAN;
         r
@@ -252,13 +262,17 @@ fn median(v: &[f64]) -> f64 {
 
 /// Least-squares slope b of ln t = a + b ln N over the finite points (NaN for fewer than 2).
 fn scaling_exponent(points: &[(f64, f64)]) -> f64 {
-    let pts: Vec<(f64, f64)> =
-        points.iter().filter(|(n, t)| *n > 0.0 && *t > 0.0 && t.is_finite()).map(|(n, t)| (n.ln(), t.ln())).collect();
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(n, t)| *n > 0.0 && *t > 0.0 && t.is_finite())
+        .map(|(n, t)| (n.ln(), t.ln()))
+        .collect();
     if pts.len() < 2 {
         return f64::NAN;
     }
     let k = pts.len() as f64;
-    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / k, pts.iter().map(|p| p.1).sum::<f64>() / k);
+    let (mx, my) =
+        (pts.iter().map(|p| p.0).sum::<f64>() / k, pts.iter().map(|p| p.1).sum::<f64>() / k);
     let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
     sxy / sxx
@@ -313,12 +327,16 @@ fn cpu_model() -> String {
 /// carries the binary's build-time code fingerprints (`engine_fingerprint`, the first 12 hex
 /// digits of the jam tasks' cache fingerprint, and `analysis_fingerprint`).
 fn git_commit() -> Option<String> {
-    let out = std::process::Command::new("git").args(["rev-parse", "--short", "HEAD"]).output().ok()?;
+    let out =
+        std::process::Command::new("git").args(["rev-parse", "--short", "HEAD"]).output().ok()?;
     if !out.status.success() {
         return None;
     }
     let mut c = String::from_utf8_lossy(&out.stdout).trim().to_string();
-    if let Ok(st) = std::process::Command::new("git").args(["status", "--porcelain", "--untracked-files=no"]).output() {
+    if let Ok(st) = std::process::Command::new("git")
+        .args(["status", "--porcelain", "--untracked-files=no"])
+        .output()
+    {
         if st.status.success() && !st.stdout.is_empty() {
             c.push_str("+dirty");
         }
@@ -337,7 +355,10 @@ fn nproc() -> usize {
 }
 
 fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
-    rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("building a rayon thread pool")
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("building a rayon thread pool")
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -391,12 +412,16 @@ fn bench_overlap(a: &Args) -> anyhow::Result<Section> {
     let mut rows = Vec::new();
     for (k, (label, _, _)) in pairs.iter().enumerate() {
         let s = &samples[k];
-        let mut overlapping_row = Row::new(*label, "overlapping", &times[k][0], "ns").note(format!("{} pairs", s.overlapping.len()));
+        let mut overlapping_row = Row::new(*label, "overlapping", &times[k][0], "ns")
+            .note(format!("{} pairs", s.overlapping.len()));
         if let Some(t) = overlap_target(label) {
             overlapping_row = overlapping_row.target(t);
         }
         rows.push(overlapping_row);
-        rows.push(Row::new(*label, "contact (δ < 1% reach)", &times[k][1], "ns").note(format!("{} pairs", s.contact.len())));
+        rows.push(
+            Row::new(*label, "contact (δ < 1% reach)", &times[k][1], "ns")
+                .note(format!("{} pairs", s.contact.len())),
+        );
         rows.push(
             Row::new(*label, "rejected", &times[k][2], "ns")
                 .target(Target::AtMost(REJECTION_TARGET_NS))
@@ -432,7 +457,10 @@ fn bench_pairs(a: &Args) -> anyhow::Result<Section> {
     let ns = [400usize, 1600, 6400];
     // Tetrahedron-like cutoff with the engine's skin: 2 R_c + 0.4 R_c, R_c = 1.25 (unit volume).
     let (phi, tilt, cutoff) = (0.6, 0.1, 3.0);
-    let loads: Vec<_> = ns.iter().map(|&n| cell::bench_support::random_workload(n, phi, tilt, cutoff, a.seed)).collect();
+    let loads: Vec<_> = ns
+        .iter()
+        .map(|&n| cell::bench_support::random_workload(n, phi, tilt, cutoff, a.seed))
+        .collect();
     let mut found = vec![0usize; ns.len()];
     let mut candidates = vec![0u64; ns.len()];
     // Calls per sample so that one sample lasts about 20 ms (calibrated once, before timing).
@@ -471,7 +499,10 @@ fn bench_pairs(a: &Args) -> anyhow::Result<Section> {
         rows.push(Row::new(format!("N={n}"), "per grain", &per_grain, "ns"));
         pts.push((n as f64, median(&t[k])));
     }
-    rows.push(Row::value("N=400..6400", "exponent b (t ~ N^b)", scaling_exponent(&pts), "").note("no target"));
+    rows.push(
+        Row::value("N=400..6400", "exponent b (t ~ N^b)", scaling_exponent(&pts), "")
+            .note("no target"),
+    );
     Ok(Section {
         name: "pairs",
         notes: vec![format!(
@@ -494,7 +525,11 @@ const P_EXT: f64 = 1e-4;
 const EVAL_SAMPLE_SECONDS: f64 = 0.5;
 
 fn evaluate_shapes() -> [(&'static str, ShapeKind); 3] {
-    [("tetrahedron", ShapeKind::Tetrahedron), ("cube", ShapeKind::Cube), ("s=0.5", ShapeKind::Octahedral { s: 0.5 })]
+    [
+        ("tetrahedron", ShapeKind::Tetrahedron),
+        ("cube", ShapeKind::Cube),
+        ("s=0.5", ShapeKind::Octahedral { s: 0.5 }),
+    ]
 }
 
 fn cache_dir(a: &Args) -> PathBuf {
@@ -504,7 +539,12 @@ fn cache_dir(a: &Args) -> PathBuf {
 /// A jammed packing of `n` grains of `kind` at [`P_EXT`] from `seed`, read from the cache or
 /// jammed now (default relax options) and cached. Returns the packing and whether it was jammed
 /// now (and then its status and wall time).
-fn jammed_base(dir: &Path, kind: ShapeKind, n: usize, seed: u64) -> anyhow::Result<(Packing, String)> {
+fn jammed_base(
+    dir: &Path,
+    kind: ShapeKind,
+    n: usize,
+    seed: u64,
+) -> anyhow::Result<(Packing, String)> {
     let file = dir.join(format!(
         "{}-n{n}-p{P_EXT:e}-seed{seed}-v{}.xyz",
         kind.to_string().replace(':', "_"),
@@ -519,7 +559,8 @@ fn jammed_base(dir: &Path, kind: ShapeKind, n: usize, seed: u64) -> anyhow::Resu
     }
     let spec = JamSpec { shape: kind, n, seed, p_ext: P_EXT, ..JamSpec::default() };
     let t = Instant::now();
-    let j = jam(&spec, &RelaxOptions::default(), None).with_context(|| format!("jamming {n} {kind} grains"))?;
+    let j = jam(&spec, &RelaxOptions::default(), None)
+        .with_context(|| format!("jamming {n} {kind} grains"))?;
     let how = format!(
         "jammed now in {:.1} s, {} ({} iterations)",
         t.elapsed().as_secs_f64(),
@@ -540,7 +581,8 @@ fn jammed_base(dir: &Path, kind: ShapeKind, n: usize, seed: u64) -> anyhow::Resu
 /// integer offset t has fractional coordinates (s_i + t) / m (componentwise). The new cell is
 /// brought to its symmetric form h~' = R (h~ diag(m)); lab-frame orientations rotate by R.
 fn supercell(p: &Packing, m: [usize; 3]) -> anyhow::Result<Packing> {
-    let h = *p.cell.h() * Matrix3::from_diagonal(&Vector3::new(m[0] as f64, m[1] as f64, m[2] as f64));
+    let h =
+        *p.cell.h() * Matrix3::from_diagonal(&Vector3::new(m[0] as f64, m[1] as f64, m[2] as f64));
     let (cell, r) = cell::Cell::from_lattice_vectors_with_rotation(h).context("supercell")?;
     let rot = UnitQuaternion::from_matrix(&r);
     let mut s = Vec::with_capacity(p.n() * m[0] * m[1] * m[2]);
@@ -582,7 +624,8 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
     let t0 = Instant::now();
     let dir = cache_dir(a);
     let threads = &a.threads;
-    let pools: Vec<rayon::ThreadPool> = threads.iter().map(|&t| pool(t)).collect::<anyhow::Result<_>>()?;
+    let pools: Vec<rayon::ThreadPool> =
+        threads.iter().map(|&t| pool(t)).collect::<anyhow::Result<_>>()?;
     let mut notes = vec![
         format!(
             "sim::Enthalpy::eval (H and its full gradient: positions, rotations, 6 metric entries; neighbour list \
@@ -606,7 +649,8 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
             debug_assert_eq!(p.n(), n);
             let rc = p.shape.circumradius();
             let config = EnthalpyConfig::default();
-            let nl = cell::NeighborList::build(&p.cell, &p.s, 2.0 * rc, config.skin_factor * rc).context("neighbour list")?;
+            let nl = cell::NeighborList::build(&p.cell, &p.s, 2.0 * rc, config.skin_factor * rc)
+                .context("neighbour list")?;
             let mut obj = Enthalpy::new(p, ExternalStress::hydrostatic(P_EXT), config)?;
             let x = obj.initial_x();
             let mut g = vec![0.0; x.len()];
@@ -620,7 +664,9 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
             pools[0].install(|| obj.eval(&x, &mut g));
             let t = Instant::now();
             pools[0].install(|| obj.eval(&x, &mut g));
-            let reps = ((EVAL_SAMPLE_SECONDS / t.elapsed().as_secs_f64().max(1e-7)).ceil() as usize).clamp(1, 10_000);
+            let reps = ((EVAL_SAMPLE_SECONDS / t.elapsed().as_secs_f64().max(1e-7)).ceil()
+                as usize)
+                .clamp(1, 10_000);
             cases.push(EvalCase {
                 label: format!("{shape} N={n}"),
                 shape,
@@ -643,8 +689,11 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
         for (k, c) in cases.iter_mut().enumerate() {
             let mut first = None;
             // Alternate the order of the thread counts between repeats.
-            let order: Vec<usize> =
-                if rep % 2 == 0 { (0..threads.len()).collect() } else { (0..threads.len()).rev().collect() };
+            let order: Vec<usize> = if rep % 2 == 0 {
+                (0..threads.len()).collect()
+            } else {
+                (0..threads.len()).rev().collect()
+            };
             for &ti in &order {
                 let (obj, x, g, reps) = (&mut c.obj, &c.x, &mut c.g, c.reps);
                 let (w, cpu_t, h) = pools[ti].install(|| {
@@ -676,24 +725,36 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
     let t1 = threads[0];
     for (k, c) in cases.iter().enumerate() {
         let ms: Vec<f64> = wall[k][0].iter().map(|v| v * 1e3).collect();
-        let per_pair: Vec<f64> = wall[k][0].iter().map(|v| v * 1e9 / c.nl_pairs.max(1) as f64).collect();
-        let per_contact: Vec<f64> = wall[k][0].iter().map(|v| v * 1e9 / c.contacts.max(1) as f64).collect();
+        let per_pair: Vec<f64> =
+            wall[k][0].iter().map(|v| v * 1e9 / c.nl_pairs.max(1) as f64).collect();
+        let per_contact: Vec<f64> =
+            wall[k][0].iter().map(|v| v * 1e9 / c.contacts.max(1) as f64).collect();
         let cpu_ms: Vec<f64> = cpu[k].iter().map(|v| v * 1e3).collect();
         rows.push(Row::new(&c.label, format!("eval, {t1} thread(s)"), &ms, "ms").note(format!(
             "{} list pairs, {} contacts, {} evals/sample",
             c.nl_pairs, c.contacts, c.reps
         )));
-        rows.push(Row::new(&c.label, "CPU time (1st thread count)", &cpu_ms, "ms").note("CLOCK_THREAD_CPUTIME_ID"));
-        let cpu_pair: Vec<f64> = cpu[k].iter().map(|v| v * 1e9 / c.nl_pairs.max(1) as f64).collect();
-        let cpu_contact: Vec<f64> = cpu[k].iter().map(|v| v * 1e9 / c.contacts.max(1) as f64).collect();
+        rows.push(
+            Row::new(&c.label, "CPU time (1st thread count)", &cpu_ms, "ms")
+                .note("CLOCK_THREAD_CPUTIME_ID"),
+        );
+        let cpu_pair: Vec<f64> =
+            cpu[k].iter().map(|v| v * 1e9 / c.nl_pairs.max(1) as f64).collect();
+        let cpu_contact: Vec<f64> =
+            cpu[k].iter().map(|v| v * 1e9 / c.contacts.max(1) as f64).collect();
         rows.push(Row::new(&c.label, "per list pair", &per_pair, "ns"));
         rows.push(Row::new(&c.label, "per list pair, CPU", &cpu_pair, "ns"));
         rows.push(Row::new(&c.label, "per contact", &per_contact, "ns"));
         rows.push(Row::new(&c.label, "per contact, CPU", &cpu_contact, "ns"));
         for ti in 1..threads.len() {
             let sp: Vec<f64> = wall[k][0].iter().zip(&wall[k][ti]).map(|(a, b)| a / b).collect();
-            let mut r = Row::new(&c.label, format!("speedup {} vs {} threads", threads[ti], t1), &sp, "x")
-                .note(if identical[k] { "H bit-identical across thread counts" } else { "H DIFFERS across thread counts" });
+            let mut r =
+                Row::new(&c.label, format!("speedup {} vs {} threads", threads[ti], t1), &sp, "x")
+                    .note(if identical[k] {
+                        "H bit-identical across thread counts"
+                    } else {
+                        "H DIFFERS across thread counts"
+                    });
             if t1 == 1 && threads[ti] == 2 {
                 r = r.target(Target::AtLeast(1.7));
             }
@@ -702,19 +763,37 @@ fn bench_evaluate(a: &Args) -> anyhow::Result<Section> {
     }
     for (shape, _) in evaluate_shapes() {
         let pts = |times: &Vec<Vec<f64>>| -> Vec<(f64, f64)> {
-            cases.iter().zip(times).filter(|(c, _)| c.shape == shape).map(|(c, t)| (c.n as f64, median(t))).collect()
+            cases
+                .iter()
+                .zip(times)
+                .filter(|(c, _)| c.shape == shape)
+                .map(|(c, t)| (c.n as f64, median(t)))
+                .collect()
         };
         let wall1: Vec<Vec<f64>> = wall.iter().map(|w| w[0].clone()).collect();
         rows.push(
-            Row::value(format!("{shape} N=100..1600"), format!("exponent b (t ~ N^b), {t1} thread(s)"), scaling_exponent(&pts(&wall1)), "")
-                .target(Target::AtMost(1.1)),
+            Row::value(
+                format!("{shape} N=100..1600"),
+                format!("exponent b (t ~ N^b), {t1} thread(s)"),
+                scaling_exponent(&pts(&wall1)),
+                "",
+            )
+            .target(Target::AtMost(1.1)),
         );
         rows.push(
-            Row::value(format!("{shape} N=100..1600"), "exponent b from CPU time", scaling_exponent(&pts(&cpu)), "")
-                .target(Target::AtMost(1.1)),
+            Row::value(
+                format!("{shape} N=100..1600"),
+                "exponent b from CPU time",
+                scaling_exponent(&pts(&cpu)),
+                "",
+            )
+            .target(Target::AtMost(1.1)),
         );
     }
-    notes.push(format!("load average during this section: see the machine facts; nproc = {}", nproc()));
+    notes.push(format!(
+        "load average during this section: see the machine facts; nproc = {}",
+        nproc()
+    ));
     Ok(Section { name: "evaluate", notes, rows, wall_seconds: t0.elapsed().as_secs_f64() })
 }
 
@@ -742,7 +821,8 @@ fn analysis_once(seed: u64) -> anyhow::Result<(f64, f64)> {
 fn bench_analysis(a: &Args) -> anyhow::Result<Section> {
     let t0 = Instant::now();
     let exe = std::env::current_exe().context("locating the jamflow executable")?;
-    let (mut cold, mut cold_cpu, mut warm, mut warm_cpu) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut cold, mut cold_cpu, mut warm, mut warm_cpu) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     // Warm the baseline memo of this process once before the warm samples.
     analysis_once(a.seed)?;
     for _ in 0..a.repeats {
@@ -754,7 +834,8 @@ fn bench_analysis(a: &Args) -> anyhow::Result<Section> {
         if !out.status.success() {
             anyhow::bail!("cold analysis probe failed: {}", String::from_utf8_lossy(&out.stderr));
         }
-        let v: Value = serde_json::from_slice(&out.stdout).context("reading the cold analysis probe")?;
+        let v: Value =
+            serde_json::from_slice(&out.stdout).context("reading the cold analysis probe")?;
         cold.push(v["wall_seconds"].as_f64().unwrap_or(f64::NAN));
         cold_cpu.push(v["cpu_seconds"].as_f64().unwrap_or(f64::NAN));
         let (w, c) = analysis_once(a.seed)?;
@@ -791,12 +872,19 @@ fn bench_jam(a: &Args) -> anyhow::Result<Section> {
     let mut rows = Vec::new();
     for &n in &ns {
         let runs = if n <= 100 { a.repeats.clamp(1, 3) } else { 1 };
-        let spec = JamSpec { shape: ShapeKind::Tetrahedron, n, seed: a.seed, p_ext: P_EXT, ..JamSpec::default() };
+        let spec = JamSpec {
+            shape: ShapeKind::Tetrahedron,
+            n,
+            seed: a.seed,
+            p_ext: P_EXT,
+            ..JamSpec::default()
+        };
         let (mut wall, mut cpu) = (Vec::new(), Vec::new());
         let mut last = None;
         for _ in 0..runs {
             let s = Instant::now();
-            let j = jam(&spec, &RelaxOptions::default(), None).with_context(|| format!("jamming {n} tetrahedra"))?;
+            let j = jam(&spec, &RelaxOptions::default(), None)
+                .with_context(|| format!("jamming {n} tetrahedra"))?;
             wall.push(s.elapsed().as_secs_f64());
             let pre = j.precompression.as_ref().and_then(|r| r.cpu_seconds).unwrap_or(0.0);
             cpu.push(j.relaxed.report.cpu_seconds.map_or(f64::NAN, |c| c + pre));
@@ -874,7 +962,12 @@ fn print_table(machine: &Value, sections: &[Section]) {
         machine["analysis_fingerprint"].as_str().unwrap_or("?"),
     );
     let load = |k: &str| {
-        machine[k].as_array().map_or("unknown".into(), |v| v.iter().map(|x| format!("{:.2}", x.as_f64().unwrap_or(0.0))).collect::<Vec<_>>().join(" "))
+        machine[k].as_array().map_or("unknown".into(), |v| {
+            v.iter()
+                .map(|x| format!("{:.2}", x.as_f64().unwrap_or(0.0)))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
     };
     println!("load average (1/5/15 min): start {}, end {}", load("load_start"), load("load_end"));
     for s in sections {
@@ -947,11 +1040,20 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     if !(args.seconds.is_finite() && args.seconds >= 0.0) {
         return Err(bad(format!("--seconds = {} must be finite and >= 0", args.seconds)));
     }
-    if args.what == What::Pipeline && (args.realizations == 0 || !args.realizations.is_multiple_of(10)) {
-        return Err(bad(format!("--realizations {}: expected a positive multiple of 10 (5 sizes x 2 cells x seeds)", args.realizations)));
+    if args.what == What::Pipeline
+        && (args.realizations == 0 || !args.realizations.is_multiple_of(10))
+    {
+        return Err(bad(format!(
+            "--realizations {}: expected a positive multiple of 10 (5 sizes x 2 cells x seeds)",
+            args.realizations
+        )));
     }
     if args.jobs == 0 || args.jobs > pipeline::cli::MAX_JOBS {
-        return Err(bad(format!("--jobs {}: expected 1 to {}", args.jobs, pipeline::cli::MAX_JOBS)));
+        return Err(bad(format!(
+            "--jobs {}: expected 1 to {}",
+            args.jobs,
+            pipeline::cli::MAX_JOBS
+        )));
     }
     if args.what == What::Pipeline && args.write_only {
         let dir = super::bench_pipeline::bench_dir(&args);
@@ -961,7 +1063,10 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     }
     if args.what == What::AnalysisCold {
         let (wall, cpu) = analysis_once(args.seed)?;
-        println!("{}", json!({ "wall_seconds": wall, "cpu_seconds": if cpu.is_finite() { json!(cpu) } else { Value::Null } }));
+        println!(
+            "{}",
+            json!({ "wall_seconds": wall, "cpu_seconds": if cpu.is_finite() { json!(cpu) } else { Value::Null } })
+        );
         return Ok(0);
     }
     let date = utc_now();
@@ -982,7 +1087,12 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
             What::All | What::AnalysisCold => unreachable!("expanded above"),
         }?;
         if !args.json {
-            eprintln!("bench: {} done in {:.1} s (load {})", s.name, s.wall_seconds, fmt_load(load_average()));
+            eprintln!(
+                "bench: {} done in {:.1} s (load {})",
+                s.name,
+                s.wall_seconds,
+                fmt_load(load_average())
+            );
         }
         sections.push(s);
     }
@@ -1031,7 +1141,8 @@ mod tests {
 
     #[test]
     fn exponent_of_a_power_law_is_recovered() {
-        let pts: Vec<(f64, f64)> = [100.0, 400.0, 1600.0].iter().map(|&n: &f64| (n, 3e-7 * n.powf(1.07))).collect();
+        let pts: Vec<(f64, f64)> =
+            [100.0, 400.0, 1600.0].iter().map(|&n: &f64| (n, 3e-7 * n.powf(1.07))).collect();
         assert!((scaling_exponent(&pts) - 1.07).abs() < 1e-12);
         assert!(scaling_exponent(&pts[..1]).is_nan());
     }
@@ -1058,10 +1169,19 @@ mod tests {
         // base's energy times the copy count and the same stress, contacts scale likewise.
         let shape = Shape::new(ShapeKind::Cube).unwrap();
         let l = 3.2;
-        let cell = cell::Cell::from_lattice_vectors(Matrix3::new(l, 0.3, 0.0, 0.0, l, 0.2, 0.0, 0.0, l)).unwrap();
-        let s: Vec<Vector3<f64>> = (0..8).map(|i| Vector3::new(0.13 * i as f64, (0.37 * i as f64) % 1.0, (0.61 * i as f64) % 1.0)).collect();
-        let q: Vec<UnitQuaternion<f64>> =
-            (0..8).map(|i| UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.2 * i as f64, 0.1 * i as f64))).collect();
+        let cell =
+            cell::Cell::from_lattice_vectors(Matrix3::new(l, 0.3, 0.0, 0.0, l, 0.2, 0.0, 0.0, l))
+                .unwrap();
+        let s: Vec<Vector3<f64>> = (0..8)
+            .map(|i| {
+                Vector3::new(0.13 * i as f64, (0.37 * i as f64) % 1.0, (0.61 * i as f64) % 1.0)
+            })
+            .collect();
+        let q: Vec<UnitQuaternion<f64>> = (0..8)
+            .map(|i| {
+                UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.2 * i as f64, 0.1 * i as f64))
+            })
+            .collect();
         let p = Packing::new(shape, cell, s, q).unwrap();
         let e0 = packing::evaluate(&p).unwrap();
         assert!(e0.n_contacts > 0);

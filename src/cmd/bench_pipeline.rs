@@ -34,7 +34,10 @@ use std::time::Instant;
 
 use anyhow::Context;
 use pipeline::cputime::{rusage_seconds, Who};
-use pipeline::{ExecOptions, InputArtifact, Outcome, ProgressMode, RunContext, TaskError, TaskKind, TaskRunner, TaskSpec};
+use pipeline::{
+    ExecOptions, InputArtifact, Outcome, ProgressMode, RunContext, TaskError, TaskKind, TaskRunner,
+    TaskSpec,
+};
 
 use super::bench::{Args, Row, Section, Target};
 
@@ -110,7 +113,8 @@ pub fn write_study(dir: &Path, realizations: usize) -> anyhow::Result<()> {
             continue;
         }
         if let Some(parent) = p.parent() {
-            std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("creating {}", parent.display()))?;
         }
         std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
     }
@@ -124,15 +128,30 @@ impl TaskRunner for TinyRunner {
     fn code_fingerprint(&self, _kind: TaskKind) -> String {
         "bench-tiny-1".into()
     }
-    fn run(&self, task: &TaskSpec, inputs: &[InputArtifact], out: &Path, _ctx: &RunContext) -> Result<(), TaskError> {
-        std::fs::write(out.join("out.txt"), format!("{} from {} inputs\n", task.name, inputs.len()))?;
+    fn run(
+        &self,
+        task: &TaskSpec,
+        inputs: &[InputArtifact],
+        out: &Path,
+        _ctx: &RunContext,
+    ) -> Result<(), TaskError> {
+        std::fs::write(
+            out.join("out.txt"),
+            format!("{} from {} inputs\n", task.name, inputs.len()),
+        )?;
         Ok(())
     }
 }
 
 /// One timed run of `plan` in this process: (wall s, Σ task wall s, Σ task CPU s, process CPU s,
 /// tasks that ran).
-fn timed_execute(plan: &pipeline::Plan, runner: &dyn TaskRunner, cache: &Path, reports: &Path, jobs: usize) -> anyhow::Result<(f64, f64, f64, f64, usize)> {
+fn timed_execute(
+    plan: &pipeline::Plan,
+    runner: &dyn TaskRunner,
+    cache: &Path,
+    reports: &Path,
+    jobs: usize,
+) -> anyhow::Result<(f64, f64, f64, f64, usize)> {
     let opts = ExecOptions {
         jobs,
         progress: ProgressMode::Never,
@@ -203,14 +222,18 @@ fn cache_census(dir: &Path) -> (u64, u64, u64) {
 
 fn remove_dir(p: &Path) -> anyhow::Result<()> {
     match std::fs::remove_dir_all(p) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e).with_context(|| format!("removing {}", p.display())),
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(e).with_context(|| format!("removing {}", p.display()))
+        }
         _ => Ok(()),
     }
 }
 
 /// The benchmark's directory: `--dir`, else `$TMPDIR/jamflow-bench-pipeline/R<realizations>`.
 pub fn bench_dir(a: &Args) -> PathBuf {
-    a.dir.clone().unwrap_or_else(|| std::env::temp_dir().join("jamflow-bench-pipeline").join(format!("R{}", a.realizations)))
+    a.dir.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join("jamflow-bench-pipeline").join(format!("R{}", a.realizations))
+    })
 }
 
 pub(super) fn bench_pipeline(a: &Args) -> anyhow::Result<Section> {
@@ -232,22 +255,42 @@ pub(super) fn bench_pipeline(a: &Args) -> anyhow::Result<Section> {
         Ok(e.items.iter().all(|t| t.state == pipeline::State::Cached))
     };
     if a.keep_cache && complete()? {
-        rows.push(Row::value("first run", "wall", f64::NAN, "s").note("not run: --keep-cache and every task cached"));
+        rows.push(
+            Row::value("first run", "wall", f64::NAN, "s")
+                .note("not run: --keep-cache and every task cached"),
+        );
     } else {
         remove_dir(&cache)?;
         remove_dir(&reports)?;
-        let (wall, tw, tc, cpu, ran) = timed_execute(&plan, &crate::tasks::Runner, &cache, &reports, a.jobs)?;
-        rows.push(Row::value("first run", "wall", wall, "s").note(format!("{ran} tasks, -j {}", a.jobs)));
-        rows.push(Row::value("first run", "task time (wall, CPU)", tw, "s").note(format!("CPU {tc:.1} s")));
+        let (wall, tw, tc, cpu, ran) =
+            timed_execute(&plan, &crate::tasks::Runner, &cache, &reports, a.jobs)?;
         rows.push(
-            Row::value("first run", "overhead per task", per(wall - tw / a.jobs as f64, ran) * 1e3, "ms")
-                .target(Target::AtMost(OVERHEAD_TARGET_S * 1e3))
-                .note("(wall - task wall / jobs) / tasks"),
+            Row::value("first run", "wall", wall, "s").note(format!("{ran} tasks, -j {}", a.jobs)),
         );
-        rows.push(Row::value("first run", "executor CPU per task", per(cpu - tc, ran) * 1e3, "ms").note("(process CPU - task CPU) / tasks"));
+        rows.push(
+            Row::value("first run", "task time (wall, CPU)", tw, "s")
+                .note(format!("CPU {tc:.1} s")),
+        );
+        rows.push(
+            Row::value(
+                "first run",
+                "overhead per task",
+                per(wall - tw / a.jobs as f64, ran) * 1e3,
+                "ms",
+            )
+            .target(Target::AtMost(OVERHEAD_TARGET_S * 1e3))
+            .note("(wall - task wall / jobs) / tasks"),
+        );
+        rows.push(
+            Row::value("first run", "executor CPU per task", per(cpu - tc, ran) * 1e3, "ms")
+                .note("(process CPU - task CPU) / tasks"),
+        );
     }
     if !complete()? {
-        anyhow::bail!("the benchmark study's cache {} is not complete after its first run", cache.display());
+        anyhow::bail!(
+            "the benchmark study's cache {} is not complete after its first run",
+            cache.display()
+        );
     }
 
     // 2. Tiny tasks: the executor alone.
@@ -256,7 +299,8 @@ pub(super) fn bench_pipeline(a: &Args) -> anyhow::Result<Section> {
     for _ in 0..a.repeats.min(3) {
         remove_dir(&tiny_cache)?;
         remove_dir(&tiny_reports)?;
-        let (wall, tw, tc, cpu, ran) = timed_execute(&plan, &TinyRunner, &tiny_cache, &tiny_reports, a.jobs)?;
+        let (wall, tw, tc, cpu, ran) =
+            timed_execute(&plan, &TinyRunner, &tiny_cache, &tiny_reports, a.jobs)?;
         over.push(per(wall - tw / a.jobs as f64, ran) * 1e3);
         cpu_per.push(per(cpu - tc, ran) * 1e3);
     }
@@ -271,7 +315,11 @@ pub(super) fn bench_pipeline(a: &Args) -> anyhow::Result<Section> {
 
     // 3. check, plan and the no-op run, interleaved.
     let jobs = a.jobs.to_string();
-    let cmds: [(&str, Vec<&str>); 3] = [("check", vec!["check"]), ("plan (all cached)", vec!["plan"]), ("no-op run (all cached)", vec!["run", "-j", &jobs, "--quiet"])];
+    let cmds: [(&str, Vec<&str>); 3] = [
+        ("check", vec!["check"]),
+        ("plan (all cached)", vec!["plan"]),
+        ("no-op run (all cached)", vec!["run", "-j", &jobs, "--quiet"]),
+    ];
     let mut samples = vec![(Vec::new(), Vec::new()); cmds.len()];
     for _ in 0..a.repeats {
         for (k, (_, args)) in cmds.iter().enumerate() {
@@ -294,9 +342,14 @@ pub(super) fn bench_pipeline(a: &Args) -> anyhow::Result<Section> {
     rows.push(
         Row::value("cache", "files per entry", per(files as f64, entries as usize), "")
             .target(Target::AtMost(FILES_TARGET))
-            .note(format!("{files} files, {entries} entries (outputs, metadata, slot records and locks)")),
+            .note(format!(
+                "{files} files, {entries} entries (outputs, metadata, slot records and locks)"
+            )),
     );
-    rows.push(Row::value("cache", "bytes per entry", per(bytes as f64, entries as usize) / 1e3, "kB").note(format!("{:.0} MB allocated", bytes as f64 / 1e6)));
+    rows.push(
+        Row::value("cache", "bytes per entry", per(bytes as f64, entries as usize) / 1e3, "kB")
+            .note(format!("{:.0} MB allocated", bytes as f64 / 1e6)),
+    );
 
     Ok(Section {
         name: "pipeline",
@@ -322,12 +375,24 @@ mod tests {
         let plan = pipeline::load(&dir.path().join("pipeline.yaml"), None).unwrap();
         assert_eq!(plan.tasks().len(), 120 * 7 + 4);
         let counts = plan.counts();
-        assert_eq!((counts[&TaskKind::Jam], counts[&TaskKind::Relax], counts[&TaskKind::PhiJ], counts[&TaskKind::Analyze]), (120, 480, 120, 120));
+        assert_eq!(
+            (
+                counts[&TaskKind::Jam],
+                counts[&TaskKind::Relax],
+                counts[&TaskKind::PhiJ],
+                counts[&TaskKind::Analyze]
+            ),
+            (120, 480, 120, 120)
+        );
         assert!(plan.find("relax/sphere/N40/seed12/fixed/step4").is_some());
         assert!(plan.find("jam/sphere/N20/seed13/variable").is_none());
         // Rewriting the same study leaves the files alone.
-        let before = std::fs::metadata(dir.path().join("pipeline.yaml")).unwrap().modified().unwrap();
+        let before =
+            std::fs::metadata(dir.path().join("pipeline.yaml")).unwrap().modified().unwrap();
         write_study(dir.path(), 120).unwrap();
-        assert_eq!(std::fs::metadata(dir.path().join("pipeline.yaml")).unwrap().modified().unwrap(), before);
+        assert_eq!(
+            std::fs::metadata(dir.path().join("pipeline.yaml")).unwrap().modified().unwrap(),
+            before
+        );
     }
 }

@@ -36,7 +36,12 @@ pub enum Action {
 pub fn run(a: Args) -> anyhow::Result<i32> {
     let mut out = std::io::stdout();
     match a.action {
-        Action::Verify { pipeline, fix } => pipeline::cli::cache_verify(pipeline.path()?, fix, &mut out).map_err(pipeline_error),
-        Action::Gc { pipeline, dry_run } => pipeline::cli::cache_gc(pipeline.path()?, &crate::tasks::Runner, dry_run, &mut out).map_err(pipeline_error),
+        Action::Verify { pipeline, fix } => {
+            pipeline::cli::cache_verify(pipeline.path()?, fix, &mut out).map_err(pipeline_error)
+        }
+        Action::Gc { pipeline, dry_run } => {
+            pipeline::cli::cache_gc(pipeline.path()?, &crate::tasks::Runner, dry_run, &mut out)
+                .map_err(pipeline_error)
+        }
     }
 }

@@ -29,11 +29,20 @@ pub struct Args {
 /// Run the command.
 pub fn run(a: Args) -> anyhow::Result<i32> {
     if !a.dot {
-        return Err(anyhow::Error::new(BadInput("dag: give --dot (Graphviz is the only output format)".into())));
+        return Err(anyhow::Error::new(BadInput(
+            "dag: give --dot (Graphviz is the only output format)".into(),
+        )));
     }
     let path = a.pipeline.path()?;
     let mut buf = Vec::new();
-    let code = pipeline::cli::dag(path, a.profile.as_deref(), &a.targets, Some(&crate::tasks::Runner as &dyn pipeline::TaskRunner), &mut buf).map_err(pipeline_error)?;
+    let code = pipeline::cli::dag(
+        path,
+        a.profile.as_deref(),
+        &a.targets,
+        Some(&crate::tasks::Runner as &dyn pipeline::TaskRunner),
+        &mut buf,
+    )
+    .map_err(pipeline_error)?;
     match &a.output {
         Some(o) => std::fs::write(o, &buf).with_context(|| format!("writing {}", o.display()))?,
         None => std::io::Write::write_all(&mut std::io::stdout(), &buf)?,

@@ -20,12 +20,18 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(a: Args) -> anyhow::Result<i32> {
-    let format: report::Format = a.format.parse().map_err(|e: String| anyhow::Error::new(BadInput(format!("--format: {e}"))))?;
+    let format: report::Format = a
+        .format
+        .parse()
+        .map_err(|e: String| anyhow::Error::new(BadInput(format!("--format: {e}"))))?;
     let plan = pipeline::load(a.pipeline.path()?, None).map_err(pipeline_error)?;
     let src = plan.reports_dir.join("data");
     let tables = report::release::read_release(&src)?;
     if tables.is_empty() {
-        return Err(anyhow::Error::new(BadInput(format!("{}: no tables; run `jamflow run` first", src.display()))));
+        return Err(anyhow::Error::new(BadInput(format!(
+            "{}: no tables; run `jamflow run` first",
+            src.display()
+        ))));
     }
     std::fs::create_dir_all(&a.dir)?;
     let written = report::release::export(&tables, &a.dir, format)?;

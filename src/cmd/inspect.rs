@@ -16,7 +16,6 @@ use anyhow::Context;
 use nalgebra::{Matrix3, Vector3};
 use serde_json::{json, Value};
 
-
 /// Arguments of `jamflow inspect`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -45,7 +44,12 @@ fn shape_json(kind: &geom::ShapeKind) -> Value {
 fn mat_text(name: &str, m: &Matrix3<f64>) -> String {
     let mut out = format!("{name}\n");
     for r in 0..3 {
-        out.push_str(&format!("  [{:>14.6e} {:>14.6e} {:>14.6e}]\n", m[(r, 0)], m[(r, 1)], m[(r, 2)]));
+        out.push_str(&format!(
+            "  [{:>14.6e} {:>14.6e} {:>14.6e}]\n",
+            m[(r, 0)],
+            m[(r, 1)],
+            m[(r, 2)]
+        ));
     }
     out
 }
@@ -111,7 +115,10 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         p.meta.code_version
     ));
     out.push_str(&mat_text("metric g (V_p^(2/3))", p.cell.metric()));
-    out.push_str(&mat_text("cell matrix h~ = g^(1/2), columns = lattice vectors (V_p^(1/3))", p.cell.h()));
+    out.push_str(&mat_text(
+        "cell matrix h~ = g^(1/2), columns = lattice vectors (V_p^(1/3))",
+        p.cell.h(),
+    ));
     out.push_str(&format!("volume V         {:.6} V_p\n", p.cell.volume()));
     out.push_str(&format!("energy U         {:.6e} Y V_p\n", ev.energy));
     out.push_str(&format!("p_int            {:.6e} Y (compression positive)\n", ev.p_int));

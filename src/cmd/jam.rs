@@ -82,13 +82,26 @@ fn bad(msg: String) -> anyhow::Error {
 }
 
 pub(crate) fn relax_options(method: &str, common: &CommonArgs) -> anyhow::Result<RelaxOptions> {
-    let method = Method::from_name(method).ok_or_else(|| bad(format!("unknown method {method:?} (lbfgs, lbfgs-nopre, fire, cg)")))?;
+    let method = Method::from_name(method)
+        .ok_or_else(|| bad(format!("unknown method {method:?} (lbfgs, lbfgs-nopre, fire, cg)")))?;
     if !(common.tol.is_finite() && common.tol > 0.0) {
         return Err(bad(format!("--tol {} must be > 0", common.tol)));
     }
     let t = common.tol;
-    let criterion = Criterion { force: t, torque: t, pressure: t, stress: t, max_iterations: common.max_iterations, ..Criterion::default() };
-    Ok(RelaxOptions { method, criterion, trace_every: common.trace_every, ..RelaxOptions::default() })
+    let criterion = Criterion {
+        force: t,
+        torque: t,
+        pressure: t,
+        stress: t,
+        max_iterations: common.max_iterations,
+        ..Criterion::default()
+    };
+    Ok(RelaxOptions {
+        method,
+        criterion,
+        trace_every: common.trace_every,
+        ..RelaxOptions::default()
+    })
 }
 
 pub(crate) fn mat_json(m: &Matrix3<f64>) -> Value {
@@ -143,7 +156,9 @@ pub(crate) fn spinner(quiet: bool, prefix: String) -> indicatif::ProgressBar {
         return indicatif::ProgressBar::hidden();
     }
     let pb = indicatif::ProgressBar::new_spinner();
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {prefix} {msg}") {
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {prefix} {msg}")
+    {
         pb.set_style(style);
     }
     pb.set_prefix(prefix);
@@ -157,19 +172,30 @@ pub(crate) fn show(pb: &indicatif::ProgressBar, p: &Progress<'_>) {
         return;
     }
     let r = &p.residuals;
-    let worst = [r.force, r.torque, r.pressure, r.stress].iter().flatten().fold(0.0f64, |m, v| m.max(*v));
+    let worst =
+        [r.force, r.torque, r.pressure, r.stress].iter().flatten().fold(0.0f64, |m, v| m.max(*v));
     let phi = p.observables.first().copied().unwrap_or(f64::NAN);
-    pb.set_message(format!("it {} φ {:.5} residual {:.2e} H {:.6e}", p.iteration, phi, worst, p.value));
+    pb.set_message(format!(
+        "it {} φ {:.5} residual {:.2e} H {:.6e}",
+        p.iteration, phi, worst, p.value
+    ));
 }
 
 /// Create `dir`, then write and remove the file `probe` in it; errors name `flag` and `shown`.
 fn probe_dir(flag: &str, shown: &Path, dir: &Path, probe: &Path) -> anyhow::Result<()> {
-    let fail = |what: String, e: std::io::Error| bad(format!("{flag} {}: {what}: {e}", shown.display()));
+    let fail =
+        |what: String, e: std::io::Error| bad(format!("{flag} {}: {what}: {e}", shown.display()));
     if dir.exists() && !dir.is_dir() {
-        return Err(bad(format!("{flag} {}: cannot create the directory {}: a file of that name exists", shown.display(), dir.display())));
+        return Err(bad(format!(
+            "{flag} {}: cannot create the directory {}: a file of that name exists",
+            shown.display(),
+            dir.display()
+        )));
     }
-    std::fs::create_dir_all(dir).map_err(|e| fail(format!("cannot create the directory {}", dir.display()), e))?;
-    std::fs::write(probe, b"").map_err(|e| fail(format!("cannot write in {}", dir.display()), e))?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| fail(format!("cannot create the directory {}", dir.display()), e))?;
+    std::fs::write(probe, b"")
+        .map_err(|e| fail(format!("cannot write in {}", dir.display()), e))?;
     let _ = std::fs::remove_file(probe);
     Ok(())
 }
@@ -179,7 +205,10 @@ fn probe_dir(flag: &str, shown: &Path, dir: &Path, probe: &Path) -> anyhow::Resu
 /// end. The error names the flag and the path; it is bad input (exit code 2).
 pub(crate) fn probe_output_file(flag: &str, path: &Path) -> anyhow::Result<()> {
     if path.is_dir() {
-        return Err(bad(format!("{flag} {}: is a directory; expected a file name", path.display())));
+        return Err(bad(format!(
+            "{flag} {}: is a directory; expected a file name",
+            path.display()
+        )));
     }
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     probe_dir(flag, path, dir, &path.with_extension("probe.tmp"))
@@ -195,9 +224,13 @@ pub(crate) fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("out")));
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("out")
+    ));
     std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
     Ok(())
 }
 
@@ -205,7 +238,8 @@ pub(crate) fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
 pub(crate) fn write_packing(path: &Path, p: &packing::Packing) -> anyhow::Result<()> {
     let mut p = p.clone();
     p.meta.code_version = env!("CARGO_PKG_VERSION").to_string();
-    let text = packing::xyz::to_xyz(&p).with_context(|| format!("formatting {}", path.display()))?;
+    let text =
+        packing::xyz::to_xyz(&p).with_context(|| format!("formatting {}", path.display()))?;
     write_atomic(path, &text)
 }
 
@@ -216,31 +250,54 @@ const MAX_PACKING_BYTES: u64 = 1 << 30;
 /// FIFO or a device cannot make the command wait or read forever.
 pub(crate) fn read_packing(path: &Path) -> anyhow::Result<packing::Packing> {
     let name = path.display().to_string();
-    let text = pipeline::spec::read_regular_text(path, MAX_PACKING_BYTES).map_err(|e| bad(format!("cannot read {name}: {e}")))?;
+    let text = pipeline::spec::read_regular_text(path, MAX_PACKING_BYTES)
+        .map_err(|e| bad(format!("cannot read {name}: {e}")))?;
     packing::xyz::from_xyz(&text).map_err(|e| bad(format!("{name}: {e}")))
 }
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<i32> {
-    let shape = geom::ShapeKind::parse(&args.shape, args.s).map_err(|e| bad(format!("--shape {}: {e}", args.shape)))?;
-    let mode = packing::CellMode::from_name(&args.cell).ok_or_else(|| bad(format!("--cell {:?}: expected variable or fixed", args.cell)))?;
+    let shape = geom::ShapeKind::parse(&args.shape, args.s)
+        .map_err(|e| bad(format!("--shape {}: {e}", args.shape)))?;
+    let mode = packing::CellMode::from_name(&args.cell)
+        .ok_or_else(|| bad(format!("--cell {:?}: expected variable or fixed", args.cell)))?;
     let opts = relax_options(&args.method, &args.common)?;
     let max_n = pipeline::resolve::MAX_GRAINS;
     if !(1..=max_n).contains(&(args.n as u64)) {
         return Err(bad(format!("--n {}: expected a number of grains from 1 to {max_n}", args.n)));
     }
     if !(args.pressure.is_finite() && args.pressure > 0.0) {
-        return Err(bad(format!("--pressure {}: expected a positive finite p_ext (units of Y)", args.pressure)));
+        return Err(bad(format!(
+            "--pressure {}: expected a positive finite p_ext (units of Y)",
+            args.pressure
+        )));
     }
     if !(pipeline::resolve::MIN_PHI_INIT..0.5).contains(&args.phi0) {
-        return Err(bad(format!("--phi0 {}: expected an initial packing fraction in [{:e}, 0.5)", pipeline::error::show_f64(args.phi0), pipeline::resolve::MIN_PHI_INIT)));
+        return Err(bad(format!(
+            "--phi0 {}: expected an initial packing fraction in [{:e}, 0.5)",
+            pipeline::error::show_f64(args.phi0),
+            pipeline::resolve::MIN_PHI_INIT
+        )));
     }
     if !(0.0..1.0).contains(&args.precompress) {
-        return Err(bad(format!("--precompress {}: expected a fraction of p_ext in [0, 1) (0: off)", args.precompress)));
+        return Err(bad(format!(
+            "--precompress {}: expected a fraction of p_ext in [0, 1) (0: off)",
+            args.precompress
+        )));
     }
-    let spec = JamSpec { shape, n: args.n, seed: args.seed, p_ext: args.pressure, mode, phi0: args.phi0, precompress: args.precompress, ..JamSpec::default() };
+    let spec = JamSpec {
+        shape,
+        n: args.n,
+        seed: args.seed,
+        p_ext: args.pressure,
+        mode,
+        phi0: args.phi0,
+        precompress: args.precompress,
+        ..JamSpec::default()
+    };
     // Validate the spec and the output location as input before the long run.
-    sim::protocol::initial_state(&spec).map_err(|e| bad(format!("--n {} --phi0 {}: {e}", args.n, args.phi0)))?;
+    sim::protocol::initial_state(&spec)
+        .map_err(|e| bad(format!("--n {} --phi0 {}: {e}", args.n, args.phi0)))?;
     probe_output_file("-o", &args.output)?;
     let pb = spinner(args.common.quiet, format!("jam {} N={}", args.shape, args.n));
     let mut mon = |p: &Progress<'_>| {

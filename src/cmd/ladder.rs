@@ -12,7 +12,10 @@ use std::path::PathBuf;
 use anyhow::Context;
 use serde_json::json;
 
-use super::jam::{probe_output_dir, read_packing, relax_options, report_json, show, spinner, summary_json, write_atomic, write_packing, CommonArgs};
+use super::jam::{
+    probe_output_dir, read_packing, relax_options, report_json, show, spinner, summary_json,
+    write_atomic, write_packing, CommonArgs,
+};
 use super::BadInput;
 use sim::minimize::Progress;
 
@@ -41,7 +44,9 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<i32> {
     let p = read_packing(&args.input)?;
     if let Some(bad) = args.pressures.iter().find(|p| !(p.is_finite() && **p > 0.0)) {
-        return Err(anyhow::Error::new(BadInput(format!("--pressures: {bad} is not a positive pressure"))));
+        return Err(anyhow::Error::new(BadInput(format!(
+            "--pressures: {bad} is not a positive pressure"
+        ))));
     }
     if args.fit_points < 2 {
         return Err(anyhow::Error::new(BadInput("--fit-points must be at least 2".into())));
@@ -57,29 +62,40 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         show(&pb, pr);
         true
     };
-    let ladder = sim::protocol::ladder(p, &args.pressures, args.fit_points, &opts, Some(&mut mon), |step| {
-        pb.println(format!(
-            "p_ext {:.3e}: {} in {} it, φ {:.5}, ⟨δ⟩ {:.4e}, Z {:.3}",
-            step.p_ext,
-            step.report.status.as_str(),
-            step.report.iterations,
-            step.summary.phi,
-            step.summary.mean_depth,
-            step.summary.z
-        ));
-        let k = written.get();
-        match write_packing(&args.output.join(format!("step_{k}.xyz")), &step.packing) {
-            Ok(()) => written.set(k + 1),
-            Err(e) => {
-                write_error.borrow_mut().get_or_insert(e);
+    let ladder =
+        sim::protocol::ladder(p, &args.pressures, args.fit_points, &opts, Some(&mut mon), |step| {
+            pb.println(format!(
+                "p_ext {:.3e}: {} in {} it, φ {:.5}, ⟨δ⟩ {:.4e}, Z {:.3}",
+                step.p_ext,
+                step.report.status.as_str(),
+                step.report.iterations,
+                step.summary.phi,
+                step.summary.mean_depth,
+                step.summary.z
+            ));
+            let k = written.get();
+            match write_packing(&args.output.join(format!("step_{k}.xyz")), &step.packing) {
+                Ok(()) => written.set(k + 1),
+                Err(e) => {
+                    write_error.borrow_mut().get_or_insert(e);
+                }
             }
-        }
-    });
+        });
     pb.finish_and_clear();
     if let Some(e) = write_error.into_inner() {
-        return Err(e.context(format!("writing the ladder's rungs ({} written to {})", written.get(), args.output.display())));
+        return Err(e.context(format!(
+            "writing the ladder's rungs ({} written to {})",
+            written.get(),
+            args.output.display()
+        )));
     }
-    let ladder = ladder.with_context(|| format!("running the ladder ({} finished rungs written to {})", written.get(), args.output.display()))?;
+    let ladder = ladder.with_context(|| {
+        format!(
+            "running the ladder ({} finished rungs written to {})",
+            written.get(),
+            args.output.display()
+        )
+    })?;
     let steps: Vec<_> = ladder
         .steps
         .iter()
@@ -105,9 +121,24 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     write_atomic(&path, &serde_json::to_string_pretty(&out)?)?;
     match &ladder.fit {
         // Two points give the line but no error estimate (NaN standard error and R²).
-        Some(f) if f.n_points < 3 => eprintln!("ladder: φ_J = {:.5} (no error estimate from {} points); wrote {}", f.phi_j, f.n_points, path.display()),
-        Some(f) => eprintln!("ladder: φ_J = {:.5} ± {:.5} (R² {:.4}, {} points); wrote {}", f.phi_j, f.phi_j_stderr, f.r2, f.n_points, path.display()),
-        None => eprintln!("ladder: no φ_J fit (fewer than two rungs with contacts); wrote {}", path.display()),
+        Some(f) if f.n_points < 3 => eprintln!(
+            "ladder: φ_J = {:.5} (no error estimate from {} points); wrote {}",
+            f.phi_j,
+            f.n_points,
+            path.display()
+        ),
+        Some(f) => eprintln!(
+            "ladder: φ_J = {:.5} ± {:.5} (R² {:.4}, {} points); wrote {}",
+            f.phi_j,
+            f.phi_j_stderr,
+            f.r2,
+            f.n_points,
+            path.display()
+        ),
+        None => eprintln!(
+            "ladder: no φ_J fit (fewer than two rungs with contacts); wrote {}",
+            path.display()
+        ),
     }
     Ok(if args.common.strict && !all_ok { 1 } else { 0 })
 }

@@ -82,7 +82,12 @@ fn bad(msg: String) -> anyhow::Error {
 }
 
 fn list<T: std::str::FromStr>(flag: &str, text: &str) -> anyhow::Result<Vec<T>> {
-    let items: Result<Vec<T>, _> = text.split(',').map(|t| t.trim()).filter(|t| !t.is_empty()).map(|t| t.parse::<T>()).collect();
+    let items: Result<Vec<T>, _> = text
+        .split(',')
+        .map(|t| t.trim())
+        .filter(|t| !t.is_empty())
+        .map(|t| t.parse::<T>())
+        .collect();
     match items {
         Ok(v) if !v.is_empty() => Ok(v),
         _ => Err(bad(format!("{flag} {text:?}: expected a comma-separated list"))),
@@ -116,10 +121,34 @@ pub(crate) fn row_json(r: &Row) -> Value {
 }
 
 const CSV_COLUMNS: [&str; 28] = [
-    "method", "scenario", "shape", "n", "seed", "cell", "p_ext", "p_start", "start_converged", "status", "converged",
-    "iterations", "evaluations", "restarts", "max_iterations", "max_evaluations", "wall_seconds", "cpu_seconds", "phi",
-    "p_int_over_p_ext", "z", "enthalpy", "residual_force", "residual_torque", "residual_pressure", "residual_stress",
-    "shape_drift", "anisotropy",
+    "method",
+    "scenario",
+    "shape",
+    "n",
+    "seed",
+    "cell",
+    "p_ext",
+    "p_start",
+    "start_converged",
+    "status",
+    "converged",
+    "iterations",
+    "evaluations",
+    "restarts",
+    "max_iterations",
+    "max_evaluations",
+    "wall_seconds",
+    "cpu_seconds",
+    "phi",
+    "p_int_over_p_ext",
+    "z",
+    "enthalpy",
+    "residual_force",
+    "residual_torque",
+    "residual_pressure",
+    "residual_stress",
+    "shape_drift",
+    "anisotropy",
 ];
 
 /// The rows as CSV text (header line, then one line per row; empty field for a missing value).
@@ -185,9 +214,12 @@ pub(crate) fn table(rows: &[Row]) -> String {
 }
 
 fn machine() -> Value {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| t.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string()));
+    let cpu = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|t| {
+        t.lines()
+            .find(|l| l.starts_with("model name"))
+            .and_then(|l| l.split(':').nth(1))
+            .map(|s| s.trim().to_string())
+    });
     json!({
         "cpu": cpu,
         "available_parallelism": std::thread::available_parallelism().map(|n| n.get()).ok(),
@@ -209,11 +241,14 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     if let Some(p) = pressures.iter().find(|p| !p.is_finite()) {
         return Err(bad(format!("--pressures {:?}: expected finite pressures, found {p} (NaN and infinities are accepted nowhere)", args.pressures)));
     }
-    let mode = packing::CellMode::from_name(&args.cell).ok_or_else(|| bad(format!("--cell {:?}: expected variable or fixed", args.cell)))?;
+    let mode = packing::CellMode::from_name(&args.cell)
+        .ok_or_else(|| bad(format!("--cell {:?}: expected variable or fixed", args.cell)))?;
     let method_names: Vec<String> = list("--methods", &args.methods)?;
     let methods = method_names
         .iter()
-        .map(|m| MethodId::from_name(m).ok_or_else(|| bad(format!("--methods: unknown method {m:?}"))))
+        .map(|m| {
+            MethodId::from_name(m).ok_or_else(|| bad(format!("--methods: unknown method {m:?}")))
+        })
         .collect::<anyhow::Result<Vec<_>>>()?;
     let scenarios: Vec<String> = list("--scenarios", &args.scenarios)?;
     if let Some(s) = scenarios.iter().find(|s| !["jam", "chain", "common"].contains(&s.as_str())) {
@@ -249,7 +284,10 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
             }
         }
     }
-    let started = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let started = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
     let header = json!({
         "schema": "jamflow.methods/1",
         "code_version": env!("CARGO_PKG_VERSION"),
@@ -279,7 +317,14 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         let mut fresh: Vec<Row> = Vec::new();
         compare(spec, |r| {
             if !args.quiet {
-                eprint!("{}", table(std::slice::from_ref(r)).lines().nth(1).map(|l| format!("{l}\n")).unwrap_or_default());
+                eprint!(
+                    "{}",
+                    table(std::slice::from_ref(r))
+                        .lines()
+                        .nth(1)
+                        .map(|l| format!("{l}\n"))
+                        .unwrap_or_default()
+                );
             }
             fresh.push(r.clone());
             let mut so_far = all[..done].to_vec();
@@ -296,10 +341,18 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     }
     write(&all, true)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&Value::Array(all.iter().map(row_json).collect()))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&Value::Array(all.iter().map(row_json).collect()))?
+        );
     } else {
         print!("{}", table(&all));
     }
-    eprintln!("methods: {} rows; wrote {} and {}", all.len(), json_path.display(), csv_path.display());
+    eprintln!(
+        "methods: {} rows; wrote {} and {}",
+        all.len(),
+        json_path.display(),
+        csv_path.display()
+    );
     Ok(0)
 }

@@ -1,20 +1,20 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run(Args) -> anyhow::Result<i32>`
 //! returning the process exit code.
 
-pub mod inspect;
 pub mod analyze;
-pub mod jam;
-pub mod ladder;
-pub mod shear;
-pub mod methods;
 pub mod bench;
 pub mod bench_pipeline;
-pub mod run;
-pub mod plan;
+pub mod cache;
 pub mod check;
 pub mod dag;
-pub mod cache;
 pub mod export;
+pub mod inspect;
+pub mod jam;
+pub mod ladder;
+pub mod methods;
+pub mod plan;
+pub mod run;
+pub mod shear;
 pub mod slurm;
 
 /// Exit code for an error that reached `main`: 2 when it is bad input ([`BadInput`] anywhere

@@ -23,5 +23,13 @@ pub struct Args {
 /// Run the command.
 pub fn run(a: Args) -> anyhow::Result<i32> {
     let path = a.pipeline.path()?;
-    pipeline::cli::plan(path, a.profile.as_deref(), &a.targets, &crate::tasks::Runner, a.all, &mut std::io::stdout()).map_err(pipeline_error)
+    pipeline::cli::plan(
+        path,
+        a.profile.as_deref(),
+        &a.targets,
+        &crate::tasks::Runner,
+        a.all,
+        &mut std::io::stdout(),
+    )
+    .map_err(pipeline_error)
 }

@@ -25,8 +25,15 @@ impl PipelineArg {
     /// The pipeline path, checked to exist (a missing file is bad input).
     pub fn path(&self) -> anyhow::Result<&Path> {
         if !self.pipeline.is_file() {
-            let what = if self.pipeline.exists() { "is not a regular file: expected a pipeline file" } else { "no such pipeline file" };
-            return Err(anyhow::Error::new(BadInput(format!("{}: {what}", self.pipeline.display()))));
+            let what = if self.pipeline.exists() {
+                "is not a regular file: expected a pipeline file"
+            } else {
+                "no such pipeline file"
+            };
+            return Err(anyhow::Error::new(BadInput(format!(
+                "{}: {what}",
+                self.pipeline.display()
+            ))));
         }
         Ok(&self.pipeline)
     }
@@ -77,16 +84,32 @@ pub struct Args {
 pub fn run(a: Args) -> anyhow::Result<i32> {
     let path = a.pipeline.path()?;
     if a.jobs > pipeline::cli::MAX_JOBS {
-        return Err(anyhow::Error::new(BadInput(format!("-j/--jobs {}: expected 0 (all cores) to {}", a.jobs, pipeline::cli::MAX_JOBS))));
+        return Err(anyhow::Error::new(BadInput(format!(
+            "-j/--jobs {}: expected 0 (all cores) to {}",
+            a.jobs,
+            pipeline::cli::MAX_JOBS
+        ))));
     }
     let opts = pipeline::ExecOptions {
         jobs: a.jobs,
         targets: a.targets.clone(),
-        progress: if a.quiet { pipeline::ProgressMode::Never } else { pipeline::ProgressMode::Auto },
+        progress: if a.quiet {
+            pipeline::ProgressMode::Never
+        } else {
+            pipeline::ProgressMode::Auto
+        },
         stop_after: a.stop_after,
         stop_on_signal: true,
         ..Default::default()
     };
     let mut out = std::io::stdout();
-    pipeline::cli::run(path, a.profile.as_deref(), &crate::tasks::Runner, &opts, a.dry_run, &mut out).map_err(pipeline_error)
+    pipeline::cli::run(
+        path,
+        a.profile.as_deref(),
+        &crate::tasks::Runner,
+        &opts,
+        a.dry_run,
+        &mut out,
+    )
+    .map_err(pipeline_error)
 }

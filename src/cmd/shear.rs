@@ -13,10 +13,13 @@ use std::path::PathBuf;
 use anyhow::Context;
 use serde_json::json;
 
-use super::jam::{mat_json, probe_output_dir, read_packing, relax_options, show, spinner, summary_json, write_atomic, write_packing, CommonArgs};
+use super::jam::{
+    mat_json, probe_output_dir, read_packing, relax_options, show, spinner, summary_json,
+    write_atomic, write_packing, CommonArgs,
+};
 use super::BadInput;
-use sim::minimize::Progress;
 use pipeline::resolve::{MAX_CYCLES, MAX_SHEAR_STEPS, MIN_STEPS_PER_PERIOD};
+use sim::minimize::Progress;
 use sim::protocol::Schedule;
 
 /// Arguments of `jamflow shear`.
@@ -46,26 +49,44 @@ fn count(v: f64, what: &str, min: u64, max: u64) -> anyhow::Result<usize> {
     if v.fract() == 0.0 && v >= min as f64 && v <= max as f64 {
         Ok(v as usize)
     } else {
-        Err(anyhow::Error::new(BadInput(format!("{what} must be a whole number in {min}..={max}, got {v}"))))
+        Err(anyhow::Error::new(BadInput(format!(
+            "{what} must be a whole number in {min}..={max}, got {v}"
+        ))))
     }
 }
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<i32> {
     let p = read_packing(&args.input)?;
-    let ev = packing::evaluate(&p).with_context(|| format!("evaluating {}", args.input.display()))?;
+    let ev =
+        packing::evaluate(&p).with_context(|| format!("evaluating {}", args.input.display()))?;
     let pressure = ev.p_int;
     if pressure.is_nan() || pressure <= 0.0 {
-        return Err(anyhow::Error::new(BadInput(format!("{} is not jammed (p_int = {pressure})", args.input.display()))));
+        return Err(anyhow::Error::new(BadInput(format!(
+            "{} is not jammed (p_int = {pressure})",
+            args.input.display()
+        ))));
     }
     let schedule = match (&args.oscillatory, &args.ramp) {
         (Some(o), None) => Schedule::Oscillatory {
             amplitude: o[0] * pressure,
-            steps_per_period: count(o[1], "--oscillatory STEPS_PER_PERIOD", MIN_STEPS_PER_PERIOD, MAX_SHEAR_STEPS)?,
+            steps_per_period: count(
+                o[1],
+                "--oscillatory STEPS_PER_PERIOD",
+                MIN_STEPS_PER_PERIOD,
+                MAX_SHEAR_STEPS,
+            )?,
             cycles: count(o[2], "--oscillatory CYCLES", 1, MAX_CYCLES)?,
         },
-        (None, Some(r)) => Schedule::Ramp { max: r[0] * pressure, steps_up: count(r[1], "--ramp STEPS_UP", 1, MAX_SHEAR_STEPS)? },
-        _ => return Err(anyhow::Error::new(BadInput("give exactly one of --oscillatory and --ramp".into()))),
+        (None, Some(r)) => Schedule::Ramp {
+            max: r[0] * pressure,
+            steps_up: count(r[1], "--ramp STEPS_UP", 1, MAX_SHEAR_STEPS)?,
+        },
+        _ => {
+            return Err(anyhow::Error::new(BadInput(
+                "give exactly one of --oscillatory and --ramp".into(),
+            )))
+        }
     };
     schedule.values().map_err(|e| anyhow::Error::new(BadInput(e.to_string())))?;
     let opts = relax_options(&args.method, &args.common)?;
@@ -89,7 +110,8 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     })
     .context("shearing")?;
     pb.finish_and_clear();
-    std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("creating {}", args.output.display()))?;
     write_packing(&args.output.join("final.xyz"), &history.packing)?;
     let steps: Vec<_> = history
         .steps
@@ -121,6 +143,11 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     });
     let path = args.output.join("shear.json");
     write_atomic(&path, &serde_json::to_string_pretty(&out)?)?;
-    eprintln!("shear: {} steps ({}); wrote {}", history.steps.len(), if all_ok { "all converged" } else { "some did not converge" }, path.display());
+    eprintln!(
+        "shear: {} steps ({}); wrote {}",
+        history.steps.len(),
+        if all_ok { "all converged" } else { "some did not converge" },
+        path.display()
+    );
     Ok(if args.common.strict && !all_ok { 1 } else { 0 })
 }

@@ -84,21 +84,44 @@ pub fn run(a: Args) -> anyhow::Result<i32> {
     }
     let path = std::path::absolute(a.pipeline.path()?)?;
     let plan = pipeline::load(&path, a.profile.as_deref()).map_err(super::run::pipeline_error)?;
-    let mut sbatch = if a.dry_run { None } else { Some(Sbatch::locate(a.sbatch.as_deref()).map_err(slurm_error)?) };
+    let mut sbatch = if a.dry_run {
+        None
+    } else {
+        Some(Sbatch::locate(a.sbatch.as_deref()).map_err(slurm_error)?)
+    };
     let (program, copy_program) = match &a.binary {
-        Some(b) if !b.is_file() => return Err(anyhow::Error::new(BadInput(format!("--binary {}: no such file", b.display())))),
+        Some(b) if !b.is_file() => {
+            return Err(anyhow::Error::new(BadInput(format!(
+                "--binary {}: no such file",
+                b.display()
+            ))))
+        }
         Some(b) => (std::path::absolute(b)?, false),
         None => (std::env::current_exe()?, true),
     };
-    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
-    let out_dir = std::path::absolute(a.out.clone().unwrap_or_else(|| slurm::default_dir(&plan.root, &plan.profile, now)))?;
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let out_dir = std::path::absolute(
+        a.out.clone().unwrap_or_else(|| slurm::default_dir(&plan.root, &plan.profile, now)),
+    )?;
     // Earlier submissions beside this one or in the default place: their queued tasks are not
     // submitted again (pipeline::slurm_inflight).
     let mut search = vec![plan.root.join("slurm")];
     search.extend(out_dir.parent().map(PathBuf::from));
     search.dedup();
-    let squeue = sbatch.as_ref().and_then(|s| s.program.parent().map(|d| d.join("squeue"))).filter(|p| p.is_file()).unwrap_or_else(|| PathBuf::from("squeue"));
-    let earlier = slurm_inflight::in_flight(&search, &path, &plan.profile, &std::path::absolute(&plan.cache_dir)?, &squeue);
+    let squeue = sbatch
+        .as_ref()
+        .and_then(|s| s.program.parent().map(|d| d.join("squeue")))
+        .filter(|p| p.is_file())
+        .unwrap_or_else(|| PathBuf::from("squeue"));
+    let earlier = slurm_inflight::in_flight(
+        &search,
+        &path,
+        &plan.profile,
+        &std::path::absolute(&plan.cache_dir)?,
+        &squeue,
+    );
     if let Some(w) = &earlier.warning {
         eprintln!("warning: {w}");
     }
@@ -114,7 +137,14 @@ pub fn run(a: Args) -> anyhow::Result<i32> {
         dry_run: a.dry_run,
         in_flight: earlier.tasks,
     };
-    let rec = slurm::submit(&plan, &path, &crate::tasks::Runner, &opts, sbatch.as_mut().map(|s| s as &mut dyn Submitter)).map_err(slurm_error)?;
+    let rec = slurm::submit(
+        &plan,
+        &path,
+        &crate::tasks::Runner,
+        &opts,
+        sbatch.as_mut().map(|s| s as &mut dyn Submitter),
+    )
+    .map_err(slurm_error)?;
     let dir = out_dir;
     if a.dry_run {
         print!("{}", std::fs::read_to_string(dir.join("submit.sh"))?);

@@ -20,9 +20,14 @@ use anyhow::Result;
 use serde_json::{json, Value};
 
 use pipeline::study::{CellMode, Minimizer, Shape, StopRule};
-use pipeline::task::{AnalyzeParams, AnalyzeShearParams, JamParams, PhiJParams, Realization, RelaxParams};
+use pipeline::task::{
+    AnalyzeParams, AnalyzeShearParams, JamParams, PhiJParams, Realization, RelaxParams,
+};
 use pipeline::{InputArtifact, TaskKind, TaskSpec};
-use report::result_tables::{ClusterRow, LadderRow, MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
+use report::result_tables::{
+    ClusterRow, LadderRow, MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow,
+    TraceRow,
+};
 use report::Table;
 
 use super::util::{cache_key, read_json, read_packing, write_json};
@@ -63,7 +68,8 @@ fn realization_key(r: &Realization) -> String {
 /// Whether the packing `s` belongs to the run of `r`: the same realization, and, for a ladder
 /// rung, the same stop rule (a jam's history is its one pressure; it serves every stop rule).
 fn in_run(s: &StepOutput, r: &Realization) -> bool {
-    realization_key(&s.real) == realization_key(r) && (s.history.len() == 1 || s.real.protocol.stop == r.protocol.stop)
+    realization_key(&s.real) == realization_key(r)
+        && (s.history.len() == 1 || s.real.protocol.stop == r.protocol.stop)
 }
 
 fn bits(h: &[f64]) -> Vec<u64> {
@@ -107,25 +113,50 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let mut phijs: Vec<PhiJ> = Vec::new();
     let mut shears: Vec<(AnalyzeShearParams, Value, String)> = Vec::new();
     for i in inputs {
-        let spec = TaskSpec { name: i.name.clone(), kind: i.kind, params: i.params.clone(), identity: String::new(), threads: 1, publish: None, studies: Vec::new() };
+        let spec = TaskSpec {
+            name: i.name.clone(),
+            kind: i.kind,
+            params: i.params.clone(),
+            identity: String::new(),
+            threads: 1,
+            publish: None,
+            studies: Vec::new(),
+        };
         match i.kind {
             TaskKind::Jam => {
                 let p: JamParams = spec.params_as()?;
-                steps.push(StepOutput { real: p.realization, history: vec![p.p_ext], state: read_json(&i.file("state.json"))?, input: i });
+                steps.push(StepOutput {
+                    real: p.realization,
+                    history: vec![p.p_ext],
+                    state: read_json(&i.file("state.json"))?,
+                    input: i,
+                });
             }
             TaskKind::Relax => {
                 let p: RelaxParams = spec.params_as()?;
                 let mut h = p.history.clone();
                 h.push(p.p_ext);
-                steps.push(StepOutput { real: p.realization, history: h, state: read_json(&i.file("state.json"))?, input: i });
+                steps.push(StepOutput {
+                    real: p.realization,
+                    history: h,
+                    state: read_json(&i.file("state.json"))?,
+                    input: i,
+                });
             }
             TaskKind::Analyze => {
                 let p: AnalyzeParams = spec.params_as()?;
-                analyses.insert((realization_key(&p.realization), bits(&p.history)), read_json(&i.file("analysis.json"))?);
+                analyses.insert(
+                    (realization_key(&p.realization), bits(&p.history)),
+                    read_json(&i.file("analysis.json"))?,
+                );
             }
             TaskKind::PhiJ => {
                 let p: PhiJParams = spec.params_as()?;
-                phijs.push(PhiJ { real: p.realization, pressures: p.pressures, fit: read_json(&i.file("phi_j.json"))? });
+                phijs.push(PhiJ {
+                    real: p.realization,
+                    pressures: p.pressures,
+                    fit: read_json(&i.file("phi_j.json"))?,
+                });
             }
             TaskKind::AnalyzeShear => {
                 let p: AnalyzeShearParams = spec.params_as()?;
@@ -140,7 +171,11 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         let h = &step.history;
         phijs
             .iter()
-            .filter(|p| in_run(step, &p.real) && p.pressures.len() >= h.len() && bits(&p.pressures[..h.len()]) == bits(h))
+            .filter(|p| {
+                in_run(step, &p.real)
+                    && p.pressures.len() >= h.len()
+                    && bits(&p.pressures[..h.len()]) == bits(h)
+            })
             .max_by_key(|p| (p.pressures.len(), p.real.protocol.stop == StopRule::Residuals))
     };
 
@@ -224,7 +259,9 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             status: s_of(&rep["status"]),
             cache_key: key.clone(),
         });
-        if let Some(tr) = step.state.get("trace").filter(|t| !t.is_null() && step.history.len() == 1) {
+        if let Some(tr) =
+            step.state.get("trace").filter(|t| !t.is_null() && step.history.len() == 1)
+        {
             trace.extend(trace_rows(&study, &l, p_ext, tr));
         }
         let Some(a) = analysis else { continue };
@@ -259,7 +296,9 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 bandwidth_deg: f(&pdf["bandwidth"]),
             });
         }
-        for (k, c) in a["clusters"]["clusters"].as_array().cloned().unwrap_or_default().iter().enumerate() {
+        for (k, c) in
+            a["clusters"]["clusters"].as_array().cloned().unwrap_or_default().iter().enumerate()
+        {
             clusters.push(ClusterRow {
                 study: study.clone(),
                 shape: l.shape.clone(),
@@ -281,9 +320,14 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 let p = read_packing(&step.input.file("packing.xyz"))?;
                 let h = p.cell.h();
                 // Centroids wrapped into the cell (r = h~ (s - floor s)) so the thumbnail is the cell.
-                let r: Vec<[f64; 3]> = p.s.iter().map(|s| h * s.map(|x| x - x.floor())).map(|v| [v.x, v.y, v.z]).collect();
+                let r: Vec<[f64; 3]> =
+                    p.s.iter()
+                        .map(|s| h * s.map(|x| x - x.floor()))
+                        .map(|v| [v.x, v.y, v.z])
+                        .collect();
                 let q: Vec<[f64; 4]> = p.q.iter().map(|q| [q.w, q.i, q.j, q.k]).collect();
-                let lattice: Vec<[f64; 3]> = (0..3).map(|c| [h[(0, c)], h[(1, c)], h[(2, c)]]).collect();
+                let lattice: Vec<[f64; 3]> =
+                    (0..3).map(|c| [h[(0, c)], h[(1, c)], h[(2, c)]]).collect();
                 thumbs.insert(
                     tk,
                     (
@@ -304,13 +348,33 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let mut methods = Vec::new();
     for p in &phijs {
         let l = labels(&p.real);
-        let chain: Vec<&StepOutput> = steps.iter().filter(|s| in_run(s, &p.real) && bits(&p.pressures[..s.history.len().min(p.pressures.len())]) == bits(&s.history)).collect();
-        let iterations: u64 = chain.iter().map(|s| u(&s.state["report"]["iterations"]) + u(&s.state["precompression"]["iterations"])).sum();
-        let evaluations: u64 = chain.iter().map(|s| u(&s.state["report"]["evaluations"]) + u(&s.state["precompression"]["evaluations"])).sum();
+        let chain: Vec<&StepOutput> = steps
+            .iter()
+            .filter(|s| {
+                in_run(s, &p.real)
+                    && bits(&p.pressures[..s.history.len().min(p.pressures.len())])
+                        == bits(&s.history)
+            })
+            .collect();
+        let iterations: u64 = chain
+            .iter()
+            .map(|s| {
+                u(&s.state["report"]["iterations"]) + u(&s.state["precompression"]["iterations"])
+            })
+            .sum();
+        let evaluations: u64 = chain
+            .iter()
+            .map(|s| {
+                u(&s.state["report"]["evaluations"]) + u(&s.state["precompression"]["evaluations"])
+            })
+            .sum();
         let mut ordered = chain.clone();
         ordered.sort_by_key(|s| s.history.len());
         let task_keys = ordered.iter().map(|s| cache_key(s.input)).collect::<Vec<_>>().join(";");
-        let converged = chain.len() == p.pressures.len() && chain.iter().all(|s| matches!(s.state["report"]["status"].as_str(), Some("converged" | "settled")));
+        let converged = chain.len() == p.pressures.len()
+            && chain.iter().all(|s| {
+                matches!(s.state["report"]["status"].as_str(), Some("converged" | "settled"))
+            });
         let last = chain.iter().max_by_key(|s| s.history.len());
         let pr = &p.real.protocol;
         let minimizer = match pr.minimizer {
@@ -363,7 +427,13 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         for (p, m) in &methods {
             let Some(phi) = m.phi_j else { continue };
             let k = packing_key(&p.real);
-            let rank = (m.tolerance, -(m.ladder_len as i64), u8::from(p.real.protocol.stop != StopRule::Residuals), u8::from(m.minimizer != "lbfgs"), m.lbfgs_memory.unwrap_or(0));
+            let rank = (
+                m.tolerance,
+                -(m.ladder_len as i64),
+                u8::from(p.real.protocol.stop != StopRule::Residuals),
+                u8::from(m.minimizer != "lbfgs"),
+                m.lbfgs_memory.unwrap_or(0),
+            );
             let e = best.entry(k).or_insert((rank, phi));
             if rank < e.0 {
                 *e = (rank, phi);
@@ -388,7 +458,8 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     for (p, a, key) in &shears {
         let l = labels(&p.realization);
         let protocol = protocol_name(&p.schedule);
-        for (k, shear_step) in a["steps"].as_array().cloned().unwrap_or_default().iter().enumerate() {
+        for (k, shear_step) in a["steps"].as_array().cloned().unwrap_or_default().iter().enumerate()
+        {
             shear_rows.push(ShearRow {
                 study: study.clone(),
                 shape: l.shape.clone(),
@@ -408,8 +479,12 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 phi: f(&shear_step["phi"]),
                 z_ff: f(&shear_step["z_ff"]),
                 s2_lambda_q: shear_step["s2"].as_f64(),
-                s2_prime: shear_step["s2"].as_f64().and_then(|x| S2Conventions::from_lambda_q(x).prime),
-                s2_literal: shear_step["s2"].as_f64().and_then(|x| S2Conventions::from_lambda_q(x).literal),
+                s2_prime: shear_step["s2"]
+                    .as_f64()
+                    .and_then(|x| S2Conventions::from_lambda_q(x).prime),
+                s2_literal: shear_step["s2"]
+                    .as_f64()
+                    .and_then(|x| S2Conventions::from_lambda_q(x).literal),
                 iterations: u(&shear_step["iterations"]),
                 status: s_of(&shear_step["status"]),
                 stable: shear_step["stable"].as_bool().unwrap_or(false),
@@ -470,12 +545,18 @@ fn shear_summary(study: &str, p: &AnalyzeShearParams, a: &Value, key: &str) -> S
         schedule: p.schedule.name().into(),
         p_ext: p.p_ext,
         steps: steps.len() as u64,
-        max_dtau_over_p: steps.iter().map(|step| f(&step["dtau_xy"]).abs() / p.p_ext).fold(0.0, f64::max),
+        max_dtau_over_p: steps
+            .iter()
+            .map(|step| f(&step["dtau_xy"]).abs() / p.p_ext)
+            .fold(0.0, f64::max),
         modulus: a["modulus"]["slope"].as_f64(),
         yielded: y.is_object(),
         yield_reason: y["reason"].as_str().map(String::from),
         yield_step: y["index"].as_u64(),
-        yield_t: y["index"].as_u64().and_then(|k| steps.get(k as usize)).and_then(|step| step["pseudo_time"].as_f64()),
+        yield_t: y["index"]
+            .as_u64()
+            .and_then(|k| steps.get(k as usize))
+            .and_then(|step| step["pseudo_time"].as_f64()),
         tau_y_last_stable_over_p: y["last_stable_over_p"].as_f64(),
         tau_y_first_unstable_over_p: y["first_unstable_over_p"].as_f64(),
         tau_y_bracketed: y["bracketed"].as_bool(),
@@ -497,8 +578,15 @@ struct FitRungs {
 impl FitRungs {
     fn read(fit: &Value) -> Self {
         let used = match fit["rungs"].as_array() {
-            Some(rungs) => rungs.iter().filter(|r| r["used"].as_bool() == Some(true)).map(|r| f(&r["p_ext"])).collect(),
-            None => fit["pressures_used"].as_array().map(|v| v.iter().map(f).collect()).unwrap_or_default(),
+            Some(rungs) => rungs
+                .iter()
+                .filter(|r| r["used"].as_bool() == Some(true))
+                .map(|r| f(&r["p_ext"]))
+                .collect(),
+            None => fit["pressures_used"]
+                .as_array()
+                .map(|v| v.iter().map(f).collect())
+                .unwrap_or_default(),
         };
         FitRungs { used, reliable: fit["reliable"].as_bool() }
     }
@@ -525,7 +613,10 @@ struct CellFreedJson {
 impl CellFreedJson {
     fn read(v: &Value) -> Option<Self> {
         let o = v.as_object()?;
-        let reason = o.get("reason").filter(|r| !r.is_null()).map(|r| r.as_str().map_or_else(|| r.to_string(), str::to_string));
+        let reason = o
+            .get("reason")
+            .filter(|r| !r.is_null())
+            .map(|r| r.as_str().map_or_else(|| r.to_string(), str::to_string));
         Some(CellFreedJson {
             iteration: o.get("iteration").and_then(Value::as_u64),
             phi: o.get("phi").and_then(Value::as_f64),
@@ -551,7 +642,11 @@ impl S2Conventions {
     /// S2′ = (4 λ − 1)/3 and S2_literal = 2 λ − 1 (`analysis::nematic`'s definitions). Used
     /// where only λ_max(Q) is recorded (the shear analysis' per-step `s2`).
     fn from_lambda_q(l: f64) -> Self {
-        S2Conventions { lambda_q: Some(l), prime: Some((4.0 * l - 1.0) / 3.0), literal: Some(2.0 * l - 1.0) }
+        S2Conventions {
+            lambda_q: Some(l),
+            prime: Some((4.0 * l - 1.0) / 3.0),
+            literal: Some(2.0 * l - 1.0),
+        }
     }
     /// The three read from `o` under the keys `<stem>`, `<stem>_prime`, `<stem>_literal` plus
     /// `suffix` (the analysis' order: "s2", ""; its baseline: "s2", "_mean" or "_std").
@@ -573,7 +668,11 @@ struct NematicJson {
 impl NematicJson {
     /// From `analysis.json`'s `nematic` (`order`, `baseline`; null when absent).
     fn read(n: &Value) -> Self {
-        NematicJson { order: S2Conventions::read(&n["order"], ""), random: S2Conventions::read(&n["baseline"], "_mean"), random_sd: S2Conventions::read(&n["baseline"], "_std") }
+        NematicJson {
+            order: S2Conventions::read(&n["order"], ""),
+            random: S2Conventions::read(&n["baseline"], "_mean"),
+            random_sd: S2Conventions::read(&n["baseline"], "_std"),
+        }
     }
 }
 
@@ -582,7 +681,8 @@ impl NematicJson {
 /// "p_int/p_ext", "H" and, when recorded, "delta") and `stage` (0 = fixed-shape
 /// precompression, 1 = final minimization); a trace without `stage` is all stage 1.
 fn trace_rows(study: &str, l: &Labels, p_ext: f64, tr: &Value) -> Vec<TraceRow> {
-    let names: Vec<String> = tr["names"].as_array().map(|v| v.iter().map(s_of).collect()).unwrap_or_default();
+    let names: Vec<String> =
+        tr["names"].as_array().map(|v| v.iter().map(s_of).collect()).unwrap_or_default();
     let col = |n: &str| names.iter().position(|x| x == n);
     let (ip, ir, ih, id) = (col("phi"), col("p_int/p_ext"), col("H"), col("delta"));
     let empty = Vec::new();
@@ -617,7 +717,8 @@ fn trace_rows(study: &str, l: &Labels, p_ext: f64, tr: &Value) -> Vec<TraceRow> 
 /// A realization without its protocol: the physical packing a method comparison varies the
 /// method of.
 fn packing_key(r: &Realization) -> String {
-    serde_json::to_string(&json!({ "shape": r.shape, "n": r.n, "seed": r.seed, "cell": r.cell })).unwrap_or_default()
+    serde_json::to_string(&json!({ "shape": r.shape, "n": r.n, "seed": r.seed, "cell": r.cell }))
+        .unwrap_or_default()
 }
 
 #[cfg(test)]
@@ -647,11 +748,25 @@ mod tests {
         assert_ne!(realization_key(&other), realization_key(&r));
         // A jam serves the ladders of every stop rule; a rung only its own rule's run (a stop
         // sweep runs both ladders from the one jam).
-        let input = InputArtifact { name: String::new(), kind: TaskKind::Jam, params: Value::Null, dir: Default::default(), output_hash: String::new(), files: Vec::new() };
-        let state = |real: &Realization, history: Vec<f64>| StepOutput { real: real.clone(), history, state: Value::Null, input: &input };
+        let input = InputArtifact {
+            name: String::new(),
+            kind: TaskKind::Jam,
+            params: Value::Null,
+            dir: Default::default(),
+            output_hash: String::new(),
+            files: Vec::new(),
+        };
+        let state = |real: &Realization, history: Vec<f64>| StepOutput {
+            real: real.clone(),
+            history,
+            state: Value::Null,
+            input: &input,
+        };
         let mut residual = r.clone();
         residual.protocol.stop = pipeline::study::StopRule::Residuals;
-        assert!(in_run(&state(&jam, vec![1e-4]), &r) && in_run(&state(&jam, vec![1e-4]), &residual));
+        assert!(
+            in_run(&state(&jam, vec![1e-4]), &r) && in_run(&state(&jam, vec![1e-4]), &residual)
+        );
         assert!(in_run(&state(&r, vec![1e-4, 5e-5]), &r));
         assert!(!in_run(&state(&r, vec![1e-4, 5e-5]), &residual));
         assert!(!in_run(&state(&residual, vec![1e-4, 5e-5]), &r));
@@ -681,10 +796,19 @@ mod tests {
     #[test]
     fn cell_freed_is_read_or_none() {
         let c = CellFreedJson::read(&json!({"iteration": 52, "phi": 0.081, "z": 1.02, "p_int_over_p_ext": 0.1, "reason": "p_int >= 0.1 p_ext"})).unwrap();
-        assert_eq!((c.iteration, c.phi, c.z, c.p_ratio), (Some(52), Some(0.081), Some(1.02), Some(0.1)));
+        assert_eq!(
+            (c.iteration, c.phi, c.z, c.p_ratio),
+            (Some(52), Some(0.081), Some(1.02), Some(0.1))
+        );
         assert_eq!(c.reason.as_deref(), Some("p_int >= 0.1 p_ext"));
         assert_eq!(CellFreedJson::read(&Value::Null), None);
-        assert_eq!(CellFreedJson::read(&json!({"iteration": 3, "reason": {"phi": 0.2}})).unwrap().reason.as_deref(), Some(r#"{"phi":0.2}"#));
+        assert_eq!(
+            CellFreedJson::read(&json!({"iteration": 3, "reason": {"phi": 0.2}}))
+                .unwrap()
+                .reason
+                .as_deref(),
+            Some(r#"{"phi":0.2}"#)
+        );
     }
 
     #[test]
@@ -698,8 +822,14 @@ mod tests {
             "stage": [0, 0, 1]
         });
         let rows = trace_rows("tet", &labels(), 1e-4, &tr);
-        assert_eq!(rows.iter().map(|r| (r.iteration, r.stage)).collect::<Vec<_>>(), [(0, 0), (40, 0), (50, 1)]);
-        assert_eq!((rows[0].phi, rows[1].p_ratio, rows[2].enthalpy, rows[2].mean_depth), (0.001, 0.1, 0.25, Some(0.015)));
+        assert_eq!(
+            rows.iter().map(|r| (r.iteration, r.stage)).collect::<Vec<_>>(),
+            [(0, 0), (40, 0), (50, 1)]
+        );
+        assert_eq!(
+            (rows[0].phi, rows[1].p_ratio, rows[2].enthalpy, rows[2].mean_depth),
+            (0.001, 0.1, 0.25, Some(0.015))
+        );
         assert_eq!(rows[2].grad_norm, 1e-5);
         // A trace without stages or depth (written before they were kept): stage 1, no depth.
         let old = json!({"names": ["phi", "p_int/p_ext", "H"], "iteration": [0, 10], "residual": [1.0, 0.1], "observables": [[0.08, 0.1, 2.0], [0.6, 1.0, 0.3]]});
@@ -711,14 +841,18 @@ mod tests {
     /// The conversions from λ_max(Q) agree with the analysis crate's own three conventions.
     #[test]
     fn s2_conventions_match_the_analysis_crate() {
-        let settings = analysis::nematic::NematicSettings { baseline_draws: 4, ..Default::default() };
+        let settings =
+            analysis::nematic::NematicSettings { baseline_draws: 4, ..Default::default() };
         let b = analysis::nematic::random_baseline(30, &settings).unwrap();
         let c = S2Conventions::from_lambda_q(b.s2_mean);
         assert!((c.prime.unwrap() - b.s2_prime_mean).abs() < 1e-12, "{c:?} {b:?}");
         assert!((c.literal.unwrap() - b.s2_literal_mean).abs() < 1e-12, "{c:?} {b:?}");
         let v = serde_json::to_value(&b).unwrap();
         let (m, sd) = (S2Conventions::read(&v, "_mean"), S2Conventions::read(&v, "_std"));
-        assert_eq!((m.lambda_q, m.prime, m.literal), (Some(b.s2_mean), Some(b.s2_prime_mean), Some(b.s2_literal_mean)));
+        assert_eq!(
+            (m.lambda_q, m.prime, m.literal),
+            (Some(b.s2_mean), Some(b.s2_prime_mean), Some(b.s2_literal_mean))
+        );
         assert_eq!(sd.literal, Some(b.s2_literal_std));
         assert_eq!(NematicJson::read(&Value::Null), NematicJson::default());
     }

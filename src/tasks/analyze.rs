@@ -41,7 +41,8 @@ pub fn analyze(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<
     let p: pipeline::task::AnalyzeParams = task.params_as()?;
     let input = inputs.first().ok_or_else(|| anyhow!("analyze needs a packing as input"))?;
     let packing = read_packing(&input.file("packing.xyz"))?;
-    let a = analysis::adapt::analyze_packing(&packing, None, &settings(&p.analysis)).context("analysing")?;
+    let a = analysis::adapt::analyze_packing(&packing, None, &settings(&p.analysis))
+        .context("analysing")?;
     write_json(&out.join("analysis.json"), &serde_json::to_value(&a)?)
 }
 
@@ -108,7 +109,8 @@ pub fn analyze_shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> R
         for st in sh["steps"].as_array().cloned().unwrap_or_default() {
             let t = st["t"].as_u64().unwrap_or(0);
             let packing = read_packing(&seg.file(&format!("step_{t}.xyz")))?;
-            let a = analysis::adapt::analyze_packing(&packing, Some(h0), &settings).with_context(|| format!("analysing shear step {t}"))?;
+            let a = analysis::adapt::analyze_packing(&packing, Some(h0), &settings)
+                .with_context(|| format!("analysing shear step {t}"))?;
             let e = st["strain"][0][1].as_f64().unwrap_or(f64::NAN);
             // Stresses are compression positive, strains extension positive: a positive
             // Δτ_xy shortens the xy diagonal, so the response is read on γ' = −ε_xy.
@@ -139,10 +141,15 @@ pub fn analyze_shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> R
     }
     let yielded = analysis::mechanics::yield_bracket(&dtau, &stable)?;
     let nload = loading_len(&p.schedule, up).min(eps_xy.len());
-    let nfit = ((MODULUS_FRACTION * nload as f64).ceil() as usize).max(2).min(nload).min(yielded.as_ref().map_or(usize::MAX, |b| b.index));
+    let nfit = ((MODULUS_FRACTION * nload as f64).ceil() as usize)
+        .max(2)
+        .min(nload)
+        .min(yielded.as_ref().map_or(usize::MAX, |b| b.index));
     let g = analysis::mechanics::shear_modulus(&eps_xy, &dtau, 0..nfit).ok();
     let loops = match loop_len(&p.schedule) {
-        Some(n) if eps_xy.len() > n => analysis::mechanics::loop_areas(&eps_xy[1..], &dtau[1..], n).unwrap_or_default(),
+        Some(n) if eps_xy.len() > n => {
+            analysis::mechanics::loop_areas(&eps_xy[1..], &dtau[1..], n).unwrap_or_default()
+        }
         _ => Vec::new(),
     };
     let v = json!({
@@ -174,7 +181,13 @@ mod tests {
 
     #[test]
     fn study_settings_map_onto_the_analysis() {
-        let a = AnalysisSpec { theta_ff_deg: 2.0, rdf_bins: 200, rdf_r_max: 4.0, kde_bandwidth_deg: 0.5, random_baseline: false };
+        let a = AnalysisSpec {
+            theta_ff_deg: 2.0,
+            rdf_bins: 200,
+            rdf_r_max: 4.0,
+            kde_bandwidth_deg: 0.5,
+            random_baseline: false,
+        };
         let s = settings(&a);
         assert_eq!(s.contacts.face_face_deg, 2.0);
         assert!((s.rdf.bin_width - 0.02).abs() < 1e-15);

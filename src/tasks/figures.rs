@@ -25,10 +25,15 @@ use pipeline::task::FigureParams;
 use pipeline::{InputArtifact, TaskSpec};
 use report::band::{Band, BandAxis};
 use report::chart::{write_figure, Axis, Colour, Figure, Marker, Panel, Series, Thumbnail};
-use report::figures::{self as fig, CellFreedMark, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve, ScatterData, ShapeView, ShearSeries, TraceData, XyPoint};
+use report::figures::{
+    self as fig, CellFreedMark, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve,
+    ScatterData, ShapeView, ShearSeries, TraceData, XyPoint,
+};
 use report::literature::{self, Mark};
+use report::result_tables::{
+    MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow,
+};
 use report::scene::{Scene, SceneGrain};
-use report::result_tables::{MethodRow, PackingRow, RdfRow, ShearRow, ShearSummaryRow, ThetaFfRow, TraceRow};
 use report::{Table, Value as Cell};
 
 use super::util::{load_table, read_json};
@@ -97,7 +102,14 @@ fn jammed(p: &Rows) -> Vec<usize> {
         if p.of("t_order", i).is_none() {
             continue;
         }
-        let k = (p.s("study", i), p.s("shape", i), format!("{:?}", p.of("s", i)), p.u("n", i), p.u("seed", i), p.s("cell", i));
+        let k = (
+            p.s("study", i),
+            p.s("shape", i),
+            format!("{:?}", p.of("s", i)),
+            p.u("n", i),
+            p.u("seed", i),
+            p.s("cell", i),
+        );
         let e = top.entry(k).or_insert((f64::NEG_INFINITY, i));
         if p.f("p_ext", i) > e.0 {
             *e = (p.f("p_ext", i), i);
@@ -110,7 +122,11 @@ fn jammed(p: &Rows) -> Vec<usize> {
 
 /// Groups of (x, y, x_err) points keyed by a label, in natural order of the labels (digit
 /// runs compared as numbers: "N = 50" before "N = 100", "seed 2" before "seed 10").
-fn groups(rows: &[usize], label: impl Fn(usize) -> String, xy: impl Fn(usize) -> (f64, f64, Option<f64>)) -> Vec<Group> {
+fn groups(
+    rows: &[usize],
+    label: impl Fn(usize) -> String,
+    xy: impl Fn(usize) -> (f64, f64, Option<f64>),
+) -> Vec<Group> {
     groups_of(rows, label, |i| {
         let (x, y, x_err) = xy(i);
         XyPoint { x, y, x_err, y_err: None, open: false }
@@ -118,7 +134,11 @@ fn groups(rows: &[usize], label: impl Fn(usize) -> String, xy: impl Fn(usize) ->
 }
 
 /// [`groups`] of whole points (e.g. open where a φ_J is unreliable).
-fn groups_of(rows: &[usize], label: impl Fn(usize) -> String, point: impl Fn(usize) -> XyPoint) -> Vec<Group> {
+fn groups_of(
+    rows: &[usize],
+    label: impl Fn(usize) -> String,
+    point: impl Fn(usize) -> XyPoint,
+) -> Vec<Group> {
     let mut m: BTreeMap<Vec<NaturalPart>, (String, Vec<XyPoint>)> = BTreeMap::new();
     for &i in rows {
         let l = label(i);
@@ -129,7 +149,13 @@ fn groups_of(rows: &[usize], label: impl Fn(usize) -> String, point: impl Fn(usi
 
 /// Scatter data whose φ_J (x or y, as `phi_j_on_x`) is open where unreliable, with the legend
 /// note for open markers.
-fn phi_j_scatter(pk: &Rows, rows: &[usize], label: &dyn Fn(usize) -> String, other: &dyn Fn(usize) -> f64, phi_j_on_x: bool) -> ScatterData {
+fn phi_j_scatter(
+    pk: &Rows,
+    rows: &[usize],
+    label: &dyn Fn(usize) -> String,
+    other: &dyn Fn(usize) -> f64,
+    phi_j_on_x: bool,
+) -> ScatterData {
     let groups = groups_of(rows, label, |i| {
         let (phi_j, err) = (pk.f("phi_j", i), pk.of("phi_j_err", i));
         let open = unreliable(pk, i);
@@ -159,7 +185,14 @@ fn s2_baseline_bands(pk: &Rows, rows: &[usize], groups: &[Group], axis: BandAxis
         .enumerate()
         .map(|(k, (n, (mean, sd)))| {
             let (label, colour) = match (by_group, colour_of(n)) {
-                (true, Some(c)) => (if k == 0 { fig::s2_baseline_label("at each N, colour of its N") } else { String::new() }, Colour::Palette(c)),
+                (true, Some(c)) => (
+                    if k == 0 {
+                        fig::s2_baseline_label("at each N, colour of its N")
+                    } else {
+                        String::new()
+                    },
+                    Colour::Palette(c),
+                ),
                 _ => (fig::s2_baseline_label(&format!("N = {n}")), Colour::Grey),
             };
             fig::s2_baseline_band(&label, axis, mean, sd, colour)
@@ -170,7 +203,9 @@ fn s2_baseline_bands(pk: &Rows, rows: &[usize], groups: &[Group], axis: BandAxis
 /// Mean and sd of the random-orientation S2 (paper's convention) of `shape` packings of `n`
 /// grains, from the first packing that has them.
 fn s2_random_at(pk: &Rows, shape: &str, n: u64) -> Option<(f64, Option<f64>)> {
-    (0..pk.len()).filter(|&i| pk.s("shape", i) == shape && pk.u("n", i) == n).find_map(|i| pk.of("s2_literal_random", i).map(|m| (m, pk.of("s2_literal_random_sd", i))))
+    (0..pk.len())
+        .filter(|&i| pk.s("shape", i) == shape && pk.u("n", i) == n)
+        .find_map(|i| pk.of("s2_literal_random", i).map(|m| (m, pk.of("s2_literal_random_sd", i))))
 }
 
 /// A piece of a label for natural ordering: a run of digits (by value) or of other text.
@@ -188,7 +223,11 @@ fn natural_key(s: &str) -> Vec<NaturalPart> {
         if !cur.is_empty() {
             let part = std::mem::take(cur);
             // The text keeps digit runs too long for u128 (and leading zeros) apart.
-            out.push(if digits { NaturalPart::Number(part.parse().unwrap_or(u128::MAX), part) } else { NaturalPart::Text(part) });
+            out.push(if digits {
+                NaturalPart::Number(part.parse().unwrap_or(u128::MAX), part)
+            } else {
+                NaturalPart::Text(part)
+            });
         }
     };
     for c in s.chars() {
@@ -206,7 +245,12 @@ fn natural_key(s: &str) -> Vec<NaturalPart> {
 /// polyhedra coloured by the bin of their face-face cluster size, spheres (no faces, so no
 /// face-face clusters) drawn as spheres of the shape's radius in colour index 0 of the
 /// figure's palette.
-fn thumbnails(inputs: &[InputArtifact], bins: &ClusterBins, max: usize, keep: impl Fn(&Value) -> bool) -> Result<Vec<Thumbnail>> {
+fn thumbnails(
+    inputs: &[InputArtifact],
+    bins: &ClusterBins,
+    max: usize,
+    keep: impl Fn(&Value) -> bool,
+) -> Result<Vec<Thumbnail>> {
     let mut out = Vec::new();
     for i in inputs {
         let path = i.file("thumbnails.json");
@@ -218,7 +262,8 @@ fn thumbnails(inputs: &[InputArtifact], bins: &ClusterBins, max: usize, keep: im
                 continue;
             }
             let shape: pipeline::study::Shape = serde_json::from_value(t["shape"].clone())?;
-            let geo = geom::Shape::new(super::util::shape_kind(&shape)).map_err(|e| anyhow!("{e}"))?;
+            let geo =
+                geom::Shape::new(super::util::shape_kind(&shape)).map_err(|e| anyhow!("{e}"))?;
             let pos = t["positions"].as_array().cloned().unwrap_or_default();
             let ori = t["orientations"].as_array().cloned().unwrap_or_default();
             let sizes = t["cluster_size"].as_array().cloned().unwrap_or_default();
@@ -231,7 +276,12 @@ fn thumbnails(inputs: &[InputArtifact], bins: &ClusterBins, max: usize, keep: im
                     grains.push(SceneGrain::sphere([c.x, c.y, c.z], geo.inradius(), 0));
                     continue;
                 }
-                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(g(&ori[k], 0), g(&ori[k], 1), g(&ori[k], 2), g(&ori[k], 3)));
+                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    g(&ori[k], 0),
+                    g(&ori[k], 1),
+                    g(&ori[k], 2),
+                    g(&ori[k], 3),
+                ));
                 let faces = geo
                     .faces()
                     .iter()
@@ -248,12 +298,28 @@ fn thumbnails(inputs: &[InputArtifact], bins: &ClusterBins, max: usize, keep: im
                 grains.push(SceneGrain::polyhedron(faces, bins.index(size)));
             }
             let lat = &t["lattice"];
-            let lv = |c: usize| [lat[c][0].as_f64().unwrap_or(0.0), lat[c][1].as_f64().unwrap_or(0.0), lat[c][2].as_f64().unwrap_or(0.0)];
+            let lv = |c: usize| {
+                [
+                    lat[c][0].as_f64().unwrap_or(0.0),
+                    lat[c][1].as_f64().unwrap_or(0.0),
+                    lat[c][2].as_f64().unwrap_or(0.0),
+                ]
+            };
             let phi = t["phi_j"].as_f64().map(|p| format!("\nφ_J = {p:.4}")).unwrap_or_default();
             let s = t["s"].as_f64().map(|s| format!(" s = {s}")).unwrap_or_default();
             out.push(Thumbnail {
-                label: format!("{}{s}, N = {}, seed {}, {} cell{phi}", t["shape"]["kind"].as_str().unwrap_or(""), t["n"], t["seed"], t["cell"].as_str().unwrap_or("")),
-                scene: Scene { grains, lattice: Some([lv(0), lv(1), lv(2)]), origin: [0.0, 0.0, 0.0] },
+                label: format!(
+                    "{}{s}, N = {}, seed {}, {} cell{phi}",
+                    t["shape"]["kind"].as_str().unwrap_or(""),
+                    t["n"],
+                    t["seed"],
+                    t["cell"].as_str().unwrap_or("")
+                ),
+                scene: Scene {
+                    grains,
+                    lattice: Some([lv(0), lv(1), lv(2)]),
+                    origin: [0.0, 0.0, 0.0],
+                },
             });
         }
     }
@@ -275,21 +341,36 @@ fn shear_histories(sh: &Rows, summary: &Rows, protocol: &str) -> Vec<HistoryRows
     let mut m: BTreeMap<(u64, u64, String, String), Vec<usize>> = BTreeMap::new();
     for i in 0..sh.len() {
         if sh.s("protocol", i) == protocol {
-            m.entry((sh.u("n", i), sh.u("seed", i), sh.s("cell", i), sh.s("shape", i))).or_default().push(i);
+            m.entry((sh.u("n", i), sh.u("seed", i), sh.s("cell", i), sh.s("shape", i)))
+                .or_default()
+                .push(i);
         }
     }
     m.into_iter()
         .map(|((n, seed, cell, shape), mut rows)| {
             rows.sort_by_key(|&i| sh.u("step", i));
             let y = (0..summary.len()).find(|&i| {
-                summary.u("n", i) == n && summary.u("seed", i) == seed && summary.s("cell", i) == cell && summary.s("shape", i) == shape && summary.s("protocol", i) == protocol
+                summary.u("n", i) == n
+                    && summary.u("seed", i) == seed
+                    && summary.s("cell", i) == cell
+                    && summary.s("shape", i) == shape
+                    && summary.s("protocol", i) == protocol
             });
             let yield_index = y.and_then(|i| summary.ou("yield_step", i)).map(|k| k as usize);
             let bracket = y.filter(|&i| summary.b("tau_y_bracketed", i)).and_then(|i| {
-                Some((summary.of("tau_y_last_stable_over_p", i)?, summary.of("tau_y_first_unstable_over_p", i)?))
+                Some((
+                    summary.of("tau_y_last_stable_over_p", i)?,
+                    summary.of("tau_y_first_unstable_over_p", i)?,
+                ))
             });
             // The protocol itself runs in a variable cell; `cell` is how its start was jammed.
-            HistoryRows { label: format!("{shape} N = {n} seed {seed}, jammed in a {cell} cell"), rows, n, yield_index, yield_bracket: bracket }
+            HistoryRows {
+                label: format!("{shape} N = {n} seed {seed}, jammed in a {cell} cell"),
+                rows,
+                n,
+                yield_index,
+                yield_bracket: bracket,
+            }
         })
         .collect()
 }
@@ -299,18 +380,31 @@ fn shear_histories(sh: &Rows, summary: &Rows, protocol: &str) -> Vec<HistoryRows
 /// packing's `cell_freed_*` columns).
 fn trace_data(tr: &Rows, pk: &Rows) -> TraceData {
     let best = (0..tr.len()).min_by(|&a, &b| {
-        let k = |i: usize| (std::cmp::Reverse(tr.u("n", i)), tr.s("cell", i) != "variable", tr.u("seed", i));
+        let k = |i: usize| {
+            (std::cmp::Reverse(tr.u("n", i)), tr.s("cell", i) != "variable", tr.u("seed", i))
+        };
         k(a).cmp(&k(b)).then(tr.f("p_ext", b).total_cmp(&tr.f("p_ext", a)))
     });
     let same = |t: &Rows, i: usize, b: usize| {
-        t.s("study", i) == tr.s("study", b) && t.s("shape", i) == tr.s("shape", b) && t.u("n", i) == tr.u("n", b) && t.u("seed", i) == tr.u("seed", b) && t.s("cell", i) == tr.s("cell", b) && t.f("p_ext", i) == tr.f("p_ext", b)
+        t.s("study", i) == tr.s("study", b)
+            && t.s("shape", i) == tr.s("shape", b)
+            && t.u("n", i) == tr.u("n", b)
+            && t.u("seed", i) == tr.u("seed", b)
+            && t.s("cell", i) == tr.s("cell", b)
+            && t.f("p_ext", i) == tr.f("p_ext", b)
     };
-    let mut rows: Vec<usize> = best.map(|b| (0..tr.len()).filter(|&i| same(tr, i, b)).collect()).unwrap_or_default();
+    let mut rows: Vec<usize> =
+        best.map(|b| (0..tr.len()).filter(|&i| same(tr, i, b)).collect()).unwrap_or_default();
     rows.sort_by_key(|&i| tr.u("iteration", i));
     let col = |c: &str| rows.iter().map(|&i| tr.f(c, i)).collect::<Vec<f64>>();
     let packing = best.and_then(|b| (0..pk.len()).find(|&i| same(pk, i, b)));
     let cell_freed = packing.and_then(|i| {
-        pk.ou("cell_freed_iteration", i).map(|it| CellFreedMark { iteration: it as f64, phi: pk.of("cell_freed_phi", i), z: pk.of("cell_freed_z", i), p_ratio: pk.of("cell_freed_p_ratio", i) })
+        pk.ou("cell_freed_iteration", i).map(|it| CellFreedMark {
+            iteration: it as f64,
+            phi: pk.of("cell_freed_phi", i),
+            z: pk.of("cell_freed_z", i),
+            p_ratio: pk.of("cell_freed_p_ratio", i),
+        })
     });
     TraceData {
         n: best.map_or(0, |b| tr.u("n", b)),
@@ -334,8 +428,14 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
     let by_cell = |i: usize| format!("{} cell", pk.s("cell", i));
     let by_seed = |i: usize| format!("seed {}", pk.u("seed", i));
     let phi_j = |i: usize| (pk.of("phi_j", i).unwrap_or(f64::NAN), pk.of("phi_j_err", i));
-    let variable: Vec<usize> = jam.iter().copied().filter(|&i| pk.s("cell", i) == "variable").collect();
-    let scatter = |rows: &[usize], label: &dyn Fn(usize) -> String, xy: &dyn Fn(usize) -> (f64, f64, Option<f64>)| ScatterData { groups: groups(rows, label, xy), ..ScatterData::default() };
+    let variable: Vec<usize> =
+        jam.iter().copied().filter(|&i| pk.s("cell", i) == "variable").collect();
+    let scatter = |rows: &[usize],
+                   label: &dyn Fn(usize) -> String,
+                   xy: &dyn Fn(usize) -> (f64, f64, Option<f64>)| ScatterData {
+        groups: groups(rows, label, xy),
+        ..ScatterData::default()
+    };
     let r = match p.id.as_str() {
         "fig1c" => fig::fig1c(out, &trace_data(&Rows(load_table(inputs, &TraceRow::SPEC)?), &pk)),
         "fig2a" => {
@@ -350,7 +450,13 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             let mut curves = Vec::new();
             for ((n, cell), i) in first {
                 let rows: Vec<usize> = (0..rdf.len())
-                    .filter(|&k| rdf.u("n", k) == n && rdf.s("cell", k) == cell && rdf.u("seed", k) == pk.u("seed", i) && rdf.f("p_ext", k) == pk.f("p_ext", i) && rdf.s("shape", k) == pk.s("shape", i))
+                    .filter(|&k| {
+                        rdf.u("n", k) == n
+                            && rdf.s("cell", k) == cell
+                            && rdf.u("seed", k) == pk.u("seed", i)
+                            && rdf.f("p_ext", k) == pk.f("p_ext", i)
+                            && rdf.s("shape", k) == pk.s("shape", i)
+                    })
                     .collect();
                 curves.push(RdfCurve {
                     label: format!("N = {n}, {cell} cell, seed {}", pk.u("seed", i)),
@@ -368,21 +474,52 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             });
             // The paper's mean φ_J and the earlier fixed-cell soft tetrahedra: lines across T
             // (the paper quotes no T for its mean; MRJ's 0.763 lies far outside this range).
-            d.bands.push(literature::band(Mark::PaperTetrahedraPhiJ, &[], BandAxis::X, Colour::Black));
-            d.bands.push(literature::band(Mark::FixedCellTetrahedraPhiJ, &[], BandAxis::X, Colour::Grey));
+            d.bands.push(literature::band(
+                Mark::PaperTetrahedraPhiJ,
+                &[],
+                BandAxis::X,
+                Colour::Black,
+            ));
+            d.bands.push(literature::band(
+                Mark::FixedCellTetrahedraPhiJ,
+                &[],
+                BandAxis::X,
+                Colour::Grey,
+            ));
             d.thumbnails = thumbnails(inputs, &bins, 3, |t| t["cell"] == "variable")?;
-            let limit: Vec<report::fig2b_limit::TPoint> =
-                variable.iter().filter_map(|&i| Some(report::fig2b_limit::TPoint { n: pk.u("n", i), t: pk.of("t_order", i)?, t_random: pk.of("t_order_random", i) })).collect();
+            let limit: Vec<report::fig2b_limit::TPoint> = variable
+                .iter()
+                .filter_map(|&i| {
+                    Some(report::fig2b_limit::TPoint {
+                        n: pk.u("n", i),
+                        t: pk.of("t_order", i)?,
+                        t_random: pk.of("t_order_random", i),
+                    })
+                })
+                .collect();
             fig::fig2b(out, &d, &limit, &bins)
         }
         "fig3a" => {
             let mut d = scatter(&jam, &by_cell, &|i| (pk.f("t_order", i), pk.f("z_ff", i), None));
             // The paper's reference points of Fig. 3a; their T is not quoted, so lines across T.
-            d.bands.push(literature::band(Mark::MrjTetrahedraZff, &[Mark::MrjTetrahedraPhi], BandAxis::Y, Colour::Black));
-            d.bands.push(literature::band(Mark::FixedCellTetrahedraZff, &[Mark::FixedCellTetrahedraPhiJ], BandAxis::Y, Colour::Grey));
+            d.bands.push(literature::band(
+                Mark::MrjTetrahedraZff,
+                &[Mark::MrjTetrahedraPhi],
+                BandAxis::Y,
+                Colour::Black,
+            ));
+            d.bands.push(literature::band(
+                Mark::FixedCellTetrahedraZff,
+                &[Mark::FixedCellTetrahedraPhiJ],
+                BandAxis::Y,
+                Colour::Grey,
+            ));
             fig::fig3a(out, &d)
         }
-        "fig3b" => fig::fig3b(out, &scatter(&jam, &by_cell, &|i| (pk.f("tau_max", i), pk.f("t_order", i), None))),
+        "fig3b" => fig::fig3b(
+            out,
+            &scatter(&jam, &by_cell, &|i| (pk.f("tau_max", i), pk.f("t_order", i), None)),
+        ),
         "fig4a" | "fig4b" => {
             let sh = Rows(load_table(inputs, &ShearRow::SPEC)?);
             let summary = Rows(load_table(inputs, &ShearSummaryRow::SPEC)?);
@@ -391,7 +528,11 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
                 .map(|h| ShearSeries {
                     label: h.label,
                     t: h.rows.iter().map(|&i| sh.f("t", i)).collect(),
-                    dtau_over_p: h.rows.iter().map(|&i| sh.f("dtau_xy", i) / sh.f("p_ext", i)).collect(),
+                    dtau_over_p: h
+                        .rows
+                        .iter()
+                        .map(|&i| sh.f("dtau_xy", i) / sh.f("p_ext", i))
+                        .collect(),
                     eps_xy: h.rows.iter().map(|&i| sh.f("eps_xy", i)).collect(),
                     eps_v: h.rows.iter().map(|&i| sh.f("eps_v", i)).collect(),
                     yield_index: h.yield_index,
@@ -443,10 +584,20 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             svals.dedup();
             let mut shapes = Vec::new();
             for s in svals {
-                let g = geom::Shape::new(geom::ShapeKind::Octahedral { s }).map_err(|e| anyhow!("{e}"))?;
+                let g = geom::Shape::new(geom::ShapeKind::Octahedral { s })
+                    .map_err(|e| anyhow!("{e}"))?;
                 // {100} faces have an outward normal along a body axis; the rest are {111}.
-                let class = g.planes().iter().map(|pl| usize::from(pl.n.iter().filter(|c| c.abs() > 1e-9).count() != 1)).collect();
-                shapes.push(ShapeView { s, vertices: g.vertices().iter().map(|v| [v.x, v.y, v.z]).collect(), faces: g.faces().to_vec(), face_class: class });
+                let class = g
+                    .planes()
+                    .iter()
+                    .map(|pl| usize::from(pl.n.iter().filter(|c| c.abs() > 1e-9).count() != 1))
+                    .collect();
+                shapes.push(ShapeView {
+                    s,
+                    vertices: g.vertices().iter().map(|v| [v.x, v.y, v.z]).collect(),
+                    faces: g.faces().to_vec(),
+                    face_class: class,
+                });
             }
             fig::fig7a(out, &shapes)
         }
@@ -457,17 +608,29 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
             let mut m: BTreeMap<u64, BTreeMap<u64, (f64, f64, usize)>> = BTreeMap::new();
             for i in 0..th.len() {
                 let Some(s) = th.of("s", i) else { continue };
-                let e = m.entry(s.to_bits()).or_default().entry(th.f("theta_deg", i).to_bits()).or_insert((th.f("theta_deg", i), 0.0, 0));
+                let e = m
+                    .entry(s.to_bits())
+                    .or_default()
+                    .entry(th.f("theta_deg", i).to_bits())
+                    .or_insert((th.f("theta_deg", i), 0.0, 0));
                 e.1 += th.f("pdf", i);
                 e.2 += 1;
             }
             let mut curves: Vec<(f64, Curve)> = m
                 .into_iter()
                 .map(|(s, pts)| {
-                    let mut v: Vec<(f64, f64)> = pts.into_values().map(|(x, sum, n)| (x, sum / n as f64)).collect();
+                    let mut v: Vec<(f64, f64)> =
+                        pts.into_values().map(|(x, sum, n)| (x, sum / n as f64)).collect();
                     v.sort_by(|a, b| a.0.total_cmp(&b.0));
                     let s = f64::from_bits(s);
-                    (s, Curve { label: format!("s = {s}"), x: v.iter().map(|p| p.0).collect(), y: v.iter().map(|p| p.1).collect() })
+                    (
+                        s,
+                        Curve {
+                            label: format!("s = {s}"),
+                            x: v.iter().map(|p| p.0).collect(),
+                            y: v.iter().map(|p| p.1).collect(),
+                        },
+                    )
                 })
                 .collect();
             curves.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -476,14 +639,24 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
         "fig8b" => {
             let mut d = scatter(&jam, &by_seed, &|i| (pk.f("s", i), pk.f("z_ff", i), None));
             let octahedra = Mark::FixedCellOctahedraZff.value();
-            d.references.push(fig::RefPoint { label: octahedra.label(), x: 0.0, y: octahedra.value });
+            d.references.push(fig::RefPoint {
+                label: octahedra.label(),
+                x: 0.0,
+                y: octahedra.value,
+            });
             d.thumbnails = thumbnails(inputs, &bins, 4, |_| true)?;
             fig::fig8b(out, &d, &bins)
         }
         "fig8c" => {
-            let ratio = |i: usize| pk.of("s", i).and_then(|s| geom::Shape::new(geom::ShapeKind::Octahedral { s }).ok()).and_then(|g| g.edge_face_ratio()).unwrap_or(f64::NAN);
+            let ratio = |i: usize| {
+                pk.of("s", i)
+                    .and_then(|s| geom::Shape::new(geom::ShapeKind::Octahedral { s }).ok())
+                    .and_then(|g| g.edge_face_ratio())
+                    .unwrap_or(f64::NAN)
+            };
             let a = scatter(&jam, &by_seed, &|i| (ratio(i), pk.f("z_ff", i), None));
-            let mut b = scatter(&jam, &by_seed, &|i| (pk.f("s2_literal", i), pk.f("z_ff", i), None));
+            let mut b =
+                scatter(&jam, &by_seed, &|i| (pk.f("s2_literal", i), pk.f("z_ff", i), None));
             b.bands = s2_baseline_bands(&pk, &jam, &b.groups, BandAxis::X);
             fig::fig8c(out, &a, &b)
         }
@@ -523,32 +696,62 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
 /// O'Hern et al.'s φ_J ≈ 0.639 of monodisperse soft spheres and the isostatic Z = 6 of
 /// frictionless spheres (`report::literature`), φ_J open where unreliable, and thumbnails of
 /// the jammed packings (one per N and cell, the smallest seed).
-fn spheres(out: &Path, pk: &Rows, jam: &[usize], thumbs: Vec<Thumbnail>) -> Result<std::path::PathBuf, report::FigureError> {
+fn spheres(
+    out: &Path,
+    pk: &Rows,
+    jam: &[usize],
+    thumbs: Vec<Thumbnail>,
+) -> Result<std::path::PathBuf, report::FigureError> {
     let mut a = Panel::new("jamming threshold", Axis::log("N", ""), Axis::linear("φ_J", ""));
-    let mut b = Panel::new("contact number at p_jam (rattlers excluded)", Axis::log("N", ""), Axis::linear("Z", ""));
+    let mut b = Panel::new(
+        "contact number at p_jam (rattlers excluded)",
+        Axis::log("N", ""),
+        Axis::linear("Z", ""),
+    );
     let mut cells: BTreeMap<String, Vec<usize>> = BTreeMap::new();
     for &i in jam {
         cells.entry(pk.s("cell", i)).or_default().push(i);
     }
     let phi_j_point = |i: usize| (pk.f("n", i), pk.f("phi_j", i));
     for (k, (cell, rows)) in cells.iter().enumerate() {
-        let (open, filled): (Vec<usize>, Vec<usize>) = rows.iter().partition(|&&i| unreliable(pk, i));
-        let pb: Vec<(f64, f64)> = rows.iter().map(|&i| (pk.f("n", i), pk.f("z_no_rattlers", i))).collect();
-        a.series.push(Series::scatter(&format!("{cell} cell"), filled.iter().map(|&i| phi_j_point(i)).collect()).colour(Colour::Palette(k)));
+        let (open, filled): (Vec<usize>, Vec<usize>) =
+            rows.iter().partition(|&&i| unreliable(pk, i));
+        let pb: Vec<(f64, f64)> =
+            rows.iter().map(|&i| (pk.f("n", i), pk.f("z_no_rattlers", i))).collect();
+        a.series.push(
+            Series::scatter(
+                &format!("{cell} cell"),
+                filled.iter().map(|&i| phi_j_point(i)).collect(),
+            )
+            .colour(Colour::Palette(k)),
+        );
         if !open.is_empty() {
-            a.series.push(Series::scatter("", open.iter().map(|&i| phi_j_point(i)).collect()).colour(Colour::Palette(k)).marker(Marker::Hollow));
+            a.series.push(
+                Series::scatter("", open.iter().map(|&i| phi_j_point(i)).collect())
+                    .colour(Colour::Palette(k))
+                    .marker(Marker::Hollow),
+            );
         }
         b.series.push(Series::scatter(&format!("{cell} cell"), pb).colour(Colour::Palette(k)));
     }
     if jam.iter().any(|&i| unreliable(pk, i)) {
-        a.series.push(Series::scatter(OPEN_PHI_J, vec![]).colour(Colour::Black).marker(Marker::Hollow));
+        a.series
+            .push(Series::scatter(OPEN_PHI_J, vec![]).colour(Colour::Black).marker(Marker::Hollow));
     }
     a.bands.push(literature::band(Mark::SoftSpheresPhiJ, &[], BandAxis::Y, Colour::Black));
     b.bands.push(literature::band(Mark::SoftSpheresZ, &[], BandAxis::Y, Colour::Black));
     // One column: two make the SVG 1400 px wide, shown at about half size on a page.
-    let mut f = Figure::new("_spheres", "Validation — frictionless spheres against the literature", vec![a, b], 1);
+    let mut f = Figure::new(
+        "_spheres",
+        "Validation — frictionless spheres against the literature",
+        vec![a, b],
+        1,
+    );
     f.thumbnails = thumbs;
-    f.thumbnail_palette = vec![(report::chart::PALETTE[5], format!("sphere of unit volume, radius {:.3}", (3.0 / (4.0 * std::f64::consts::PI)).cbrt()))];
+    f.thumbnail_palette = vec![(
+        report::chart::PALETTE[5],
+        format!("sphere of unit volume, radius {:.3}", (3.0 / (4.0 * std::f64::consts::PI)).cbrt()),
+    )];
     f.thumbnail_legend_title = "grains:".into();
     f.thumbnail_height = 300;
     write_figure(&f, out)

@@ -66,7 +66,13 @@ impl TaskRunner for Runner {
         .to_string()
     }
 
-    fn run(&self, task: &TaskSpec, inputs: &[InputArtifact], out: &Path, _ctx: &RunContext) -> Result<(), TaskError> {
+    fn run(
+        &self,
+        task: &TaskSpec,
+        inputs: &[InputArtifact],
+        out: &Path,
+        _ctx: &RunContext,
+    ) -> Result<(), TaskError> {
         let r = match task.kind {
             TaskKind::Jam => engine::jam(task, out),
             TaskKind::Relax => engine::relax(task, inputs, out),
@@ -82,7 +88,12 @@ impl TaskRunner for Runner {
         r.map_err(|e| format!("{e:#}").into())
     }
 
-    fn after_run(&self, _plan: &pipeline::Plan, summary: &pipeline::Summary, reports: &Path) -> Result<(), TaskError> {
+    fn after_run(
+        &self,
+        _plan: &pipeline::Plan,
+        summary: &pipeline::Summary,
+        reports: &Path,
+    ) -> Result<(), TaskError> {
         timings::publish(summary, reports).map_err(|e| format!("{e:#}").into())
     }
 }

@@ -27,7 +27,8 @@ pub fn tables(_task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<
     let mut all = Vec::new();
     for spec in report::result_tables::all_specs() {
         // `summary` is derived by write_release from `packings`; `timings` is not an output.
-        if spec.name == report::summary::SummaryRow::SPEC.name || spec.name == TimingRow::SPEC.name {
+        if spec.name == report::summary::SummaryRow::SPEC.name || spec.name == TimingRow::SPEC.name
+        {
             continue;
         }
         all.push(load_table(inputs, spec)?);
@@ -43,7 +44,13 @@ pub fn report(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
     let yields = yields(inputs)?;
     let methods = load_table(inputs, &MethodRow::SPEC)?;
     let ladder = load_table(inputs, &LadderRow::SPEC)?;
-    let md = report::report_md::report_markdown(&report::report_md::ReportInput { figures: &p.figures, rows: &rows, yields: &yields, methods: &methods, ladder: &ladder });
+    let md = report::report_md::report_markdown(&report::report_md::ReportInput {
+        figures: &p.figures,
+        rows: &rows,
+        yields: &yields,
+        methods: &methods,
+        ladder: &ladder,
+    });
     std::fs::write(out.join("REPORT.md"), md).context("writing REPORT.md")
 }
 
@@ -72,8 +79,11 @@ fn yields(inputs: &[InputArtifact]) -> Result<Vec<Yield>> {
         if !path.exists() {
             continue;
         }
-        let study = serde_json::from_value::<AggregateParams>(i.params.clone()).map(|a| a.study).unwrap_or_default();
-        let hist = report::Table::read_parquet(&ShearRow::SPEC, &i.file("shear_history.parquet")).map_err(|e| anyhow!("{}: {e}", i.name))?;
+        let study = serde_json::from_value::<AggregateParams>(i.params.clone())
+            .map(|a| a.study)
+            .unwrap_or_default();
+        let hist = report::Table::read_parquet(&ShearRow::SPEC, &i.file("shear_history.parquet"))
+            .map_err(|e| anyhow!("{}: {e}", i.name))?;
         for e in read_json(&path)?.as_array().cloned().unwrap_or_default() {
             out.push(one_yield(&study, &e, &hist));
         }
@@ -83,11 +93,20 @@ fn yields(inputs: &[InputArtifact]) -> Result<Vec<Yield>> {
 
 fn one_yield(study: &str, e: &Value, hist: &Table) -> Yield {
     let (n, seed) = (e["n"].as_u64().unwrap_or(0), e["seed"].as_u64().unwrap_or(0));
-    let (cell, protocol) = (e["cell"].as_str().unwrap_or("").to_string(), e["protocol"].as_str().unwrap_or("").to_string());
+    let (cell, protocol) = (
+        e["cell"].as_str().unwrap_or("").to_string(),
+        e["protocol"].as_str().unwrap_or("").to_string(),
+    );
     let shape = e["shape"].as_str().unwrap_or("");
     let p = e["p_ext"].as_f64().unwrap_or(f64::NAN);
     let mut dtau: Vec<(f64, f64)> = (0..hist.len())
-        .filter(|&k| cell_str(hist, "shape", k) == shape && cell_f64(hist, "n", k) == n as f64 && cell_f64(hist, "seed", k) == seed as f64 && cell_str(hist, "cell", k) == cell && cell_str(hist, "protocol", k) == protocol)
+        .filter(|&k| {
+            cell_str(hist, "shape", k) == shape
+                && cell_f64(hist, "n", k) == n as f64
+                && cell_f64(hist, "seed", k) == seed as f64
+                && cell_str(hist, "cell", k) == cell
+                && cell_str(hist, "protocol", k) == protocol
+        })
         .map(|k| (cell_f64(hist, "step", k), cell_f64(hist, "dtau_xy", k) / p))
         .collect();
     dtau.sort_by(|a, b| a.0.total_cmp(&b.0));

@@ -19,10 +19,7 @@ use report::{CsvFormat, Table};
 /// Whether `summary` completed the release (`tables`).
 fn completed_release(summary: &Summary) -> bool {
     summary.get("tables").is_some_and(|t| {
-        matches!(
-            t.outcome,
-            Outcome::Cached | Outcome::CachedByOther | Outcome::Ran { .. }
-        )
+        matches!(t.outcome, Outcome::Cached | Outcome::CachedByOther | Outcome::Ran { .. })
     })
 }
 
@@ -51,9 +48,7 @@ pub fn publish(summary: &Summary, reports: &Path) -> Result<()> {
     let dir = reports.join("data");
     std::fs::create_dir_all(&dir).map_err(|e| anyhow!("{}: {e}", dir.display()))?;
     let t = Table::from_rows(&timing_rows(summary));
-    t.write_csv(&dir, CsvFormat::default())
-        .map_err(|e| anyhow!("writing the timings: {e}"))?;
-    t.write_parquet(&dir)
-        .map_err(|e| anyhow!("writing the timings: {e}"))?;
+    t.write_csv(&dir, CsvFormat::default()).map_err(|e| anyhow!("writing the timings: {e}"))?;
+    t.write_parquet(&dir).map_err(|e| anyhow!("writing the timings: {e}"))?;
     Ok(())
 }

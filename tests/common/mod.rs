@@ -18,7 +18,11 @@ figures: [fig2b, spheres]
 
 /// Run the binary in `dir`.
 pub fn jamflow(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jamflow")).current_dir(dir).args(args).output().expect("jamflow runs")
+    Command::new(env!("CARGO_BIN_EXE_jamflow"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("jamflow runs")
 }
 
 /// A temporary directory with the tiny pipeline (ladder 5e-4, 2e-4, fit over 3 points, Fig. 2b
@@ -26,7 +30,16 @@ pub fn jamflow(dir: &Path, args: &[&str]) -> Output {
 pub fn tiny_setup() -> tempfile::TempDir {
     let d = tempfile::tempdir().unwrap();
     std::fs::create_dir_all(d.path().join("studies")).unwrap();
-    std::fs::write(d.path().join("pipeline.yaml"), tiny_pipeline("tiny end-to-end pipeline", "  fig2b: \"T against phi_J\"\n", "5.0e-4, 2.0e-4", 3)).unwrap();
+    std::fs::write(
+        d.path().join("pipeline.yaml"),
+        tiny_pipeline(
+            "tiny end-to-end pipeline",
+            "  fig2b: \"T against phi_J\"\n",
+            "5.0e-4, 2.0e-4",
+            3,
+        ),
+    )
+    .unwrap();
     std::fs::write(d.path().join("studies/tiny.yaml"), TINY_STUDY).unwrap();
     d
 }
@@ -73,5 +86,10 @@ profiles:
 
 /// Exit code, stdout and stderr of a finished command, for assertion messages.
 pub fn text(o: &Output) -> String {
-    format!("status {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }

@@ -10,7 +10,11 @@ use crate::{Analysis, Result, Settings, Snapshot};
 
 /// The snapshot of a packing and its evaluation; `reference_cell` is h_0 for the strain
 /// (e.g. the jammed cell a shear protocol started from), if any.
-pub fn snapshot(p: &packing::Packing, ev: &packing::Evaluation, reference_cell: Option<Matrix3<f64>>) -> Snapshot {
+pub fn snapshot(
+    p: &packing::Packing,
+    ev: &packing::Evaluation,
+    reference_cell: Option<Matrix3<f64>>,
+) -> Snapshot {
     Snapshot {
         h: *p.cell.h(),
         s: p.s.clone(),
@@ -33,7 +37,11 @@ pub fn snapshot(p: &packing::Packing, ev: &packing::Evaluation, reference_cell: 
 }
 
 /// Evaluate a packing's contacts and run every analysis on it.
-pub fn analyze_packing(p: &packing::Packing, reference_cell: Option<Matrix3<f64>>, settings: &Settings) -> Result<Analysis> {
+pub fn analyze_packing(
+    p: &packing::Packing,
+    reference_cell: Option<Matrix3<f64>>,
+    settings: &Settings,
+) -> Result<Analysis> {
     let ev = packing::evaluate(p)?;
     let geometry = GrainGeometry::from_shape(&p.shape);
     crate::analyze(&geometry, &snapshot(p, &ev, reference_cell), settings)

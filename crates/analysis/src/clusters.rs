@@ -149,7 +149,8 @@ pub fn clusters(graph: &UnGraph<(), [i32; 3]>) -> Clusters {
                 } else {
                     (i.index(), n_ij.map(|v| -i64::from(v)))
                 };
-                let ob = [offset[a][0] + shift[0], offset[a][1] + shift[1], offset[a][2] + shift[2]];
+                let ob =
+                    [offset[a][0] + shift[0], offset[a][1] + shift[1], offset[a][2] + shift[2]];
                 match comp[b] {
                     None => {
                         comp[b] = Some(c);
@@ -173,7 +174,13 @@ pub fn clusters(graph: &UnGraph<(), [i32; 3]>) -> Clusters {
                 along[k] |= v[k] != 0;
             }
         }
-        let cl = Cluster { size: members.len(), n_edges, winding_rank: basis.len(), winding_basis: basis, percolates_along: along };
+        let cl = Cluster {
+            size: members.len(),
+            n_edges,
+            winding_rank: basis.len(),
+            winding_basis: basis,
+            percolates_along: along,
+        };
         found.push((root, cl, members));
     }
     let mut size_of_grain = vec![0; n];
@@ -186,7 +193,8 @@ pub fn clusters(graph: &UnGraph<(), [i32; 3]>) -> Clusters {
     }
     // Keep clusters with a face-face contact (size >= 2, or one grain touching its own image),
     // largest first; the root (smallest index) breaks ties.
-    let mut big: Vec<(usize, Cluster, Vec<usize>)> = found.into_iter().filter(|(_, cl, _)| cl.n_edges > 0).collect();
+    let mut big: Vec<(usize, Cluster, Vec<usize>)> =
+        found.into_iter().filter(|(_, cl, _)| cl.n_edges > 0).collect();
     big.sort_by(|a, b| b.1.size.cmp(&a.1.size).then(a.0.cmp(&b.0)));
     let mut cluster_of = vec![None; n];
     for (k, (_, _, members)) in big.iter().enumerate() {
@@ -216,7 +224,8 @@ mod tests {
     fn chain_that_wraps_percolates() {
         // 4 grains along a_0 at s_x = 0, 0.25, 0.5, 0.75; the last touches the image of the
         // first at s_x = 1: a ring around the torus.
-        let edges = vec![(0, 1, [0, 0, 0]), (1, 2, [0, 0, 0]), (2, 3, [0, 0, 0]), (3, 0, [1, 0, 0])];
+        let edges =
+            vec![(0, 1, [0, 0, 0]), (1, 2, [0, 0, 0]), (2, 3, [0, 0, 0]), (3, 0, [1, 0, 0])];
         let c = clusters(&face_face_graph(5, &edges));
         assert_eq!(c.clusters.len(), 1);
         let cl = &c.clusters[0];
@@ -227,8 +236,12 @@ mod tests {
         assert_eq!(c.size_counts, vec![(1, 1), (4, 1)]);
         assert_eq!((c.n_percolating, c.largest), (1, 4));
         // edge stored the other way round: same result
-        let edges = vec![(1, 0, [0, 0, 0]), (1, 2, [0, 0, 0]), (3, 2, [0, 0, 0]), (0, 3, [-1, 0, 0])];
-        assert_eq!(clusters(&face_face_graph(4, &edges)).clusters[0].winding_basis, vec![[1, 0, 0]]);
+        let edges =
+            vec![(1, 0, [0, 0, 0]), (1, 2, [0, 0, 0]), (3, 2, [0, 0, 0]), (0, 3, [-1, 0, 0])];
+        assert_eq!(
+            clusters(&face_face_graph(4, &edges)).clusters[0].winding_basis,
+            vec![[1, 0, 0]]
+        );
     }
 
     #[test]
@@ -252,7 +265,8 @@ mod tests {
         assert_eq!(c.clusters[0].winding_basis, vec![[0, 0, 1]]);
         // windings (1,1,0), (1,-1,0), (0,0,2): rank 3; the lattice they generate has basis
         // (1,1,0), (0,2,0), (0,0,2) in echelon form.
-        let edges = vec![(0, 1, [0, 0, 0]), (1, 0, [1, 1, 0]), (0, 1, [1, -1, 0]), (1, 1, [0, 0, 2])];
+        let edges =
+            vec![(0, 1, [0, 0, 0]), (1, 0, [1, 1, 0]), (0, 1, [1, -1, 0]), (1, 1, [0, 0, 2])];
         let c = clusters(&face_face_graph(2, &edges));
         let cl = &c.clusters[0];
         assert_eq!(cl.winding_rank, 3);

@@ -128,7 +128,13 @@ pub struct ContactStats {
 /// θ_ff (degrees) of a contact between A (orientation `qa`, body->lab) and B (`qb`): the
 /// smallest angle between n_f and -n_f' over faces f of A in `faces_a` and f' of B in `faces_b`.
 /// `None` when either mask is empty.
-pub fn theta_ff(normals: &[Vector3<f64>], qa: &UnitQuaternion<f64>, qb: &UnitQuaternion<f64>, faces_a: u64, faces_b: u64) -> Option<f64> {
+pub fn theta_ff(
+    normals: &[Vector3<f64>],
+    qa: &UnitQuaternion<f64>,
+    qb: &UnitQuaternion<f64>,
+    faces_a: u64,
+    faces_b: u64,
+) -> Option<f64> {
     let mut nb: [Vector3<f64>; 64] = [Vector3::zeros(); 64];
     let mut m = 0;
     for (f, n) in normals.iter().enumerate().take(64) {
@@ -168,7 +174,10 @@ pub(crate) fn check_contacts(contacts: &[ContactGeometry], n: usize, n_faces: us
             return Err(AnalysisError::NonFinite { what: "contact volume", index: k });
         }
         if c.i == c.j && c.shift == [0, 0, 0] {
-            return Err(AnalysisError::Setting { name: "contacts", reason: format!("contact {k} joins grain {} to itself without an image shift", c.i) });
+            return Err(AnalysisError::Setting {
+                name: "contacts",
+                reason: format!("contact {k} joins grain {} to itself without an image shift", c.i),
+            });
         }
     }
     Ok(())
@@ -217,7 +226,10 @@ pub fn contact_stats(
     settings: &ContactSettings,
 ) -> Result<ContactStats> {
     if !(settings.face_face_deg.is_finite() && settings.face_face_deg >= 0.0) {
-        return Err(AnalysisError::Setting { name: "contacts.face_face_deg", reason: "must be finite and >= 0".into() });
+        return Err(AnalysisError::Setting {
+            name: "contacts.face_face_deg",
+            reason: "must be finite and >= 0".into(),
+        });
     }
     let n = q.len();
     check_contacts(contacts, n, geometry.face_normals.len())?;
@@ -269,14 +281,16 @@ mod tests {
         // A's +x face against B's -x face; B tilted about z by α: θ_ff = α.
         for alpha_deg in [0.0, 0.3, 1.7, 12.0, 40.0] {
             let qa = UnitQuaternion::identity();
-            let qb = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), f64::to_radians(alpha_deg));
+            let qb =
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), f64::to_radians(alpha_deg));
             let t = theta_ff(&n, &qa, &qb, 1 << 0, 1 << 1).unwrap();
             assert!((t - alpha_deg).abs() < 1e-10, "{t} vs {alpha_deg}");
         }
         // A compound tilt: B rotated by β about y then γ about z; the angle between +x and the
         // rotated -x normal's opposite is acos(cos β cos γ).
         let (b, g) = (f64::to_radians(3.0), f64::to_radians(4.0));
-        let qb = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), g) * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), b);
+        let qb = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), g)
+            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), b);
         let t = theta_ff(&n, &UnitQuaternion::identity(), &qb, 1, 2).unwrap();
         assert!((t - (b.cos() * g.cos()).acos().to_degrees()).abs() < 1e-9);
         // More bounding faces: the minimum is taken. With A's +y and B's -y faces too, that
@@ -312,7 +326,10 @@ mod tests {
             let below = th.iter().filter(|&&x| x < t_deg).count() as f64;
             let c = 4.0 * t / std::f64::consts::PI;
             let expect = 9.0 * (1.0 - t.cos()) * (1.0 - 2.0 * c / 3.0) * draws as f64;
-            assert!((below - expect).abs() < 4.0 * expect.sqrt(), "t = {t_deg}°: {below} vs {expect}");
+            assert!(
+                (below - expect).abs() < 4.0 * expect.sqrt(),
+                "t = {t_deg}°: {below} vs {expect}"
+            );
         }
     }
 
@@ -341,11 +358,32 @@ mod tests {
     /// 2 N_c'/N = 22/7 nor 2 N_c/N' = 32/5).
     #[test]
     fn z_without_rattlers_by_hand() {
-        let geo = GrainGeometry { name: "cube".into(), face_normals: cube_normals(), axes_100: None, r_min: 1.0 };
+        let geo = GrainGeometry {
+            name: "cube".into(),
+            face_normals: cube_normals(),
+            axes_100: None,
+            r_min: 1.0,
+        };
         let q = vec![UnitQuaternion::identity(); 7];
         let c = |i, j, shift, v| ContactGeometry { i, j, shift, faces_a: 1, faces_b: 2, volume: v };
         let mut contacts = Vec::new();
-        for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3), (4, 0), (4, 1), (4, 2), (4, 3), (5, 4), (6, 5), (6, 0), (6, 1), (6, 2)] {
+        for (i, j) in [
+            (0, 1),
+            (0, 2),
+            (0, 3),
+            (1, 2),
+            (1, 3),
+            (2, 3),
+            (4, 0),
+            (4, 1),
+            (4, 2),
+            (4, 3),
+            (5, 4),
+            (6, 5),
+            (6, 0),
+            (6, 1),
+            (6, 2),
+        ] {
             contacts.push(c(i, j, [0, 0, 0], 1e-3));
         }
         contacts.push(c(0, 0, [1, 0, 0], 2e-3));
@@ -372,11 +410,23 @@ mod tests {
 
     #[test]
     fn stats_of_a_small_contact_list() {
-        let geo = GrainGeometry { name: "cube".into(), face_normals: cube_normals(), axes_100: None, r_min: 1.0 };
+        let geo = GrainGeometry {
+            name: "cube".into(),
+            face_normals: cube_normals(),
+            axes_100: None,
+            r_min: 1.0,
+        };
         let q = [UnitQuaternion::identity(); 3];
         let tilt = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5f64.to_radians());
         let q = vec![q[0], tilt, UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3)];
-        let c = |i, j, fa, fb, v| ContactGeometry { i, j, shift: [0, 0, 0], faces_a: fa, faces_b: fb, volume: v };
+        let c = |i, j, fa, fb, v| ContactGeometry {
+            i,
+            j,
+            shift: [0, 0, 0],
+            faces_a: fa,
+            faces_b: fb,
+            volume: v,
+        };
         let contacts = vec![c(0, 1, 1, 2, 1e-3), c(1, 2, 1, 2, 1e-3), c(0, 2, 4, 8, 0.0)];
         let stats = contact_stats(&geo, &q, &contacts, &ContactSettings::default()).unwrap();
         assert_eq!(stats.n_contacts, 2);
@@ -387,8 +437,14 @@ mod tests {
         assert_eq!(stats.n_rattlers, 3);
         assert_eq!(stats.z_no_rattlers, 0.0);
         let bad = vec![c(0, 7, 1, 2, 1.0)];
-        assert!(matches!(contact_stats(&geo, &q, &bad, &ContactSettings::default()), Err(AnalysisError::GrainIndex { .. })));
+        assert!(matches!(
+            contact_stats(&geo, &q, &bad, &ContactSettings::default()),
+            Err(AnalysisError::GrainIndex { .. })
+        ));
         let bad = vec![c(0, 1, 1 << 6, 2, 1.0)];
-        assert!(matches!(contact_stats(&geo, &q, &bad, &ContactSettings::default()), Err(AnalysisError::FaceMask { .. })));
+        assert!(matches!(
+            contact_stats(&geo, &q, &bad, &ContactSettings::default()),
+            Err(AnalysisError::FaceMask { .. })
+        ));
     }
 }

@@ -70,7 +70,11 @@ pub fn silverman_bandwidth(sorted: &[f64]) -> Option<f64> {
     let quantile = |p: f64| {
         let pos = p * (n - 1) as f64;
         let (k, f) = (pos.floor() as usize, pos.fract());
-        if k + 1 < n { sorted[k] * (1.0 - f) + sorted[k + 1] * f } else { sorted[n - 1] }
+        if k + 1 < n {
+            sorted[k] * (1.0 - f) + sorted[k + 1] * f
+        } else {
+            sorted[n - 1]
+        }
     };
     let iqr = quantile(0.75) - quantile(0.25);
     let spread = if iqr > 0.0 { var.sqrt().min(iqr / 1.34) } else { var.sqrt() };
@@ -83,18 +87,29 @@ pub fn silverman_bandwidth(sorted: &[f64]) -> Option<f64> {
 pub fn bounded_kde(samples: &[f64], settings: &KdeSettings) -> Result<Kde> {
     let upper = settings.upper;
     if !(upper > 0.0 && upper.is_finite()) || settings.grid_points < 2 {
-        return Err(AnalysisError::Setting { name: "kde", reason: "needs upper > 0 and at least 2 grid points".into() });
+        return Err(AnalysisError::Setting {
+            name: "kde",
+            reason: "needs upper > 0 and at least 2 grid points".into(),
+        });
     }
     crate::error::check_finite("KDE sample", samples)?;
     if let Some(index) = samples.iter().position(|&x| x < 0.0) {
-        return Err(AnalysisError::Setting { name: "kde samples", reason: format!("sample {index} is negative") });
+        return Err(AnalysisError::Setting {
+            name: "kde samples",
+            reason: format!("sample {index} is negative"),
+        });
     }
     let mut xs: Vec<f64> = samples.iter().copied().filter(|&x| x <= upper).collect();
     let n_outside = samples.len() - xs.len();
     xs.sort_by(f64::total_cmp);
     let h = match settings.bandwidth {
         Bandwidth::Fixed(h) if h > 0.0 && h.is_finite() => h,
-        Bandwidth::Fixed(h) => return Err(AnalysisError::Setting { name: "kde.bandwidth", reason: format!("{h} is not positive") }),
+        Bandwidth::Fixed(h) => {
+            return Err(AnalysisError::Setting {
+                name: "kde.bandwidth",
+                reason: format!("{h} is not positive"),
+            })
+        }
         Bandwidth::Silverman => silverman_bandwidth(&xs).unwrap_or(upper / 100.0),
     };
     let m = settings.grid_points;
@@ -134,14 +149,21 @@ mod tests {
     use rand::{RngExt, SeedableRng};
 
     fn trapezoid(k: &Kde) -> f64 {
-        k.x.windows(2).zip(k.density.windows(2)).map(|(x, d)| 0.5 * (x[1] - x[0]) * (d[0] + d[1])).sum()
+        k.x.windows(2)
+            .zip(k.density.windows(2))
+            .map(|(x, d)| 0.5 * (x[1] - x[0]) * (d[0] + d[1]))
+            .sum()
     }
 
     #[test]
     fn uniform_samples_give_a_flat_density_without_boundary_loss() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         let s: Vec<f64> = (0..20000).map(|_| 10.0 * rng.random::<f64>()).collect();
-        let k = bounded_kde(&s, &KdeSettings { upper: 10.0, grid_points: 201, bandwidth: Bandwidth::Fixed(0.5) }).unwrap();
+        let k = bounded_kde(
+            &s,
+            &KdeSettings { upper: 10.0, grid_points: 201, bandwidth: Bandwidth::Fixed(0.5) },
+        )
+        .unwrap();
         assert!((trapezoid(&k) - 1.0).abs() < 2e-3);
         // flat at 0.1 everywhere, including at the bounds (a plain KDE would give 0.05 there)
         for d in &k.density {
@@ -154,7 +176,9 @@ mod tests {
         // f(x) = 2x on [0, 1]: inverse CDF sqrt(u).
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
         let s: Vec<f64> = (0..50000).map(|_| rng.random::<f64>().sqrt()).collect();
-        let k = bounded_kde(&s, &KdeSettings { upper: 1.0, grid_points: 101, ..Default::default() }).unwrap();
+        let k =
+            bounded_kde(&s, &KdeSettings { upper: 1.0, grid_points: 101, ..Default::default() })
+                .unwrap();
         // Silverman: σ = 1/(3√2) ≈ 0.236, IQR/1.34 ≈ 0.28 -> h ≈ 0.9·0.236·50000^-0.2 ≈ 0.0245
         assert!((k.bandwidth - 0.0245).abs() < 0.002, "h = {}", k.bandwidth);
         assert!((trapezoid(&k) - 1.0).abs() < 1e-3);

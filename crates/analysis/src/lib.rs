@@ -132,7 +132,14 @@ impl GrainGeometry {
     pub fn cube_for_tests() -> Self {
         GrainGeometry {
             name: "cube".into(),
-            face_normals: vec![Vector3::x(), -Vector3::x(), Vector3::y(), -Vector3::y(), Vector3::z(), -Vector3::z()],
+            face_normals: vec![
+                Vector3::x(),
+                -Vector3::x(),
+                Vector3::y(),
+                -Vector3::y(),
+                Vector3::z(),
+                -Vector3::z(),
+            ],
             axes_100: Some([Vector3::x(), Vector3::y(), Vector3::z()]),
             r_min: 1.0,
         }
@@ -143,7 +150,11 @@ impl GrainGeometry {
 pub fn analyze(geometry: &GrainGeometry, snap: &Snapshot, settings: &Settings) -> Result<Analysis> {
     let n = snap.s.len();
     if snap.q.len() != n {
-        return Err(AnalysisError::LengthMismatch { what: "orientations", expected: n, got: snap.q.len() });
+        return Err(AnalysisError::LengthMismatch {
+            what: "orientations",
+            expected: n,
+            got: snap.q.len(),
+        });
     }
     for (i, q) in snap.q.iter().enumerate() {
         if !q.coords.iter().all(|x| x.is_finite()) {
@@ -152,7 +163,10 @@ pub fn analyze(geometry: &GrainGeometry, snap: &Snapshot, settings: &Settings) -
     }
     let cell = periodic::CellGeom::new(snap.h)?;
     let g = rdf::rdf(&cell, &snap.s, geometry.r_min, &settings.rdf)?;
-    let t = rdf::translational_orders(&rdf::rdf(&cell, &snap.s, geometry.r_min, &settings.rdf.for_t())?, &settings.rdf);
+    let t = rdf::translational_orders(
+        &rdf::rdf(&cell, &snap.s, geometry.r_min, &settings.rdf.for_t())?,
+        &settings.rdf,
+    );
     let cs = contacts::contact_stats(geometry, &snap.q, &snap.contacts, &settings.contacts)?;
     let thetas: Vec<f64> = cs.theta_ff_deg.iter().flatten().copied().collect();
     let pdf = kde::bounded_kde(&thetas, &settings.theta_pdf)?;

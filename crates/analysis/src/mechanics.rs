@@ -26,7 +26,11 @@ use std::ops::Range;
 use crate::error::{check_finite, AnalysisError, Result};
 
 fn arr(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
-    [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]]
+    [
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+    ]
 }
 
 /// Summary of an internal stress tensor (units of Y, compression positive).
@@ -101,10 +105,17 @@ pub struct LinearFit {
 /// Ordinary least squares of `y` on `x` over the samples `window`.
 pub fn linear_fit(x: &[f64], y: &[f64], window: Range<usize>) -> Result<LinearFit> {
     if x.len() != y.len() {
-        return Err(AnalysisError::LengthMismatch { what: "fit y", expected: x.len(), got: y.len() });
+        return Err(AnalysisError::LengthMismatch {
+            what: "fit y",
+            expected: x.len(),
+            got: y.len(),
+        });
     }
     if window.end > x.len() || window.start > window.end {
-        return Err(AnalysisError::Setting { name: "window", reason: format!("{window:?} outside 0..{}", x.len()) });
+        return Err(AnalysisError::Setting {
+            name: "window",
+            reason: format!("{window:?} outside 0..{}", x.len()),
+        });
     }
     let (xs, ys) = (&x[window.clone()], &y[window]);
     check_finite("fit x", xs)?;
@@ -119,7 +130,10 @@ pub fn linear_fit(x: &[f64], y: &[f64], window: Range<usize>) -> Result<LinearFi
     let sxy: f64 = xs.iter().zip(ys).map(|(a, b)| (a - mx) * (b - my)).sum();
     let syy: f64 = ys.iter().map(|v| (v - my).powi(2)).sum();
     if sxx.is_nan() || sxx <= 0.0 {
-        return Err(AnalysisError::Setting { name: "window", reason: "x does not vary in the window".into() });
+        return Err(AnalysisError::Setting {
+            name: "window",
+            reason: "x does not vary in the window".into(),
+        });
     }
     let slope = sxy / sxx;
     let intercept = my - slope * mx;
@@ -151,7 +165,11 @@ pub struct LoopArea {
 /// (1/2) Σ_k (x_{k+1} - x_k)(y_{k+1} + y_k), indices mod n.
 pub fn loop_area(x: &[f64], y: &[f64]) -> Result<LoopArea> {
     if x.len() != y.len() {
-        return Err(AnalysisError::LengthMismatch { what: "loop y", expected: x.len(), got: y.len() });
+        return Err(AnalysisError::LengthMismatch {
+            what: "loop y",
+            expected: x.len(),
+            got: y.len(),
+        });
     }
     if x.len() < 3 {
         return Err(AnalysisError::TooFewSamples { what: "loop area", needed: 3, got: x.len() });
@@ -171,12 +189,23 @@ pub fn loop_area(x: &[f64], y: &[f64]) -> Result<LoopArea> {
 /// cycle is left out).
 pub fn loop_areas(x: &[f64], y: &[f64], samples_per_cycle: usize) -> Result<Vec<LoopArea>> {
     if x.len() != y.len() {
-        return Err(AnalysisError::LengthMismatch { what: "loop y", expected: x.len(), got: y.len() });
+        return Err(AnalysisError::LengthMismatch {
+            what: "loop y",
+            expected: x.len(),
+            got: y.len(),
+        });
     }
     if samples_per_cycle < 3 {
-        return Err(AnalysisError::TooFewSamples { what: "samples per cycle", needed: 3, got: samples_per_cycle });
+        return Err(AnalysisError::TooFewSamples {
+            what: "samples per cycle",
+            needed: 3,
+            got: samples_per_cycle,
+        });
     }
-    x.chunks_exact(samples_per_cycle).zip(y.chunks_exact(samples_per_cycle)).map(|(a, b)| loop_area(a, b)).collect()
+    x.chunks_exact(samples_per_cycle)
+        .zip(y.chunks_exact(samples_per_cycle))
+        .map(|(a, b)| loop_area(a, b))
+        .collect()
 }
 
 /// Where a stress-controlled history yields: its first unstable loading step and the applied
@@ -198,7 +227,11 @@ pub struct YieldBracket {
 /// `last_stable` and the pair is not a bracket of a yield stress; callers say so.
 pub fn yield_bracket(dtau_xy: &[f64], stable: &[bool]) -> Result<Option<YieldBracket>> {
     if dtau_xy.len() != stable.len() {
-        return Err(AnalysisError::LengthMismatch { what: "stable flags", expected: dtau_xy.len(), got: stable.len() });
+        return Err(AnalysisError::LengthMismatch {
+            what: "stable flags",
+            expected: dtau_xy.len(),
+            got: stable.len(),
+        });
     }
     check_finite("applied shear stress", dtau_xy)?;
     let Some(index) = (1..stable.len()).find(|&k| !stable[k]) else {
@@ -246,7 +279,10 @@ mod tests {
         let g = 0.02;
         let hs = Matrix3::new(1.0, g, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
         let measured = strain(&(hs.transpose() * hs), &Matrix3::identity()).unwrap();
-        assert!((measured.eps[0][1] - g / 2.0).abs() < 1e-15 && (measured.eps[1][1] - g * g / 2.0).abs() < 1e-15);
+        assert!(
+            (measured.eps[0][1] - g / 2.0).abs() < 1e-15
+                && (measured.eps[1][1] - g * g / 2.0).abs() < 1e-15
+        );
         assert!(measured.eps_v.abs() < 1e-15);
         assert!(strain(&Matrix3::identity(), &Matrix3::zeros()).is_err());
     }
@@ -260,7 +296,11 @@ mod tests {
         assert!((f.slope - 0.37).abs() < 1e-10 && (f.intercept - 1e-5).abs() < 1e-14);
         assert!((f.r_squared - 1.0).abs() < 1e-12 && f.slope_stderr.unwrap() < 1e-9 && f.n == 30);
         // Piecewise: slope 0.37 then 0.8 after sample 25; the windows see each regime.
-        let tau2: Vec<f64> = eps.iter().enumerate().map(|(k, e)| if k < 25 { 0.37 * e } else { 0.37 * eps[25] + 0.8 * (e - eps[25]) }).collect();
+        let tau2: Vec<f64> = eps
+            .iter()
+            .enumerate()
+            .map(|(k, e)| if k < 25 { 0.37 * e } else { 0.37 * eps[25] + 0.8 * (e - eps[25]) })
+            .collect();
         assert!((shear_modulus(&eps, &tau2, 0..26).unwrap().slope - 0.37).abs() < 1e-10);
         assert!((shear_modulus(&eps, &tau2, 25..50).unwrap().slope - 0.8).abs() < 1e-10);
         assert!(shear_modulus(&eps, &tau, 3..4).is_err());
@@ -278,7 +318,11 @@ mod tests {
     fn three_point_fit_by_hand() {
         let f = linear_fit(&[0.0, 1.0, 2.0], &[0.0, 1.0, 3.0], 0..3).unwrap();
         assert!((f.slope - 1.5).abs() < 1e-15 && (f.intercept + 1.0 / 6.0).abs() < 1e-15);
-        assert!((f.slope_stderr.unwrap() - (1.0f64 / 12.0).sqrt()).abs() < 1e-15, "SE = {:?}", f.slope_stderr);
+        assert!(
+            (f.slope_stderr.unwrap() - (1.0f64 / 12.0).sqrt()).abs() < 1e-15,
+            "SE = {:?}",
+            f.slope_stderr
+        );
         assert!((f.r_squared - 27.0 / 28.0).abs() < 1e-15);
         // the window selects samples: the same three points inside a longer series
         let g = linear_fit(&[9.0, 0.0, 1.0, 2.0, -4.0], &[7.0, 0.0, 1.0, 3.0, 5.0], 1..4).unwrap();
@@ -297,7 +341,11 @@ mod tests {
         let x: Vec<f64> = t.iter().map(|t| a * t.cos()).collect();
         let y: Vec<f64> = t.iter().map(|t| b * (t + delta).cos()).collect();
         let l = loop_area(&x, &y).unwrap();
-        let rev = loop_area(&x.iter().rev().copied().collect::<Vec<_>>(), &y.iter().rev().copied().collect::<Vec<_>>()).unwrap();
+        let rev = loop_area(
+            &x.iter().rev().copied().collect::<Vec<_>>(),
+            &y.iter().rev().copied().collect::<Vec<_>>(),
+        )
+        .unwrap();
         assert!((rev.work + l.work).abs() < 1e-12 * l.area);
         let exact = std::f64::consts::PI * a * b * delta.sin();
         // polygon of m vertices inscribed in the ellipse: relative error (2π/m)²/6
@@ -316,11 +364,18 @@ mod tests {
     #[test]
     fn yield_bracket_of_a_ramp_and_of_a_cycle() {
         // A ramp 0, 1, 2, 3 whose step 3 is unstable: withstood 2, not 3.
-        let b = yield_bracket(&[0.0, 1.0, 2.0, 3.0, 2.0], &[true, true, true, false, true]).unwrap().unwrap();
+        let b = yield_bracket(&[0.0, 1.0, 2.0, 3.0, 2.0], &[true, true, true, false, true])
+            .unwrap()
+            .unwrap();
         assert_eq!(b, YieldBracket { index: 3, last_stable: 2.0, first_unstable: 3.0 });
         // An oscillation that survives +1 and -1.5, then fails at -1.2 on the way back: the
         // pair is no bracket (first_unstable below an amplitude withstood).
-        let b = yield_bracket(&[0.0, 1.0, 0.0, -1.5, 0.0, -1.2], &[true, true, true, true, true, false]).unwrap().unwrap();
+        let b = yield_bracket(
+            &[0.0, 1.0, 0.0, -1.5, 0.0, -1.2],
+            &[true, true, true, true, true, false],
+        )
+        .unwrap()
+        .unwrap();
         assert_eq!((b.index, b.last_stable, b.first_unstable), (5, 1.5, 1.2));
         // The start is not a loading step; a stable history has no yield.
         assert_eq!(yield_bracket(&[0.0, 1.0], &[false, true]).unwrap(), None);

@@ -139,7 +139,12 @@ fn leading(m: &Matrix3<f64>) -> (f64, Vector3<f64>) {
 }
 
 /// One start of the sorting iteration from the directors `d` (columns).
-fn sort_from(u: &[[Vector3<f64>; 3]], mut d: Matrix3<f64>, max_iter: usize, assign: &mut [u8]) -> Sorted {
+fn sort_from(
+    u: &[[Vector3<f64>; 3]],
+    mut d: Matrix3<f64>,
+    max_iter: usize,
+    assign: &mut [u8],
+) -> Sorted {
     assign.iter_mut().for_each(|a| *a = u8::MAX);
     let mut iterations = 0;
     loop {
@@ -188,7 +193,10 @@ pub fn nematic_order(u: &[[Vector3<f64>; 3]], settings: &NematicSettings) -> Res
         return Err(AnalysisError::TooFewSamples { what: "nematic order", needed: 1, got: 0 });
     }
     if settings.max_iter == 0 || settings.starts == 0 {
-        return Err(AnalysisError::Setting { name: "nematic", reason: "max_iter and starts must be >= 1".into() });
+        return Err(AnalysisError::Setting {
+            name: "nematic",
+            reason: "max_iter and starts must be >= 1".into(),
+        });
     }
     for (i, axes) in u.iter().enumerate() {
         if !axes.iter().all(|a| a.iter().all(|x| x.is_finite())) {
@@ -211,14 +219,18 @@ pub fn nematic_order(u: &[[Vector3<f64>; 3]], settings: &NematicSettings) -> Res
         }
     }
     let (_, s) = best.expect("at least one start");
-    let mut directors: Vec<Director> = s
-        .t
-        .iter()
-        .map(|t| {
-            let (l, v) = leading(&(t / n as f64));
-            Director { axis: [v[0], v[1], v[2]], s2: 1.5 * l - 0.5, s2_prime: 2.0 * l - 1.0, s2_literal: 3.0 * l - 2.0 }
-        })
-        .collect();
+    let mut directors: Vec<Director> =
+        s.t.iter()
+            .map(|t| {
+                let (l, v) = leading(&(t / n as f64));
+                Director {
+                    axis: [v[0], v[1], v[2]],
+                    s2: 1.5 * l - 0.5,
+                    s2_prime: 2.0 * l - 1.0,
+                    s2_literal: 3.0 * l - 2.0,
+                }
+            })
+            .collect();
     directors.sort_by(|a, b| b.s2.total_cmp(&a.s2));
     Ok(NematicOrder {
         s2: directors[0].s2,
@@ -234,7 +246,11 @@ pub fn nematic_order(u: &[[Vector3<f64>; 3]], settings: &NematicSettings) -> Res
 pub fn random_baseline(n: usize, settings: &NematicSettings) -> Result<NematicBaseline> {
     let draws = settings.baseline_draws;
     if draws < 2 {
-        return Err(AnalysisError::TooFewSamples { what: "nematic baseline draws", needed: 2, got: draws });
+        return Err(AnalysisError::TooFewSamples {
+            what: "nematic baseline draws",
+            needed: 2,
+            got: draws,
+        });
     }
     let mut rng = ChaCha8Rng::seed_from_u64(settings.baseline_seed);
     let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
@@ -242,7 +258,8 @@ pub fn random_baseline(n: usize, settings: &NematicSettings) -> Result<NematicBa
     let mut s2p = Vec::with_capacity(draws);
     let mut s2l = Vec::with_capacity(draws);
     for _ in 0..draws {
-        let q: Vec<UnitQuaternion<f64>> = (0..n).map(|_| crate::random::uniform_rotation(&mut rng)).collect();
+        let q: Vec<UnitQuaternion<f64>> =
+            (0..n).map(|_| crate::random::uniform_rotation(&mut rng)).collect();
         let o = nematic_order(&lab_axes(&q, &axes), settings)?;
         s2.push(o.s2);
         s2p.push(o.s2_prime);
@@ -276,7 +293,8 @@ pub fn random_baseline(n: usize, settings: &NematicSettings) -> Result<NematicBa
 pub fn random_baseline_cached(n: usize, settings: &NematicSettings) -> Result<NematicBaseline> {
     type Key = (usize, usize, usize, usize, u64);
     static CACHE: OnceLock<Mutex<BTreeMap<Key, NematicBaseline>>> = OnceLock::new();
-    let key = (n, settings.max_iter, settings.starts, settings.baseline_draws, settings.baseline_seed);
+    let key =
+        (n, settings.max_iter, settings.starts, settings.baseline_draws, settings.baseline_seed);
     let cache = CACHE.get_or_init(|| Mutex::new(BTreeMap::new()));
     if let Some(b) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
         return Ok(b.clone());
@@ -288,9 +306,17 @@ pub fn random_baseline_cached(n: usize, settings: &NematicSettings) -> Result<Ne
 
 /// Nematic order of grains with orientations `q` and body-frame {100} axes `axes`, with the
 /// random baseline ([`random_baseline_cached`]) when `settings.baseline_draws > 0`.
-pub fn nematic(q: &[UnitQuaternion<f64>], axes: &[Vector3<f64>; 3], settings: &NematicSettings) -> Result<Nematic> {
+pub fn nematic(
+    q: &[UnitQuaternion<f64>],
+    axes: &[Vector3<f64>; 3],
+    settings: &NematicSettings,
+) -> Result<Nematic> {
     let order = nematic_order(&lab_axes(q, axes), settings)?;
-    let baseline = if settings.baseline_draws > 0 { Some(random_baseline_cached(q.len(), settings)?) } else { None };
+    let baseline = if settings.baseline_draws > 0 {
+        Some(random_baseline_cached(q.len(), settings)?)
+    } else {
+        None
+    };
     Ok(Nematic { order, baseline })
 }
 
@@ -300,7 +326,8 @@ mod tests {
     use crate::random::uniform_rotations;
     use rand::RngExt;
 
-    const E: [Vector3<f64>; 3] = [Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0), Vector3::new(0.0, 0.0, 1.0)];
+    const E: [Vector3<f64>; 3] =
+        [Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0), Vector3::new(0.0, 0.0, 1.0)];
 
     #[test]
     fn aligned_grains_give_one() {
@@ -332,7 +359,12 @@ mod tests {
         let n = 4000;
         let mut rng = ChaCha8Rng::seed_from_u64(8);
         let q: Vec<_> = (0..n)
-            .map(|_| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::TAU * rng.random::<f64>()))
+            .map(|_| {
+                UnitQuaternion::from_axis_angle(
+                    &Vector3::z_axis(),
+                    std::f64::consts::TAU * rng.random::<f64>(),
+                )
+            })
             .collect();
         let o = nematic_order(&lab_axes(&q, &E), &NematicSettings::default()).unwrap();
         assert!((o.s2 - 1.0).abs() < 1e-12);
@@ -355,7 +387,13 @@ mod tests {
         assert!(b.s2_mean > 0.1 && b.s2_std > 0.0 && b.s2_std < 0.1, "{b:?}");
         for seed in [101, 102, 103] {
             let o = nematic_order(&lab_axes(&uniform_rotations(n, seed), &E), &set).unwrap();
-            assert!((o.s2 - b.s2_mean).abs() < 4.0 * b.s2_std, "{} vs {} ± {}", o.s2, b.s2_mean, b.s2_std);
+            assert!(
+                (o.s2 - b.s2_mean).abs() < 4.0 * b.s2_std,
+                "{} vs {} ± {}",
+                o.s2,
+                b.s2_mean,
+                b.s2_std
+            );
         }
         // deterministic, and the memo returns the same
         assert_eq!(random_baseline(n, &set).unwrap(), b);
@@ -389,7 +427,8 @@ mod tests {
         /// the double cover S^3 -> SO(3) carries that measure to the Haar measure.
         fn haar(&mut self) -> UnitQuaternion<f64> {
             loop {
-                let v = nalgebra::Vector4::new(self.gauss(), self.gauss(), self.gauss(), self.gauss());
+                let v =
+                    nalgebra::Vector4::new(self.gauss(), self.gauss(), self.gauss(), self.gauss());
                 let r = v.norm();
                 if r > 1e-6 {
                     return UnitQuaternion::new_unchecked(nalgebra::Quaternion::from(v / r));
@@ -404,7 +443,12 @@ mod tests {
     }
 
     /// S2 of `draws` sets of `n` Haar-random orientations from the test's own sampler.
-    fn reference_s2(rng: &mut Reference, n: usize, draws: usize, set: &NematicSettings) -> Vec<f64> {
+    fn reference_s2(
+        rng: &mut Reference,
+        n: usize,
+        draws: usize,
+        set: &NematicSettings,
+    ) -> Vec<f64> {
         (0..draws)
             .map(|_| {
                 let q: Vec<_> = (0..n).map(|_| rng.haar()).collect();
@@ -428,13 +472,25 @@ mod tests {
         for (n, lib_draws, mc_draws) in [(100usize, 200usize, 400usize), (1600, 24, 36)] {
             let v = reference_s2(&mut rng, n, mc_draws, &set);
             let (m_mc, sd_mc) = mean_sd(&v);
-            let wide = random_baseline(n, &NematicSettings { baseline_draws: lib_draws, ..set.clone() }).unwrap();
+            let wide =
+                random_baseline(n, &NematicSettings { baseline_draws: lib_draws, ..set.clone() })
+                    .unwrap();
             for b in [random_baseline_cached(n, &set).unwrap(), wide] {
-                let se = sd_mc.max(b.s2_std) * (1.0 / b.draws as f64 + 1.0 / mc_draws as f64).sqrt();
-                assert!((b.s2_mean - m_mc).abs() < 4.0 * se, "N = {n}, {} draws: {} vs reference {m_mc} ± {se}", b.draws, b.s2_mean);
+                let se =
+                    sd_mc.max(b.s2_std) * (1.0 / b.draws as f64 + 1.0 / mc_draws as f64).sqrt();
+                assert!(
+                    (b.s2_mean - m_mc).abs() < 4.0 * se,
+                    "N = {n}, {} draws: {} vs reference {m_mc} ± {se}",
+                    b.draws,
+                    b.s2_mean
+                );
                 // 12 draws: the sample sd is within a factor ~2 of the true one (chi², 11 dof)
                 let ratio = b.s2_std / sd_mc;
-                assert!(ratio > 0.4 && ratio < 2.0, "N = {n}: sd {} vs reference {sd_mc}", b.s2_std);
+                assert!(
+                    ratio > 0.4 && ratio < 2.0,
+                    "N = {n}: sd {} vs reference {sd_mc}",
+                    b.s2_std
+                );
                 assert!((b.s2_prime_mean - (4.0 * b.s2_mean - 1.0) / 3.0).abs() < 1e-12);
                 assert!((b.s2_literal_mean - (2.0 * b.s2_mean - 1.0)).abs() < 1e-12);
                 assert!((b.s2_prime_std - 4.0 / 3.0 * b.s2_std).abs() < 1e-12);
@@ -460,7 +516,10 @@ mod tests {
         let mut sum = 0.0;
         for _ in 0..m {
             let r = rng.haar().to_rotation_matrix().into_inner();
-            let best = PERMS.iter().map(|p| (0..3).map(|k| r[(k, p[k])].powi(2)).sum::<f64>()).fold(0.0, f64::max);
+            let best = PERMS
+                .iter()
+                .map(|p| (0..3).map(|k| r[(k, p[k])].powi(2)).sum::<f64>())
+                .fold(0.0, f64::max);
             sum += best / 3.0;
         }
         let a = sum / m as f64;
@@ -473,7 +532,10 @@ mod tests {
         let (e100, e1600) = (b100.s2_mean - s2_inf, b1600.s2_mean - s2_inf);
         assert!(e1600 > 0.0 && e1600 < 0.03, "excess at N = 1600: {e1600} (S2_inf = {s2_inf})");
         let ratio = e100 / e1600;
-        assert!(ratio > 2.5 && ratio < 6.5, "excess ratio N = 100 / 1600: {ratio} (1/sqrt(N) gives 4)");
+        assert!(
+            ratio > 2.5 && ratio < 6.5,
+            "excess ratio N = 100 / 1600: {ratio} (1/sqrt(N) gives 4)"
+        );
         let milli = |x: f64| (1000.0 * x).round() as i64;
         assert_eq!(
             (milli(b1600.s2_mean), milli(b1600.s2_prime_mean), milli(b1600.s2_literal_mean)),

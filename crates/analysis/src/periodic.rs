@@ -111,11 +111,7 @@ pub fn for_each_pair_within<F: FnMut(usize, usize, [i32; 3], f64)>(
                         let df = d + Vector3::new(n0 as f64, n1 as f64, n2 as f64);
                         let r2 = (h * df).norm_squared();
                         if r2 < rc2 {
-                            let shift = [
-                                n0 - w[0] as i32,
-                                n1 - w[1] as i32,
-                                n2 - w[2] as i32,
-                            ];
+                            let shift = [n0 - w[0] as i32, n1 - w[1] as i32, n2 - w[2] as i32];
                             f(i, j, shift, r2);
                         }
                     }
@@ -166,7 +162,11 @@ mod tests {
         let s: Vec<Vector3<f64>> = (0..7)
             .map(|k| {
                 let t = k as f64;
-                Vector3::new((0.37 * t).fract(), (0.71 * t + 0.1).fract(), (0.13 * t + 0.55).fract())
+                Vector3::new(
+                    (0.37 * t).fract(),
+                    (0.71 * t + 0.1).fract(),
+                    (0.13 * t + 0.55).fract(),
+                )
             })
             .collect();
         let rc = 2.6;
@@ -189,7 +189,11 @@ mod tests {
         let s: Vec<Vector3<f64>> = (0..40)
             .map(|k| {
                 let t = k as f64;
-                Vector3::new((0.37 * t).fract() - 0.5, (0.71 * t + 0.1).fract() * 3.0, (0.13 * t + 0.55).fract())
+                Vector3::new(
+                    (0.37 * t).fract() - 0.5,
+                    (0.71 * t + 0.1).fract() * 3.0,
+                    (0.13 * t + 0.55).fract(),
+                )
             })
             .collect();
         let rc = 2.1;

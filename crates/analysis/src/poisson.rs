@@ -88,10 +88,7 @@ mod tests {
             (12.0, -1.0),
         ] {
             let (a, b) = (mean_abs_deviation(mu, c), brute(mu, c));
-            assert!(
-                (a - b).abs() < 1e-12 * b.max(1.0),
-                "mu {mu} c {c}: {a} vs {b}"
-            );
+            assert!((a - b).abs() < 1e-12 * b.max(1.0), "mu {mu} c {c}: {a} vs {b}");
         }
     }
 
@@ -102,10 +99,7 @@ mod tests {
             let ln_kfact: f64 = (2..=k).map(|j| (j as f64).ln()).sum();
             let textbook = 2.0 * (-(k as f64) + (k + 1) as f64 * (k as f64).ln() - ln_kfact).exp();
             let ours = mean_abs_deviation(k as f64, k as f64);
-            assert!(
-                (ours - textbook).abs() < 1e-11 * textbook,
-                "k = {k}: {ours} vs {textbook}"
-            );
+            assert!((ours - textbook).abs() < 1e-11 * textbook, "k = {k}: {ours} vs {textbook}");
         }
     }
 

@@ -68,7 +68,13 @@ pub const T_BIN_WIDTH: f64 = 0.1;
 
 impl Default for RdfSettings {
     fn default() -> Self {
-        RdfSettings { bin_width: 0.02, r_max: 5.0, t_range: [1.0, 4.0], t_literal_range: [0.5, 2.0], t_bin_width: T_BIN_WIDTH }
+        RdfSettings {
+            bin_width: 0.02,
+            r_max: 5.0,
+            t_range: [1.0, 4.0],
+            t_literal_range: [0.5, 2.0],
+            t_bin_width: T_BIN_WIDTH,
+        }
     }
 }
 
@@ -83,7 +89,10 @@ impl RdfSettings {
         if !(self.bin_width > 0.0 && self.bin_width.is_finite()) {
             return bad("rdf.bin_width", "must be positive and finite");
         }
-        if !(self.t_bin_width > 0.0 && self.t_bin_width.is_finite() && self.r_max / self.t_bin_width <= 1e6) {
+        if !(self.t_bin_width > 0.0
+            && self.t_bin_width.is_finite()
+            && self.r_max / self.t_bin_width <= 1e6)
+        {
             return bad("rdf.t_bin_width", "must be positive, finite and give at most 10^6 bins");
         }
         if !(self.r_max.is_finite() && self.r_max >= self.bin_width) {
@@ -92,7 +101,9 @@ impl RdfSettings {
         if self.r_max / self.bin_width > 1e6 {
             return bad("rdf.r_max", "more than 10^6 bins");
         }
-        for (name, r) in [("rdf.t_range", self.t_range), ("rdf.t_literal_range", self.t_literal_range)] {
+        for (name, r) in
+            [("rdf.t_range", self.t_range), ("rdf.t_literal_range", self.t_literal_range)]
+        {
             if !(r[0] >= 0.0 && r[1] > r[0] && r[1] <= 1e3) {
                 return bad(name, "needs 0 <= lo < hi <= 1000");
             }
@@ -125,10 +136,18 @@ pub struct Rdf {
 
 /// Compute g(r) of the centroids `s` (fractional coordinates of `cell`), distances in units of
 /// `r_min_length` (R_min, length unit V_p^(1/3)).
-pub fn rdf(cell: &CellGeom, s: &[Vector3<f64>], r_min_length: f64, settings: &RdfSettings) -> Result<Rdf> {
+pub fn rdf(
+    cell: &CellGeom,
+    s: &[Vector3<f64>],
+    r_min_length: f64,
+    settings: &RdfSettings,
+) -> Result<Rdf> {
     settings.check()?;
     if !(r_min_length > 0.0 && r_min_length.is_finite()) {
-        return Err(AnalysisError::Setting { name: "r_min_length", reason: format!("{r_min_length} is not positive") });
+        return Err(AnalysisError::Setting {
+            name: "r_min_length",
+            reason: format!("{r_min_length} is not positive"),
+        });
     }
     for (i, x) in s.iter().enumerate() {
         if !x.iter().all(|v| v.is_finite()) {
@@ -208,9 +227,15 @@ pub fn random_translational_order(rdf: &Rdf, range: [f64; 2]) -> f64 {
         if w == 0.0 {
             continue;
         }
-        let shell = 4.0 / 3.0 * std::f64::consts::PI * (((k + 1) as f64 * d).powi(3) - (k as f64 * d).powi(3));
+        let shell = 4.0 / 3.0
+            * std::f64::consts::PI
+            * (((k + 1) as f64 * d).powi(3) - (k as f64 * d).powi(3));
         let c = n * rdf.density * shell / 2.0;
-        let floor = if c > 0.0 { crate::poisson::mean_abs_relative_deviation(c * (n - 1.0) / n, c) } else { 1.0 };
+        let floor = if c > 0.0 {
+            crate::poisson::mean_abs_relative_deviation(c * (n - 1.0) / n, c)
+        } else {
+            1.0
+        };
         integral += w * floor;
         covered += w;
     }
@@ -298,11 +323,16 @@ mod tests {
             assert!(g.g[k] > 5.0, "g = {} at {d} a", g.g[k]);
         }
         // ∫ ρ g 4π r² dr agrees with the counts: the normalisation is exact.
-        let total: f64 = g.g.iter().enumerate().filter(|(k, _)| g.r[*k] < 2.2).map(|(k, gk)| {
-            let dr = g.bin_width * rmin;
-            let (lo, hi) = (k as f64 * dr, (k + 1) as f64 * dr);
-            gk * g.density * 4.0 / 3.0 * std::f64::consts::PI * (hi.powi(3) - lo.powi(3))
-        }).sum();
+        let total: f64 =
+            g.g.iter()
+                .enumerate()
+                .filter(|(k, _)| g.r[*k] < 2.2)
+                .map(|(k, gk)| {
+                    let dr = g.bin_width * rmin;
+                    let (lo, hi) = (k as f64 * dr, (k + 1) as f64 * dr);
+                    gk * g.density * 4.0 / 3.0 * std::f64::consts::PI * (hi.powi(3) - lo.powi(3))
+                })
+                .sum();
         assert!((total - 32.0).abs() < 1e-9, "6 + 12 + 8 + 6 neighbours, got {total}");
         // nothing below the first shell
         assert!(g.counts[..((0.95 * a / rmin) / g.bin_width) as usize].iter().all(|&c| c == 0));
@@ -350,7 +380,8 @@ mod tests {
                     continue;
                 }
                 let d = dr * rmin;
-                let shell = 4.0 / 3.0 * std::f64::consts::PI * (((k + 1.0) * d).powi(3) - (k * d).powi(3));
+                let shell =
+                    4.0 / 3.0 * std::f64::consts::PI * (((k + 1.0) * d).powi(3) - (k * d).powi(3));
                 let g = z as f64 / (shell / a.powi(3));
                 sum += (g - 1.0).abs() * dr - dr;
             }
@@ -375,7 +406,9 @@ mod tests {
         let s = lattice(&[[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]], m);
         let rmin = 0.69; // nearest neighbour a/√2 ≈ 0.7071
         let g = rdf(&cell, &s, rmin, &RdfSettings { r_max: 2.2, ..Default::default() }).unwrap();
-        for (d, z) in [(0.5f64.sqrt(), 12.0), (1.0, 6.0), (1.5f64.sqrt(), 24.0), (2f64.sqrt(), 12.0)] {
+        for (d, z) in
+            [(0.5f64.sqrt(), 12.0), (1.0, 6.0), (1.5f64.sqrt(), 24.0), (2f64.sqrt(), 12.0)]
+        {
             assert_eq!(coordination(&g, d / rmin - 0.03, d / rmin + 0.03), z, "fcc shell at {d} a");
         }
     }
@@ -404,7 +437,8 @@ mod tests {
         let sl2: Vec<Vector3<f64>> = sl.iter().map(|x| (minv * x).map(|v| v - v.floor())).collect();
         let set = RdfSettings { r_max: 2.5, ..Default::default() };
         let a = rdf(&CellGeom::new(Matrix3::identity() * 4.0).unwrap(), &sl, 0.97, &set).unwrap();
-        let b = rdf(&CellGeom::new(Matrix3::identity() * 4.0 * m).unwrap(), &sl2, 0.97, &set).unwrap();
+        let b =
+            rdf(&CellGeom::new(Matrix3::identity() * 4.0 * m).unwrap(), &sl2, 0.97, &set).unwrap();
         assert_eq!(a.counts, b.counts);
     }
 
@@ -449,16 +483,32 @@ mod tests {
         for dr in [0.02, 0.1] {
             let set = RdfSettings { bin_width: dr, r_max: 4.0, ..Default::default() };
             let draws: Vec<f64> = (0..40u64)
-                .map(|seed| translational_order(&rdf(&cell, &uniform_points(n, 100 + seed), rmin, &set).unwrap(), set.t_range))
+                .map(|seed| {
+                    translational_order(
+                        &rdf(&cell, &uniform_points(n, 100 + seed), rmin, &set).unwrap(),
+                        set.t_range,
+                    )
+                })
                 .collect();
             let mean = draws.iter().sum::<f64>() / draws.len() as f64;
-            let sd = (draws.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / (draws.len() - 1) as f64).sqrt();
+            let sd = (draws.iter().map(|t| (t - mean).powi(2)).sum::<f64>()
+                / (draws.len() - 1) as f64)
+                .sqrt();
             let se = sd / (draws.len() as f64).sqrt();
             let g = rdf(&cell, &uniform_points(n, 1), rmin, &set).unwrap();
             let closed = random_translational_order(&g, set.t_range);
-            assert!((mean - closed).abs() < 4.0 * se && (mean - closed).abs() < 0.03 * closed, "Δr = {dr}: MC {mean} ± {se}, closed form {closed}");
+            assert!(
+                (mean - closed).abs() < 4.0 * se && (mean - closed).abs() < 0.03 * closed,
+                "Δr = {dr}: MC {mean} ± {se}, closed form {closed}"
+            );
             // The baseline depends on the histogram's geometry only, not on the points.
-            assert_eq!(closed, random_translational_order(&rdf(&cell, &uniform_points(n, 2), rmin, &set).unwrap(), set.t_range));
+            assert_eq!(
+                closed,
+                random_translational_order(
+                    &rdf(&cell, &uniform_points(n, 2), rmin, &set).unwrap(),
+                    set.t_range
+                )
+            );
         }
     }
 
@@ -479,7 +529,9 @@ mod tests {
             let normal: f64 = (((1.0 / dr).round() as usize)..((4.0 / dr).round() as usize))
                 .map(|k| {
                     let d = dr * rmin;
-                    let shell = 4.0 / 3.0 * std::f64::consts::PI * (((k + 1) as f64 * d).powi(3) - (k as f64 * d).powi(3));
+                    let shell = 4.0 / 3.0
+                        * std::f64::consts::PI
+                        * (((k + 1) as f64 * d).powi(3) - (k as f64 * d).powi(3));
                     dr * (2.0 / (std::f64::consts::PI * n as f64 * phi * shell / 2.0)).sqrt()
                 })
                 .sum::<f64>()
@@ -519,6 +571,8 @@ mod tests {
         assert!(rdf(&cell, &s, 1.0, &set).is_err());
         let set = RdfSettings { t_range: [3.0, 2.0], ..Default::default() };
         assert!(rdf(&cell, &s, 1.0, &set).is_err());
-        assert!(rdf(&cell, &[Vector3::new(f64::NAN, 0.0, 0.0)], 1.0, &RdfSettings::default()).is_err());
+        assert!(
+            rdf(&cell, &[Vector3::new(f64::NAN, 0.0, 0.0)], 1.0, &RdfSettings::default()).is_err()
+        );
     }
 }

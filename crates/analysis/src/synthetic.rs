@@ -29,10 +29,18 @@ pub fn cube_snapshot(n: usize, seed: u64) -> (GrainGeometry, Snapshot) {
     for a in 0..m {
         for b in 0..m {
             for c in 0..m {
-                let jitter = Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * 0.1;
+                let jitter = Vector3::new(
+                    rng.random::<f64>() - 0.5,
+                    rng.random::<f64>() - 0.5,
+                    rng.random::<f64>() - 0.5,
+                ) * 0.1;
                 s.push((Vector3::new(a as f64, b as f64, c as f64) * spacing + jitter) / l);
                 if rng.random::<f64>() < 0.5 {
-                    let tilt = Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * 0.02;
+                    let tilt = Vector3::new(
+                        rng.random::<f64>() - 0.5,
+                        rng.random::<f64>() - 0.5,
+                        rng.random::<f64>() - 0.5,
+                    ) * 0.02;
                     q.push(UnitQuaternion::from_scaled_axis(tilt));
                 } else {
                     q.push(crate::random::uniform_rotation(&mut rng));
@@ -68,7 +76,8 @@ pub fn cube_snapshot(n: usize, seed: u64) -> (GrainGeometry, Snapshot) {
         });
     });
     let stress = Matrix3::new(1.1e-4, 2e-6, 0.0, 2e-6, 0.9e-4, -1e-6, 0.0, -1e-6, 1.0e-4);
-    let snap = Snapshot { h, s, q, contacts, stress: Some(stress), reference_cell: Some(h * 0.999) };
+    let snap =
+        Snapshot { h, s, q, contacts, stress: Some(stress), reference_cell: Some(h * 0.999) };
     (geometry, snap)
 }
 

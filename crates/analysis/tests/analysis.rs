@@ -4,7 +4,12 @@
 use analysis::{adapt, contacts::GrainGeometry, synthetic, Settings};
 use nalgebra::{UnitQuaternion, Vector3};
 
-fn packing_of(kind: geom::ShapeKind, l: f64, s: Vec<Vector3<f64>>, q: Vec<UnitQuaternion<f64>>) -> packing::Packing {
+fn packing_of(
+    kind: geom::ShapeKind,
+    l: f64,
+    s: Vec<Vector3<f64>>,
+    q: Vec<UnitQuaternion<f64>>,
+) -> packing::Packing {
     let shape = geom::Shape::new(kind).unwrap();
     packing::Packing::new(shape, cell::Cell::cubic(l), s, q).unwrap()
 }
@@ -16,7 +21,9 @@ mod real_geometry {
     fn tilted_cubes_give_their_tilt_as_theta_ff() {
         // Two unit cubes overlapping face to face along x, B turned about z by α (and a
         // second case about y); the faces bounding I give θ_ff = α exactly.
-        for (axis, alpha_deg) in [(Vector3::z_axis(), 0.4), (Vector3::z_axis(), 2.5), (Vector3::y_axis(), 7.0)] {
+        for (axis, alpha_deg) in
+            [(Vector3::z_axis(), 0.4), (Vector3::z_axis(), 2.5), (Vector3::y_axis(), 7.0)]
+        {
             let qb = UnitQuaternion::from_axis_angle(&axis, f64::to_radians(alpha_deg));
             let l = 6.0;
             let s = vec![Vector3::new(0.3, 0.5, 0.5), Vector3::new(0.3 + 0.97 / l, 0.5, 0.5)];
@@ -42,12 +49,26 @@ mod real_geometry {
         // faces -n0) with its centroid at r_min (1 ∓ 1e-6) along n0: the two faces 0 lie in
         // one plane at f = 1, both centred on the n0 axis.
         let n0 = geo.face_normals[0];
-        let perp = n0.cross(&Vector3::x()).try_normalize(1e-9).unwrap_or_else(|| n0.cross(&Vector3::y()).normalize());
-        let flip = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(perp), std::f64::consts::PI);
+        let perp = n0
+            .cross(&Vector3::x())
+            .try_normalize(1e-9)
+            .unwrap_or_else(|| n0.cross(&Vector3::y()).normalize());
+        let flip = UnitQuaternion::from_axis_angle(
+            &nalgebra::Unit::new_normalize(perp),
+            std::f64::consts::PI,
+        );
         for (f, overlaps) in [(1.0 - 1e-6, true), (1.0 + 1e-6, false)] {
             let l = 8.0;
-            let s = vec![Vector3::new(0.5, 0.5, 0.5), Vector3::new(0.5, 0.5, 0.5) + n0 * (geo.r_min * f / l)];
-            let p = packing_of(geom::ShapeKind::Tetrahedron, l, s, vec![UnitQuaternion::identity(), flip]);
+            let s = vec![
+                Vector3::new(0.5, 0.5, 0.5),
+                Vector3::new(0.5, 0.5, 0.5) + n0 * (geo.r_min * f / l),
+            ];
+            let p = packing_of(
+                geom::ShapeKind::Tetrahedron,
+                l,
+                s,
+                vec![UnitQuaternion::identity(), flip],
+            );
             let ev = packing::evaluate(&p).unwrap();
             assert_eq!(ev.n_contacts == 1, overlaps, "f = {f}");
         }
@@ -67,17 +88,31 @@ mod real_geometry {
         for (s, inradius_is_111) in [(0.25f64, true), (0.75, false)] {
             let shape = geom::Shape::new(geom::ShapeKind::Octahedral { s }).unwrap();
             let geo = GrainGeometry::from_shape(&shape);
-            let v = if s <= 0.5 { 4.0 / 3.0 * (2.0 * s + 1.0).powi(3) - 32.0 * s.powi(3) } else { 8.0 - 32.0 / 3.0 * (1.0 - s).powi(3) };
+            let v = if s <= 0.5 {
+                4.0 / 3.0 * (2.0 * s + 1.0).powi(3) - 32.0 * s.powi(3)
+            } else {
+                8.0 - 32.0 / 3.0 * (1.0 - s).powi(3)
+            };
             let lambda = v.cbrt().recip();
             let (d100, d111) = (lambda, lambda * (2.0 * s + 1.0) / 3f64.sqrt());
             assert_eq!(d111 < d100, inradius_is_111, "s = {s}");
-            assert!((geo.r_min - 2.0 * d100.min(d111)).abs() < 1e-12, "s = {s}: R_min = {} vs {}", geo.r_min, 2.0 * d100.min(d111));
+            assert!(
+                (geo.r_min - 2.0 * d100.min(d111)).abs() < 1e-12,
+                "s = {s}: R_min = {} vs {}",
+                geo.r_min,
+                2.0 * d100.min(d111)
+            );
             let u111 = Vector3::new(1.0, 1.0, 1.0).normalize();
             for (u, d) in [(u111, d111), (Vector3::x(), d100)] {
                 for (f, overlaps) in [(1.0 - 1e-6, true), (1.0 + 1e-6, false)] {
                     let l = 8.0;
                     let c = Vector3::new(0.5, 0.5, 0.5);
-                    let p = packing_of(geom::ShapeKind::Octahedral { s }, l, vec![c, c + u * (2.0 * d * f / l)], vec![UnitQuaternion::identity(); 2]);
+                    let p = packing_of(
+                        geom::ShapeKind::Octahedral { s },
+                        l,
+                        vec![c, c + u * (2.0 * d * f / l)],
+                        vec![UnitQuaternion::identity(); 2],
+                    );
                     let ev = packing::evaluate(&p).unwrap();
                     assert_eq!(ev.n_contacts == 1, overlaps, "s = {s}, u = {u:?}, f = {f}");
                 }
@@ -114,7 +149,8 @@ mod clusters_from_kernel_contacts {
             let d = (snap.h * (snap.s[c.j] + n - snap.s[c.i])).norm();
             assert!(expect.iter().any(|e| (d - e).abs() < 1e-9), "contact {c:?} at separation {d}");
         }
-        analysis::analyze(&GrainGeometry::from_shape(&p.shape), &snap, &Settings::default()).unwrap()
+        analysis::analyze(&GrainGeometry::from_shape(&p.shape), &snap, &Settings::default())
+            .unwrap()
     }
 
     /// Pins percolation from real overlaps (geom kernel via packing::evaluate and the adapter).
@@ -125,15 +161,24 @@ mod clusters_from_kernel_contacts {
     #[test]
     fn chain_of_cubes_winds_along_a0() {
         let r: Vec<_> = (0..3).map(|k| Vector3::new(0.97 * k as f64, 0.0, 0.0)).collect();
-        let a = analyse(&aligned_cubes(Matrix3::from_diagonal(&Vector3::new(2.91, 4.0, 4.0)), &r), &[0.97]);
+        let a = analyse(
+            &aligned_cubes(Matrix3::from_diagonal(&Vector3::new(2.91, 4.0, 4.0)), &r),
+            &[0.97],
+        );
         assert_eq!((a.contacts.n_contacts, a.contacts.n_face_face), (3, 3));
         assert_eq!(a.clusters.clusters.len(), 1);
         let cl = &a.clusters.clusters[0];
         assert_eq!((cl.size, cl.n_edges, cl.winding_rank), (3, 3, 1));
         assert_eq!(cl.winding_basis, vec![[1, 0, 0]]);
         assert_eq!(cl.percolates_along, [true, false, false]);
-        let a = analyse(&aligned_cubes(Matrix3::from_diagonal(&Vector3::new(3.2, 4.0, 4.0)), &r), &[0.97]);
-        assert_eq!((a.contacts.n_face_face, a.clusters.clusters[0].size, a.clusters.max_winding_rank), (2, 3, 0));
+        let a = analyse(
+            &aligned_cubes(Matrix3::from_diagonal(&Vector3::new(3.2, 4.0, 4.0)), &r),
+            &[0.97],
+        );
+        assert_eq!(
+            (a.contacts.n_face_face, a.clusters.clusters[0].size, a.clusters.max_winding_rank),
+            (2, 3, 0)
+        );
     }
 
     /// Pins the lattice shift from packing to clusters in a sheared cell. Lattice vectors
@@ -171,7 +216,10 @@ mod clusters_from_kernel_contacts {
                 r.push(Vector3::new(0.97 * i as f64, 0.97 * j as f64, 0.0));
             }
         }
-        let a = analyse(&aligned_cubes(Matrix3::from_diagonal(&Vector3::new(2.91, 2.91, 4.0)), &r), &[0.97, 0.97 * 2f64.sqrt()]);
+        let a = analyse(
+            &aligned_cubes(Matrix3::from_diagonal(&Vector3::new(2.91, 2.91, 4.0)), &r),
+            &[0.97, 0.97 * 2f64.sqrt()],
+        );
         assert_eq!((a.contacts.n_contacts, a.contacts.n_face_face), (36, 36));
         assert_eq!(a.clusters.clusters.len(), 1);
         let cl = &a.clusters.clusters[0];
@@ -189,7 +237,10 @@ mod synthetic_packing {
         let (secs, a) = synthetic::bench_analysis(1600, 7);
         let a = a.unwrap();
         let base = a.nematic.as_ref().unwrap().baseline.as_ref().unwrap();
-        eprintln!("full analysis of {} synthetic cubes: {:.3} s; random baseline {base:?}", a.n, secs);
+        eprintln!(
+            "full analysis of {} synthetic cubes: {:.3} s; random baseline {base:?}",
+            a.n, secs
+        );
         assert!(a.n >= 1600);
         assert!(a.contacts.z > 5.0 && a.contacts.z < 8.0, "Z = {}", a.contacts.z);
         assert!(a.contacts.z_ff > 0.5, "Z_ff = {}", a.contacts.z_ff);
@@ -234,7 +285,11 @@ mod synthetic_packing {
                 }
                 pairs.push((i, j));
                 let face = |q: &UnitQuaternion<f64>, dir: &Vector3<f64>| {
-                    geo.face_normals.iter().map(|nf| q * nf).max_by(|a, b| a.dot(dir).total_cmp(&b.dot(dir))).unwrap()
+                    geo.face_normals
+                        .iter()
+                        .map(|nf| q * nf)
+                        .max_by(|a, b| a.dot(dir).total_cmp(&b.dot(dir)))
+                        .unwrap()
                 };
                 let (na, nb) = (face(&snap.q[i], &branch), face(&snap.q[j], &-branch));
                 let theta = (-na.dot(&nb)).clamp(-1.0, 1.0).acos().to_degrees();
@@ -242,7 +297,10 @@ mod synthetic_packing {
                 n_ff += usize::from(theta < 1.0);
             }
         }
-        assert!(closest_to_threshold > 1e-9, "a θ_ff within {closest_to_threshold}° of 1°: the count would hang on rounding");
+        assert!(
+            closest_to_threshold > 1e-9,
+            "a θ_ff within {closest_to_threshold}° of 1°: the count would hang on rounding"
+        );
         let mut kept = vec![true; n];
         loop {
             let mut deg = vec![0usize; n];
@@ -260,10 +318,17 @@ mod synthetic_packing {
         }
         let n_kept = kept.iter().filter(|&&k| k).count();
         let c_kept = pairs.iter().filter(|(i, j)| kept[*i] && kept[*j]).count();
-        let set = Settings { nematic: analysis::nematic::NematicSettings { baseline_draws: 0, ..Default::default() }, ..Default::default() };
+        let set = Settings {
+            nematic: analysis::nematic::NematicSettings { baseline_draws: 0, ..Default::default() },
+            ..Default::default()
+        };
         let a = analysis::analyze(&geo, &snap, &set).unwrap();
         let c = &a.contacts;
-        eprintln!("synthetic 1600: N_c = {}, N_ff = {n_ff}, rattlers = {}, N_c' = {c_kept}", pairs.len(), n - n_kept);
+        eprintln!(
+            "synthetic 1600: N_c = {}, N_ff = {n_ff}, rattlers = {}, N_c' = {c_kept}",
+            pairs.len(),
+            n - n_kept
+        );
         assert_eq!(c.n_contacts, pairs.len());
         assert_eq!(c.z, 2.0 * pairs.len() as f64 / n as f64);
         assert_eq!(c.n_face_face, n_ff);
@@ -285,7 +350,14 @@ mod synthetic_packing {
         assert_eq!(back.contacts.n_face_face, a.contacts.n_face_face);
         assert_eq!(back.clusters.clusters, a.clusters.clusters);
         assert_eq!(back.rdf.counts, a.rdf.counts);
-        for key in ["\"translational_order\"", "\"t_literal\"", "\"z_ff\"", "\"z_no_rattlers\"", "\"s2_prime\"", "\"winding_rank\""] {
+        for key in [
+            "\"translational_order\"",
+            "\"t_literal\"",
+            "\"z_ff\"",
+            "\"z_no_rattlers\"",
+            "\"s2_prime\"",
+            "\"winding_rank\"",
+        ] {
             assert!(text.contains(key), "{key} missing");
         }
     }

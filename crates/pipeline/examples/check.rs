@@ -12,7 +12,13 @@ impl TaskRunner for PlanOnly {
     fn code_fingerprint(&self, _kind: TaskKind) -> String {
         "plan-only".into()
     }
-    fn run(&self, task: &TaskSpec, _: &[InputArtifact], _: &Path, _: &RunContext) -> Result<(), TaskError> {
+    fn run(
+        &self,
+        task: &TaskSpec,
+        _: &[InputArtifact],
+        _: &Path,
+        _: &RunContext,
+    ) -> Result<(), TaskError> {
         Err(format!("{}: this example does not run tasks", task.name).into())
     }
 }
@@ -23,7 +29,16 @@ fn main() {
     let profile = args.next();
     let mut out = std::io::stdout();
     let code = pipeline::cli::check(&path, &mut out)
-        .and_then(|_| pipeline::cli::plan(&path, profile.as_deref(), &[], &PlanOnly, false, &mut std::io::stdout()))
+        .and_then(|_| {
+            pipeline::cli::plan(
+                &path,
+                profile.as_deref(),
+                &[],
+                &PlanOnly,
+                false,
+                &mut std::io::stdout(),
+            )
+        })
         .unwrap_or_else(|e| {
             eprintln!("{e}");
             if e.is_bad_input() {

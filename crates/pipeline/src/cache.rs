@@ -104,7 +104,8 @@ pub struct InputRef {
 impl KeyIngredients {
     /// The cache key (64 hex chars).
     pub fn key(&self) -> String {
-        let inputs: Vec<Value> = self.inputs.iter().map(|i| Value::String(i.output.clone())).collect();
+        let inputs: Vec<Value> =
+            self.inputs.iter().map(|i| Value::String(i.output.clone())).collect();
         let v = json!({
             "schema": self.schema,
             "kind": self.kind,
@@ -247,7 +248,11 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 fn write_atomic_with(path: &Path, bytes: &[u8], sync: bool) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let n = STAGING_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp = dir.join(format!(".{}.{}.{n}.tmp", path.file_name().and_then(|s| s.to_str()).unwrap_or("f"), std::process::id()));
+    let tmp = dir.join(format!(
+        ".{}.{}.{n}.tmp",
+        path.file_name().and_then(|s| s.to_str()).unwrap_or("f"),
+        std::process::id()
+    ));
     let written = (|| {
         let mut f = io(&tmp, File::create(&tmp))?;
         io(&tmp, f.write_all(bytes))?;
@@ -271,9 +276,20 @@ fn write_synced(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Hash a staging directory's outputs and write its key.json, manifest.json and, last,
 /// COMPLETE (each synced).
-fn write_records(staging: &Staging, ing: &KeyIngredients, seconds: f64, cpu_seconds: Option<f64>) -> Result<Manifest> {
+fn write_records(
+    staging: &Staging,
+    ing: &KeyIngredients,
+    seconds: f64,
+    cpu_seconds: Option<f64>,
+) -> Result<Manifest> {
     let files = hash_outputs(&staging.out_dir())?;
-    let m = Manifest { key: staging.key.clone(), output_hash: output_hash(&files), files, seconds, cpu_seconds };
+    let m = Manifest {
+        key: staging.key.clone(),
+        output_hash: output_hash(&files),
+        files,
+        seconds,
+        cpu_seconds,
+    };
     write_synced(&staging.dir.join("key.json"), &pretty(ing))?;
     write_synced(&staging.dir.join("manifest.json"), &pretty(&m))?;
     write_synced(&staging.dir.join("COMPLETE"), format!("{}\n", m.output_hash).as_bytes())?;
@@ -314,8 +330,15 @@ pub fn hash_outputs(dir: &Path) -> Result<Vec<FileRecord>> {
             } else {
                 let bytes = io(&p, fs::read(&p))?;
                 let rel = p.strip_prefix(base).unwrap_or(&p);
-                let rel: Vec<String> = rel.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect();
-                out.push(FileRecord { path: rel.join("/"), blake3: blake3::hash(&bytes).to_hex().to_string(), bytes: bytes.len() as u64 });
+                let rel: Vec<String> = rel
+                    .components()
+                    .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                    .collect();
+                out.push(FileRecord {
+                    path: rel.join("/"),
+                    blake3: blake3::hash(&bytes).to_hex().to_string(),
+                    bytes: bytes.len() as u64,
+                });
             }
         }
         Ok(())
@@ -363,7 +386,8 @@ impl Cache {
         if !dir.join("COMPLETE").is_file() {
             return None;
         }
-        let m: Manifest = serde_json::from_slice(&fs::read(dir.join("manifest.json")).ok()?).ok()?;
+        let m: Manifest =
+            serde_json::from_slice(&fs::read(dir.join("manifest.json")).ok()?).ok()?;
         (m.key == key).then_some(m)
     }
 
@@ -403,7 +427,13 @@ impl Cache {
     /// Hash the staged outputs, write key.json, manifest.json and COMPLETE, and move the
     /// staging directory into place. Returns the manifest. On any error (a full file system
     /// while writing the records, say) the staging directory is removed and no entry appears.
-    pub fn commit(&self, staging: Staging, ing: &KeyIngredients, seconds: f64, cpu_seconds: Option<f64>) -> Result<Manifest> {
+    pub fn commit(
+        &self,
+        staging: Staging,
+        ing: &KeyIngredients,
+        seconds: f64,
+        cpu_seconds: Option<f64>,
+    ) -> Result<Manifest> {
         let m = match write_records(&staging, ing, seconds, cpu_seconds) {
             Ok(m) => m,
             Err(e) => {
@@ -514,11 +544,16 @@ impl Cache {
 
     fn verify_entry(&self, key: &str) -> std::result::Result<(), String> {
         let dir = self.entry_dir(key);
-        let complete = fs::read_to_string(dir.join("COMPLETE")).map_err(|e| format!("no COMPLETE marker: {e}"))?;
-        let m: Manifest = serde_json::from_slice(&fs::read(dir.join("manifest.json")).map_err(|e| format!("manifest.json: {e}"))?)
-            .map_err(|e| format!("manifest.json does not parse: {e}"))?;
-        let ing: KeyIngredients = serde_json::from_slice(&fs::read(dir.join("key.json")).map_err(|e| format!("key.json: {e}"))?)
-            .map_err(|e| format!("key.json does not parse: {e}"))?;
+        let complete = fs::read_to_string(dir.join("COMPLETE"))
+            .map_err(|e| format!("no COMPLETE marker: {e}"))?;
+        let m: Manifest = serde_json::from_slice(
+            &fs::read(dir.join("manifest.json")).map_err(|e| format!("manifest.json: {e}"))?,
+        )
+        .map_err(|e| format!("manifest.json does not parse: {e}"))?;
+        let ing: KeyIngredients = serde_json::from_slice(
+            &fs::read(dir.join("key.json")).map_err(|e| format!("key.json: {e}"))?,
+        )
+        .map_err(|e| format!("key.json does not parse: {e}"))?;
         if ing.key() != key || m.key != key {
             return Err(format!("key.json hashes to {}, not to the entry's key", ing.key()));
         }
@@ -529,7 +564,12 @@ impl Cache {
                 .iter()
                 .filter(|f| !files.contains(f))
                 .map(|f| f.path.clone())
-                .chain(files.iter().filter(|f| !m.files.iter().any(|g| g.path == f.path)).map(|f| format!("{} (unlisted)", f.path)))
+                .chain(
+                    files
+                        .iter()
+                        .filter(|f| !m.files.iter().any(|g| g.path == f.path))
+                        .map(|f| format!("{} (unlisted)", f.path)),
+                )
                 .collect();
             return Err(format!("output files differ from the manifest: {}", bad.join(", ")));
         }
@@ -653,7 +693,10 @@ mod tests {
         assert_eq!((m.seconds, m.cpu_seconds, m.task_seconds()), (0.5, Some(0.25), 0.25));
         // A manifest written before CPU seconds were recorded still reads, with wall time as
         // its task time.
-        let old: Manifest = serde_json::from_str(r#"{"key": "k", "output_hash": "h", "files": [], "seconds": 2.5}"#).unwrap();
+        let old: Manifest = serde_json::from_str(
+            r#"{"key": "k", "output_hash": "h", "files": [], "seconds": 2.5}"#,
+        )
+        .unwrap();
         assert_eq!((old.cpu_seconds, old.task_seconds()), (None, 2.5));
         assert_eq!(cache.lookup(&key), Some(m.clone()));
         assert_eq!(m.files[0].path, "sub/x.txt");

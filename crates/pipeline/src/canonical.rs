@@ -75,7 +75,8 @@ pub fn hash(domain: &str, v: &Value) -> String {
 
 /// A task's identity: kind and canonical params (32 hex chars).
 pub fn identity(kind: &str, params: &Value) -> String {
-    let mut s = hash("jamflow-task-identity", &serde_json::json!({ "kind": kind, "params": params }));
+    let mut s =
+        hash("jamflow-task-identity", &serde_json::json!({ "kind": kind, "params": params }));
     s.truncate(32);
     s
 }
@@ -99,28 +100,25 @@ mod tests {
     fn encoding_is_stable() {
         // Guard against accidental format changes: they would silently invalidate every cache.
         let v = json!({"k": [1, -2, 0.5, "s", null, true]});
-        assert_eq!(
-            hash("t", &v),
-            {
-                let mut bytes = b"t\0".to_vec();
-                bytes.extend_from_slice(b"{");
-                bytes.extend_from_slice(&1u64.to_le_bytes());
-                bytes.extend_from_slice(b"s");
-                bytes.extend_from_slice(&1u64.to_le_bytes());
-                bytes.extend_from_slice(b"k[");
-                bytes.extend_from_slice(&6u64.to_le_bytes());
-                bytes.push(b'u');
-                bytes.extend_from_slice(&1u64.to_le_bytes());
-                bytes.push(b'i');
-                bytes.extend_from_slice(&(-2i64).to_le_bytes());
-                bytes.push(b'd');
-                bytes.extend_from_slice(&0.5f64.to_bits().to_le_bytes());
-                bytes.push(b's');
-                bytes.extend_from_slice(&1u64.to_le_bytes());
-                bytes.push(b's');
-                bytes.extend_from_slice(b"nt");
-                blake3::hash(&bytes).to_hex().to_string()
-            }
-        );
+        assert_eq!(hash("t", &v), {
+            let mut bytes = b"t\0".to_vec();
+            bytes.extend_from_slice(b"{");
+            bytes.extend_from_slice(&1u64.to_le_bytes());
+            bytes.extend_from_slice(b"s");
+            bytes.extend_from_slice(&1u64.to_le_bytes());
+            bytes.extend_from_slice(b"k[");
+            bytes.extend_from_slice(&6u64.to_le_bytes());
+            bytes.push(b'u');
+            bytes.extend_from_slice(&1u64.to_le_bytes());
+            bytes.push(b'i');
+            bytes.extend_from_slice(&(-2i64).to_le_bytes());
+            bytes.push(b'd');
+            bytes.extend_from_slice(&0.5f64.to_bits().to_le_bytes());
+            bytes.push(b's');
+            bytes.extend_from_slice(&1u64.to_le_bytes());
+            bytes.push(b's');
+            bytes.extend_from_slice(b"nt");
+            blake3::hash(&bytes).to_hex().to_string()
+        });
     }
 }

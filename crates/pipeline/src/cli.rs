@@ -26,9 +26,15 @@ pub const VERIFY_HINT: &str = "`jamflow cache verify` re-hashes every entry and 
 
 /// Open the plan's cache; when [`crate::resolve::CACHE_DIR_ENV`] named it, errors say so.
 pub fn open_cache(plan: &Plan) -> Result<Cache> {
-    Cache::open(&plan.cache_dir).map_err(|e| match std::env::var_os(crate::resolve::CACHE_DIR_ENV) {
-        Some(_) => Error::EnvCacheDir { var: crate::resolve::CACHE_DIR_ENV, dir: plan.cache_dir.clone(), error: Box::new(e) },
-        None => e,
+    Cache::open(&plan.cache_dir).map_err(|e| {
+        match std::env::var_os(crate::resolve::CACHE_DIR_ENV) {
+            Some(_) => Error::EnvCacheDir {
+                var: crate::resolve::CACHE_DIR_ENV,
+                dir: plan.cache_dir.clone(),
+                error: Box::new(e),
+            },
+            None => e,
+        }
     })
 }
 
@@ -61,14 +67,30 @@ pub fn check(pipeline: &Path, out: &mut dyn Write) -> Result<i32> {
     let plans = load_all(pipeline)?;
     for p in &plans {
         let counts: Vec<String> = p.counts().iter().map(|(k, n)| format!("{n} {k}")).collect();
-        w(out, &format!("profile {}: {} studies, {} tasks ({})\n", p.profile, p.studies.len(), p.tasks().len(), counts.join(", ")))?;
+        w(
+            out,
+            &format!(
+                "profile {}: {} studies, {} tasks ({})\n",
+                p.profile,
+                p.studies.len(),
+                p.tasks().len(),
+                counts.join(", ")
+            ),
+        )?;
     }
     w(out, &format!("{}: ok\n", pipeline.display()))?;
     Ok(0)
 }
 
 /// `jamflow plan` (and `run --dry-run`): every needed task, cached or to run, and why.
-pub fn plan(pipeline: &Path, profile: Option<&str>, targets: &[String], runner: &dyn TaskRunner, all: bool, out: &mut dyn Write) -> Result<i32> {
+pub fn plan(
+    pipeline: &Path,
+    profile: Option<&str>,
+    targets: &[String],
+    runner: &dyn TaskRunner,
+    all: bool,
+    out: &mut dyn Write,
+) -> Result<i32> {
     let plan = crate::load(pipeline, profile)?;
     let cache = open_cache(&plan)?;
     let e = plan.explain(&cache, runner, targets)?;
@@ -78,7 +100,13 @@ pub fn plan(pipeline: &Path, profile: Option<&str>, targets: &[String], runner: 
 }
 
 /// `jamflow dag --dot`: Graphviz of the plan, coloured by cache state when a runner is given.
-pub fn dag(pipeline: &Path, profile: Option<&str>, targets: &[String], runner: Option<&dyn TaskRunner>, out: &mut dyn Write) -> Result<i32> {
+pub fn dag(
+    pipeline: &Path,
+    profile: Option<&str>,
+    targets: &[String],
+    runner: Option<&dyn TaskRunner>,
+    out: &mut dyn Write,
+) -> Result<i32> {
     let plan = crate::load(pipeline, profile)?;
     let e = match runner {
         Some(r) => Some(plan.explain(&open_cache(&plan)?, r, targets)?),
@@ -89,7 +117,14 @@ pub fn dag(pipeline: &Path, profile: Option<&str>, targets: &[String], runner: O
 }
 
 /// `jamflow run`: execute (or explain, with `dry_run`) and print the summary.
-pub fn run(pipeline: &Path, profile: Option<&str>, runner: &dyn TaskRunner, opts: &ExecOptions, dry_run: bool, out: &mut dyn Write) -> Result<i32> {
+pub fn run(
+    pipeline: &Path,
+    profile: Option<&str>,
+    runner: &dyn TaskRunner,
+    opts: &ExecOptions,
+    dry_run: bool,
+    out: &mut dyn Write,
+) -> Result<i32> {
     if dry_run {
         return plan(pipeline, profile, &opts.targets, runner, false, out);
     }
@@ -115,7 +150,15 @@ pub fn cache_verify(pipeline: &Path, fix: bool, out: &mut dyn Write) -> Result<i
     for (k, why) in &rep.damaged {
         w(out, &format!("DAMAGED {k}: {why}\n"))?;
     }
-    w(out, &format!("{} entries checked, {} damaged, {} staging directories of interrupted runs\n", rep.checked, rep.damaged.len(), rep.stale_staging))?;
+    w(
+        out,
+        &format!(
+            "{} entries checked, {} damaged, {} staging directories of interrupted runs\n",
+            rep.checked,
+            rep.damaged.len(),
+            rep.stale_staging
+        ),
+    )?;
     if !fix && !rep.damaged.is_empty() {
         w(out, "run `jamflow cache verify --fix` to remove the damaged entries; they rerun next time\n")?;
     }
@@ -130,7 +173,12 @@ pub fn cache_verify(pipeline: &Path, fix: bool, out: &mut dyn Write) -> Result<i
 
 /// `jamflow cache gc [--dry-run]`: remove entries that no profile's plan references (cached
 /// tasks, and the last entry of each task that waits on an upstream rerun).
-pub fn cache_gc(pipeline: &Path, runner: &dyn TaskRunner, dry_run: bool, out: &mut dyn Write) -> Result<i32> {
+pub fn cache_gc(
+    pipeline: &Path,
+    runner: &dyn TaskRunner,
+    dry_run: bool,
+    out: &mut dyn Write,
+) -> Result<i32> {
     let plans = load_all(pipeline)?;
     let cache = open_cache(&plans[0])?;
     let mut keep = HashSet::new();
@@ -139,6 +187,15 @@ pub fn cache_gc(pipeline: &Path, runner: &dyn TaskRunner, dry_run: bool, out: &m
     }
     let rep = cache.gc(&keep, dry_run)?;
     let verb = if dry_run { "would remove" } else { "removed" };
-    w(out, &format!("kept {} entries; {verb} {} entries ({:.1} MB) and {} staging directories\n", rep.kept, rep.removed.len(), rep.bytes as f64 / 1e6, rep.staging))?;
+    w(
+        out,
+        &format!(
+            "kept {} entries; {verb} {} entries ({:.1} MB) and {} staging directories\n",
+            rep.kept,
+            rep.removed.len(),
+            rep.bytes as f64 / 1e6,
+            rep.staging
+        ),
+    )?;
     Ok(0)
 }

@@ -60,6 +60,10 @@ mod tests {
             x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
         }
         let spun = thread_cpu_seconds().unwrap() - c0;
-        assert!(spun >= 0.05 && spun <= w.elapsed().as_secs_f64() + 0.01, "{spun} s of CPU in {:?} of spinning", w.elapsed());
+        assert!(
+            spun >= 0.05 && spun <= w.elapsed().as_secs_f64() + 0.01,
+            "{spun} s of CPU in {:?} of spinning",
+            w.elapsed()
+        );
     }
 }

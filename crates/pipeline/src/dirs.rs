@@ -14,7 +14,11 @@ use std::path::{Component, Path, PathBuf};
 
 /// `p` absolute, with `.` and `..` removed and the longest existing prefix canonicalized.
 pub fn normalize(p: &Path) -> PathBuf {
-    let abs = if p.is_absolute() { p.to_path_buf() } else { std::env::current_dir().unwrap_or_default().join(p) };
+    let abs = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        std::env::current_dir().unwrap_or_default().join(p)
+    };
     let mut lexical = PathBuf::new();
     for c in abs.components() {
         match c {
@@ -51,16 +55,28 @@ pub fn cache_dir_problem(cache: &Path, root: &Path, reports: &Path) -> Option<St
         return Some(format!("{} is the pipeline's own directory: {OWN}", c.display()));
     }
     if r.starts_with(&c) {
-        return Some(format!("{} contains the pipeline's directory {}: {OWN}", c.display(), r.display()));
+        return Some(format!(
+            "{} contains the pipeline's directory {}: {OWN}",
+            c.display(),
+            r.display()
+        ));
     }
     if c == rep {
         return Some(format!("{} is also the report directory: {OWN}", c.display()));
     }
     if c.starts_with(&rep) {
-        return Some(format!("{} is inside the report directory {}: {OWN}", c.display(), rep.display()));
+        return Some(format!(
+            "{} is inside the report directory {}: {OWN}",
+            c.display(),
+            rep.display()
+        ));
     }
     if rep.starts_with(&c) {
-        return Some(format!("{} contains the report directory {}: {OWN}", c.display(), rep.display()));
+        return Some(format!(
+            "{} contains the report directory {}: {OWN}",
+            c.display(),
+            rep.display()
+        ));
     }
     if let Some(what) = foreign_contents(&c) {
         return Some(format!(
@@ -76,10 +92,18 @@ fn foreign_contents(dir: &Path) -> Option<String> {
     if !dir.is_dir() || dir.join("CACHEDIR.TAG").is_file() || dir.join("entries").is_dir() {
         return None;
     }
-    let mut names: Vec<String> = std::fs::read_dir(dir).ok()?.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .ok()?
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
     names.sort();
     let first = names.first()?;
-    Some(if names.len() == 1 { format!("`{first}`") } else { format!("`{first}` and {} other entries", names.len() - 1) })
+    Some(if names.len() == 1 {
+        format!("`{first}`")
+    } else {
+        format!("`{first}` and {} other entries", names.len() - 1)
+    })
 }
 
 /// Whether a directory value from YAML is blank (empty or whitespace: it would name the
@@ -116,7 +140,10 @@ mod tests {
         }
         std::fs::write(root.join("studies/a.yaml"), "").unwrap();
         let p = ok(&root.join("studies")).unwrap();
-        assert!(p.contains("already holds `a.yaml`") && p.contains("expected a new or empty directory"), "{p}");
+        assert!(
+            p.contains("already holds `a.yaml`") && p.contains("expected a new or empty directory"),
+            "{p}"
+        );
         // Reports inside the cache.
         let p = cache_dir_problem(&root.join("out"), &root, &root.join("out/reports")).unwrap();
         assert!(p.contains("contains the report directory"), "{p}");

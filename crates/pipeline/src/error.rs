@@ -126,7 +126,9 @@ impl Error {
     pub fn is_bad_input(&self) -> bool {
         match self {
             Error::EnvCacheDir { error, .. } => error.is_bad_input(),
-            e => matches!(e, Error::Invalid(_) | Error::UnknownTarget { .. } | Error::BadEnv { .. }),
+            e => {
+                matches!(e, Error::Invalid(_) | Error::UnknownTarget { .. } | Error::BadEnv { .. })
+            }
         }
     }
 
@@ -176,14 +178,18 @@ mod tests {
     fn a_full_file_system_is_recognised_through_the_chain() {
         let full = std::io::Error::from_raw_os_error(28);
         assert!(is_storage_full(&full));
-        assert!(is_storage_full(&Error::io("/x/cache/entries", std::io::Error::from_raw_os_error(28))));
+        assert!(is_storage_full(&Error::io(
+            "/x/cache/entries",
+            std::io::Error::from_raw_os_error(28)
+        )));
         assert!(is_storage_full(&Error::io("/x", std::io::Error::from_raw_os_error(122))));
         assert!(!is_storage_full(&Error::io("/x", std::io::Error::from_raw_os_error(20))));
         #[derive(Debug, thiserror::Error)]
         #[error("writing state.json")]
         struct Wrapped(#[source] std::io::Error);
         assert!(is_storage_full(&Wrapped(std::io::Error::from_raw_os_error(28))));
-        let text: Box<dyn std::error::Error + Send + Sync> = "polars: No space left on device (os error 28)".into();
+        let text: Box<dyn std::error::Error + Send + Sync> =
+            "polars: No space left on device (os error 28)".into();
         assert!(is_storage_full(text.as_ref()));
     }
 

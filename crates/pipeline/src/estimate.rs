@@ -73,7 +73,9 @@ pub fn class_of(name: &str) -> String {
 
 /// The size component of a task name (`N1600`), if any.
 pub fn size_of(name: &str) -> Option<&str> {
-    name.split('/').find(|c| c.strip_prefix('N').is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit())))
+    name.split('/').find(|c| {
+        c.strip_prefix('N').is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+    })
 }
 
 /// The three factors of a task name (see the module doc): `(shape, size, rest)`, or `None` for a
@@ -85,7 +87,8 @@ pub fn factors_of(name: &str) -> Option<(String, String, String)> {
         return None;
     }
     let class = class_of(name);
-    let rest: Vec<&str> = class.split('/').enumerate().filter(|&(i, _)| i != 1 && i != n).map(|(_, c)| c).collect();
+    let rest: Vec<&str> =
+        class.split('/').enumerate().filter(|&(i, _)| i != 1 && i != n).map(|(_, c)| c).collect();
     Some((parts[1].to_string(), parts[n].to_string(), rest.join("/")))
 }
 
@@ -142,7 +145,8 @@ impl FactorFit {
                 let acc = &mut sums[which];
                 acc.iter_mut().for_each(|a| *a = (0.0, 0));
                 for ((f, _), y) in rows.iter().zip(&ys) {
-                    let others: f64 = (0..3).filter(|&k| k != which).map(|k| at(&levels, k, f[k])).sum();
+                    let others: f64 =
+                        (0..3).filter(|&k| k != which).map(|k| at(&levels, k, f[k])).sum();
                     let e = &mut acc[f[which]];
                     e.0 += y - others;
                     e.1 += 1;
@@ -161,7 +165,12 @@ impl FactorFit {
         }
         let mut smear = 1.0;
         if !rows.is_empty() {
-            smear = rows.iter().zip(&ys).map(|((f, _), y)| (y - (0..3).map(|k| at(&levels, k, f[k])).sum::<f64>()).exp()).sum::<f64>() / rows.len() as f64;
+            smear = rows
+                .iter()
+                .zip(&ys)
+                .map(|((f, _), y)| (y - (0..3).map(|k| at(&levels, k, f[k])).sum::<f64>()).exp())
+                .sum::<f64>()
+                / rows.len() as f64;
         }
         FactorFit { levels, smear }
     }
@@ -250,16 +259,30 @@ impl Estimator {
     /// The estimator of tasks given by name and kind (in the order of the times passed to
     /// [`Estimator::estimate`]).
     pub fn from_tasks<'a>(tasks: impl IntoIterator<Item = (&'a str, TaskKind)>) -> Estimator {
-        let (mut classes, mut sizes, mut kinds) = (Interner::default(), Interner::default(), Interner::default());
+        let (mut classes, mut sizes, mut kinds) =
+            (Interner::default(), Interner::default(), Interner::default());
         let mut factor_names: [Interner; 3] = Default::default();
-        let mut e = Estimator { class: Vec::new(), size: Vec::new(), kind: Vec::new(), factors: Vec::new(), counts: Counts { classes: 0, sizes: 0, kinds: 0, factors: [0; 3] } };
+        let mut e = Estimator {
+            class: Vec::new(),
+            size: Vec::new(),
+            kind: Vec::new(),
+            factors: Vec::new(),
+            counts: Counts { classes: 0, sizes: 0, kinds: 0, factors: [0; 3] },
+        };
         for (name, kind) in tasks {
             e.class.push(classes.id(&class_of(name)));
             e.size.push(size_of(name).map(|n| sizes.id(&format!("{kind}/{n}"))));
             e.kind.push(kinds.id(kind.as_str()));
-            e.factors.push(factors_of(name).map(|(a, b, c)| [factor_names[0].id(&a), factor_names[1].id(&b), factor_names[2].id(&c)]));
+            e.factors.push(factors_of(name).map(|(a, b, c)| {
+                [factor_names[0].id(&a), factor_names[1].id(&b), factor_names[2].id(&c)]
+            }));
         }
-        e.counts = Counts { classes: classes.len(), sizes: sizes.len(), kinds: kinds.len(), factors: [0, 1, 2].map(|k| factor_names[k].len()) };
+        e.counts = Counts {
+            classes: classes.len(),
+            sizes: sizes.len(),
+            kinds: kinds.len(),
+            factors: [0, 1, 2].map(|k| factor_names[k].len()),
+        };
         e
     }
 
@@ -279,7 +302,11 @@ impl Estimator {
     pub fn estimate(&self, own: &[Option<f64>]) -> Vec<Expected> {
         assert_eq!(own.len(), self.len(), "one recorded time (or None) per task");
         let c = self.counts;
-        let (mut by_class, mut by_size, mut by_kind) = (vec![(0.0, 0usize); c.classes], vec![(0.0, 0usize); c.sizes], vec![(0.0, 0usize); c.kinds]);
+        let (mut by_class, mut by_size, mut by_kind) = (
+            vec![(0.0, 0usize); c.classes],
+            vec![(0.0, 0usize); c.sizes],
+            vec![(0.0, 0usize); c.kinds],
+        );
         let mut rows = Vec::new();
         for (i, s) in own.iter().enumerate() {
             let Some(s) = *s else { continue };
@@ -321,7 +348,8 @@ impl Estimator {
 
 /// Expected times of every task of `plan` (plan task order) from `cache`'s slot records.
 pub fn expected_times(plan: &Plan, cache: &Cache) -> Vec<Expected> {
-    let own: Vec<Option<f64>> = plan.tasks().iter().map(|t| cache.slot(&t.name).map(|r| r.task_seconds())).collect();
+    let own: Vec<Option<f64>> =
+        plan.tasks().iter().map(|t| cache.slot(&t.name).map(|r| r.task_seconds())).collect();
     Estimator::new(plan).estimate(&own)
 }
 
@@ -351,7 +379,13 @@ impl BasisCounts {
     /// empty when there are no tasks.
     pub fn short(&self) -> String {
         const WORDS: [&str; 6] = ["own", "like", "model", "same N", "kind mean", "untimed"];
-        self.counts.iter().zip(WORDS).filter(|(n, _)| **n > 0).map(|(n, w)| format!("{n} {w}")).collect::<Vec<_>>().join(" · ")
+        self.counts
+            .iter()
+            .zip(WORDS)
+            .filter(|(n, _)| **n > 0)
+            .map(|(n, w)| format!("{n} {w}"))
+            .collect::<Vec<_>>()
+            .join(" · ")
     }
 }
 
@@ -375,7 +409,13 @@ impl Eta {
     /// that rate, which prices what the estimate of each task leaves out (the executor's own
     /// time per task, a loaded host whose cores the tasks share, cores idle for want of a
     /// ready task).
-    pub fn of(expected: &[Expected], left: &[usize], running: impl Fn(usize) -> Option<f64>, cores: usize, efficiency: f64) -> Eta {
+    pub fn of(
+        expected: &[Expected],
+        left: &[usize],
+        running: impl Fn(usize) -> Option<f64>,
+        cores: usize,
+        efficiency: f64,
+    ) -> Eta {
         let mut work = 0.0;
         for &i in left {
             if let Some(e) = expected[i].seconds {
@@ -449,7 +489,10 @@ mod tests {
 
     #[test]
     fn classes_drop_only_the_seed() {
-        assert_eq!(class_of("relax/tetrahedron/N1600/seed12/fixed/step3"), "relax/tetrahedron/N1600/seed*/fixed/step3");
+        assert_eq!(
+            class_of("relax/tetrahedron/N1600/seed12/fixed/step3"),
+            "relax/tetrahedron/N1600/seed*/fixed/step3"
+        );
         assert_eq!(class_of("figure/fig2b"), "figure/fig2b");
         assert_eq!(class_of("jam/x/seedling/seed"), "jam/x/seedling/seed");
         assert_eq!(size_of("relax/cube/N1600/seed1/fixed/step3"), Some("N1600"));
@@ -480,7 +523,11 @@ mod tests {
         );
         assert_eq!(
             factors_of("jam/tetrahedron/N100/seed1/variable/lbfgs-g1e-3-L2-m10"),
-            Some(("tetrahedron".into(), "N100".into(), "jam/seed*/variable/lbfgs-g1e-3-L2-m10".into()))
+            Some((
+                "tetrahedron".into(),
+                "N100".into(),
+                "jam/seed*/variable/lbfgs-g1e-3-L2-m10".into()
+            ))
         );
         assert_eq!(factors_of("figure/fig2b"), None);
         assert_eq!(factors_of("aggregate/N100"), None);
@@ -505,7 +552,8 @@ mod tests {
         for (a, fa) in shape {
             for (b, fb) in size {
                 for (c, fc) in rest {
-                    let left_out = (a == "octahedral-s0.5" && c != "jam") || (a == "cube" && b == "N1600");
+                    let left_out =
+                        (a == "octahedral-s0.5" && c != "jam") || (a == "cube" && b == "N1600");
                     if !left_out {
                         for seed in 1..=2 {
                             records.push((name(a, b, c, seed), fa * fb * fc));
@@ -525,7 +573,10 @@ mod tests {
             }
         }
         // Two seeds at 1 s and 4 s of one task: the geometric mean is 2 s, the arithmetic 2.5 s.
-        let two = FactorModel::fit([("jam/cube/N100/seed1/fixed", 1.0), ("jam/cube/N100/seed2/fixed", 4.0)]);
+        let two = FactorModel::fit([
+            ("jam/cube/N100/seed1/fixed", 1.0),
+            ("jam/cube/N100/seed2/fixed", 4.0),
+        ]);
         let p = two.predict("jam/cube/N100/seed3/fixed").unwrap();
         assert!((p - 2.5).abs() < 1e-9, "{p}");
         assert_eq!(m.predict(&name("sphere", "N100", "jam", 1)), None);
@@ -543,7 +594,10 @@ mod tests {
                 tasks.push((format!("jam/sphere/{n}/seed{seed}/variable"), TaskKind::Jam));
                 times.push(fn_ * 2.0);
                 for (step, fs) in [(1, 0.5), (2, 0.25)] {
-                    tasks.push((format!("relax/sphere/{n}/seed{seed}/variable/step{step}"), TaskKind::Relax));
+                    tasks.push((
+                        format!("relax/sphere/{n}/seed{seed}/variable/step{step}"),
+                        TaskKind::Relax,
+                    ));
                     times.push(fn_ * fs);
                 }
             }
@@ -573,8 +627,14 @@ mod tests {
         // size get the jams' mean; nothing is known of ladder steps yet.
         own[at("jam/sphere/N20/seed1/variable")] = Some(2.0);
         let e = est.estimate(&own);
-        assert_eq!(e[at("jam/sphere/N20/seed3/variable")], Expected { seconds: Some(2.0), basis: Basis::Like });
-        assert_eq!(e[at("jam/sphere/N40/seed1/variable")], Expected { seconds: Some(2.0), basis: Basis::Kind });
+        assert_eq!(
+            e[at("jam/sphere/N20/seed3/variable")],
+            Expected { seconds: Some(2.0), basis: Basis::Like }
+        );
+        assert_eq!(
+            e[at("jam/sphere/N40/seed1/variable")],
+            Expected { seconds: Some(2.0), basis: Basis::Kind }
+        );
         assert_eq!(e[at("relax/sphere/N20/seed2/variable/step1")].basis, Basis::Unknown);
 
         // One realization of each size down the first step: the N40 step is priced by the
@@ -586,10 +646,19 @@ mod tests {
         let m = e[at("relax/sphere/N40/seed2/variable/step1")];
         assert_eq!(m.basis, Basis::Model);
         assert!((m.seconds.unwrap() - 1.5).abs() < 1e-9, "{m:?}");
-        assert_eq!(e[at("jam/sphere/N40/seed4/variable")], Expected { seconds: Some(6.0), basis: Basis::Like });
+        assert_eq!(
+            e[at("jam/sphere/N40/seed4/variable")],
+            Expected { seconds: Some(6.0), basis: Basis::Like }
+        );
         // Step 2 has run nowhere: the mean of the relax tasks of its size, else its kind.
-        assert_eq!(e[at("relax/sphere/N20/seed1/variable/step2")], Expected { seconds: Some(0.5), basis: Basis::Size });
-        assert_eq!(e[at("relax/sphere/N40/seed1/variable/step2")], Expected { seconds: Some(0.5), basis: Basis::Kind });
+        assert_eq!(
+            e[at("relax/sphere/N20/seed1/variable/step2")],
+            Expected { seconds: Some(0.5), basis: Basis::Size }
+        );
+        assert_eq!(
+            e[at("relax/sphere/N40/seed1/variable/step2")],
+            Expected { seconds: Some(0.5), basis: Basis::Kind }
+        );
         assert_eq!(e[at("aggregate/spheres")].basis, Basis::Unknown);
 
         // Everything but the aggregate finished: the remaining work is the aggregate alone,
@@ -632,8 +701,18 @@ mod tests {
         // loaded host or idle cores): the work left takes twice as long.
         assert_eq!(efficiency(30.0, 10.0, 2, 40.0), 0.5);
         assert_eq!(Eta::of(&e, &[5, 0], |_| None, 1, 0.5).seconds, 210.0);
-        assert_eq!((efficiency(0.0, 0.0, 2, 0.5), efficiency(0.0, 0.0, 2, 100.0), efficiency(500.0, 0.0, 2, 100.0)), (1.0, Eta::MIN_EFFICIENCY, 1.0));
-        assert_eq!((fmt_secs(59.4), fmt_secs(3600.0 * 2.0 + 5.0 * 60.0)), ("59s".to_string(), "2h05m".to_string()));
+        assert_eq!(
+            (
+                efficiency(0.0, 0.0, 2, 0.5),
+                efficiency(0.0, 0.0, 2, 100.0),
+                efficiency(500.0, 0.0, 2, 100.0)
+            ),
+            (1.0, Eta::MIN_EFFICIENCY, 1.0)
+        );
+        assert_eq!(
+            (fmt_secs(59.4), fmt_secs(3600.0 * 2.0 + 5.0 * 60.0)),
+            ("59s".to_string(), "2h05m".to_string())
+        );
     }
 
     /// The interned estimator gives what the string-keyed factor model gives.
@@ -642,8 +721,11 @@ mod tests {
         let (tasks, times) = first_run();
         let est = Estimator::from_tasks(tasks.iter().map(|(n, k)| (n.as_str(), *k)));
         let keep = |n: &str| n.contains("seed1/") || (n.contains("N20") && n.starts_with("jam"));
-        let own: Vec<Option<f64>> = tasks.iter().zip(&times).map(|((n, _), t)| keep(n).then_some(*t)).collect();
-        let model = FactorModel::fit(tasks.iter().zip(&own).filter_map(|((n, _), t)| t.map(|t| (n.as_str(), t))));
+        let own: Vec<Option<f64>> =
+            tasks.iter().zip(&times).map(|((n, _), t)| keep(n).then_some(*t)).collect();
+        let model = FactorModel::fit(
+            tasks.iter().zip(&own).filter_map(|((n, _), t)| t.map(|t| (n.as_str(), t))),
+        );
         let e = est.estimate(&own);
         for (i, (n, _)) in tasks.iter().enumerate() {
             if e[i].basis == Basis::Model {

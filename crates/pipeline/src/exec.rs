@@ -43,8 +43,8 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use crate::cache::{Cache, KeyIngredients, Manifest, SlotRecord};
 use crate::error::{is_storage_full, Error, Result};
 use crate::estimate::{Estimator, Eta, Expected};
-use crate::interrupt::Watch;
 use crate::explain::{fingerprints, ingredients};
+use crate::interrupt::Watch;
 use crate::plan::Plan;
 use crate::task::{InputArtifact, RunContext, TaskKind, TaskRunner};
 
@@ -168,7 +168,11 @@ pub struct Summary {
 impl Summary {
     /// Names of the tasks that ran, in plan order.
     pub fn executed(&self) -> Vec<&str> {
-        self.tasks.iter().filter(|t| matches!(t.outcome, Outcome::Ran { .. })).map(|t| t.name.as_str()).collect()
+        self.tasks
+            .iter()
+            .filter(|t| matches!(t.outcome, Outcome::Ran { .. }))
+            .map(|t| t.name.as_str())
+            .collect()
     }
 
     /// Failed tasks with their errors.
@@ -190,7 +194,13 @@ impl Summary {
     /// 0 when every needed task completed, 1 when some task failed (or was skipped for it),
     /// 3 when none failed but the time budget left tasks [`Outcome::Deferred`].
     pub fn exit_code(&self) -> i32 {
-        if self.halted.is_some() || self.after_run_error.is_some() || self.tasks.iter().any(|t| matches!(t.outcome, Outcome::Failed { .. } | Outcome::Skipped { .. })) {
+        if self.halted.is_some()
+            || self.after_run_error.is_some()
+            || self
+                .tasks
+                .iter()
+                .any(|t| matches!(t.outcome, Outcome::Failed { .. } | Outcome::Skipped { .. }))
+        {
             1
         } else if self.deferred() > 0 {
             3
@@ -303,7 +313,16 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
 /// read lock; a run stopped by a signal takes the write lock (waiting for commits under way)
 /// and sets it, so no entry is committed after the stop begins.
 #[allow(clippy::too_many_arguments)]
-fn run_one(cache: &Cache, plan: &Plan, runner: &dyn TaskRunner, i: usize, ing: &KeyIngredients, inputs: &[InputArtifact], threads: usize, stopping: &RwLock<bool>) -> Done {
+fn run_one(
+    cache: &Cache,
+    plan: &Plan,
+    runner: &dyn TaskRunner,
+    i: usize,
+    ing: &KeyIngredients,
+    inputs: &[InputArtifact],
+    threads: usize,
+    stopping: &RwLock<bool>,
+) -> Done {
     let key = ing.key();
     let lock = match cache.lock_task(&key) {
         Ok(l) => l,
@@ -318,7 +337,11 @@ fn run_one(cache: &Cache, plan: &Plan, runner: &dyn TaskRunner, i: usize, ing: &
     };
     let task = &plan.tasks()[i];
     // The task's own pool: its rayon parallelism runs on exactly the threads reserved for it.
-    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).thread_name(move |k| format!("jamflow-task-{i}-{k}")).build() {
+    let pool = match rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(move |k| format!("jamflow-task-{i}-{k}"))
+        .build()
+    {
         Ok(p) => p,
         Err(e) => {
             cache.abandon(staging);
@@ -327,10 +350,15 @@ fn run_one(cache: &Cache, plan: &Plan, runner: &dyn TaskRunner, i: usize, ing: &
     };
     let t0 = Instant::now();
     let cpu0 = pool.broadcast(|_| crate::cputime::thread_cpu_seconds());
-    let r = pool.install(|| catch_unwind(AssertUnwindSafe(|| runner.run(task, inputs, &staging.out_dir(), &RunContext { threads }))));
+    let r = pool.install(|| {
+        catch_unwind(AssertUnwindSafe(|| {
+            runner.run(task, inputs, &staging.out_dir(), &RunContext { threads })
+        }))
+    });
     let cpu1 = pool.broadcast(|_| crate::cputime::thread_cpu_seconds());
     let secs = t0.elapsed().as_secs_f64();
-    let cpu: Option<f64> = cpu0.iter().zip(&cpu1).map(|(a, b)| Some(b.as_ref()? - a.as_ref()?)).sum();
+    let cpu: Option<f64> =
+        cpu0.iter().zip(&cpu1).map(|(a, b)| Some(b.as_ref()? - a.as_ref()?)).sum();
     match r {
         Ok(Ok(())) => {
             let stopped = stopping.read().unwrap_or_else(|p| p.into_inner());
@@ -401,7 +429,15 @@ impl EtaState {
         let estimator = Estimator::new(plan);
         let expected = estimator.estimate(&own);
         let recorded = own.iter().flatten().count();
-        EtaState { estimator, own, expected, at: (recorded, Some(Instant::now())), recorded, ran: 0.0, started: None }
+        EtaState {
+            estimator,
+            own,
+            expected,
+            at: (recorded, Some(Instant::now())),
+            recorded,
+            ran: 0.0,
+            started: None,
+        }
     }
 
     /// Task `i` completed with `seconds` task-seconds recorded, its run in this run if `ran`.
@@ -413,7 +449,9 @@ impl EtaState {
             self.recorded += 1;
         }
         self.own[i] = Some(seconds);
-        if self.recorded >= self.at.0 + self.at.0.div_ceil(4) || self.at.1.is_none_or(|t| t.elapsed() >= Self::REFRESH) {
+        if self.recorded >= self.at.0 + self.at.0.div_ceil(4)
+            || self.at.1.is_none_or(|t| t.elapsed() >= Self::REFRESH)
+        {
             self.refresh();
         }
     }
@@ -432,14 +470,25 @@ impl Ui {
             ProgressMode::Never => false,
         };
         if !on {
-            return Ui { mp: None, main: ProgressBar::hidden(), bars: HashMap::new(), eta: None, jobs };
+            return Ui {
+                mp: None,
+                main: ProgressBar::hidden(),
+                bars: HashMap::new(),
+                eta: None,
+                jobs,
+            };
         }
         // Recorded times from the slots; this run's completions are added as they finish.
-        let own: Vec<Option<f64>> = plan.tasks().iter().map(|t| cache.slot(&t.name).map(|r| r.task_seconds())).collect();
+        let own: Vec<Option<f64>> =
+            plan.tasks().iter().map(|t| cache.slot(&t.name).map(|r| r.task_seconds())).collect();
         let eta = Some(EtaState::new(plan, own));
         let mp = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
         let main = mp.add(ProgressBar::new(total));
-        main.set_style(ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} {msg}").expect("valid template").progress_chars("=> "));
+        main.set_style(
+            ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} {msg}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
         Ui { mp: Some(mp), main, bars: HashMap::new(), eta, jobs }
     }
 
@@ -449,7 +498,10 @@ impl Ui {
         }
         if let Some(mp) = &self.mp {
             let b = mp.add(ProgressBar::new_spinner());
-            b.set_style(ProgressStyle::with_template("  {spinner} {elapsed:>4} {msg}").expect("valid template"));
+            b.set_style(
+                ProgressStyle::with_template("  {spinner} {elapsed:>4} {msg}")
+                    .expect("valid template"),
+            );
             b.set_message(name.to_string());
             b.enable_steady_tick(Duration::from_millis(250));
             self.bars.insert(i, b);
@@ -477,14 +529,30 @@ impl Ui {
 
     /// Update the totals line; the ETA is the expected work left over the cores
     /// ([`crate::estimate::Eta`]), with how many of the tasks left are estimated on each basis.
-    fn update(&self, done: u64, running: &HashMap<usize, Instant>, pending: usize, failed: usize, left: &[usize]) {
+    fn update(
+        &self,
+        done: u64,
+        running: &HashMap<usize, Instant>,
+        pending: usize,
+        failed: usize,
+        left: &[usize],
+    ) {
         let Some(e) = &self.eta else { return };
         self.main.set_position(done);
         let elapsed = |i: &usize| running.get(i).map(|t0| t0.elapsed().as_secs_f64());
         let wall = e.started.map_or(0.0, |t| t.elapsed().as_secs_f64());
-        let efficiency = crate::estimate::efficiency(e.ran, running.keys().filter_map(elapsed).sum(), self.jobs, wall);
+        let efficiency = crate::estimate::efficiency(
+            e.ran,
+            running.keys().filter_map(elapsed).sum(),
+            self.jobs,
+            wall,
+        );
         let eta = Eta::of(&e.expected, left, |i| elapsed(&i), self.jobs, efficiency);
-        self.main.set_message(format!("done · {} running · {pending} pending · {failed} failed · {}", running.len(), eta.render()));
+        self.main.set_message(format!(
+            "done · {} running · {pending} pending · {failed} failed · {}",
+            running.len(),
+            eta.render()
+        ));
     }
 
     fn close(&mut self) {
@@ -499,13 +567,26 @@ impl Ui {
 /// those under way), the running tasks' staging directories are removed, and the process ends
 /// with 128 + the signal, which ends the running tasks too.
 #[allow(clippy::too_many_arguments)]
-fn stop_by_signal(sig: i32, stopping: &RwLock<bool>, ui: &mut Ui, cache: &Cache, plan: &Plan, running: &HashMap<usize, Instant>, keys: &[Option<String>], finished: u64) -> ! {
+fn stop_by_signal(
+    sig: i32,
+    stopping: &RwLock<bool>,
+    ui: &mut Ui,
+    cache: &Cache,
+    plan: &Plan,
+    running: &HashMap<usize, Instant>,
+    keys: &[Option<String>],
+    finished: u64,
+) -> ! {
     let mut closed = stopping.write().unwrap_or_else(|p| p.into_inner());
     *closed = true;
     ui.close();
     let mut names: Vec<&str> = running.keys().map(|&i| plan.tasks()[i].name.as_str()).collect();
     names.sort_unstable();
-    let removed: usize = running.keys().filter_map(|&i| keys[i].as_deref()).map(|k| cache.discard_own_staging(k)).sum();
+    let removed: usize = running
+        .keys()
+        .filter_map(|&i| keys[i].as_deref())
+        .map(|k| cache.discard_own_staging(k))
+        .sum();
     eprintln!(
         "interrupted by {}: stopped {} running task(s){} and removed {removed} staging director{} in {}; {finished} task(s) had completed (they are in the cache); rerun the same command to resume",
         crate::interrupt::name(sig),
@@ -525,7 +606,11 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
     let reports = opts.reports_dir.clone().unwrap_or_else(|| plan.reports_dir.clone());
     let _run = cache.run_lock()?;
     let need = plan.needed(&opts.targets)?;
-    let jobs = if opts.jobs == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { opts.jobs };
+    let jobs = if opts.jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        opts.jobs
+    };
     let fps = fingerprints(runner);
     let n = plan.tasks().len();
     let rank: Vec<usize> = {
@@ -537,9 +622,11 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
     };
     let mut remaining: Vec<usize> = (0..n).map(|i| plan.deps(i).len()).collect();
     let mut done: Vec<Option<(String, Manifest)>> = vec![None; n];
-    let mut outcome: Vec<Option<Outcome>> = (0..n).map(|i| if need[i] { None } else { Some(Outcome::NotNeeded) }).collect();
+    let mut outcome: Vec<Option<Outcome>> =
+        (0..n).map(|i| if need[i] { None } else { Some(Outcome::NotNeeded) }).collect();
     let mut keys: Vec<Option<String>> = vec![None; n];
-    let mut ready: BTreeSet<(usize, usize)> = (0..n).filter(|&i| need[i] && remaining[i] == 0).map(|i| (rank[i], i)).collect();
+    let mut ready: BTreeSet<(usize, usize)> =
+        (0..n).filter(|&i| need[i] && remaining[i] == 0).map(|i| (rank[i], i)).collect();
 
     let total = need.iter().filter(|&&x| x).count();
     let mut ui = Ui::new(opts.progress, total as u64, plan, &cache, jobs);
@@ -553,7 +640,11 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
     // Set when the file system fills up: nothing starts after it.
     let mut halted: Option<String> = None;
     let stopping = RwLock::new(false);
-    let watch = if opts.stop_on_signal { Some(Watch::start().map_err(|e| Error::io("<signal handlers>", e))?) } else { None };
+    let watch = if opts.stop_on_signal {
+        Some(Watch::start().map_err(|e| Error::io("<signal handlers>", e))?)
+    } else {
+        None
+    };
 
     // Record a completion and release dependents.
     let complete = |i: usize,
@@ -568,7 +659,13 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                     halted: &mut Option<String>| {
         let t = &plan.tasks()[i];
         let mut oc = oc;
-        let rec = SlotRecord { ingredients: ing.clone(), key: key.clone(), output_hash: m.output_hash.clone(), seconds: m.seconds, cpu_seconds: m.cpu_seconds };
+        let rec = SlotRecord {
+            ingredients: ing.clone(),
+            key: key.clone(),
+            output_hash: m.output_hash.clone(),
+            seconds: m.seconds,
+            cpu_seconds: m.cpu_seconds,
+        };
         // The slot record only explains misses and times runs; failing to write it loses no result.
         let _ = cache.record_slot(&rec);
         if let (true, Some(sub)) = (opts.publish, &t.publish) {
@@ -620,13 +717,28 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                 outcome[i] = Some(Outcome::Deferred);
                 continue;
             }
-            let hashes: Vec<String> = plan.deps(i).iter().map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone()).collect();
+            let hashes: Vec<String> = plan
+                .deps(i)
+                .iter()
+                .map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone())
+                .collect();
             let ing = ingredients(plan, i, &fps[&plan.tasks()[i].kind], &hashes);
             let key = ing.key();
             keys[i] = Some(key.clone());
             if let Some(m) = cache.lookup(&key) {
                 ui.timed(i, m.task_seconds(), false);
-                let ok = complete(i, key, m, Outcome::Cached, &mut done, &mut outcome, &mut remaining, &mut ready, &ing, &mut halted);
+                let ok = complete(
+                    i,
+                    key,
+                    m,
+                    Outcome::Cached,
+                    &mut done,
+                    &mut outcome,
+                    &mut remaining,
+                    &mut ready,
+                    &ing,
+                    &mut halted,
+                );
                 finished += 1;
                 if !ok {
                     failed += 1;
@@ -647,7 +759,11 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
             // A task that would run alone (nothing else running, ready or waiting for cores)
             // gets every core: nothing can become ready before it finishes, so no other task
             // waits for them. Results do not depend on the thread count.
-            let demand = if running.is_empty() && ready.is_empty() && deferred.is_empty() { jobs } else { demand };
+            let demand = if running.is_empty() && ready.is_empty() && deferred.is_empty() {
+                jobs
+            } else {
+                demand
+            };
             free -= demand;
             demand_of.insert(i, demand);
             running.insert(i, Instant::now());
@@ -670,13 +786,19 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                 .collect();
             let (tx, tx_spawn, key_spawn) = (tx.clone(), tx.clone(), key.clone());
             let (cache, stopping) = (&cache, &stopping);
-            let spawned = std::thread::Builder::new().name(format!("jamflow-dispatch-{i}")).spawn_scoped(scope, move || {
-                let result = run_one(cache, plan, runner, i, &ing, &inputs, demand, stopping);
-                let _ = tx.send(Msg::Done { task: i, key, result });
-            });
+            let spawned = std::thread::Builder::new()
+                .name(format!("jamflow-dispatch-{i}"))
+                .spawn_scoped(scope, move || {
+                    let result = run_one(cache, plan, runner, i, &ing, &inputs, demand, stopping);
+                    let _ = tx.send(Msg::Done { task: i, key, result });
+                });
             if let Err(e) = spawned {
                 // Reported like any failure: its dependents are skipped, the others go on.
-                let _ = tx_spawn.send(Msg::Done { task: i, key: key_spawn, result: Done::Failed(format!("cannot start a thread for the task: {e}")) });
+                let _ = tx_spawn.send(Msg::Done {
+                    task: i,
+                    key: key_spawn,
+                    result: Done::Failed(format!("cannot start a thread for the task: {e}")),
+                });
             }
         }
         ready.extend(deferred);
@@ -695,23 +817,54 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
                 free += demand_of.remove(&i).unwrap_or(1);
                 ui.finish(i);
                 finished += 1;
-                let hashes: Vec<String> = plan.deps(i).iter().map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone()).collect();
+                let hashes: Vec<String> = plan
+                    .deps(i)
+                    .iter()
+                    .map(|&d| done[d].as_ref().expect("inputs are done").1.output_hash.clone())
+                    .collect();
                 let ing = ingredients(plan, i, &fps[&plan.tasks()[i].kind], &hashes);
                 let ok = match result {
                     Done::Ran(m, secs, cpu) => {
                         ui.timed(i, cpu.unwrap_or(secs), true);
-                        complete(i, key, m, Outcome::Ran { seconds: secs, cpu_seconds: cpu }, &mut done, &mut outcome, &mut remaining, &mut ready, &ing, &mut halted)
+                        complete(
+                            i,
+                            key,
+                            m,
+                            Outcome::Ran { seconds: secs, cpu_seconds: cpu },
+                            &mut done,
+                            &mut outcome,
+                            &mut remaining,
+                            &mut ready,
+                            &ing,
+                            &mut halted,
+                        )
                     }
                     Done::ByOther(m) => {
                         ui.timed(i, m.task_seconds(), false);
-                        complete(i, key, m, Outcome::CachedByOther, &mut done, &mut outcome, &mut remaining, &mut ready, &ing, &mut halted)
+                        complete(
+                            i,
+                            key,
+                            m,
+                            Outcome::CachedByOther,
+                            &mut done,
+                            &mut outcome,
+                            &mut remaining,
+                            &mut ready,
+                            &ing,
+                            &mut halted,
+                        )
                     }
                     Done::Failed(error) => {
                         outcome[i] = Some(Outcome::Failed { error });
                         false
                     }
                     Done::Full(error) => {
-                        halted.get_or_insert_with(|| format!("the file system is full: {} failed: {error}", plan.tasks()[i].name));
+                        halted.get_or_insert_with(|| {
+                            format!(
+                                "the file system is full: {} failed: {error}",
+                                plan.tasks()[i].name
+                            )
+                        });
                         outcome[i] = Some(Outcome::Failed { error });
                         false
                     }
@@ -743,16 +896,22 @@ pub fn execute(plan: &Plan, runner: &dyn TaskRunner, opts: &ExecOptions) -> Resu
             name: t.name.clone(),
             kind: t.kind,
             // A needed task with no outcome never became ready: an upstream task was deferred.
-            outcome: outcome[i].clone().unwrap_or(if need[i] { Outcome::Deferred } else { Outcome::NotNeeded }),
+            outcome: outcome[i].clone().unwrap_or(if need[i] {
+                Outcome::Deferred
+            } else {
+                Outcome::NotNeeded
+            }),
             key: keys[i].clone(),
             output_hash: done[i].as_ref().map(|(_, m)| m.output_hash.clone()),
             recorded_seconds: done[i].as_ref().map(|(_, m)| m.seconds),
             recorded_cpu_seconds: done[i].as_ref().and_then(|(_, m)| m.cpu_seconds),
         })
         .collect();
-    let mut summary = Summary { tasks, seconds: t_start.elapsed().as_secs_f64(), after_run_error: None, halted };
+    let mut summary =
+        Summary { tasks, seconds: t_start.elapsed().as_secs_f64(), after_run_error: None, halted };
     if opts.publish && summary.halted.is_none() {
-        summary.after_run_error = runner.after_run(plan, &summary, &reports).err().map(|e| error_chain(e.as_ref()));
+        summary.after_run_error =
+            runner.after_run(plan, &summary, &reports).err().map(|e| error_chain(e.as_ref()));
     }
     Ok(summary)
 }
@@ -768,9 +927,17 @@ mod tests {
     /// growth of the timed tasks and by time, which this test does not depend on).
     #[test]
     fn the_eta_is_re_estimated_as_tasks_finish() {
-        let names = ["jam/sphere/N20/seed1/variable", "jam/sphere/N20/seed2/variable", "relax/sphere/N20/seed1/variable/step1"];
+        let names = [
+            "jam/sphere/N20/seed1/variable",
+            "jam/sphere/N20/seed2/variable",
+            "relax/sphere/N20/seed1/variable/step1",
+        ];
         let kinds = [TaskKind::Jam, TaskKind::Jam, TaskKind::Relax];
-        let tasks: Vec<TaskSpec> = names.iter().zip(kinds).map(|(n, k)| TaskSpec::new(*n, k, &serde_json::json!({ "name": n }))).collect();
+        let tasks: Vec<TaskSpec> = names
+            .iter()
+            .zip(kinds)
+            .map(|(n, k)| TaskSpec::new(*n, k, &serde_json::json!({ "name": n })))
+            .collect();
         let plan = Plan::from_tasks(tasks, vec![vec![], vec![], vec![0]], BTreeMap::new()).unwrap();
         let mut eta = EtaState::new(&plan, vec![None; 3]);
         assert!(eta.expected.iter().all(|e| e.basis == Basis::Unknown));
@@ -778,6 +945,9 @@ mod tests {
         assert_eq!(eta.expected[1], Expected { seconds: Some(4.0), basis: Basis::Like });
         assert_eq!(eta.expected[2].basis, Basis::Unknown);
         let left = [1, 2];
-        assert_eq!(Eta::of(&eta.expected, &left, |_| None, 2, 1.0).render(), "ETA 2s (1 like · 1 untimed)");
+        assert_eq!(
+            Eta::of(&eta.expected, &left, |_| None, 2, 1.0).render(),
+            "ETA 2s (1 like · 1 untimed)"
+        );
     }
 }

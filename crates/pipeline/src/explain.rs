@@ -76,8 +76,10 @@ impl Reason {
     /// One line of text.
     pub fn render(&self) -> String {
         fn changes(c: &[Change]) -> String {
-            let v: Vec<String> = c.iter().take(4).map(|c| format!("{}: {} -> {}", c.what, c.old, c.new)).collect();
-            let more = if c.len() > 4 { format!("; and {} more", c.len() - 4) } else { String::new() };
+            let v: Vec<String> =
+                c.iter().take(4).map(|c| format!("{}: {} -> {}", c.what, c.old, c.new)).collect();
+            let more =
+                if c.len() > 4 { format!("; and {} more", c.len() - 4) } else { String::new() };
             format!("{}{more}", v.join("; "))
         }
         match self {
@@ -86,11 +88,20 @@ impl Reason {
             Reason::InputsChanged(c) => format!("upstream output changed: {}", changes(c)),
             Reason::CodeChanged(c) => format!("code changed: {} {} -> {}", c.what, c.old, c.new),
             Reason::SchemaChanged(c) => format!("cache schema changed: {} -> {}", c.old, c.new),
-            Reason::EntryMissing => "cache entry missing (same inputs ran before; removed by gc or verify?)".into(),
+            Reason::EntryMissing => {
+                "cache entry missing (same inputs ran before; removed by gc or verify?)".into()
+            }
             Reason::UpstreamRuns(names) => {
                 let shown: Vec<&str> = names.iter().take(2).map(String::as_str).collect();
-                let more = if names.len() > 2 { format!(" and {} more", names.len() - 2) } else { String::new() };
-                format!("upstream reruns: {}{more}; runs only if that output changes", shown.join(", "))
+                let more = if names.len() > 2 {
+                    format!(" and {} more", names.len() - 2)
+                } else {
+                    String::new()
+                };
+                format!(
+                    "upstream reruns: {}{more}; runs only if that output changes",
+                    shown.join(", ")
+                )
             }
         }
     }
@@ -137,14 +148,23 @@ impl Explanation {
 
     /// Keys of the cached tasks.
     pub fn cached_keys(&self) -> HashSet<String> {
-        self.items.iter().filter(|t| t.state == State::Cached).filter_map(|t| t.key.clone()).collect()
+        self.items
+            .iter()
+            .filter(|t| t.state == State::Cached)
+            .filter_map(|t| t.key.clone())
+            .collect()
     }
 
     /// What `gc` keeps: the cached tasks' keys and, for the tasks that wait on upstream tasks,
     /// the last key of their slots (a hit if the upstream outputs do not change).
     pub fn reusable_keys(&self) -> HashSet<String> {
         let mut keys = self.cached_keys();
-        keys.extend(self.items.iter().filter(|t| t.state == State::Waits).filter_map(|t| t.last_key.clone()));
+        keys.extend(
+            self.items
+                .iter()
+                .filter(|t| t.state == State::Waits)
+                .filter_map(|t| t.last_key.clone()),
+        );
         keys
     }
 
@@ -162,7 +182,14 @@ impl Explanation {
                 continue;
             }
             let why: Vec<String> = t.reasons.iter().map(Reason::render).collect();
-            let _ = writeln!(s, "{:<6} {:<13} {:<w$}  {}", t.state.as_str(), t.kind.as_str(), t.name, why.join(" | "));
+            let _ = writeln!(
+                s,
+                "{:<6} {:<13} {:<w$}  {}",
+                t.state.as_str(),
+                t.kind.as_str(),
+                t.name,
+                why.join(" | ")
+            );
         }
         let c = self.counts();
         let g = |state| c.get(&state).copied().unwrap_or(0);
@@ -178,7 +205,12 @@ impl Explanation {
             let _ = write!(s, " ({} not needed by the targets)", g(State::NotNeeded));
         }
         s.push('\n');
-        let todo: Vec<usize> = self.items.iter().filter(|t| matches!(t.state, State::Run | State::Waits)).map(|t| t.task).collect();
+        let todo: Vec<usize> = self
+            .items
+            .iter()
+            .filter(|t| matches!(t.state, State::Run | State::Waits))
+            .map(|t| t.task)
+            .collect();
         if !todo.is_empty() && !self.expected.is_empty() {
             let _ = writeln!(s, "{}", crate::estimate::summary_line(&self.expected, &todo));
         }
@@ -187,13 +219,23 @@ impl Explanation {
 }
 
 /// The key ingredients of task `i` given its inputs' output hashes.
-pub(crate) fn ingredients(plan: &Plan, i: usize, fingerprint: &str, inputs: &[String]) -> KeyIngredients {
+pub(crate) fn ingredients(
+    plan: &Plan,
+    i: usize,
+    fingerprint: &str,
+    inputs: &[String],
+) -> KeyIngredients {
     let t = &plan.tasks()[i];
     KeyIngredients {
         schema: KEY_SCHEMA,
         kind: t.kind.as_str().to_string(),
         params: t.params.clone(),
-        inputs: plan.deps(i).iter().zip(inputs).map(|(&d, h)| InputRef { name: plan.tasks()[d].name.clone(), output: h.clone() }).collect(),
+        inputs: plan
+            .deps(i)
+            .iter()
+            .zip(inputs)
+            .map(|(&d, h)| InputRef { name: plan.tasks()[d].name.clone(), output: h.clone() })
+            .collect(),
         fingerprint: fingerprint.to_string(),
         name: t.name.clone(),
         identity: t.identity.clone(),
@@ -224,8 +266,12 @@ fn diff_values(path: &str, old: &Value, new: &Value, out: &mut Vec<Change>) {
                 let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
                 match (a.get(k), b.get(k)) {
                     (Some(x), Some(y)) => diff_values(&p, x, y, out),
-                    (None, Some(y)) => out.push(Change { what: p, old: "(absent)".into(), new: short(y) }),
-                    (Some(x), None) => out.push(Change { what: p, old: short(x), new: "(absent)".into() }),
+                    (None, Some(y)) => {
+                        out.push(Change { what: p, old: "(absent)".into(), new: short(y) })
+                    }
+                    (Some(x), None) => {
+                        out.push(Change { what: p, old: short(x), new: "(absent)".into() })
+                    }
                     (None, None) => {}
                 }
             }
@@ -235,7 +281,11 @@ fn diff_values(path: &str, old: &Value, new: &Value, out: &mut Vec<Change>) {
                 diff_values(&format!("{path}[{i}]"), x, y, out);
             }
         }
-        _ if old != new => out.push(Change { what: if path.is_empty() { "(all)".into() } else { path.into() }, old: short(old), new: short(new) }),
+        _ if old != new => out.push(Change {
+            what: if path.is_empty() { "(all)".into() } else { path.into() },
+            old: short(old),
+            new: short(new),
+        }),
         _ => {}
     }
 }
@@ -246,11 +296,19 @@ fn hash8(h: &str) -> String {
 
 /// Reasons a task with ingredients `new` misses, against the slot's last completion `old`.
 /// With `inputs_known` false only parameters, code and schema are compared.
-pub(crate) fn reasons(old: Option<&KeyIngredients>, new: &KeyIngredients, inputs_known: bool) -> Vec<Reason> {
+pub(crate) fn reasons(
+    old: Option<&KeyIngredients>,
+    new: &KeyIngredients,
+    inputs_known: bool,
+) -> Vec<Reason> {
     let Some(old) = old else { return vec![Reason::New] };
     let mut r = Vec::new();
     if old.schema != new.schema {
-        r.push(Reason::SchemaChanged(Change { what: "schema".into(), old: old.schema.to_string(), new: new.schema.to_string() }));
+        r.push(Reason::SchemaChanged(Change {
+            what: "schema".into(),
+            old: old.schema.to_string(),
+            new: new.schema.to_string(),
+        }));
     }
     let mut pc = Vec::new();
     diff_values("", &old.params, &new.params, &mut pc);
@@ -271,11 +329,23 @@ pub(crate) fn reasons(old: Option<&KeyIngredients>, new: &KeyIngredients, inputs
             match (old.inputs.get(k), new.inputs.get(k)) {
                 (Some(a), Some(b)) if a.output != b.output || a.name != b.name => ic.push(Change {
                     what: b.name.clone(),
-                    old: if a.name == b.name { hash8(&a.output) } else { format!("{} {}", a.name, hash8(&a.output)) },
+                    old: if a.name == b.name {
+                        hash8(&a.output)
+                    } else {
+                        format!("{} {}", a.name, hash8(&a.output))
+                    },
                     new: hash8(&b.output),
                 }),
-                (Some(a), None) => ic.push(Change { what: a.name.clone(), old: hash8(&a.output), new: "(input removed)".into() }),
-                (None, Some(b)) => ic.push(Change { what: b.name.clone(), old: "(input added)".into(), new: hash8(&b.output) }),
+                (Some(a), None) => ic.push(Change {
+                    what: a.name.clone(),
+                    old: hash8(&a.output),
+                    new: "(input removed)".into(),
+                }),
+                (None, Some(b)) => ic.push(Change {
+                    what: b.name.clone(),
+                    old: "(input added)".into(),
+                    new: hash8(&b.output),
+                }),
                 _ => {}
             }
         }
@@ -291,7 +361,12 @@ pub(crate) fn reasons(old: Option<&KeyIngredients>, new: &KeyIngredients, inputs
 
 impl Plan {
     /// Explain what a run of `targets` (all tasks when empty) would do with `cache`.
-    pub fn explain(&self, cache: &Cache, runner: &dyn TaskRunner, targets: &[String]) -> Result<Explanation> {
+    pub fn explain(
+        &self,
+        cache: &Cache,
+        runner: &dyn TaskRunner,
+        targets: &[String],
+    ) -> Result<Explanation> {
         let need = self.needed(targets)?;
         let fps = fingerprints(runner);
         let n = self.tasks().len();
@@ -301,11 +376,20 @@ impl Plan {
         for &i in self.order() {
             let t = &self.tasks()[i];
             if !need[i] {
-                items.push(TaskStatus { task: i, name: t.name.clone(), kind: t.kind, state: State::NotNeeded, key: None, last_key: None, reasons: vec![] });
+                items.push(TaskStatus {
+                    task: i,
+                    name: t.name.clone(),
+                    kind: t.kind,
+                    state: State::NotNeeded,
+                    key: None,
+                    last_key: None,
+                    reasons: vec![],
+                });
                 continue;
             }
             let fp = &fps[&t.kind];
-            let known: Option<Vec<String>> = self.deps(i).iter().map(|&d| outputs[d].clone()).collect();
+            let known: Option<Vec<String>> =
+                self.deps(i).iter().map(|&d| outputs[d].clone()).collect();
             let slot = cache.slot(&t.name);
             let (task_state, key, why) = match known {
                 Some(hashes) => {
@@ -316,19 +400,28 @@ impl Plan {
                             outputs[i] = Some(m.output_hash);
                             (State::Cached, Some(key), vec![])
                         }
-                        None => (State::Run, Some(key), reasons(slot.as_ref().map(|s| &s.ingredients), &ing, true)),
+                        None => (
+                            State::Run,
+                            Some(key),
+                            reasons(slot.as_ref().map(|s| &s.ingredients), &ing, true),
+                        ),
                     }
                 }
                 None => {
                     let ing = ingredients(self, i, fp, &[]);
-                    let mut why: Vec<Reason> = reasons(slot.as_ref().map(|s| &s.ingredients), &ing, false);
+                    let mut why: Vec<Reason> =
+                        reasons(slot.as_ref().map(|s| &s.ingredients), &ing, false);
                     // With a change of its own it runs (its key cannot be the last one); without,
                     // it waits to see whether its inputs' outputs change.
                     let task_state = if why.is_empty() { State::Waits } else { State::Run };
                     if why.is_empty() {
                         // Nothing of its own changed: it reruns only if an upstream output does.
-                        let up: Vec<String> =
-                            self.deps(i).iter().filter(|&&d| outputs[d].is_none()).map(|&d| self.tasks()[d].name.clone()).collect();
+                        let up: Vec<String> = self
+                            .deps(i)
+                            .iter()
+                            .filter(|&&d| outputs[d].is_none())
+                            .map(|&d| self.tasks()[d].name.clone())
+                            .collect();
                         why.push(Reason::UpstreamRuns(up));
                     }
                     (task_state, None, why)
@@ -336,7 +429,15 @@ impl Plan {
             };
             state[i] = task_state;
             let last_key = if task_state == State::Waits { slot.map(|s| s.key) } else { None };
-            items.push(TaskStatus { task: i, name: t.name.clone(), kind: t.kind, state: task_state, key, last_key, reasons: why });
+            items.push(TaskStatus {
+                task: i,
+                name: t.name.clone(),
+                kind: t.kind,
+                state: task_state,
+                key,
+                last_key,
+                reasons: why,
+            });
         }
         Ok(Explanation { items, expected: crate::estimate::expected_times(self, cache) })
     }
@@ -346,7 +447,9 @@ impl Plan {
     pub fn dot(&self, explanation: Option<&Explanation>, targets: &[String]) -> Result<String> {
         let need = self.needed(targets)?;
         let mut s = String::from("digraph jamflow {\n  rankdir=LR;\n  node [shape=box, style=filled, fontname=\"monospace\", fontsize=10];\n");
-        let states: BTreeMap<usize, State> = explanation.map(|e| e.items.iter().map(|t| (t.task, t.state)).collect()).unwrap_or_default();
+        let states: BTreeMap<usize, State> = explanation
+            .map(|e| e.items.iter().map(|t| (t.task, t.state)).collect())
+            .unwrap_or_default();
         for (i, t) in self.tasks().iter().enumerate() {
             if !need[i] {
                 continue;
@@ -385,8 +488,14 @@ mod tests {
     #[test]
     fn parameter_diffs_name_the_path_and_both_values() {
         let mut out = Vec::new();
-        diff_values("", &json!({"a": {"b": 1.5, "c": [1, 2]}, "d": 1}), &json!({"a": {"b": 2.5, "c": [1, 3]}, "e": true}), &mut out);
-        let got: Vec<String> = out.iter().map(|c| format!("{} {} {}", c.what, c.old, c.new)).collect();
+        diff_values(
+            "",
+            &json!({"a": {"b": 1.5, "c": [1, 2]}, "d": 1}),
+            &json!({"a": {"b": 2.5, "c": [1, 3]}, "e": true}),
+            &mut out,
+        );
+        let got: Vec<String> =
+            out.iter().map(|c| format!("{} {} {}", c.what, c.old, c.new)).collect();
         assert_eq!(got, vec!["a.b 1.5 2.5", "a.c[1] 2 3", "d 1 (absent)", "e (absent) true"]);
     }
 }

@@ -29,8 +29,10 @@ fn register() -> Result<(), String> {
     for sig in SIGNALS {
         // In this order: the default action when armed, else record the signal and arm the
         // default action for the next one.
-        signal_hook::flag::register_conditional_default(sig, &DEFAULT_ACTION).map_err(|e| e.to_string())?;
-        signal_hook::flag::register_usize(sig, &RECEIVED, sig as usize).map_err(|e| e.to_string())?;
+        signal_hook::flag::register_conditional_default(sig, &DEFAULT_ACTION)
+            .map_err(|e| e.to_string())?;
+        signal_hook::flag::register_usize(sig, &RECEIVED, sig as usize)
+            .map_err(|e| e.to_string())?;
         signal_hook::flag::register(sig, &DEFAULT_ACTION).map_err(|e| e.to_string())?;
     }
     Ok(())

@@ -41,8 +41,8 @@
 
 pub mod cache;
 pub mod canonical;
-pub mod cputime;
 pub mod cli;
+pub mod cputime;
 pub mod dirs;
 pub mod error;
 pub mod estimate;

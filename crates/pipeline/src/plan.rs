@@ -59,26 +59,45 @@ impl Plan {
         let mut aggregates: Vec<(String, usize)> = Vec::new();
         for study in &res.studies {
             let members = expand_study(&mut b, study);
-            let mut t = TaskSpec::new(format!("aggregate/{}", study.name), TaskKind::Aggregate, &AggregateParams { study: study.name.clone() });
+            let mut t = TaskSpec::new(
+                format!("aggregate/{}", study.name),
+                TaskKind::Aggregate,
+                &AggregateParams { study: study.name.clone() },
+            );
             t.threads = 1;
             let agg = b.add(t, members, &study.name);
             aggregates.push((study.name.clone(), agg));
         }
         let mut targets = BTreeMap::new();
         for (id, caption) in &res.figures {
-            let feeding: Vec<&(String, usize)> =
-                aggregates.iter().filter(|(s, _)| res.studies.iter().any(|study| &study.name == s && study.figures.contains(id))).collect();
-            let params = FigureParams { id: id.clone(), caption: caption.clone(), studies: feeding.iter().map(|(s, _)| s.clone()).collect() };
+            let feeding: Vec<&(String, usize)> = aggregates
+                .iter()
+                .filter(|(s, _)| {
+                    res.studies.iter().any(|study| &study.name == s && study.figures.contains(id))
+                })
+                .collect();
+            let params = FigureParams {
+                id: id.clone(),
+                caption: caption.clone(),
+                studies: feeding.iter().map(|(s, _)| s.clone()).collect(),
+            };
             let mut t = TaskSpec::new(format!("figure/{id}"), TaskKind::Figure, &params);
             t.publish = Some("figures".into());
             let i = b.add(t, feeding.iter().map(|(_, i)| *i).collect(), "");
             targets.insert(id.clone(), i);
         }
-        let mut t = TaskSpec::new("tables", TaskKind::Tables, &TablesParams { studies: aggregates.iter().map(|(s, _)| s.clone()).collect() });
+        let mut t = TaskSpec::new(
+            "tables",
+            TaskKind::Tables,
+            &TablesParams { studies: aggregates.iter().map(|(s, _)| s.clone()).collect() },
+        );
         t.publish = Some("data".into());
         let tables = b.add(t, aggregates.iter().map(|(_, i)| *i).collect(), "");
         targets.insert("tables".into(), tables);
-        let params = ReportParams { figures: res.figures.keys().cloned().collect(), studies: aggregates.iter().map(|(s, _)| s.clone()).collect() };
+        let params = ReportParams {
+            figures: res.figures.keys().cloned().collect(),
+            studies: aggregates.iter().map(|(s, _)| s.clone()).collect(),
+        };
         let mut t = TaskSpec::new("report", TaskKind::Report, &params);
         t.publish = Some(String::new());
         let report = b.add(t, aggregates.iter().map(|(_, i)| *i).collect(), "");
@@ -87,7 +106,8 @@ impl Plan {
             targets.entry(s.clone()).or_insert(*i);
         }
         b.disambiguate();
-        let mut plan = Plan::from_parts(b.tasks, b.deps, targets).expect("expansion builds an acyclic graph in order");
+        let mut plan = Plan::from_parts(b.tasks, b.deps, targets)
+            .expect("expansion builds an acyclic graph in order");
         plan.profile = res.profile;
         plan.profiles = res.profiles;
         plan.root = res.root;
@@ -101,11 +121,19 @@ impl Plan {
     /// A plan from hand-made tasks (for tests and other front ends): `deps[i]` lists the
     /// inputs of task i in order; `targets` maps target names to tasks. Names must be unique
     /// and the graph acyclic.
-    pub fn from_tasks(tasks: Vec<TaskSpec>, deps: Vec<Vec<usize>>, targets: BTreeMap<String, usize>) -> Result<Plan> {
+    pub fn from_tasks(
+        tasks: Vec<TaskSpec>,
+        deps: Vec<Vec<usize>>,
+        targets: BTreeMap<String, usize>,
+    ) -> Result<Plan> {
         Plan::from_parts(tasks, deps, targets)
     }
 
-    fn from_parts(tasks: Vec<TaskSpec>, deps: Vec<Vec<usize>>, targets: BTreeMap<String, usize>) -> Result<Plan> {
+    fn from_parts(
+        tasks: Vec<TaskSpec>,
+        deps: Vec<Vec<usize>>,
+        targets: BTreeMap<String, usize>,
+    ) -> Result<Plan> {
         let n = tasks.len();
         if deps.len() != n {
             return Err(Error::Graph(format!("{} tasks but {} dependency lists", n, deps.len())));
@@ -124,7 +152,10 @@ impl Plan {
         for (i, ds) in deps.iter().enumerate() {
             for &d in ds {
                 if d >= n {
-                    return Err(Error::Graph(format!("task `{}` depends on task #{d}, which does not exist", tasks[i].name)));
+                    return Err(Error::Graph(format!(
+                        "task `{}` depends on task #{d}, which does not exist",
+                        tasks[i].name
+                    )));
                 }
                 graph.add_edge(NodeIndex::new(d), NodeIndex::new(i), ());
                 if !dependents[d].contains(&i) {
@@ -147,11 +178,16 @@ impl Plan {
             }
         }
         if let Err(c) = petgraph::algo::toposort(&graph, None) {
-            return Err(Error::Graph(format!("cycle through task `{}`", tasks[c.node_id().index()].name)));
+            return Err(Error::Graph(format!(
+                "cycle through task `{}`",
+                tasks[c.node_id().index()].name
+            )));
         }
         for (name, &i) in &targets {
             if i >= n {
-                return Err(Error::Graph(format!("target `{name}` points at task #{i}, which does not exist")));
+                return Err(Error::Graph(format!(
+                    "target `{name}` points at task #{i}, which does not exist"
+                )));
             }
         }
         Ok(Plan {
@@ -245,7 +281,8 @@ impl Plan {
         for (i, t) in self.tasks.iter().enumerate() {
             let _ = write!(s, "{} [{} threads={}]", t.name, t.kind, t.threads);
             if !self.deps[i].is_empty() {
-                let names: Vec<&str> = self.deps[i].iter().map(|&d| self.tasks[d].name.as_str()).collect();
+                let names: Vec<&str> =
+                    self.deps[i].iter().map(|&d| self.tasks[d].name.as_str()).collect();
                 let _ = write!(s, " <- {}", names.join(", "));
             }
             s.push('\n');
@@ -300,7 +337,8 @@ impl Builder {
             for (i, t) in self.tasks.iter().enumerate() {
                 groups.entry(t.name.clone()).or_default().push(i);
             }
-            let mut clashes: Vec<Vec<usize>> = groups.into_values().filter(|g| g.len() > 1).collect();
+            let mut clashes: Vec<Vec<usize>> =
+                groups.into_values().filter(|g| g.len() > 1).collect();
             if clashes.is_empty() {
                 return;
             }
@@ -332,7 +370,13 @@ fn expand_study(b: &mut Builder, study: &Study) -> Vec<usize> {
             for (n, seeds) in &study.realizations {
                 for &seed in seeds {
                     for &cell in &study.cells {
-                        let real = Realization { shape: *shape, n: *n, seed, cell, protocol: v.protocol.clone() };
+                        let real = Realization {
+                            shape: *shape,
+                            n: *n,
+                            seed,
+                            cell,
+                            protocol: v.protocol.clone(),
+                        };
                         let mut pk = format!("{}/N{n}/seed{seed}/{}", shape.label(), cell.as_str());
                         if !v.label.is_empty() {
                             pk = format!("{pk}/{}", v.label);
@@ -343,15 +387,31 @@ fn expand_study(b: &mut Builder, study: &Study) -> Vec<usize> {
                         // differ only there share their jams.
                         let mut jam_real = real.clone();
                         jam_real.protocol.stop = StopRule::Residuals;
-                        let mut t = TaskSpec::new(format!("jam/{pk}"), TaskKind::Jam, &JamParams { realization: jam_real, p_ext: p_jam });
+                        let mut t = TaskSpec::new(
+                            format!("jam/{pk}"),
+                            TaskKind::Jam,
+                            &JamParams { realization: jam_real, p_ext: p_jam },
+                        );
                         t.threads = threads;
                         let jam = b.add(t, vec![], &study.name);
                         push(&mut members, jam);
                         let mut chain = vec![jam];
                         let mut history = vec![p_jam];
-                        let analyze = |b: &mut Builder, members: &mut Vec<usize>, step: usize, history: &[f64], input: usize| {
-                            let params = AnalyzeParams { realization: real.clone(), history: history.to_vec(), analysis: study.analysis.clone() };
-                            let t = TaskSpec::new(format!("analyze/{pk}/step{step}"), TaskKind::Analyze, &params);
+                        let analyze = |b: &mut Builder,
+                                       members: &mut Vec<usize>,
+                                       step: usize,
+                                       history: &[f64],
+                                       input: usize| {
+                            let params = AnalyzeParams {
+                                realization: real.clone(),
+                                history: history.to_vec(),
+                                analysis: study.analysis.clone(),
+                            };
+                            let t = TaskSpec::new(
+                                format!("analyze/{pk}/step{step}"),
+                                TaskKind::Analyze,
+                                &params,
+                            );
                             let i = b.add(t, vec![input], &study.name);
                             if !members.contains(&i) {
                                 members.push(i);
@@ -359,8 +419,16 @@ fn expand_study(b: &mut Builder, study: &Study) -> Vec<usize> {
                         };
                         analyze(b, &mut members, 0, &history, jam);
                         for (k, &p) in v.ladder.steps.iter().enumerate() {
-                            let params = RelaxParams { realization: real.clone(), history: history.clone(), p_ext: p };
-                            let mut t = TaskSpec::new(format!("relax/{pk}/step{}", k + 1), TaskKind::Relax, &params);
+                            let params = RelaxParams {
+                                realization: real.clone(),
+                                history: history.clone(),
+                                p_ext: p,
+                            };
+                            let mut t = TaskSpec::new(
+                                format!("relax/{pk}/step{}", k + 1),
+                                TaskKind::Relax,
+                                &params,
+                            );
                             t.threads = threads;
                             let prev = *chain.last().expect("chain starts with the jam");
                             let i = b.add(t, vec![prev], &study.name);
@@ -373,7 +441,11 @@ fn expand_study(b: &mut Builder, study: &Study) -> Vec<usize> {
                         }
                         if !v.ladder.steps.is_empty() {
                             let fit = v.ladder.fit_points;
-                            let params = PhiJParams { realization: real.clone(), pressures: v.ladder.pressures(), fit_points: fit };
+                            let params = PhiJParams {
+                                realization: real.clone(),
+                                pressures: v.ladder.pressures(),
+                                fit_points: fit,
+                            };
                             let t = TaskSpec::new(format!("phi_j/{pk}"), TaskKind::PhiJ, &params);
                             let inputs = chain[chain.len() - fit..].to_vec();
                             let i = b.add(t, inputs, &study.name);
@@ -382,8 +454,17 @@ fn expand_study(b: &mut Builder, study: &Study) -> Vec<usize> {
                         for sched in &study.shear {
                             let mut segs = Vec::new();
                             for (j, seg) in sched.segments().iter().enumerate() {
-                                let params = ShearParams { realization: real.clone(), p_ext: p_jam, schedule: sched.clone(), segment: j };
-                                let mut t = TaskSpec::new(format!("shear/{pk}/{}/{seg}", sched.name()), TaskKind::Shear, &params);
+                                let params = ShearParams {
+                                    realization: real.clone(),
+                                    p_ext: p_jam,
+                                    schedule: sched.clone(),
+                                    segment: j,
+                                };
+                                let mut t = TaskSpec::new(
+                                    format!("shear/{pk}/{}/{seg}", sched.name()),
+                                    TaskKind::Shear,
+                                    &params,
+                                );
                                 t.threads = threads;
                                 let mut inputs = vec![jam];
                                 inputs.extend(segs.last().copied());
@@ -391,8 +472,17 @@ fn expand_study(b: &mut Builder, study: &Study) -> Vec<usize> {
                                 push(&mut members, i);
                                 segs.push(i);
                             }
-                            let params = AnalyzeShearParams { realization: real.clone(), p_ext: p_jam, schedule: sched.clone(), analysis: study.analysis.clone() };
-                            let t = TaskSpec::new(format!("analyze_shear/{pk}/{}", sched.name()), TaskKind::AnalyzeShear, &params);
+                            let params = AnalyzeShearParams {
+                                realization: real.clone(),
+                                p_ext: p_jam,
+                                schedule: sched.clone(),
+                                analysis: study.analysis.clone(),
+                            };
+                            let t = TaskSpec::new(
+                                format!("analyze_shear/{pk}/{}", sched.name()),
+                                TaskKind::AnalyzeShear,
+                                &params,
+                            );
                             let mut inputs = vec![jam];
                             inputs.extend(segs);
                             let i = b.add(t, inputs, &study.name);

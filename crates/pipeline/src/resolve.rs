@@ -6,10 +6,13 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{show_f64, Diagnostic, Diagnostics, Error, Result};
 use crate::spec::{
-    self, AnalysisSpec, DefaultsSpec, LadderSpec, OverrideSpec, PipelineSpec, ProfileSpec, ProtocolSpec, ShapeKind,
-    ShearKind, Source, StudySpec,
+    self, AnalysisSpec, DefaultsSpec, LadderSpec, OverrideSpec, PipelineSpec, ProfileSpec,
+    ProtocolSpec, ShapeKind, ShearKind, Source, StudySpec,
 };
-use crate::study::{Analysis, AnalyzeAt, Ladder, Protocol, Shape, ShearSchedule, StopRule, Study, Tolerances, Variant};
+use crate::study::{
+    Analysis, AnalyzeAt, Ladder, Protocol, Shape, ShearSchedule, StopRule, Study, Tolerances,
+    Variant,
+};
 use crate::yaml_loc::YamlPath;
 
 /// Schema version of `pipeline.yaml` this crate reads.
@@ -63,7 +66,11 @@ impl<'a, S> Layer<'a, S> {
     }
 }
 
-fn pick<'a, S, V>(layers: &[Layer<'a, S>], field: &str, get: impl Fn(&'a S) -> Option<V>) -> Option<(V, At<'a>)> {
+fn pick<'a, S, V>(
+    layers: &[Layer<'a, S>],
+    field: &str,
+    get: impl Fn(&'a S) -> Option<V>,
+) -> Option<(V, At<'a>)> {
     layers.iter().find_map(|l| {
         let v = get(l.spec?)?;
         Some((v, At { src: l.src, path: l.path.key(field) }))
@@ -87,7 +94,9 @@ impl Ctx {
     /// A required value absent from every layer.
     fn missing(&mut self, study: &Source, path: &str, layers_hint: &str) {
         let p = YamlPath::parse_serde(path);
-        self.push(study.at_key(&p, format!("missing `{path}`: expected it in the study{layers_hint}")));
+        self.push(
+            study.at_key(&p, format!("missing `{path}`: expected it in the study{layers_hint}")),
+        );
     }
 
     fn positive(&mut self, v: f64, at: &At, what: &str) -> f64 {
@@ -159,7 +168,8 @@ pub const MAX_JAMS_PER_STUDY: usize = 1_000_000;
 const DEFAULTS_HINT: &str = " or in `defaults` of pipeline.yaml";
 
 fn is_name(s: &str) -> bool {
-    !s.is_empty() && s.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-' || c == '_')
+    !s.is_empty()
+        && s.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-' || c == '_')
 }
 
 /// Check a list is non-empty and without repeats; report repeats at the repeated item.
@@ -178,15 +188,21 @@ fn distinct<T: PartialEq + std::fmt::Debug>(ctx: &mut Ctx, list: &[T], at: &At, 
 /// `default_profile` when `None`). Every problem in every file is reported at once.
 pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> {
     let psrc = Source::read(pipeline_path).map_err(|e| Error::io(pipeline_path, e))?;
-    let pspec: PipelineSpec = spec::parse_file(&psrc).map_err(|d| Error::Invalid(Diagnostics(d)))?;
+    let pspec: PipelineSpec =
+        spec::parse_file(&psrc).map_err(|d| Error::Invalid(Diagnostics(d)))?;
     let mut ctx = Ctx { diags: Vec::new() };
     let root = pipeline_path.parent().map(Path::to_path_buf).unwrap_or_default();
     let r = YamlPath::root();
 
     match pspec.version {
         Some(PIPELINE_VERSION) => {}
-        Some(v) => ctx.push(psrc.at(&r.key("version"), format!("unsupported version {v}: expected {PIPELINE_VERSION}"))),
-        None => ctx.push(psrc.at(&r, format!("missing `version`: expected `version: {PIPELINE_VERSION}`"))),
+        Some(v) => ctx.push(psrc.at(
+            &r.key("version"),
+            format!("unsupported version {v}: expected {PIPELINE_VERSION}"),
+        )),
+        None => ctx.push(
+            psrc.at(&r, format!("missing `version`: expected `version: {PIPELINE_VERSION}`")),
+        ),
     }
     let figures = pspec.figures.clone().unwrap_or_default();
     if figures.is_empty() {
@@ -194,7 +210,10 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     }
     for id in figures.keys() {
         if !is_name(id) {
-            ctx.push(psrc.at_key(&r.key("figures").key(id), format!("figure id `{id}` must be lowercase letters, digits, `-` or `_`")));
+            ctx.push(psrc.at_key(
+                &r.key("figures").key(id),
+                format!("figure id `{id}` must be lowercase letters, digits, `-` or `_`"),
+            ));
         }
     }
     let profiles = pspec.profiles.clone().unwrap_or_default();
@@ -204,7 +223,13 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     let default_profile = match &pspec.default_profile {
         Some(p) if profiles.contains_key(p) => Some(p.clone()),
         Some(p) => {
-            ctx.push(psrc.at(&r.key("default_profile"), format!("default profile `{p}` is not defined; expected one of: {}", list(profiles.keys()))));
+            ctx.push(psrc.at(
+                &r.key("default_profile"),
+                format!(
+                    "default profile `{p}` is not defined; expected one of: {}",
+                    list(profiles.keys())
+                ),
+            ));
             None
         }
         None => {
@@ -215,7 +240,10 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     let profile_name = match profile {
         Some(p) if profiles.contains_key(p) => Some(p.to_string()),
         Some(p) => {
-            ctx.push(psrc.at_key(&r.key("profiles"), format!("unknown profile `{p}`: expected one of: {}", list(profiles.keys()))));
+            ctx.push(psrc.at_key(
+                &r.key("profiles"),
+                format!("unknown profile `{p}`: expected one of: {}", list(profiles.keys())),
+            ));
             None
         }
         None => default_profile,
@@ -240,7 +268,10 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
         match Source::read(&path) {
             Ok(src) => sources.push(src),
             Err(e) => {
-                ctx.push(psrc.at(&at, format!("cannot read study file `{rel}` (relative to pipeline.yaml): {e}")));
+                ctx.push(psrc.at(
+                    &at,
+                    format!("cannot read study file `{rel}` (relative to pipeline.yaml): {e}"),
+                ));
                 some_study_unnamed = true;
             }
         }
@@ -266,12 +297,21 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
                 some_study_unnamed = true;
             }
             Some(n) if !is_name(n) => {
-                ctx.push(src.at(&r.key("name"), format!("study name `{n}` must be lowercase letters, digits, `-` or `_`")));
+                ctx.push(src.at(
+                    &r.key("name"),
+                    format!("study name `{n}` must be lowercase letters, digits, `-` or `_`"),
+                ));
                 some_study_unnamed = true;
             }
             Some(n) => {
                 if let Some(&j) = names.get(n) {
-                    ctx.push(src.at(&r.key("name"), format!("study name `{n}` is already used by {}", specs[j].0.path.display())));
+                    ctx.push(src.at(
+                        &r.key("name"),
+                        format!(
+                            "study name `{n}` is already used by {}",
+                            specs[j].0.path.display()
+                        ),
+                    ));
                 } else {
                     names.insert(n.clone(), k);
                 }
@@ -283,7 +323,10 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
             if !names.contains_key(sname) && !some_study_unnamed {
                 ctx.push(psrc.at_key(
                     &r.key("profiles").key(pname).key("studies").key(sname),
-                    format!("profile `{pname}` overrides unknown study `{sname}`; expected one of: {}", list(names.keys())),
+                    format!(
+                        "profile `{pname}` overrides unknown study `{sname}`; expected one of: {}",
+                        list(names.keys())
+                    ),
                 ));
             }
         }
@@ -298,16 +341,26 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
             }
         }
         // Every declared figure must be fed in this profile, and studies feed only declared ones.
-        let fed: BTreeSet<&str> = studies.iter().flat_map(|s| s.figures.iter().map(String::as_str)).collect();
+        let fed: BTreeSet<&str> =
+            studies.iter().flat_map(|s| s.figures.iter().map(String::as_str)).collect();
         for id in figures.keys() {
             if !fed.contains(id.as_str()) && ctx.diags.is_empty() {
-                ctx.push(psrc.at_key(&r.key("figures").key(id), format!("figure `{id}` is declared but no study feeds it in profile `{pn}`")));
+                ctx.push(psrc.at_key(
+                    &r.key("figures").key(id),
+                    format!("figure `{id}` is declared but no study feeds it in profile `{pn}`"),
+                ));
             }
         }
         for (src, s) in &specs {
             for (i, f) in s.figures.iter().flatten().enumerate() {
                 if !figures.contains_key(f) {
-                    ctx.push(src.at(&r.key("figures").index(i), format!("unknown figure `{f}`: expected one declared in pipeline.yaml ({})", list(figures.keys()))));
+                    ctx.push(src.at(
+                        &r.key("figures").index(i),
+                        format!(
+                            "unknown figure `{f}`: expected one declared in pipeline.yaml ({})",
+                            list(figures.keys())
+                        ),
+                    ));
                 }
             }
         }
@@ -315,7 +368,9 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
 
     // The cache and report directories: blank values name the pipeline's own directory, and
     // the cache must be a directory of its own (crate::dirs).
-    let blank = |at: YamlPath, key: &str| psrc.at(&at, format!("`{key}` is blank: expected a directory path, relative to pipeline.yaml (such as `{key}: {}`)", key.trim_end_matches("_dir")));
+    let blank = |at: YamlPath, key: &str| {
+        psrc.at(&at, format!("`{key}` is blank: expected a directory path, relative to pipeline.yaml (such as `{key}: {}`)", key.trim_end_matches("_dir")))
+    };
     for (v, key) in [(&pspec.cache_dir, "cache_dir"), (&pspec.reports_dir, "reports_dir")] {
         if v.as_deref().is_some_and(crate::dirs::is_blank) {
             ctx.push(blank(r.key(key), key));
@@ -327,15 +382,25 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
         }
     }
     let dir = |v: &Option<String>, dflt: &str| root.join(v.as_deref().unwrap_or(dflt));
-    let (reports_dir, reports_at) = match profile_name.as_ref().and_then(|p| profiles[p].reports_dir.as_ref().map(|d| (p, d))) {
+    let (reports_dir, reports_at) = match profile_name
+        .as_ref()
+        .and_then(|p| profiles[p].reports_dir.as_ref().map(|d| (p, d)))
+    {
         Some((p, d)) => (root.join(d), Some(r.key("profiles").key(p).key("reports_dir"))),
-        None => (dir(&pspec.reports_dir, "reports"), pspec.reports_dir.as_ref().map(|_| r.key("reports_dir"))),
+        None => (
+            dir(&pspec.reports_dir, "reports"),
+            pspec.reports_dir.as_ref().map(|_| r.key("reports_dir")),
+        ),
     };
     // A blank JAMFLOW_CACHE_DIR is reported after the files' problems.
     let env_value = cache_dir_override(&root, std::env::var_os(CACHE_DIR_ENV).as_deref());
     let env_cache = env_value.as_ref().ok().cloned().flatten();
     let cache_dir = env_cache.clone().unwrap_or_else(|| dir(&pspec.cache_dir, "cache"));
-    let cache_problem = ctx.diags.is_empty().then(|| crate::dirs::cache_dir_problem(&cache_dir, &root, &reports_dir)).flatten();
+    let cache_problem = ctx
+        .diags
+        .is_empty()
+        .then(|| crate::dirs::cache_dir_problem(&cache_dir, &root, &reports_dir))
+        .flatten();
     if let (Some(problem), None) = (&cache_problem, &env_cache) {
         // Point at the key that chose the cache directory, else at the report directory that
         // collides with the default one, else at the file.
@@ -353,8 +418,13 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     }
     env_value?;
     if let (Some(problem), Some(_)) = (cache_problem, &env_cache) {
-        let value = std::env::var_os(CACHE_DIR_ENV).unwrap_or_default().to_string_lossy().into_owned();
-        return Err(Error::BadEnv { var: CACHE_DIR_ENV, value, expected: format!("the cache directory {problem}") });
+        let value =
+            std::env::var_os(CACHE_DIR_ENV).unwrap_or_default().to_string_lossy().into_owned();
+        return Err(Error::BadEnv {
+            var: CACHE_DIR_ENV,
+            value,
+            expected: format!("the cache directory {problem}"),
+        });
     }
     Ok(Resolved {
         profile: profile_name.unwrap_or_default(),
@@ -414,24 +484,34 @@ fn resolve_study(
     let ov_path = r.key("profiles").key(pname).key("studies").key(&name);
     let ov_layer = Layer { spec: ov, src: psrc, path: ov_path.clone() };
     let study_layer = Layer { spec: Some(s), src, path: r.clone() };
-    let pdef = Layer { spec: prof.defaults.as_ref(), src: psrc, path: r.key("profiles").key(pname).key("defaults") };
+    let pdef = Layer {
+        spec: prof.defaults.as_ref(),
+        src: psrc,
+        path: r.key("profiles").key(pname).key("defaults"),
+    };
     let gdef = Layer { spec: pspec.defaults.as_ref(), src: psrc, path: r.key("defaults") };
 
     // Shapes.
     let mut shapes = Vec::new();
     match &s.shapes {
         None => ctx.missing(src, "shapes", ""),
-        Some(list) if list.is_empty() => ctx.push(src.at_key(&r.key("shapes"), "`shapes` must not be empty")),
+        Some(list) if list.is_empty() => {
+            ctx.push(src.at_key(&r.key("shapes"), "`shapes` must not be empty"))
+        }
         Some(list) => {
             for (i, sh) in list.iter().enumerate() {
                 let at = r.key("shapes").index(i);
-                let s_override = ov.and_then(|o| o.s.as_ref()).map(|v| (v, At { src: psrc, path: ov_path.key("s") }));
+                let s_override = ov
+                    .and_then(|o| o.s.as_ref())
+                    .map(|v| (v, At { src: psrc, path: ov_path.key("s") }));
                 match (sh.kind, &sh.s) {
-                    (ShapeKind::Octahedral, None) => {
-                        ctx.push(src.at(&at, "octahedral shape needs `s`: a list of shape parameters in [0, 1]"))
-                    }
+                    (ShapeKind::Octahedral, None) => ctx.push(src.at(
+                        &at,
+                        "octahedral shape needs `s`: a list of shape parameters in [0, 1]",
+                    )),
                     (ShapeKind::Octahedral, Some(values)) => {
-                        let (values, vat) = s_override.unwrap_or((values, At { src, path: at.key("s") }));
+                        let (values, vat) =
+                            s_override.unwrap_or((values, At { src, path: at.key("s") }));
                         distinct(ctx, values, &vat, "`s`");
                         for (j, &x) in values.iter().enumerate() {
                             // Only valid shapes go on to the checks below that compute with
@@ -439,13 +519,18 @@ fn resolve_study(
                             if (0.0..=1.0).contains(&x) {
                                 shapes.push(Shape::Octahedral { s: x });
                             } else {
-                                ctx.push(vat.item(j).diag(format!("shape parameter s must lie in [0, 1], found {x}")));
+                                ctx.push(vat.item(j).diag(format!(
+                                    "shape parameter s must lie in [0, 1], found {x}"
+                                )));
                             }
                         }
                     }
                     (k, Some(_)) => ctx.push(src.at_key(
                         &at.key("s"),
-                        format!("`s` applies to octahedral shapes only, not to {}", format!("{k:?}").to_lowercase()),
+                        format!(
+                            "`s` applies to octahedral shapes only, not to {}",
+                            format!("{k:?}").to_lowercase()
+                        ),
                     )),
                     (ShapeKind::Tetrahedron, None) => shapes.push(Shape::Tetrahedron),
                     (ShapeKind::Cube, None) => shapes.push(Shape::Cube),
@@ -465,12 +550,18 @@ fn resolve_study(
     }
 
     // Sizes and seeds.
-    let sizes = pick(&[Layer { spec: ov, src: psrc, path: ov_path.clone() }], "sizes", |o| o.sizes.clone())
-        .or_else(|| pick(std::slice::from_ref(&study_layer), "sizes", |s| s.sizes.clone()));
+    let sizes =
+        pick(&[Layer { spec: ov, src: psrc, path: ov_path.clone() }], "sizes", |o| o.sizes.clone())
+            .or_else(|| pick(std::slice::from_ref(&study_layer), "sizes", |s| s.sizes.clone()));
     let seeds = pick(std::slice::from_ref(&ov_layer), "seeds", |o| o.seeds.clone())
         .or_else(|| pick(std::slice::from_ref(&study_layer), "seeds", |s| s.seeds.clone()));
-    let by_size = pick(std::slice::from_ref(&ov_layer), "seeds_by_size", |o| o.seeds_by_size.clone())
-        .or_else(|| pick(std::slice::from_ref(&study_layer), "seeds_by_size", |s| s.seeds_by_size.clone()));
+    let by_size =
+        pick(std::slice::from_ref(&ov_layer), "seeds_by_size", |o| o.seeds_by_size.clone())
+            .or_else(|| {
+                pick(std::slice::from_ref(&study_layer), "seeds_by_size", |s| {
+                    s.seeds_by_size.clone()
+                })
+            });
     let mut realizations = Vec::new();
     if seeds.is_none() && by_size.is_none() {
         ctx.missing(src, "seeds", "");
@@ -538,7 +629,9 @@ fn resolve_study(
                 .filter(|sh| !sh.fits_dilute_cell(n, p.phi_init))
                 .max_by(|a, b| a.circumradius().total_cmp(&b.circumradius()));
             if let Some(sh) = tightest {
-                let least = sh.min_dilute_n(p.phi_init).map_or(String::new(), |m| format!("N >= {m} (or a smaller phi_init)"));
+                let least = sh
+                    .min_dilute_n(p.phi_init)
+                    .map_or(String::new(), |m| format!("N >= {m} (or a smaller phi_init)"));
                 ctx.push(at.item(i).diag(format!(
                     "N = {n} is too small for the dilute initial cell of {} at phi_init = {}: expected {least}",
                     sh.label(),
@@ -562,42 +655,87 @@ fn resolve_study(
     for (i, sh) in s.shear.iter().flatten().enumerate() {
         let at = At { src, path: r.key("shear").index(i) };
         if !is_name(&sh.name) {
-            ctx.push(at.src.at(&at.path.key("name"), format!("shear name `{}` must be lowercase letters, digits, `-` or `_`", sh.name)));
+            ctx.push(at.src.at(
+                &at.path.key("name"),
+                format!("shear name `{}` must be lowercase letters, digits, `-` or `_`", sh.name),
+            ));
         }
         if s.shear.iter().flatten().take(i).any(|o| o.name == sh.name) {
-            ctx.push(at.src.at(&at.path.key("name"), format!("shear schedule `{}` is defined twice", sh.name)));
+            ctx.push(at.src.at(
+                &at.path.key("name"),
+                format!("shear schedule `{}` is defined twice", sh.name),
+            ));
         }
         let field = |f: &str| At { src, path: at.path.key(f) };
         let foreign = |ctx: &mut Ctx, present: bool, f: &str, kind: &str, hint: &str| {
             if present {
-                ctx.push(src.at_key(&at.path.key(f), format!("`{f}` does not apply to {kind} schedules{hint}")));
+                ctx.push(src.at_key(
+                    &at.path.key(f),
+                    format!("`{f}` does not apply to {kind} schedules{hint}"),
+                ));
             }
         };
         match sh.kind {
             ShearKind::Oscillatory => {
-                foreign(ctx, sh.max_over_p.is_some(), "max_over_p", "oscillatory", "; expected amplitude_over_p");
-                foreign(ctx, sh.steps.is_some(), "steps", "oscillatory", "; expected steps_per_period");
+                foreign(
+                    ctx,
+                    sh.max_over_p.is_some(),
+                    "max_over_p",
+                    "oscillatory",
+                    "; expected amplitude_over_p",
+                );
+                foreign(
+                    ctx,
+                    sh.steps.is_some(),
+                    "steps",
+                    "oscillatory",
+                    "; expected steps_per_period",
+                );
                 let req = |ctx: &mut Ctx, v: Option<f64>, f: &str| match v {
                     Some(x) => ctx.positive(x, &field(f), &format!("`{f}`")),
                     None => {
-                        ctx.push(src.at_key(&at.path, format!("oscillatory schedule `{}` needs `{f}`", sh.name)));
+                        ctx.push(src.at_key(
+                            &at.path,
+                            format!("oscillatory schedule `{}` needs `{f}`", sh.name),
+                        ));
                         f64::NAN
                     }
                 };
                 let amplitude_over_p = req(ctx, sh.amplitude_over_p, "amplitude_over_p");
                 let period = req(ctx, sh.period, "period");
-                let int = |ctx: &mut Ctx, own: Option<u64>, o: Option<u64>, f: &str, min: u64, max: u64| match (o, own) {
+                let int = |ctx: &mut Ctx,
+                           own: Option<u64>,
+                           o: Option<u64>,
+                           f: &str,
+                           min: u64,
+                           max: u64| match (o, own) {
                     (Some(v), _) => ctx.in_range(v, min, max, &sov_at(f), &format!("`{f}`")),
                     (None, Some(v)) => ctx.in_range(v, min, max, &field(f), &format!("`{f}`")),
                     (None, None) => {
-                        ctx.push(src.at_key(&at.path, format!("oscillatory schedule `{}` needs `{f}`", sh.name)));
+                        ctx.push(src.at_key(
+                            &at.path,
+                            format!("oscillatory schedule `{}` needs `{f}`", sh.name),
+                        ));
                         0
                     }
                 };
-                let steps_per_period =
-                    int(ctx, sh.steps_per_period, sov.and_then(|o| o.steps_per_period), "steps_per_period", MIN_STEPS_PER_PERIOD, MAX_SHEAR_STEPS);
-                let cycles = int(ctx, sh.cycles, sov.and_then(|o| o.cycles), "cycles", 1, MAX_CYCLES);
-                shear.push(ShearSchedule::Oscillatory { name: sh.name.clone(), amplitude_over_p, period, steps_per_period, cycles });
+                let steps_per_period = int(
+                    ctx,
+                    sh.steps_per_period,
+                    sov.and_then(|o| o.steps_per_period),
+                    "steps_per_period",
+                    MIN_STEPS_PER_PERIOD,
+                    MAX_SHEAR_STEPS,
+                );
+                let cycles =
+                    int(ctx, sh.cycles, sov.and_then(|o| o.cycles), "cycles", 1, MAX_CYCLES);
+                shear.push(ShearSchedule::Oscillatory {
+                    name: sh.name.clone(),
+                    amplitude_over_p,
+                    period,
+                    steps_per_period,
+                    cycles,
+                });
             }
             ShearKind::Ramp => {
                 for f in ["amplitude_over_p", "period", "steps_per_period", "cycles"] {
@@ -612,15 +750,25 @@ fn resolve_study(
                 let max_over_p = match sh.max_over_p {
                     Some(x) => ctx.positive(x, &field("max_over_p"), "`max_over_p`"),
                     None => {
-                        ctx.push(src.at_key(&at.path, format!("ramp schedule `{}` needs `max_over_p`", sh.name)));
+                        ctx.push(src.at_key(
+                            &at.path,
+                            format!("ramp schedule `{}` needs `max_over_p`", sh.name),
+                        ));
                         f64::NAN
                     }
                 };
                 let steps = match (sov.and_then(|o| o.steps), sh.steps) {
-                    (Some(v), _) => ctx.in_range(v, 1, MAX_SHEAR_STEPS, &sov_at("steps"), "`steps`"),
-                    (None, Some(v)) => ctx.in_range(v, 1, MAX_SHEAR_STEPS, &field("steps"), "`steps`"),
+                    (Some(v), _) => {
+                        ctx.in_range(v, 1, MAX_SHEAR_STEPS, &sov_at("steps"), "`steps`")
+                    }
+                    (None, Some(v)) => {
+                        ctx.in_range(v, 1, MAX_SHEAR_STEPS, &field("steps"), "`steps`")
+                    }
                     (None, None) => {
-                        ctx.push(src.at_key(&at.path, format!("ramp schedule `{}` needs `steps`", sh.name)));
+                        ctx.push(src.at_key(
+                            &at.path,
+                            format!("ramp schedule `{}` needs `steps`", sh.name),
+                        ));
                         0
                     }
                 };
@@ -655,7 +803,9 @@ fn resolve_study(
     }
     if let Some((_, at)) = &sizes {
         let seeds: usize = realizations.iter().map(|(_, list)| list.len()).sum();
-        let jams = [shapes.len(), cells.len(), variants.len()].iter().fold(seeds, |a, &b| a.saturating_mul(b));
+        let jams = [shapes.len(), cells.len(), variants.len()]
+            .iter()
+            .fold(seeds, |a, &b| a.saturating_mul(b));
         if jams > MAX_JAMS_PER_STUDY {
             ctx.push(at.src.at_key(
                 &at.path,
@@ -710,10 +860,18 @@ fn resolve_ladder(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, LadderSpec>])
             for (i, &p) in v.iter().enumerate() {
                 let it = at.item(i);
                 if !(p.is_finite() && p > 0.0) {
-                    ctx.push(it.diag(format!("a ladder pressure must be a positive finite number, found {p}")));
+                    ctx.push(it.diag(format!(
+                        "a ladder pressure must be a positive finite number, found {p}"
+                    )));
                 } else if p_jam.is_finite() && p_jam > 0.0 && p >= prev {
-                    let what = if i == 0 { format!("p_jam = {p_jam}") } else { format!("the previous step {prev}") };
-                    ctx.push(it.diag(format!("ladder pressures must decrease strictly: {p} is not below {what}")));
+                    let what = if i == 0 {
+                        format!("p_jam = {p_jam}")
+                    } else {
+                        format!("the previous step {prev}")
+                    };
+                    ctx.push(it.diag(format!(
+                        "ladder pressures must decrease strictly: {p} is not below {what}"
+                    )));
                 }
                 prev = p;
             }
@@ -728,7 +886,9 @@ fn resolve_ladder(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, LadderSpec>])
         Some((v, at)) => {
             // A `fit_points` at least as specific as an empty ladder was meant for it (one
             // inherited from the defaults of a ladder with steps is not).
-            if steps.is_empty() && layer_of(layers, |l| l.fit_points) <= layer_of(layers, |l| l.steps.as_ref()) {
+            if steps.is_empty()
+                && layer_of(layers, |l| l.fit_points) <= layer_of(layers, |l| l.steps.as_ref())
+            {
                 ctx.push(at.diag(format!(
                     "`fit_points` does not apply to a ladder without steps (`steps: []`, the jammed packing only), found {v}: expected no `fit_points` or some steps"
                 )));
@@ -751,10 +911,16 @@ fn resolve_ladder(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, LadderSpec>])
     (ctx.diags.len() == before).then_some(Ladder { p_jam, steps, fit_points })
 }
 
-fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpec>]) -> (Option<Protocol>, Option<u64>) {
+fn resolve_protocol(
+    ctx: &mut Ctx,
+    src: &Source,
+    layers: &[Layer<'_, ProtocolSpec>],
+) -> (Option<Protocol>, Option<u64>) {
     let before = ctx.diags.len();
-    let tol_layers: Vec<Layer<'_, spec::TolerancesSpec>> =
-        layers.iter().map(|l| l.sub("tolerances", |p: &ProtocolSpec| p.tolerances.as_ref())).collect();
+    let tol_layers: Vec<Layer<'_, spec::TolerancesSpec>> = layers
+        .iter()
+        .map(|l| l.sub("tolerances", |p: &ProtocolSpec| p.tolerances.as_ref()))
+        .collect();
     macro_rules! req {
         ($layers:expr, $field:ident, $path:expr) => {
             match pick($layers, stringify!($field), |p| p.$field) {
@@ -770,7 +936,10 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
         // The engine's random sequential addition needs a dilute state (sim::protocol::jam);
         // see MIN_PHI_INIT for the lower end.
         if !(MIN_PHI_INIT..0.5).contains(&v) {
-            ctx.push(at.diag(format!("`phi_init` must lie in [{MIN_PHI_INIT:e}, 0.5), found {}", show_f64(v))));
+            ctx.push(at.diag(format!(
+                "`phi_init` must lie in [{MIN_PHI_INIT:e}, 0.5), found {}",
+                show_f64(v)
+            )));
         }
         v
     });
@@ -779,19 +948,26 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
         ctx.at_least(v, 1, &at, "`lbfgs_memory`");
         // Each stored pair holds 2 (6N + 6) f32: 1024 pairs of 1600 grains are 79 MB.
         if v > MAX_LBFGS_MEMORY {
-            ctx.push(at.diag(format!("`lbfgs_memory` must be at most {MAX_LBFGS_MEMORY} (stored pairs), found {v}")));
+            ctx.push(at.diag(format!(
+                "`lbfgs_memory` must be at most {MAX_LBFGS_MEMORY} (stored pairs), found {v}"
+            )));
         }
         v
     });
     let preconditioning = req!(layers, preconditioning, "protocol.preconditioning").map(|(v, _)| v);
-    let max_iterations = req!(layers, max_iterations, "protocol.max_iterations").map(|(v, at)| ctx.at_least(v, 1, &at, "`max_iterations`"));
-    let threads = req!(layers, threads, "protocol.threads").map(|(v, at)| ctx.in_range(v, 1, MAX_THREADS, &at, "`threads`"));
+    let max_iterations = req!(layers, max_iterations, "protocol.max_iterations")
+        .map(|(v, at)| ctx.at_least(v, 1, &at, "`max_iterations`"));
+    let threads = req!(layers, threads, "protocol.threads")
+        .map(|(v, at)| ctx.in_range(v, 1, MAX_THREADS, &at, "`threads`"));
     let trace_every = req!(layers, trace_every, "protocol.trace_every").map(|(v, _)| v);
     // Optional (unlike the fields above): absent means the residual criterion alone.
     let stop = Some(pick(layers, "stop", |p| p.stop).map_or(StopRule::Residuals, |(v, _)| v));
-    let gradient = req!(&tol_layers, gradient, "protocol.tolerances.gradient").map(|(v, at)| ctx.positive(v, &at, "`gradient`"));
-    let stress = req!(&tol_layers, stress, "protocol.tolerances.stress").map(|(v, at)| ctx.positive(v, &at, "`stress`"));
-    let energy = req!(&tol_layers, energy, "protocol.tolerances.energy").map(|(v, at)| ctx.positive(v, &at, "`energy`"));
+    let gradient = req!(&tol_layers, gradient, "protocol.tolerances.gradient")
+        .map(|(v, at)| ctx.positive(v, &at, "`gradient`"));
+    let stress = req!(&tol_layers, stress, "protocol.tolerances.stress")
+        .map(|(v, at)| ctx.positive(v, &at, "`stress`"));
+    let energy = req!(&tol_layers, energy, "protocol.tolerances.energy")
+        .map(|(v, at)| ctx.positive(v, &at, "`energy`"));
     if ctx.diags.len() > before {
         return (None, None);
     }
@@ -810,7 +986,11 @@ fn resolve_protocol(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, ProtocolSpe
     (p, threads)
 }
 
-fn resolve_analysis(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, AnalysisSpec>]) -> (Option<Analysis>, Option<AnalyzeAt>) {
+fn resolve_analysis(
+    ctx: &mut Ctx,
+    src: &Source,
+    layers: &[Layer<'_, AnalysisSpec>],
+) -> (Option<Analysis>, Option<AnalyzeAt>) {
     let before = ctx.diags.len();
     macro_rules! req {
         ($field:ident) => {
@@ -833,7 +1013,10 @@ fn resolve_analysis(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, AnalysisSpe
     let bins = req!(rdf_bins).map(|(v, at)| ctx.in_range(v, 1, MAX_RDF_BINS, &at, "`rdf_bins`"));
     let rmax = req!(rdf_r_max).map(|(v, at)| {
         if !(v > 1.0 && v <= MAX_RDF_R_MAX) {
-            ctx.push(at.diag(format!("`rdf_r_max` (in R_min) must lie in (1, {MAX_RDF_R_MAX}], found {}", show_f64(v))));
+            ctx.push(at.diag(format!(
+                "`rdf_r_max` (in R_min) must lie in (1, {MAX_RDF_R_MAX}], found {}",
+                show_f64(v)
+            )));
         }
         v
     });
@@ -860,9 +1043,18 @@ fn resolve_analysis(ctx: &mut Ctx, src: &Source, layers: &[Layer<'_, AnalysisSpe
     (Some(a), at)
 }
 
-fn expand_sweep(ctx: &mut Ctx, sweep: Option<&(spec::SweepSpec, At<'_>)>, protocol: &Protocol, ladder: &Ladder) -> Vec<Variant> {
+fn expand_sweep(
+    ctx: &mut Ctx,
+    sweep: Option<&(spec::SweepSpec, At<'_>)>,
+    protocol: &Protocol,
+    ladder: &Ladder,
+) -> Vec<Variant> {
     let Some((sw, at)) = sweep else {
-        return vec![Variant { label: String::new(), protocol: protocol.clone(), ladder: ladder.clone() }];
+        return vec![Variant {
+            label: String::new(),
+            protocol: protocol.clone(),
+            ladder: ladder.clone(),
+        }];
     };
     let key = |k: &str| At { src: at.src, path: at.path.key(k) };
     let mins: Vec<Option<_>> = match &sw.minimizer {
@@ -919,8 +1111,20 @@ fn expand_sweep(ctx: &mut Ctx, sweep: Option<&(spec::SweepSpec, At<'_>)>, protoc
         None => vec![None],
     };
     // FIRE and CG have no memory axis (as below).
-    let per_tol_and_len: usize = mins.iter().map(|m| if m.unwrap_or(protocol.minimizer) == spec::Minimizer::Lbfgs { mems.len() } else { 1 }).sum();
-    let product = per_tol_and_len.saturating_mul(tols.len()).saturating_mul(lens.len()).saturating_mul(stops.len());
+    let per_tol_and_len: usize =
+        mins.iter()
+            .map(|m| {
+                if m.unwrap_or(protocol.minimizer) == spec::Minimizer::Lbfgs {
+                    mems.len()
+                } else {
+                    1
+                }
+            })
+            .sum();
+    let product = per_tol_and_len
+        .saturating_mul(tols.len())
+        .saturating_mul(lens.len())
+        .saturating_mul(stops.len());
     if product > MAX_VARIANTS {
         ctx.push(at.src.at_key(&at.path, format!("the sweep expands into {product} variants (the product of its lists): expected at most {MAX_VARIANTS}")));
         return Vec::new();
@@ -974,12 +1178,23 @@ mod tests {
     fn cache_dir_override_is_taken_from_the_pipeline_directory_and_rejects_blank_values() {
         let root = Path::new("/data/study");
         assert_eq!(cache_dir_override(root, None).unwrap(), None);
-        assert_eq!(cache_dir_override(root, Some(OsStr::new("scratch/c"))).unwrap(), Some(PathBuf::from("/data/study/scratch/c")));
-        assert_eq!(cache_dir_override(root, Some(OsStr::new("/scratch/c"))).unwrap(), Some(PathBuf::from("/scratch/c")));
+        assert_eq!(
+            cache_dir_override(root, Some(OsStr::new("scratch/c"))).unwrap(),
+            Some(PathBuf::from("/data/study/scratch/c"))
+        );
+        assert_eq!(
+            cache_dir_override(root, Some(OsStr::new("/scratch/c"))).unwrap(),
+            Some(PathBuf::from("/scratch/c"))
+        );
         for blank in ["", "   ", "\t"] {
             let e = cache_dir_override(root, Some(OsStr::new(blank))).unwrap_err();
             assert!(e.is_bad_input());
-            assert!(e.to_string().starts_with(&format!("environment variable JAMFLOW_CACHE_DIR={blank:?}: expected a directory path")), "{e}");
+            assert!(
+                e.to_string().starts_with(&format!(
+                    "environment variable JAMFLOW_CACHE_DIR={blank:?}: expected a directory path"
+                )),
+                "{e}"
+            );
         }
     }
 }

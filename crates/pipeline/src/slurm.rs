@@ -153,7 +153,9 @@ impl SlurmError {
     pub fn is_bad_input(&self) -> bool {
         match self {
             SlurmError::Pipeline(e) => e.is_bad_input(),
-            SlurmError::SbatchNotFound(_) | SlurmError::BadArgument { .. } | SlurmError::DirInUse(_) => true,
+            SlurmError::SbatchNotFound(_)
+            | SlurmError::BadArgument { .. }
+            | SlurmError::DirInUse(_) => true,
             _ => false,
         }
     }
@@ -255,7 +257,14 @@ fn find(parent: &mut [usize], mut x: usize) -> usize {
 /// -> job id of an earlier submission) runs into jobs, with their dependency edges: job `a` is
 /// after job `b` exactly when some task of `a` reads a task of `b` in the plan, and after the
 /// earlier job of every in-flight task it reads.
-pub fn job_graph(plan: &Plan, cache: &Cache, runner: &dyn TaskRunner, targets: &[String], granularity: Granularity, in_flight: &BTreeMap<String, String>) -> Result<JobGraph, SlurmError> {
+pub fn job_graph(
+    plan: &Plan,
+    cache: &Cache,
+    runner: &dyn TaskRunner,
+    targets: &[String],
+    granularity: Granularity,
+    in_flight: &BTreeMap<String, String>,
+) -> Result<JobGraph, SlurmError> {
     let e = plan.explain(cache, runner, targets)?;
     let n = plan.tasks().len();
     let mut submit = vec![false; n];
@@ -285,13 +294,17 @@ pub fn job_graph(plan: &Plan, cache: &Cache, runner: &dyn TaskRunner, targets: &
     // Raw groups: a representative per task.
     let mut parent: Vec<usize> = (0..n).collect();
     if granularity == Granularity::Realization {
-        let gather = plan.order().iter().copied().find(|&i| submit[i] && is_gathering(plan.tasks()[i].kind));
+        let gather =
+            plan.order().iter().copied().find(|&i| submit[i] && is_gathering(plan.tasks()[i].kind));
         for i in 0..n {
             if !submit[i] {
                 continue;
             }
             if is_gathering(plan.tasks()[i].kind) {
-                let (a, b) = (find(&mut parent, i), find(&mut parent, gather.expect("a gathering task exists")));
+                let (a, b) = (
+                    find(&mut parent, i),
+                    find(&mut parent, gather.expect("a gathering task exists")),
+                );
                 parent[a] = b;
                 continue;
             }
@@ -336,7 +349,8 @@ pub fn job_graph(plan: &Plan, cache: &Cache, runner: &dyn TaskRunner, targets: &
             down[h].push(g);
         }
     }
-    let mut ready: BTreeSet<(usize, usize)> = (0..groups.len()).filter(|&g| indeg[g] == 0).map(|g| (first(g), g)).collect();
+    let mut ready: BTreeSet<(usize, usize)> =
+        (0..groups.len()).filter(|&g| indeg[g] == 0).map(|g| (first(g), g)).collect();
     let mut order = Vec::with_capacity(groups.len());
     while let Some((_, g)) = ready.pop_first() {
         order.push(g);
@@ -365,11 +379,22 @@ pub fn job_graph(plan: &Plan, cache: &Cache, runner: &dyn TaskRunner, targets: &
                 job_of[t] = Some(k);
             }
             let head = &plan.tasks()[tasks[0]].name;
-            let name = if tasks.len() == 1 { head.clone() } else { format!("{head}+{}", tasks.len() - 1) };
-            let cpus = tasks.iter().map(|&t| runner.thread_demand(&plan.tasks()[t])).max().unwrap_or(1).max(1);
+            let name =
+                if tasks.len() == 1 { head.clone() } else { format!("{head}+{}", tasks.len() - 1) };
+            let cpus = tasks
+                .iter()
+                .map(|&t| runner.thread_demand(&plan.tasks()[t]))
+                .max()
+                .unwrap_or(1)
+                .max(1);
             let mut after: Vec<usize> = up[g].iter().map(|&h| index_of[h]).collect();
             after.sort_unstable();
-            let after_ids: BTreeSet<String> = tasks.iter().flat_map(|&t| plan.deps(t).iter().filter_map(|&d| earlier_job[d].map(str::to_string))).collect();
+            let after_ids: BTreeSet<String> = tasks
+                .iter()
+                .flat_map(|&t| {
+                    plan.deps(t).iter().filter_map(|&d| earlier_job[d].map(str::to_string))
+                })
+                .collect();
             JobPlan { name, tasks, cpus, after, after_ids: after_ids.into_iter().collect() }
         })
         .collect();
@@ -387,10 +412,12 @@ pub fn shell_quote(s: &str) -> String {
 /// Check a Slurm time limit: `MM`, `MM:SS`, `HH:MM:SS`, `D-HH`, `D-HH:MM`, `D-HH:MM:SS`,
 /// or `UNLIMITED` / `INFINITE`.
 pub fn check_time_limit(s: &str) -> Result<(), SlurmError> {
-    let bad = || SlurmError::BadArgument {
+    let bad = || {
+        SlurmError::BadArgument {
         what: "--time-limit",
         got: s.to_string(),
         expected: "a Slurm time: minutes, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS (e.g. 4:00:00), or UNLIMITED",
+    }
     };
     if s.eq_ignore_ascii_case("unlimited") || s.eq_ignore_ascii_case("infinite") {
         return Ok(());
@@ -412,8 +439,15 @@ pub fn check_time_limit(s: &str) -> Result<(), SlurmError> {
 
 fn check_word(what: &'static str, v: &Option<String>) -> Result<(), SlurmError> {
     match v {
-        Some(s) if s.is_empty() || s.chars().any(|c| c.is_whitespace() || c.is_control() || c == '#') => {
-            Err(SlurmError::BadArgument { what, got: s.clone(), expected: "a non-empty name without spaces" })
+        Some(s)
+            if s.is_empty()
+                || s.chars().any(|c| c.is_whitespace() || c.is_control() || c == '#') =>
+        {
+            Err(SlurmError::BadArgument {
+                what,
+                got: s.clone(),
+                expected: "a non-empty name without spaces",
+            })
         }
         _ => Ok(()),
     }
@@ -424,7 +458,10 @@ fn check_word(what: &'static str, v: &Option<String>) -> Result<(), SlurmError> 
 /// numeric id, which `afterok` takes.
 pub fn parse_job_id(stdout: &str, job: &str) -> Result<String, SlurmError> {
     let line = stdout.lines().map(str::trim).rfind(|l| !l.is_empty()).unwrap_or("");
-    let id = line.strip_prefix("Submitted batch job ").map(|r| r.split_whitespace().next().unwrap_or("")).unwrap_or_else(|| line.split(';').next().unwrap_or(""));
+    let id = line
+        .strip_prefix("Submitted batch job ")
+        .map(|r| r.split_whitespace().next().unwrap_or(""))
+        .unwrap_or_else(|| line.split(';').next().unwrap_or(""));
     if !id.is_empty() && id.len() <= 20 && id.bytes().all(|b| b.is_ascii_digit()) {
         Ok(id.to_string())
     } else {
@@ -434,14 +471,25 @@ pub fn parse_job_id(stdout: &str, job: &str) -> Result<String, SlurmError> {
 
 /// A name for files: letters, digits, `.` and `-`; others become `-`; at most 60 characters.
 fn slug(name: &str) -> String {
-    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '-' }).collect();
+    let s: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '-' })
+        .collect();
     let s = s.trim_matches('-');
     s.chars().take(60).collect()
 }
 
 /// The batch script of job `k`; `pipeline` is the absolute path of the plan's pipeline file
 /// (the job starts in its directory).
-pub fn render_script(plan: &Plan, graph: &JobGraph, k: usize, opts: &SlurmOptions, pipeline: &Path, command: &JobCommand, log: &Path) -> String {
+pub fn render_script(
+    plan: &Plan,
+    graph: &JobGraph,
+    k: usize,
+    opts: &SlurmOptions,
+    pipeline: &Path,
+    command: &JobCommand,
+    log: &Path,
+) -> String {
     let root = pipeline.parent().unwrap_or(Path::new("/"));
     let job = &graph.jobs[k];
     let mut s = String::from("#!/bin/bash\n");
@@ -450,15 +498,23 @@ pub fn render_script(plan: &Plan, graph: &JobGraph, k: usize, opts: &SlurmOption
     let _ = writeln!(s, "#SBATCH --cpus-per-task={}", job.cpus);
     let _ = writeln!(s, "#SBATCH --output={}", log.display());
     let _ = writeln!(s, "#SBATCH --chdir={}", root.display());
-    for (flag, v) in [("partition", &opts.partition), ("account", &opts.account), ("time", &opts.time_limit)] {
+    for (flag, v) in
+        [("partition", &opts.partition), ("account", &opts.account), ("time", &opts.time_limit)]
+    {
         if let Some(v) = v {
             let _ = writeln!(s, "#SBATCH --{flag}={v}");
         }
     }
     let _ = writeln!(s, "#");
     let _ = writeln!(s, "# jamflow job {} of {} (profile {}): {} task(s), run in dependency order by `jamflow run`.", k, graph.jobs.len(), plan.profile, job.tasks.len());
-    let _ = writeln!(s, "# Their upstream tasks in other jobs are complete when this one starts (afterok), so they");
-    let _ = writeln!(s, "# are cache hits; keys are computed now, from the upstream outputs in the cache.");
+    let _ = writeln!(
+        s,
+        "# Their upstream tasks in other jobs are complete when this one starts (afterok), so they"
+    );
+    let _ = writeln!(
+        s,
+        "# are cache hits; keys are computed now, from the upstream outputs in the cache."
+    );
     for &t in &job.tasks {
         let _ = writeln!(s, "#   {}", plan.tasks()[t].name);
     }
@@ -561,7 +617,10 @@ impl Submission {
     /// Read a `submission.json`.
     pub fn read(path: &Path) -> Result<Submission, SlurmError> {
         let bytes = io(path, std::fs::read(path))?;
-        serde_json::from_slice(&bytes).map_err(|e| SlurmError::Io { path: path.to_path_buf(), error: std::io::Error::new(std::io::ErrorKind::InvalidData, e) })
+        serde_json::from_slice(&bytes).map_err(|e| SlurmError::Io {
+            path: path.to_path_buf(),
+            error: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
+        })
     }
 
     /// Job ids of the submitted jobs.
@@ -599,7 +658,10 @@ impl Sbatch {
     pub fn locate(path: Option<&Path>) -> Result<Sbatch, SlurmError> {
         if let Some(p) = path {
             if !p.is_file() {
-                return Err(SlurmError::SbatchNotFound(format!("--sbatch {} is not a file", p.display())));
+                return Err(SlurmError::SbatchNotFound(format!(
+                    "--sbatch {} is not a file",
+                    p.display()
+                )));
             }
             return Ok(Sbatch { program: p.to_path_buf() });
         }
@@ -610,7 +672,10 @@ impl Sbatch {
                 return Ok(Sbatch { program: c });
             }
         }
-        Err(SlurmError::SbatchNotFound(format!("no `sbatch` in any directory of PATH ({})", path_var.to_string_lossy())))
+        Err(SlurmError::SbatchNotFound(format!(
+            "no `sbatch` in any directory of PATH ({})",
+            path_var.to_string_lossy()
+        )))
     }
 }
 
@@ -620,12 +685,23 @@ impl Submitter for Sbatch {
     }
 
     fn submit(&mut self, args: &[String], job: &str) -> Result<String, SlurmError> {
-        let fail = |detail: String| SlurmError::SbatchFailed { program: self.program.clone(), job: job.to_string(), detail };
-        let out = Command::new(&self.program).args(args).output().map_err(|e| fail(format!("cannot run it: {e}")))?;
+        let fail = |detail: String| SlurmError::SbatchFailed {
+            program: self.program.clone(),
+            job: job.to_string(),
+            detail,
+        };
+        let out = Command::new(&self.program)
+            .args(args)
+            .output()
+            .map_err(|e| fail(format!("cannot run it: {e}")))?;
         if !out.status.success() {
             let err = String::from_utf8_lossy(&out.stderr);
             let err = err.trim();
-            return Err(fail(format!("{}{}", out.status, if err.is_empty() { String::new() } else { format!(": {err}") })));
+            return Err(fail(format!(
+                "{}{}",
+                out.status,
+                if err.is_empty() { String::new() } else { format!(": {err}") }
+            )));
         }
         Ok(String::from_utf8_lossy(&out.stdout).into_owned())
     }
@@ -635,8 +711,15 @@ impl Submitter for Sbatch {
 /// `-2`, `-3`, ... appended if taken.
 pub fn default_dir(root: &Path, profile: &str, unix_seconds: u64) -> PathBuf {
     // RFC 3339 "YYYY-MM-DDTHH:MM:SSZ" (humantime) without its separators.
-    let stamp = humantime::format_rfc3339_seconds(std::time::UNIX_EPOCH + std::time::Duration::from_secs(unix_seconds)).to_string();
-    let stamp: String = stamp.chars().filter(|c| c.is_ascii_digit() || *c == 'T').map(|c| if c == 'T' { '-' } else { c }).collect();
+    let stamp = humantime::format_rfc3339_seconds(
+        std::time::UNIX_EPOCH + std::time::Duration::from_secs(unix_seconds),
+    )
+    .to_string();
+    let stamp: String = stamp
+        .chars()
+        .filter(|c| c.is_ascii_digit() || *c == 'T')
+        .map(|c| if c == 'T' { '-' } else { c })
+        .collect();
     let base = format!("{stamp}-{}", slug(profile));
     let mut p = root.join("slurm").join(&base);
     let mut k = 2;
@@ -673,12 +756,28 @@ fn submit_script(records: &[JobRecord]) -> String {
     for j in records {
         let mut args = vec!["--parsable".to_string()];
         if !j.after.is_empty() || !j.after_ids.is_empty() {
-            let ids: Vec<String> = j.after.iter().map(|a| format!("$J{a}")).chain(j.after_ids.iter().cloned()).collect();
+            let ids: Vec<String> = j
+                .after
+                .iter()
+                .map(|a| format!("$J{a}"))
+                .chain(j.after_ids.iter().cloned())
+                .collect();
             args.push(format!("--dependency=afterok:{}", ids.join(":")));
             args.push("--kill-on-invalid-dep=yes".into());
         }
-        let shown: Vec<String> = args.iter().map(|a| if a.contains('$') { format!("\"{a}\"") } else { shell_quote(a) }).collect();
-        let _ = writeln!(s, "J{}=$(\"$sb\" {} {}); J{}=${{J{}%%;*}}", j.index, shown.join(" "), shell_quote(&j.script.to_string_lossy()), j.index, j.index);
+        let shown: Vec<String> = args
+            .iter()
+            .map(|a| if a.contains('$') { format!("\"{a}\"") } else { shell_quote(a) })
+            .collect();
+        let _ = writeln!(
+            s,
+            "J{}=$(\"$sb\" {} {}); J{}=${{J{}%%;*}}",
+            j.index,
+            shown.join(" "),
+            shell_quote(&j.script.to_string_lossy()),
+            j.index,
+            j.index
+        );
     }
     s
 }
@@ -696,7 +795,13 @@ fn cancel_script(records: &[JobRecord]) -> String {
 /// the working directory). The record is written before the first sbatch, a line of
 /// `jobs.tsv` as each job is accepted, and the full record at the end; a submission that stops
 /// part way returns [`SlurmError::Partial`] after recording what was submitted.
-pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &SlurmOptions, submitter: Option<&mut dyn Submitter>) -> Result<Submission, SlurmError> {
+pub fn submit(
+    plan: &Plan,
+    pipeline: &Path,
+    runner: &dyn TaskRunner,
+    opts: &SlurmOptions,
+    submitter: Option<&mut dyn Submitter>,
+) -> Result<Submission, SlurmError> {
     if let Some(t) = &opts.time_limit {
         check_time_limit(t)?;
     }
@@ -728,7 +833,11 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
         let stem = format!("{k:03}-{}", slug(&job.name));
         let script = dir.join("jobs").join(format!("{stem}.sh"));
         let log = dir.join("logs").join(format!("{stem}.out"));
-        write_file(&script, &render_script(plan, &graph, k, opts, &pipeline, &command, &log), true)?;
+        write_file(
+            &script,
+            &render_script(plan, &graph, k, opts, &pipeline, &command, &log),
+            true,
+        )?;
         records.push(JobRecord {
             index: k,
             name: job.name.clone(),
@@ -742,7 +851,9 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
             job_id: None,
         });
     }
-    let created_unix = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let created_unix = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
     let mut rec = Submission {
         schema: RECORD_SCHEMA,
         created_unix,
@@ -755,7 +866,11 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
         targets: opts.targets.clone(),
         dry_run: opts.dry_run,
         cached: graph.cached.iter().map(|&t| plan.tasks()[t].name.clone()).collect(),
-        queued: graph.queued.iter().map(|&t| (plan.tasks()[t].name.clone(), opts.in_flight[&plan.tasks()[t].name].clone())).collect(),
+        queued: graph
+            .queued
+            .iter()
+            .map(|&t| (plan.tasks()[t].name.clone(), opts.in_flight[&plan.tasks()[t].name].clone()))
+            .collect(),
         jobs: records,
         complete: false,
         error: None,
@@ -766,13 +881,20 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
         return Ok(rec);
     }
     let Some(submitter) = submitter else {
-        return Err(SlurmError::SbatchNotFound("no sbatch given for a submission that is not a dry run".into()));
+        return Err(SlurmError::SbatchNotFound(
+            "no sbatch given for a submission that is not a dry run".into(),
+        ));
     };
     let tsv_path = dir.join("jobs.tsv");
-    let mut tsv = io(&tsv_path, std::fs::OpenOptions::new().create(true).append(true).open(&tsv_path))?;
+    let mut tsv =
+        io(&tsv_path, std::fs::OpenOptions::new().create(true).append(true).open(&tsv_path))?;
     let total = rec.jobs.len();
     for k in 0..total {
-        let mut ids: Vec<String> = rec.jobs[k].after.iter().map(|&a| rec.jobs[a].job_id.clone().expect("upstream jobs are submitted first")).collect();
+        let mut ids: Vec<String> = rec.jobs[k]
+            .after
+            .iter()
+            .map(|&a| rec.jobs[a].job_id.clone().expect("upstream jobs are submitted first"))
+            .collect();
         ids.extend(rec.jobs[k].after_ids.iter().cloned());
         let args = sbatch_args(&rec.jobs[k].script, &ids);
         let name = rec.jobs[k].name.clone();
@@ -783,7 +905,12 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
                 j.sbatch_args = args;
                 let mut lines = String::new();
                 for t in &j.tasks {
-                    let _ = writeln!(lines, "{id}\t{k}\t{t}\t{}\t{}", j.script.display(), j.log.display());
+                    let _ = writeln!(
+                        lines,
+                        "{id}\t{k}\t{t}\t{}\t{}",
+                        j.script.display(),
+                        j.log.display()
+                    );
                 }
                 j.job_id = Some(id);
                 io(&tsv_path, tsv.write_all(lines.as_bytes()).and_then(|_| tsv.flush()))?;
@@ -792,7 +919,13 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
                 rec.error = Some(e.to_string());
                 write_file(&dir.join("cancel.sh"), &cancel_script(&rec.jobs), true)?;
                 rec.write(&dir)?;
-                return Err(SlurmError::Partial { submitted: k, total, record: dir.join("submission.json"), cancel: dir.join("cancel.sh"), cause: Box::new(e) });
+                return Err(SlurmError::Partial {
+                    submitted: k,
+                    total,
+                    record: dir.join("submission.json"),
+                    cancel: dir.join("cancel.sh"),
+                    cause: Box::new(e),
+                });
             }
         }
     }
@@ -806,19 +939,36 @@ pub fn submit(plan: &Plan, pipeline: &Path, runner: &dyn TaskRunner, opts: &Slur
 pub fn render(rec: &Submission, dir: &Path) -> String {
     let mut s = String::new();
     let tasks: usize = rec.jobs.iter().map(|j| j.tasks.len()).sum();
-    let by_id: HashMap<usize, &str> = rec.jobs.iter().filter_map(|j| j.job_id.as_deref().map(|id| (j.index, id))).collect();
+    let by_id: HashMap<usize, &str> =
+        rec.jobs.iter().filter_map(|j| j.job_id.as_deref().map(|id| (j.index, id))).collect();
     for j in &rec.jobs {
-        let ids: Vec<String> = j.after.iter().map(|a| by_id.get(a).map_or(format!("#{a}"), |s| s.to_string())).chain(j.after_ids.iter().cloned()).collect();
-        let after = if ids.is_empty() { String::new() } else { format!(", after {}", ids.join(",")) };
+        let ids: Vec<String> = j
+            .after
+            .iter()
+            .map(|a| by_id.get(a).map_or(format!("#{a}"), |s| s.to_string()))
+            .chain(j.after_ids.iter().cloned())
+            .collect();
+        let after =
+            if ids.is_empty() { String::new() } else { format!(", after {}", ids.join(",")) };
         let id = j.job_id.as_deref().unwrap_or("-");
-        let _ = writeln!(s, "{id:>10}  {}  ({} task(s), {} cpu(s){after})", j.name, j.tasks.len(), j.cpus);
+        let _ = writeln!(
+            s,
+            "{id:>10}  {}  ({} task(s), {} cpu(s){after})",
+            j.name,
+            j.tasks.len(),
+            j.cpus
+        );
     }
     let verb = if rec.dry_run { "planned (dry run, nothing submitted)" } else { "submitted" };
     let queued = if rec.queued.is_empty() {
         String::new()
     } else {
         let ids: BTreeSet<&str> = rec.queued.values().map(String::as_str).collect();
-        format!("; {} in earlier jobs still queued or running ({})", rec.queued.len(), ids.into_iter().collect::<Vec<_>>().join(","))
+        format!(
+            "; {} in earlier jobs still queued or running ({})",
+            rec.queued.len(),
+            ids.into_iter().collect::<Vec<_>>().join(",")
+        )
     };
     let _ = writeln!(
         s,
@@ -848,7 +998,13 @@ mod tests {
         fn code_fingerprint(&self, _: TaskKind) -> String {
             "v1".into()
         }
-        fn run(&self, _: &TaskSpec, _: &[InputArtifact], _: &Path, _: &RunContext) -> Result<(), TaskError> {
+        fn run(
+            &self,
+            _: &TaskSpec,
+            _: &[InputArtifact],
+            _: &Path,
+            _: &RunContext,
+        ) -> Result<(), TaskError> {
             Ok(())
         }
     }
@@ -879,7 +1035,8 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let cache = Cache::open(tmp.path()).unwrap();
         let plan = small_plan();
-        let g = job_graph(&plan, &cache, &Nop, &[], Granularity::Realization, &BTreeMap::new()).unwrap();
+        let g = job_graph(&plan, &cache, &Nop, &[], Granularity::Realization, &BTreeMap::new())
+            .unwrap();
         let names: Vec<&str> = g.jobs.iter().map(|j| j.name.as_str()).collect();
         assert_eq!(names, vec!["jam/a+2", "jam/b+1", "aggregate/s+1"]);
         assert_eq!(g.jobs[0].tasks, vec![0, 1, 2]);
@@ -899,7 +1056,15 @@ mod tests {
             assert!(j.after.iter().all(|&a| a < k), "upstream jobs come first");
         }
         // A target restricts the jobs to what it needs.
-        let only = job_graph(&plan, &cache, &Nop, &["analyze/b/step0".into()], Granularity::Realization, &BTreeMap::new()).unwrap();
+        let only = job_graph(
+            &plan,
+            &cache,
+            &Nop,
+            &["analyze/b/step0".into()],
+            Granularity::Realization,
+            &BTreeMap::new(),
+        )
+        .unwrap();
         assert_eq!(only.jobs.len(), 1);
         assert_eq!(only.jobs[0].tasks, vec![3, 4]);
     }
@@ -919,13 +1084,19 @@ mod tests {
         let ids: Vec<Vec<String>> = g.jobs.iter().map(|j| j.after_ids.clone()).collect();
         assert_eq!(ids, vec![vec!["77".to_string()], vec!["77".into()], vec![], vec!["77".into()]]);
 
-        let o = SlurmOptions { in_flight, granularity: Granularity::Realization, ..options(tmp.path()) };
+        let o = SlurmOptions {
+            in_flight,
+            granularity: Granularity::Realization,
+            ..options(tmp.path())
+        };
         let mut m = Mock { calls: vec![], fail_at: None, output: None };
         let rec = submit(&plan, &tmp.path().join("pipeline.yaml"), &Nop, &o, Some(&mut m)).unwrap();
         assert_eq!(m.calls[0][1], "--dependency=afterok:77");
         assert_eq!(m.calls[3][1], "--dependency=afterok:501:502:503:77");
         assert_eq!(rec.queued, [("jam/a".to_string(), "77".to_string())].into());
-        assert!(std::fs::read_to_string(o.out_dir.join("submit.sh")).unwrap().contains("\"--dependency=afterok:$J0:$J1:$J2:77\""));
+        assert!(std::fs::read_to_string(o.out_dir.join("submit.sh"))
+            .unwrap()
+            .contains("\"--dependency=afterok:$J0:$J1:$J2:77\""));
         let text = render(&rec, &o.out_dir);
         assert!(text.contains("4 job(s) submitted for 6 task(s); 0 needed task(s) already cached; 1 in earlier jobs still queued or running (77)"), "{text}");
         assert!(text.contains("relax/a/step1  (1 task(s), 2 cpu(s), after 77)"), "{text}");
@@ -958,7 +1129,11 @@ mod tests {
     #[test]
     fn shell_quoting_round_trips_through_sh() {
         for s in ["plain/name", "with space", "it's", "$HOME `x`", "a#b@c", ""] {
-            let out = Command::new("sh").arg("-c").arg(format!("printf %s {}", shell_quote(s))).output().unwrap();
+            let out = Command::new("sh")
+                .arg("-c")
+                .arg(format!("printf %s {}", shell_quote(s)))
+                .output()
+                .unwrap();
             assert_eq!(String::from_utf8(out.stdout).unwrap(), s);
         }
     }
@@ -971,8 +1146,14 @@ mod tests {
         let p = default_dir(tmp.path(), "quick", t);
         assert_eq!(p, tmp.path().join("slurm/20261213-142945-quick"));
         std::fs::create_dir_all(&p).unwrap();
-        assert_eq!(default_dir(tmp.path(), "quick", t), tmp.path().join("slurm/20261213-142945-quick-2"));
-        assert!(default_dir(tmp.path(), "p", 951_782_400).ends_with("20000229-000000-p"), "leap day");
+        assert_eq!(
+            default_dir(tmp.path(), "quick", t),
+            tmp.path().join("slurm/20261213-142945-quick-2")
+        );
+        assert!(
+            default_dir(tmp.path(), "p", 951_782_400).ends_with("20000229-000000-p"),
+            "leap day"
+        );
     }
 
     /// A submitter that accepts `fail_at` - 1 jobs, recording their arguments.
@@ -988,7 +1169,11 @@ mod tests {
         fn submit(&mut self, args: &[String], job: &str) -> Result<String, SlurmError> {
             self.calls.push(args.to_vec());
             if self.fail_at == Some(self.calls.len()) {
-                return Err(SlurmError::SbatchFailed { program: self.program(), job: job.into(), detail: "exit status: 1: Invalid account".into() });
+                return Err(SlurmError::SbatchFailed {
+                    program: self.program(),
+                    job: job.into(),
+                    detail: "exit status: 1: Invalid account".into(),
+                });
             }
             Ok(self.output.clone().unwrap_or_else(|| format!("{};c", 500 + self.calls.len())))
         }
@@ -1025,18 +1210,33 @@ mod tests {
         assert_eq!(m.calls[1][1], "--dependency=afterok:501");
         assert_eq!(m.calls[1][2], "--kill-on-invalid-dep=yes");
         assert_eq!(m.calls[5][1], "--dependency=afterok:501:502:503:504:505");
-        assert_eq!(m.calls[0].len(), 2, "a job without upstream has no dependency: {:?}", m.calls[0]);
+        assert_eq!(
+            m.calls[0].len(),
+            2,
+            "a job without upstream has no dependency: {:?}",
+            m.calls[0]
+        );
         let back = Submission::read(&o.out_dir.join("submission.json")).unwrap();
         assert_eq!(back, rec);
         let script = std::fs::read_to_string(&rec.jobs[1].script).unwrap();
-        for line in ["#SBATCH --job-name=relax/a/step1", "#SBATCH --cpus-per-task=2", "#SBATCH --partition=short", "#SBATCH --time=1:00:00", "--target relax/a/step1", "exec /opt/jamflow run --pipeline "] {
+        for line in [
+            "#SBATCH --job-name=relax/a/step1",
+            "#SBATCH --cpus-per-task=2",
+            "#SBATCH --partition=short",
+            "#SBATCH --time=1:00:00",
+            "--target relax/a/step1",
+            "exec /opt/jamflow run --pipeline ",
+        ] {
             assert!(script.contains(line), "{line} missing from\n{script}");
         }
         assert!(!script.contains("--account"));
         let tsv = std::fs::read_to_string(o.out_dir.join("jobs.tsv")).unwrap();
         assert_eq!(tsv.lines().count(), 7);
         assert!(tsv.lines().nth(1).unwrap().starts_with("502\t1\trelax/a/step1\t"));
-        assert_eq!(std::fs::read_to_string(o.out_dir.join("cancel.sh")).unwrap().lines().last().unwrap(), "scancel 501 502 503 504 505 506 507");
+        assert_eq!(
+            std::fs::read_to_string(o.out_dir.join("cancel.sh")).unwrap().lines().last().unwrap(),
+            "scancel 501 502 503 504 505 506 507"
+        );
         // The directory now holds a submission.
         let again = submit(&plan, &tmp.path().join("pipeline.yaml"), &Nop, &o, Some(&mut m));
         assert!(matches!(again, Err(SlurmError::DirInUse(_))));
@@ -1051,29 +1251,57 @@ mod tests {
         let mut m = Mock { calls: vec![], fail_at: Some(3), output: None };
         let e = submit(&plan, Path::new("/p/pipeline.yaml"), &Nop, &o, Some(&mut m)).unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("stopped after 2 of 7 jobs") && msg.contains("Invalid account") && msg.contains("analyze/a/step0"), "{msg}");
+        assert!(
+            msg.contains("stopped after 2 of 7 jobs")
+                && msg.contains("Invalid account")
+                && msg.contains("analyze/a/step0"),
+            "{msg}"
+        );
         let rec = Submission::read(&o.out_dir.join("submission.json")).unwrap();
         assert!(!rec.complete);
         assert_eq!(rec.job_ids(), vec!["501", "502"]);
         assert!(rec.error.as_deref().unwrap().contains("Invalid account"));
-        assert!(std::fs::read_to_string(o.out_dir.join("cancel.sh")).unwrap().contains("scancel 501 502\n"));
+        assert!(std::fs::read_to_string(o.out_dir.join("cancel.sh"))
+            .unwrap()
+            .contains("scancel 501 502\n"));
 
         let o2 = SlurmOptions { out_dir: tmp.path().join("sub2"), ..options(tmp.path()) };
         let mut m = Mock { calls: vec![], fail_at: None, output: Some("sbatch: queued\n".into()) };
         let e = submit(&plan, Path::new("/p/pipeline.yaml"), &Nop, &o2, Some(&mut m)).unwrap_err();
-        assert!(e.to_string().contains("stopped after 0 of 7") && e.to_string().contains("\"sbatch: queued\\n\""), "{e}");
+        assert!(
+            e.to_string().contains("stopped after 0 of 7")
+                && e.to_string().contains("\"sbatch: queued\\n\""),
+            "{e}"
+        );
         assert!(!e.is_bad_input());
 
-        let o3 = SlurmOptions { time_limit: Some("4h".into()), out_dir: tmp.path().join("sub3"), ..options(tmp.path()) };
-        assert!(submit(&plan, Path::new("/p/pipeline.yaml"), &Nop, &o3, None).unwrap_err().is_bad_input());
+        let o3 = SlurmOptions {
+            time_limit: Some("4h".into()),
+            out_dir: tmp.path().join("sub3"),
+            ..options(tmp.path())
+        };
+        assert!(submit(&plan, Path::new("/p/pipeline.yaml"), &Nop, &o3, None)
+            .unwrap_err()
+            .is_bad_input());
         assert!(!tmp.path().join("sub3").exists(), "bad arguments write nothing");
-        let o4 = SlurmOptions { partition: Some("a b".into()), out_dir: tmp.path().join("sub4"), ..options(tmp.path()) };
-        assert!(submit(&plan, Path::new("/p/pipeline.yaml"), &Nop, &o4, None).unwrap_err().to_string().contains("--partition"));
+        let o4 = SlurmOptions {
+            partition: Some("a b".into()),
+            out_dir: tmp.path().join("sub4"),
+            ..options(tmp.path())
+        };
+        assert!(submit(&plan, Path::new("/p/pipeline.yaml"), &Nop, &o4, None)
+            .unwrap_err()
+            .to_string()
+            .contains("--partition"));
     }
 
     #[test]
     fn locate_names_what_it_expected() {
         let e = Sbatch::locate(Some(Path::new("/nonexistent/sbatch"))).unwrap_err();
-        assert!(e.is_bad_input() && e.to_string().contains("--sbatch /nonexistent/sbatch is not a file"), "{e}");
+        assert!(
+            e.is_bad_input()
+                && e.to_string().contains("--sbatch /nonexistent/sbatch is not a file"),
+            "{e}"
+        );
     }
 }

@@ -27,7 +27,13 @@ pub struct InFlight {
 /// The tasks of earlier submissions of `pipeline` (absolute), `profile` and `cache_dir`
 /// (absolute) found in the directories of `search` whose jobs `squeue` reports queued or
 /// running.
-pub fn in_flight(search: &[PathBuf], pipeline: &Path, profile: &str, cache_dir: &Path, squeue: &Path) -> InFlight {
+pub fn in_flight(
+    search: &[PathBuf],
+    pipeline: &Path,
+    profile: &str,
+    cache_dir: &Path,
+    squeue: &Path,
+) -> InFlight {
     let mut earlier: BTreeMap<String, String> = BTreeMap::new();
     for dir in search {
         let Ok(entries) = std::fs::read_dir(dir) else { continue };
@@ -69,7 +75,13 @@ mod tests {
     fn without_an_earlier_submission_slurm_is_not_asked() {
         let tmp = tempfile::tempdir().unwrap();
         std::fs::create_dir(tmp.path().join("not-a-submission")).unwrap();
-        let none = in_flight(&[tmp.path().to_path_buf()], Path::new("/p/pipeline.yaml"), "quick", Path::new("/p/cache"), Path::new("/nonexistent/squeue"));
+        let none = in_flight(
+            &[tmp.path().to_path_buf()],
+            Path::new("/p/pipeline.yaml"),
+            "quick",
+            Path::new("/p/cache"),
+            Path::new("/nonexistent/squeue"),
+        );
         assert_eq!(none, InFlight::default());
     }
 }

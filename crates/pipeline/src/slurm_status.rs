@@ -47,7 +47,10 @@ pub fn query_squeue(program: &Path, ids: &[&str]) -> Result<BTreeMap<String, Slu
     for line in String::from_utf8_lossy(&out.stdout).lines() {
         let f: Vec<&str> = line.trim().split('|').collect();
         if let [id, state, reason] = f[..] {
-            m.insert(id.to_string(), SlurmState { state: state.to_string(), reason: reason.to_string() });
+            m.insert(
+                id.to_string(),
+                SlurmState { state: state.to_string(), reason: reason.to_string() },
+            );
         }
     }
     Ok(m)
@@ -55,7 +58,12 @@ pub fn query_squeue(program: &Path, ids: &[&str]) -> Result<BTreeMap<String, Slu
 
 /// `squeue` beside the submission's `sbatch` when there is one, else `squeue` on `PATH`.
 pub fn squeue_for(rec: &Submission) -> PathBuf {
-    rec.sbatch.as_ref().and_then(|s| s.parent()).map(|d| d.join("squeue")).filter(|p| p.is_file()).unwrap_or_else(|| PathBuf::from("squeue"))
+    rec.sbatch
+        .as_ref()
+        .and_then(|s| s.parent())
+        .map(|d| d.join("squeue"))
+        .filter(|p| p.is_file())
+        .unwrap_or_else(|| PathBuf::from("squeue"))
 }
 
 /// The record in `dir` with the job ids of its `jobs.tsv` filled in: a submission interrupted
@@ -81,9 +89,14 @@ pub fn of_dir(dir: &Path, runner: &dyn TaskRunner) -> Result<SubmissionStatus, S
     let plan = crate::load(&rec.pipeline, Some(&rec.profile))?;
     let cache = crate::cli::open_cache(&plan)?;
     let e = plan.explain(&cache, runner, &[])?;
-    let cached: BTreeSet<&str> = e.items.iter().filter(|i| i.state == State::Cached).map(|i| i.name.as_str()).collect();
+    let cached: BTreeSet<&str> =
+        e.items.iter().filter(|i| i.state == State::Cached).map(|i| i.name.as_str()).collect();
     let ids = rec.job_ids();
-    Ok(SubmissionStatus::gather(&rec, &|t| cached.contains(t), query_squeue(&squeue_for(&rec), &ids)))
+    Ok(SubmissionStatus::gather(
+        &rec,
+        &|t| cached.contains(t),
+        query_squeue(&squeue_for(&rec), &ids),
+    ))
 }
 
 /// What a job came to.
@@ -137,9 +150,15 @@ pub struct SubmissionStatus {
 }
 
 /// Slurm states of a job that has not ended.
-pub(crate) const WAITING: [&str; 7] = ["PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "SUSPENDED", "REQUEUED", "RESIZING"];
+pub(crate) const WAITING: [&str; 7] =
+    ["PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "SUSPENDED", "REQUEUED", "RESIZING"];
 
-fn verdict(all_cached: bool, submitted: bool, slurm: Option<&SlurmState>, failures: &[String]) -> JobVerdict {
+fn verdict(
+    all_cached: bool,
+    submitted: bool,
+    slurm: Option<&SlurmState>,
+    failures: &[String],
+) -> JobVerdict {
     if all_cached {
         return JobVerdict::Done;
     }
@@ -157,7 +176,11 @@ fn verdict(all_cached: bool, submitted: bool, slurm: Option<&SlurmState>, failur
 impl SubmissionStatus {
     /// The status of `rec`'s jobs: `cached(task name)` tells whether the cache holds a task,
     /// `slurm` is what [`query_squeue`] returned for the submitted ids.
-    pub fn gather(rec: &Submission, cached: &dyn Fn(&str) -> bool, slurm: Result<BTreeMap<String, SlurmState>, String>) -> SubmissionStatus {
+    pub fn gather(
+        rec: &Submission,
+        cached: &dyn Fn(&str) -> bool,
+        slurm: Result<BTreeMap<String, SlurmState>, String>,
+    ) -> SubmissionStatus {
         let (states, slurm_error) = match slurm {
             Ok(m) => (m, None),
             Err(e) => (BTreeMap::new(), Some(e)),
@@ -167,10 +190,30 @@ impl SubmissionStatus {
             .iter()
             .map(|j| {
                 let n_cached = j.tasks.iter().filter(|t| cached(t)).count();
-                let failures: Vec<String> = std::fs::read_to_string(&j.log).unwrap_or_default().lines().filter(|l| l.starts_with("FAILED ")).map(str::to_string).collect();
+                let failures: Vec<String> = std::fs::read_to_string(&j.log)
+                    .unwrap_or_default()
+                    .lines()
+                    .filter(|l| l.starts_with("FAILED "))
+                    .map(str::to_string)
+                    .collect();
                 let slurm = j.job_id.as_ref().and_then(|id| states.get(id)).cloned();
-                let verdict = verdict(n_cached == j.tasks.len(), j.job_id.is_some(), slurm.as_ref(), &failures);
-                JobStatus { index: j.index, name: j.name.clone(), job_id: j.job_id.clone(), slurm, tasks: j.tasks.len(), cached: n_cached, log: j.log.clone(), failures, verdict }
+                let verdict = verdict(
+                    n_cached == j.tasks.len(),
+                    j.job_id.is_some(),
+                    slurm.as_ref(),
+                    &failures,
+                );
+                JobStatus {
+                    index: j.index,
+                    name: j.name.clone(),
+                    job_id: j.job_id.clone(),
+                    slurm,
+                    tasks: j.tasks.len(),
+                    cached: n_cached,
+                    log: j.log.clone(),
+                    failures,
+                    verdict,
+                }
             })
             .collect();
         SubmissionStatus { jobs, slurm_error }
@@ -189,7 +232,10 @@ impl SubmissionStatus {
     /// 1: some job failed, was cancelled or was never submitted.
     pub fn exit_code(&self) -> i32 {
         let c = self.counts();
-        if [JobVerdict::Failed, JobVerdict::Cancelled, JobVerdict::NotSubmitted].iter().any(|v| c.contains_key(v)) {
+        if [JobVerdict::Failed, JobVerdict::Cancelled, JobVerdict::NotSubmitted]
+            .iter()
+            .any(|v| c.contains_key(v))
+        {
             1
         } else if c.keys().all(|v| *v == JobVerdict::Done) {
             0
@@ -204,7 +250,13 @@ impl SubmissionStatus {
         let mut s = String::new();
         for j in &self.jobs {
             let id = j.job_id.as_deref().unwrap_or("-");
-            let slurm = j.slurm.as_ref().map_or(String::new(), |x| if x.reason == "None" { format!(" (Slurm: {})", x.state) } else { format!(" (Slurm: {}, {})", x.state, x.reason) });
+            let slurm = j.slurm.as_ref().map_or(String::new(), |x| {
+                if x.reason == "None" {
+                    format!(" (Slurm: {})", x.state)
+                } else {
+                    format!(" (Slurm: {}, {})", x.state, x.reason)
+                }
+            });
             let verdict = match j.verdict {
                 JobVerdict::Done => "done",
                 JobVerdict::Waiting => "waiting",
@@ -213,7 +265,11 @@ impl SubmissionStatus {
                 JobVerdict::NotSubmitted => "not submitted",
                 JobVerdict::Unknown => "unknown",
             };
-            let _ = writeln!(s, "{id:>10}  {verdict}{slurm}  {}/{} task(s) cached  {}", j.cached, j.tasks, j.name);
+            let _ = writeln!(
+                s,
+                "{id:>10}  {verdict}{slurm}  {}/{} task(s) cached  {}",
+                j.cached, j.tasks, j.name
+            );
             if j.verdict == JobVerdict::Failed {
                 for f in &j.failures {
                     let _ = writeln!(s, "{:>12}{f}", "");
@@ -296,18 +352,39 @@ mod tests {
     fn the_cache_then_slurm_then_the_log_decide_and_failures_name_their_log() {
         let tmp = tempfile::tempdir().unwrap();
         let rec = record(tmp.path());
-        std::fs::write(&rec.jobs[1].log, "1 ran, 1 failed\nFAILED shear/b: the packing to shear is not jammed (p_int = 0)\n").unwrap();
+        std::fs::write(
+            &rec.jobs[1].log,
+            "1 ran, 1 failed\nFAILED shear/b: the packing to shear is not jammed (p_int = 0)\n",
+        )
+        .unwrap();
         let cached = |t: &str| ["jam/a", "relax/a", "jam/b"].contains(&t);
-        let slurm: BTreeMap<String, SlurmState> =
-            [("11".into(), st("COMPLETED", "None")), ("12".into(), st("FAILED", "NonZeroExitCode")), ("13".into(), st("CANCELLED", "DependencyNeverSatisfied"))].into();
+        let slurm: BTreeMap<String, SlurmState> = [
+            ("11".into(), st("COMPLETED", "None")),
+            ("12".into(), st("FAILED", "NonZeroExitCode")),
+            ("13".into(), st("CANCELLED", "DependencyNeverSatisfied")),
+        ]
+        .into();
         let s = SubmissionStatus::gather(&rec, &cached, Ok(slurm));
         let verdicts: Vec<JobVerdict> = s.jobs.iter().map(|j| j.verdict.clone()).collect();
-        assert_eq!(verdicts, vec![JobVerdict::Done, JobVerdict::Failed, JobVerdict::Cancelled, JobVerdict::Unknown, JobVerdict::NotSubmitted]);
+        assert_eq!(
+            verdicts,
+            vec![
+                JobVerdict::Done,
+                JobVerdict::Failed,
+                JobVerdict::Cancelled,
+                JobVerdict::Unknown,
+                JobVerdict::NotSubmitted
+            ]
+        );
         assert_eq!(s.exit_code(), 1);
         let text = s.render();
         let log = rec.jobs[1].log.display().to_string();
         assert!(text.contains("        12  FAILED (Slurm: FAILED, NonZeroExitCode)  1/2 task(s) cached  jam/b+1\n"), "{text}");
-        assert!(text.contains("FAILED shear/b: the packing to shear is not jammed (p_int = 0)\n") && text.contains(&format!("log: {log}\n")), "{text}");
+        assert!(
+            text.contains("FAILED shear/b: the packing to shear is not jammed (p_int = 0)\n")
+                && text.contains(&format!("log: {log}\n")),
+            "{text}"
+        );
         assert!(text.contains("cancelled (Slurm: CANCELLED, DependencyNeverSatisfied)"), "{text}");
         assert!(text.ends_with("5 job(s): 1 done, 0 waiting, 1 failed, 1 cancelled, 1 not submitted, 1 unknown; fix the cause and run `jamflow slurm` again: it submits only what the cache lacks\n"), "{text}");
 
@@ -325,8 +402,13 @@ mod tests {
         for j in &mut rec.jobs {
             j.job_id = None;
         }
-        std::fs::write(tmp.path().join("submission.json"), serde_json::to_vec(&rec).unwrap()).unwrap();
-        std::fs::write(tmp.path().join("jobs.tsv"), "11\t0\tjam/a\ts\tl\n11\t0\trelax/a\ts\tl\n12\t1\tjam/b\ts\tl\n").unwrap();
+        std::fs::write(tmp.path().join("submission.json"), serde_json::to_vec(&rec).unwrap())
+            .unwrap();
+        std::fs::write(
+            tmp.path().join("jobs.tsv"),
+            "11\t0\tjam/a\ts\tl\n11\t0\trelax/a\ts\tl\n12\t1\tjam/b\ts\tl\n",
+        )
+        .unwrap();
         let back = read_record(tmp.path()).unwrap();
         assert_eq!(back.job_ids(), vec!["11", "12"]);
         assert!(back.jobs[2].job_id.is_none());
@@ -340,7 +422,9 @@ mod tests {
         let all = |_: &str| true;
         assert_eq!(SubmissionStatus::gather(&rec, &all, Ok(BTreeMap::new())).exit_code(), 0);
         let none = |_: &str| false;
-        let running: BTreeMap<String, SlurmState> = [("11".into(), st("RUNNING", "None")), ("12".into(), st("PENDING", "Dependency"))].into();
+        let running: BTreeMap<String, SlurmState> =
+            [("11".into(), st("RUNNING", "None")), ("12".into(), st("PENDING", "Dependency"))]
+                .into();
         let s = SubmissionStatus::gather(&rec, &none, Ok(running));
         assert!(s.jobs.iter().all(|j| j.verdict == JobVerdict::Waiting));
         assert_eq!(s.exit_code(), 3);

@@ -371,10 +371,16 @@ pub fn read_regular_text(path: &Path, max_bytes: u64) -> std::io::Result<String>
         return Err(other("is a directory: expected a regular file".into()));
     }
     if !meta.is_file() {
-        return Err(other("is not a regular file (a FIFO, socket or device): expected a regular file".into()));
+        return Err(other(
+            "is not a regular file (a FIFO, socket or device): expected a regular file".into(),
+        ));
     }
     if meta.len() > max_bytes {
-        return Err(other(format!("has {} bytes: expected a file of at most {} MiB", meta.len(), max_bytes >> 20)));
+        return Err(other(format!(
+            "has {} bytes: expected a file of at most {} MiB",
+            meta.len(),
+            max_bytes >> 20
+        )));
     }
     std::fs::read_to_string(path)
 }
@@ -460,7 +466,12 @@ fn split_serde_message(e: &serde_yaml::Error) -> (Option<YamlPath>, String) {
 /// [`non_finite`]), so no later stage ever computes with one.
 pub fn parse_file<T: DeserializeOwned + Serialize>(src: &Source) -> Result<T, Vec<Diagnostic>> {
     if let Some(p) = src.outline.too_deep() {
-        return Err(vec![Diagnostic { file: src.path.clone(), line: p.line, column: p.col, message: too_deep_message() }]);
+        return Err(vec![Diagnostic {
+            file: src.path.clone(),
+            line: p.line,
+            column: p.col,
+            message: too_deep_message(),
+        }]);
     }
     let dups: Vec<Diagnostic> = src
         .outline
@@ -488,7 +499,9 @@ pub fn parse_file<T: DeserializeOwned + Serialize>(src: &Source) -> Result<T, Ve
     let mut out = serde_diagnostics::<T>(src, &first);
     if !dups.is_empty() {
         // serde_yaml's own report of a repeated field is unlocated; the outline's replaces it.
-        out.retain(|d| !d.message.contains("duplicate field `") && !d.message.contains("duplicate entry"));
+        out.retain(|d| {
+            !d.message.contains("duplicate field `") && !d.message.contains("duplicate entry")
+        });
         out.extend(dups);
     }
     Err(out)
@@ -506,11 +519,19 @@ fn non_finite<T: Serialize>(src: &Source, t: &T) -> Vec<Diagnostic> {
         match v {
             serde_yaml::Value::Number(n) => {
                 if let Some(x) = n.as_f64().filter(|x| !x.is_finite()) {
-                    let found = if x.is_nan() { ".nan" } else if x > 0.0 { ".inf" } else { "-.inf" };
+                    let found = if x.is_nan() {
+                        ".nan"
+                    } else if x > 0.0 {
+                        ".inf"
+                    } else {
+                        "-.inf"
+                    };
                     out.push(src.at(&path, format!("{path}: expected a finite number, found {found} (NaN and infinities are accepted nowhere)")));
                 }
             }
-            serde_yaml::Value::Sequence(items) => stack.extend(items.iter().enumerate().map(|(i, x)| (path.index(i), x))),
+            serde_yaml::Value::Sequence(items) => {
+                stack.extend(items.iter().enumerate().map(|(i, x)| (path.index(i), x)))
+            }
             serde_yaml::Value::Mapping(m) => {
                 for (k, x) in m {
                     let key = match k {
@@ -523,30 +544,40 @@ fn non_finite<T: Serialize>(src: &Source, t: &T) -> Vec<Diagnostic> {
                 }
             }
             serde_yaml::Value::Tagged(t) => stack.push((path.clone(), &t.value)),
-            serde_yaml::Value::Null | serde_yaml::Value::Bool(_) | serde_yaml::Value::String(_) => {}
+            serde_yaml::Value::Null | serde_yaml::Value::Bool(_) | serde_yaml::Value::String(_) => {
+            }
         }
     }
     out
 }
 
 fn too_deep_message() -> String {
-    format!("nested deeper than {MAX_DEPTH} lists and mappings: expected at most {MAX_DEPTH} levels")
+    format!(
+        "nested deeper than {MAX_DEPTH} lists and mappings: expected at most {MAX_DEPTH} levels"
+    )
 }
 
 /// The diagnostics of a file whose whole-file parse failed with `first` (see [`parse_file`]).
-fn serde_diagnostics<T: DeserializeOwned>(src: &Source, first: &serde_yaml::Error) -> Vec<Diagnostic> {
+fn serde_diagnostics<T: DeserializeOwned>(
+    src: &Source,
+    first: &serde_yaml::Error,
+) -> Vec<Diagnostic> {
     let diag_of = |e: &serde_yaml::Error, prefix: Option<&str>| -> Diagnostic {
         let (path, msg) = split_serde_message(e);
-        let msg = if msg.starts_with("recursion limit exceeded") { too_deep_message() } else { msg };
+        let msg =
+            if msg.starts_with("recursion limit exceeded") { too_deep_message() } else { msg };
         let path = path.unwrap_or_default();
         let msg = match prefix {
             _ if path.0.is_empty() => msg,
             _ => format!("{path}: {msg}"),
         };
         match e.location() {
-            Some(l) if prefix.is_none() => {
-                Diagnostic { file: src.path.clone(), line: l.line(), column: l.column(), message: msg }
-            }
+            Some(l) if prefix.is_none() => Diagnostic {
+                file: src.path.clone(),
+                line: l.line(),
+                column: l.column(),
+                message: msg,
+            },
             _ => src.at(&path, msg),
         }
     };
@@ -625,7 +656,11 @@ mod tests {
             let src = Source::new("s.yaml", text);
             let errs = parse_file::<StudySpec>(&src).unwrap_err();
             assert_eq!(errs.len(), 1, "{errs:#?}");
-            assert!(errs[0].message.contains(&format!("nested deeper than {MAX_DEPTH}")), "{}", errs[0].message);
+            assert!(
+                errs[0].message.contains(&format!("nested deeper than {MAX_DEPTH}")),
+                "{}",
+                errs[0].message
+            );
             assert!(errs[0].line >= 2, "{errs:#?}");
         }
     }
@@ -638,7 +673,10 @@ mod tests {
         let dup: Vec<_> = errs.iter().filter(|d| d.message.contains("duplicate")).collect();
         assert_eq!(dup.len(), 1, "{errs:#?}");
         assert_eq!((dup[0].line, dup[0].column), (4, 1));
-        assert_eq!(dup[0].message, "duplicate key `sizes` (first given at line 2, column 1): expected each key once");
+        assert_eq!(
+            dup[0].message,
+            "duplicate key `sizes` (first given at line 2, column 1): expected each key once"
+        );
         // A repeated map key that serde would let replace the first one is an error too.
         let src = Source::new("p.yaml", "version: 1\nfigures:\n  a: x\n  a: y\n".to_string());
         let errs = parse_file::<PipelineSpec>(&src).unwrap_err();
@@ -651,14 +689,19 @@ mod tests {
         let text = "name: t\nshapes:\n  - kind: octahedral\n    s: [0.5, .nan]\nladder: {p_jam: -.inf}\nshear:\n  - {name: a, kind: ramp, max_over_p: .inf, steps: 2}\ndescription: .inf\n";
         let src = Source::new("s.yaml", text.to_string());
         let errs = parse_file::<StudySpec>(&src).unwrap_err();
-        let got: Vec<(usize, usize, &str)> = errs.iter().map(|d| (d.line, d.column, d.message.as_str())).collect();
+        let got: Vec<(usize, usize, &str)> =
+            errs.iter().map(|d| (d.line, d.column, d.message.as_str())).collect();
         let tail = "(NaN and infinities are accepted nowhere)";
         assert_eq!(
             got,
             vec![
                 (4, 14, &*format!("shapes[0].s[1]: expected a finite number, found .nan {tail}")),
                 (5, 17, &*format!("ladder.p_jam: expected a finite number, found -.inf {tail}")),
-                (7, 39, &*format!("shear[0].max_over_p: expected a finite number, found .inf {tail}")),
+                (
+                    7,
+                    39,
+                    &*format!("shear[0].max_over_p: expected a finite number, found .inf {tail}")
+                ),
             ],
             "{errs:#?}"
         );

@@ -87,7 +87,9 @@ impl Shape {
         }
         // edge > 8 R  <=>  N > 512 R^3 phi_init; step past rounding at the boundary.
         let n0 = (512.0 * r.powi(3) * phi_init).floor().max(0.0) as u64;
-        (n0..n0.saturating_add(DILUTE_ROUNDING_STEPS)).map(|n| n.max(1)).find(|&n| self.fits_dilute_cell(n, phi_init))
+        (n0..n0.saturating_add(DILUTE_ROUNDING_STEPS))
+            .map(|n| n.max(1))
+            .find(|&n| self.fits_dilute_cell(n, phi_init))
     }
 }
 
@@ -197,7 +199,9 @@ impl ShearSchedule {
     /// Names of the chained segments: `cycle1..cycleN` or `up`, `down`.
     pub fn segments(&self) -> Vec<String> {
         match self {
-            ShearSchedule::Oscillatory { cycles, .. } => (1..=*cycles).map(|c| format!("cycle{c}")).collect(),
+            ShearSchedule::Oscillatory { cycles, .. } => {
+                (1..=*cycles).map(|c| format!("cycle{c}")).collect()
+            }
             ShearSchedule::Ramp { .. } => vec!["up".into(), "down".into()],
         }
     }
@@ -257,10 +261,15 @@ mod tests {
         for phi in [f64::NAN, 0.0, -1.0, 1.0, f64::INFINITY] {
             assert_eq!(Shape::Cube.min_dilute_n(phi), None, "phi_init = {phi}");
         }
-        for shape in [Shape::Tetrahedron, Shape::Cube, Shape::Sphere, Shape::Octahedral { s: 0.25 }] {
+        for shape in [Shape::Tetrahedron, Shape::Cube, Shape::Sphere, Shape::Octahedral { s: 0.25 }]
+        {
             for phi in [1e-6, 1e-3, 0.3, 0.49] {
                 let n = shape.min_dilute_n(phi).unwrap();
-                assert!(shape.fits_dilute_cell(n, phi) && (n == 1 || !shape.fits_dilute_cell(n - 1, phi)), "{shape:?} at {phi}: {n}");
+                assert!(
+                    shape.fits_dilute_cell(n, phi)
+                        && (n == 1 || !shape.fits_dilute_cell(n - 1, phi)),
+                    "{shape:?} at {phi}: {n}"
+                );
             }
         }
     }

@@ -231,7 +231,15 @@ impl TaskSpec {
     pub fn new<P: Serialize>(name: impl Into<String>, kind: TaskKind, params: &P) -> TaskSpec {
         let params = serde_json::to_value(params).expect("task parameters are plain data");
         let identity = crate::canonical::identity(kind.as_str(), &params);
-        TaskSpec { name: name.into(), kind, params, identity, threads: 1, publish: None, studies: Vec::new() }
+        TaskSpec {
+            name: name.into(),
+            kind,
+            params,
+            identity,
+            threads: 1,
+            publish: None,
+            studies: Vec::new(),
+        }
     }
 
     /// Read the parameters back as the kind's struct.
@@ -285,7 +293,13 @@ pub trait TaskRunner: Sync {
     /// Run `task`, writing its outputs into `out_dir` (empty, exists). Outputs must depend
     /// only on the parameters and inputs (never on time, thread count or paths) so that reruns
     /// are byte-identical and early cutoff works.
-    fn run(&self, task: &TaskSpec, inputs: &[InputArtifact], out_dir: &Path, ctx: &RunContext) -> Result<(), TaskError>;
+    fn run(
+        &self,
+        task: &TaskSpec,
+        inputs: &[InputArtifact],
+        out_dir: &Path,
+        ctx: &RunContext,
+    ) -> Result<(), TaskError>;
 
     /// Cores the task will use; defaults to the plan's [`TaskSpec::threads`].
     fn thread_demand(&self, task: &TaskSpec) -> usize {
@@ -296,7 +310,12 @@ pub trait TaskRunner: Sync {
     /// task's result and the report directory: what no task may write, because it is not a
     /// function of the inputs (the machine times of the tasks), is published here. An error
     /// fails the run (exit code 1) after everything else is done. Default: nothing.
-    fn after_run(&self, _plan: &crate::plan::Plan, _summary: &crate::exec::Summary, _reports_dir: &Path) -> Result<(), TaskError> {
+    fn after_run(
+        &self,
+        _plan: &crate::plan::Plan,
+        _summary: &crate::exec::Summary,
+        _reports_dir: &Path,
+    ) -> Result<(), TaskError> {
         Ok(())
     }
 }

@@ -139,10 +139,17 @@ impl Outline {
     /// Build the outline of `text` (never fails; unknown constructs become leaves).
     pub fn parse(text: &str) -> Outline {
         let lines = vlines(text);
-        let start = lines.first().map(|l| Pos { line: l.line, col: l.indent + 1 }).unwrap_or(Pos { line: 1, col: 1 });
+        let start = lines
+            .first()
+            .map(|l| Pos { line: l.line, col: l.indent + 1 })
+            .unwrap_or(Pos { line: 1, col: 1 });
         let mut i = 0;
         let mut deep = None;
-        let root = if lines.is_empty() { Node::Leaf(start) } else { block(&lines, &mut i, lines[0].indent, 0, &mut deep) };
+        let root = if lines.is_empty() {
+            Node::Leaf(start)
+        } else {
+            block(&lines, &mut i, lines[0].indent, 0, &mut deep)
+        };
         Outline { root, start, too_deep: deep }
     }
 
@@ -187,7 +194,9 @@ impl Outline {
         let mut best = self.start;
         for seg in &path.0 {
             let next = match (seg, node) {
-                (Seg::Key(k), Node::Map(es)) => es.iter().find(|(key, _, _)| key == k).map(|(_, p, c)| (*p, c)),
+                (Seg::Key(k), Node::Map(es)) => {
+                    es.iter().find(|(key, _, _)| key == k).map(|(_, p, c)| (*p, c))
+                }
                 (Seg::Index(i), Node::Seq(items)) => items.get(*i).map(|(p, c)| (*p, c)),
                 _ => None,
             };
@@ -258,7 +267,8 @@ fn vlines(text: &str) -> Vec<VLine> {
     let mut out = Vec::new();
     for (n, raw) in text.lines().enumerate() {
         let s = strip_comment(raw).trim_end();
-        if s.trim().is_empty() || s.starts_with("---") || s.starts_with("...") || s.starts_with('%') {
+        if s.trim().is_empty() || s.starts_with("---") || s.starts_with("...") || s.starts_with('%')
+        {
             continue;
         }
         let indent = s.len() - s.trim_start_matches(' ').len();
@@ -313,7 +323,8 @@ fn split_key(text: &str) -> Option<(String, usize, &str)> {
 
 fn block(v: &[VLine], i: &mut usize, indent: usize, depth: usize, deep: &mut Option<Pos>) -> Node {
     let first = &v[*i];
-    let collection = first.text == "-" || first.text.starts_with(['[', '{']) || split_key(&first.text).is_some();
+    let collection =
+        first.text == "-" || first.text.starts_with(['[', '{']) || split_key(&first.text).is_some();
     if depth >= MAX_DEPTH && collection {
         // Too deep to follow: this line and everything indented at least as far is one leaf.
         let pos = Pos { line: first.line, col: indent + 1 };
@@ -352,7 +363,9 @@ fn block(v: &[VLine], i: &mut usize, indent: usize, depth: usize, deep: &mut Opt
                     *i += 1;
                 }
                 inline(&rest, line, indent + off, depth + 1, deep)
-            } else if *i < v.len() && (v[*i].indent > indent || (v[*i].indent == indent && v[*i].text == "-")) {
+            } else if *i < v.len()
+                && (v[*i].indent > indent || (v[*i].indent == indent && v[*i].text == "-"))
+            {
                 let ci = v[*i].indent;
                 block(v, i, ci, depth + 1, deep)
             } else {
@@ -385,7 +398,14 @@ fn skip_ws(c: &[char], k: &mut usize) {
     }
 }
 
-fn flow(c: &[char], k: &mut usize, line: usize, col0: usize, depth: usize, deep: &mut Option<Pos>) -> Node {
+fn flow(
+    c: &[char],
+    k: &mut usize,
+    line: usize,
+    col0: usize,
+    depth: usize,
+    deep: &mut Option<Pos>,
+) -> Node {
     skip_ws(c, k);
     let pos = Pos { line, col: col0 + *k + 1 };
     if *k >= c.len() {
@@ -561,7 +581,10 @@ protocol: {minimizer: lbfgs, tolerances: {gradient: 1e-9}}
     #[test]
     fn serde_paths_round_trip() {
         let p = YamlPath::parse_serde("shapes[1].s[0]");
-        assert_eq!(p.0, vec![Seg::Key("shapes".into()), Seg::Index(1), Seg::Key("s".into()), Seg::Index(0)]);
+        assert_eq!(
+            p.0,
+            vec![Seg::Key("shapes".into()), Seg::Index(1), Seg::Key("s".into()), Seg::Index(0)]
+        );
         assert_eq!(p.to_string(), "shapes[1].s[0]");
         assert_eq!(YamlPath::parse_serde("a.?.b").0, vec![Seg::Key("a".into())]);
     }

@@ -17,9 +17,14 @@ use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use fake_slurm::FakeSlurm;
+use pipeline::slurm::{
+    self, Granularity, JobCommand, Sbatch, SlurmError, SlurmOptions, Submission,
+};
+use pipeline::{
+    execute, ExecOptions, InputArtifact, ProgressMode, RunContext, State, TaskError, TaskKind,
+    TaskRunner, TaskSpec,
+};
 use real_slurm::RealSlurm;
-use pipeline::slurm::{self, Granularity, JobCommand, Sbatch, SlurmError, SlurmOptions, Submission};
-use pipeline::{execute, ExecOptions, InputArtifact, ProgressMode, RunContext, State, TaskError, TaskKind, TaskRunner, TaskSpec};
 use support::{Scratch, StandIn};
 
 const ARGS_ENV: &str = "PIPELINE_SLURM_CHILD_ARGS";
@@ -39,11 +44,26 @@ impl TaskRunner for Timed {
     fn code_fingerprint(&self, kind: TaskKind) -> String {
         self.inner.code_fingerprint(kind)
     }
-    fn run(&self, task: &TaskSpec, inputs: &[InputArtifact], out: &Path, ctx: &RunContext) -> Result<(), TaskError> {
+    fn run(
+        &self,
+        task: &TaskSpec,
+        inputs: &[InputArtifact],
+        out: &Path,
+        ctx: &RunContext,
+    ) -> Result<(), TaskError> {
         let t0 = now_ns();
         self.inner.run(task, inputs, out, ctx)?;
-        let line = format!("{}\t{t0}\t{}\t{}\n", task.name, now_ns(), std::env::var("SLURM_JOB_ID").unwrap_or_default());
-        std::fs::OpenOptions::new().create(true).append(true).open(&self.log)?.write_all(line.as_bytes())?;
+        let line = format!(
+            "{}\t{t0}\t{}\t{}\n",
+            task.name,
+            now_ns(),
+            std::env::var("SLURM_JOB_ID").unwrap_or_default()
+        );
+        std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&self.log)?
+            .write_all(line.as_bytes())?;
         Ok(())
     }
 }
@@ -70,8 +90,16 @@ fn child_job() {
     }
     let plan = pipeline::load(&pipeline.unwrap(), profile.as_deref()).unwrap();
     let fail_on = std::env::var("PIPELINE_SLURM_FAIL_ON").ok();
-    let r = Timed { inner: StandIn { sleep_ms: 150, fail_on, ..Default::default() }, log: PathBuf::from(log) };
-    let s = execute(&plan, &r, &ExecOptions { jobs, targets, progress: ProgressMode::Never, ..Default::default() }).unwrap();
+    let r = Timed {
+        inner: StandIn { sleep_ms: 150, fail_on, ..Default::default() },
+        log: PathBuf::from(log),
+    };
+    let s = execute(
+        &plan,
+        &r,
+        &ExecOptions { jobs, targets, progress: ProgressMode::Never, ..Default::default() },
+    )
+    .unwrap();
     print!("{}", s.render());
     std::process::exit(s.exit_code());
 }
@@ -122,18 +150,31 @@ fn task_log(path: &Path) -> Vec<Ran> {
         .lines()
         .map(|l| {
             let f: Vec<&str> = l.split('\t').collect();
-            Ran { name: f[0].into(), start: f[1].parse().unwrap(), end: f[2].parse().unwrap(), job: f[3].into() }
+            Ran {
+                name: f[0].into(),
+                start: f[1].parse().unwrap(),
+                end: f[2].parse().unwrap(),
+                job: f[3].into(),
+            }
         })
         .collect()
 }
 
 /// Task name -> job id, from the record.
 fn job_of_task(rec: &Submission) -> BTreeMap<String, String> {
-    rec.jobs.iter().flat_map(|j| j.tasks.iter().map(move |t| (t.clone(), j.job_id.clone().unwrap()))).collect()
+    rec.jobs
+        .iter()
+        .flat_map(|j| j.tasks.iter().map(move |t| (t.clone(), j.job_id.clone().unwrap())))
+        .collect()
 }
 
 /// Submit, run the fake cluster; return the record and the tasks executed.
-fn submit_and_run(s: &Scratch, fake: &FakeSlurm, o: &SlurmOptions, log: &Path) -> (Submission, Vec<Ran>, String) {
+fn submit_and_run(
+    s: &Scratch,
+    fake: &FakeSlurm,
+    o: &SlurmOptions,
+    log: &Path,
+) -> (Submission, Vec<Ran>, String) {
     let plan = s.plan(None);
     let mut sb = Sbatch::locate(Some(&fake.sbatch)).unwrap();
     let rec = slurm::submit(&plan, &s.pipeline(), &StandIn::default(), o, Some(&mut sb)).unwrap();
@@ -162,13 +203,25 @@ fn per_realization_jobs_fill_the_cache_concurrently_without_duplicating_work() {
     // Three realizations (seed 1 variable with its shear chain, seed 2, seed 1 fixed) and the
     // gathering job after all of them.
     let names: Vec<&str> = rec.jobs.iter().map(|j| j.name.as_str()).collect();
-    assert_eq!(names, vec!["jam/tetrahedron/N8/seed1/variable+7", "jam/tetrahedron/N8/seed2/variable+4", "jam/tetrahedron/N8/seed1/fixed+4", "aggregate/tiny+6"]);
+    assert_eq!(
+        names,
+        vec![
+            "jam/tetrahedron/N8/seed1/variable+7",
+            "jam/tetrahedron/N8/seed2/variable+4",
+            "jam/tetrahedron/N8/seed1/fixed+4",
+            "aggregate/tiny+6"
+        ]
+    );
     assert_eq!(rec.jobs[3].after, vec![0, 1, 2]);
     let calls = fake.calls();
     assert_eq!(calls.len(), 4);
     assert_eq!(calls[3].afterok(), vec!["1001", "1002", "1003"]);
     assert!(calls[..3].iter().all(|c| c.afterok().is_empty()));
-    assert!(rec.command.program.starts_with(o.out_dir.join("bin")), "the program was copied: {:?}", rec.command);
+    assert!(
+        rec.command.program.starts_with(o.out_dir.join("bin")),
+        "the program was copied: {:?}",
+        rec.command
+    );
 
     // Every task ran exactly once, inside the job the record assigns it to: upstream tasks of
     // other jobs were cache hits.
@@ -178,7 +231,11 @@ fn per_realization_jobs_fill_the_cache_concurrently_without_duplicating_work() {
     let mut seen = BTreeSet::new();
     for r in &ran {
         assert!(seen.insert(r.name.clone()), "{} ran twice", r.name);
-        assert_eq!(owner[&r.name], r.job, "{} ran in job {} instead of {}", r.name, r.job, owner[&r.name]);
+        assert_eq!(
+            owner[&r.name], r.job,
+            "{} ran in job {} instead of {}",
+            r.name, r.job, owner[&r.name]
+        );
     }
     // The three realization jobs ran at the same time on the one cache (no global lock
     // serialized them): some task of each overlaps a task of another.
@@ -189,7 +246,10 @@ fn per_realization_jobs_fill_the_cache_concurrently_without_duplicating_work() {
     let spans: Vec<(u128, u128)> = ["1001", "1002", "1003"].iter().map(|j| busy(j)).collect();
     for a in 0..3 {
         for b in a + 1..3 {
-            assert!(spans[a].0 < spans[b].1 && spans[b].0 < spans[a].1, "jobs {a} and {b} did not overlap: {spans:?}");
+            assert!(
+                spans[a].0 < spans[b].1 && spans[b].0 < spans[a].1,
+                "jobs {a} and {b} did not overlap: {spans:?}"
+            );
         }
     }
     // Publishing happened in the gathering job.
@@ -201,7 +261,14 @@ fn per_realization_jobs_fill_the_cache_concurrently_without_duplicating_work() {
 
     // Submitting again: nothing is left to do, so no job.
     let mut sb = Sbatch::locate(Some(&fake.sbatch)).unwrap();
-    let again = slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &options(&s, Granularity::Realization, "sub2"), Some(&mut sb)).unwrap();
+    let again = slurm::submit(
+        &plan,
+        &s.pipeline(),
+        &StandIn::default(),
+        &options(&s, Granularity::Realization, "sub2"),
+        Some(&mut sb),
+    )
+    .unwrap();
     assert!(again.jobs.is_empty() && again.cached.len() == plan.tasks().len());
     assert_eq!(fake.calls().len(), 4);
 }
@@ -217,12 +284,14 @@ fn per_task_jobs_mirror_the_plan_edges_and_run_in_afterok_order() {
 
     // From the arguments sbatch actually received: each task's job runs after exactly the jobs
     // of the tasks it reads in the plan.
-    let by_script: BTreeMap<String, &slurm::JobRecord> = rec.jobs.iter().map(|j| (j.script.display().to_string(), j)).collect();
+    let by_script: BTreeMap<String, &slurm::JobRecord> =
+        rec.jobs.iter().map(|j| (j.script.display().to_string(), j)).collect();
     let owner = job_of_task(&rec);
     for c in fake.calls() {
         let job = by_script[c.script()];
         let i = plan.find(&job.tasks[0]).unwrap();
-        let want: BTreeSet<&str> = plan.deps(i).iter().map(|&d| owner[&plan.tasks()[d].name].as_str()).collect();
+        let want: BTreeSet<&str> =
+            plan.deps(i).iter().map(|&d| owner[&plan.tasks()[d].name].as_str()).collect();
         let got: BTreeSet<String> = c.afterok().into_iter().collect();
         assert_eq!(got.iter().map(String::as_str).collect::<BTreeSet<_>>(), want, "{}", job.name);
         assert_eq!(c.args.contains(&"--kill-on-invalid-dep=yes".to_string()), !want.is_empty());
@@ -232,7 +301,12 @@ fn per_task_jobs_mirror_the_plan_edges_and_run_in_afterok_order() {
     assert_eq!(at.len(), plan.tasks().len());
     for (i, t) in plan.tasks().iter().enumerate() {
         for &d in plan.deps(i) {
-            assert!(at[plan.tasks()[d].name.as_str()].end <= at[t.name.as_str()].start, "{} started before {} ended", t.name, plan.tasks()[d].name);
+            assert!(
+                at[plan.tasks()[d].name.as_str()].end <= at[t.name.as_str()].start,
+                "{} started before {} ended",
+                t.name,
+                plan.tasks()[d].name
+            );
         }
     }
     assert_every_task_cached_and_a_rerun_executes_nothing(&s);
@@ -242,7 +316,12 @@ fn per_task_jobs_mirror_the_plan_edges_and_run_in_afterok_order() {
 fn dry_run_writes_scripts_and_a_submit_script_with_the_same_graph() {
     let s = Scratch::new();
     let fake = FakeSlurm::new(&s.dir.path().join("slurm"));
-    let o = SlurmOptions { dry_run: true, partition: Some("debug".into()), account: Some("proj1".into()), ..options(&s, Granularity::Realization, "dry") };
+    let o = SlurmOptions {
+        dry_run: true,
+        partition: Some("debug".into()),
+        account: Some("proj1".into()),
+        ..options(&s, Granularity::Realization, "dry")
+    };
     let rec = slurm::submit(&s.plan(None), &s.pipeline(), &StandIn::default(), &o, None).unwrap();
     assert!(rec.dry_run && !rec.complete && rec.job_ids().is_empty());
     assert_eq!(rec.jobs.len(), 4);
@@ -250,17 +329,30 @@ fn dry_run_writes_scripts_and_a_submit_script_with_the_same_graph() {
     for j in &rec.jobs {
         let text = std::fs::read_to_string(&j.script).unwrap();
         assert!(text.starts_with("#!/bin/bash\n#SBATCH --job-name="), "{text}");
-        for l in ["#SBATCH --partition=debug", "#SBATCH --account=proj1", "#SBATCH --time=0:10:00", "--profile small", "-j \"${SLURM_CPUS_PER_TASK:-1}\""] {
+        for l in [
+            "#SBATCH --partition=debug",
+            "#SBATCH --account=proj1",
+            "#SBATCH --time=0:10:00",
+            "--profile small",
+            "-j \"${SLURM_CPUS_PER_TASK:-1}\"",
+        ] {
             assert!(text.contains(l), "{l} missing:\n{text}");
         }
         assert_eq!(text.matches("--target ").count(), j.tasks.len());
     }
     assert!(!o.out_dir.join("jobs.tsv").exists());
     let printed = slurm::render(&rec, &o.out_dir);
-    assert!(printed.contains("4 job(s) planned (dry run, nothing submitted) for 25 task(s)"), "{printed}");
+    assert!(
+        printed.contains("4 job(s) planned (dry run, nothing submitted) for 25 task(s)"),
+        "{printed}"
+    );
 
     // submit.sh, run by hand with the fake sbatch, submits the same graph.
-    let out = std::process::Command::new("bash").arg(o.out_dir.join("submit.sh")).env("SBATCH", &fake.sbatch).output().unwrap();
+    let out = std::process::Command::new("bash")
+        .arg(o.out_dir.join("submit.sh"))
+        .env("SBATCH", &fake.sbatch)
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let calls = fake.calls();
     assert_eq!(calls.len(), 4);
@@ -283,7 +375,8 @@ fn a_rejected_or_garbled_submission_is_recorded_up_to_where_it_stopped() {
     let plan = s.plan(None);
     let mut sb = Sbatch::locate(Some(&fake.sbatch)).unwrap();
     let o = options(&s, Granularity::Task, "sub");
-    let e = slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &o, Some(&mut sb)).unwrap_err();
+    let e =
+        slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &o, Some(&mut sb)).unwrap_err();
     let msg = e.to_string();
     assert!(matches!(e, SlurmError::Partial { submitted: 2, total: 25, .. }), "{msg}");
     assert!(msg.contains("Invalid account") && msg.contains("exit status: 1"), "{msg}");
@@ -291,19 +384,30 @@ fn a_rejected_or_garbled_submission_is_recorded_up_to_where_it_stopped() {
     assert_eq!(rec.job_ids(), vec!["1001", "1002"]);
     assert_eq!(rec.error.as_deref().map(|e| e.contains("Invalid account")), Some(true));
     let tsv = std::fs::read_to_string(o.out_dir.join("jobs.tsv")).unwrap();
-    assert_eq!(tsv.lines().map(|l| l.split('\t').next().unwrap()).collect::<Vec<_>>(), vec!["1001", "1002"]);
-    assert!(std::fs::read_to_string(o.out_dir.join("cancel.sh")).unwrap().contains("scancel 1001 1002"));
+    assert_eq!(
+        tsv.lines().map(|l| l.split('\t').next().unwrap()).collect::<Vec<_>>(),
+        vec!["1001", "1002"]
+    );
+    assert!(std::fs::read_to_string(o.out_dir.join("cancel.sh"))
+        .unwrap()
+        .contains("scancel 1001 1002"));
 
     std::fs::remove_file(fake.state.join("fail_at")).unwrap();
     fake.print("queued, thank you\n");
     let o = options(&s, Granularity::Task, "sub2");
-    let e = slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &o, Some(&mut sb)).unwrap_err();
-    assert!(e.to_string().contains("printed \"queued, thank you\\n\"") && e.to_string().contains("expected a job id"), "{e}");
+    let e =
+        slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &o, Some(&mut sb)).unwrap_err();
+    assert!(
+        e.to_string().contains("printed \"queued, thank you\\n\"")
+            && e.to_string().contains("expected a job id"),
+        "{e}"
+    );
     assert!(matches!(e, SlurmError::Partial { submitted: 0, .. }));
 
     // An unknown target is bad input and writes nothing.
     let o = SlurmOptions { targets: vec!["fig9".into()], ..options(&s, Granularity::Task, "sub3") };
-    let e = slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &o, Some(&mut sb)).unwrap_err();
+    let e =
+        slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &o, Some(&mut sb)).unwrap_err();
     assert!(e.is_bad_input() && e.to_string().contains("unknown target `fig9`"), "{e}");
     assert!(!o.out_dir.exists());
 }
@@ -315,20 +419,51 @@ fn a_failed_job_cancels_its_dependents_and_a_resubmission_does_only_the_rest() {
     let log = s.dir.path().join("tasks.log");
     let plan = s.plan(None);
     let mut sb = Sbatch::locate(Some(&fake.sbatch)).unwrap();
-    let rec = slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &options(&s, Granularity::Realization, "sub"), Some(&mut sb)).unwrap();
+    let rec = slurm::submit(
+        &plan,
+        &s.pipeline(),
+        &StandIn::default(),
+        &options(&s, Granularity::Realization, "sub"),
+        Some(&mut sb),
+    )
+    .unwrap();
     let bad = "relax/tetrahedron/N8/seed2/variable/step1";
     let fail = PathBuf::from(bad);
     let (ok, status) = fake.run(&[(LOG_ENV, &log), ("PIPELINE_SLURM_FAIL_ON", &fail)]);
     assert!(!ok);
     // Job 1 (seed 2) fails, so the gathering job is cancelled; the other realizations finish.
-    assert_eq!(status.lines().take(4).collect::<Vec<_>>(), vec!["1001 0", "1002 1", "1003 0", "1004 cancelled"], "{status}");
+    assert_eq!(
+        status.lines().take(4).collect::<Vec<_>>(),
+        vec!["1001 0", "1002 1", "1003 0", "1004 cancelled"],
+        "{status}"
+    );
     let log_text = std::fs::read_to_string(&rec.jobs[1].log).unwrap();
     assert!(log_text.contains(&format!("FAILED {bad}: stand-in failure")), "{log_text}");
 
     // A new submission covers exactly the failed task, what it skipped, and the gathering.
-    let again = slurm::submit(&plan, &s.pipeline(), &StandIn::default(), &options(&s, Granularity::Realization, "sub2"), Some(&mut sb)).unwrap();
-    let todo: BTreeSet<&str> = again.jobs.iter().flat_map(|j| j.tasks.iter().map(String::as_str)).collect();
-    let want: BTreeSet<&str> = [bad, "relax/tetrahedron/N8/seed2/variable/step2", "phi_j/tetrahedron/N8/seed2/variable", "aggregate/tiny", "aggregate/tiny-shear", "figure/order", "figure/phi", "figure/shear", "tables", "report"].into();
+    let again = slurm::submit(
+        &plan,
+        &s.pipeline(),
+        &StandIn::default(),
+        &options(&s, Granularity::Realization, "sub2"),
+        Some(&mut sb),
+    )
+    .unwrap();
+    let todo: BTreeSet<&str> =
+        again.jobs.iter().flat_map(|j| j.tasks.iter().map(String::as_str)).collect();
+    let want: BTreeSet<&str> = [
+        bad,
+        "relax/tetrahedron/N8/seed2/variable/step2",
+        "phi_j/tetrahedron/N8/seed2/variable",
+        "aggregate/tiny",
+        "aggregate/tiny-shear",
+        "figure/order",
+        "figure/phi",
+        "figure/shear",
+        "tables",
+        "report",
+    ]
+    .into();
     assert_eq!(todo, want);
     let (ok, status) = fake.run(&[(LOG_ENV, &log)]);
     assert!(ok, "{status}");
@@ -351,13 +486,27 @@ fn real_slurm_runs_the_submission() {
     assert_eq!(ids.len(), 4);
     let t0 = std::time::Instant::now();
     let states = cluster.wait(&ids, std::time::Duration::from_secs(180));
-    assert!(states.values().all(|v| v == "COMPLETED"), "{states:?}\n{}", std::fs::read_to_string(&rec.jobs[0].log).unwrap_or_default());
+    assert!(
+        states.values().all(|v| v == "COMPLETED"),
+        "{states:?}\n{}",
+        std::fs::read_to_string(&rec.jobs[0].log).unwrap_or_default()
+    );
     let ran = task_log(&s.dir.path().join("tasks.log"));
     let owner = job_of_task(&rec);
-    assert_eq!(ran.len(), plan.tasks().len(), "{}", std::fs::read_to_string(&rec.jobs[0].log).unwrap_or_default());
+    assert_eq!(
+        ran.len(),
+        plan.tasks().len(),
+        "{}",
+        std::fs::read_to_string(&rec.jobs[0].log).unwrap_or_default()
+    );
     for r in &ran {
         assert_eq!(owner[&r.name], r.job, "{}", r.name);
     }
     assert_every_task_cached_and_a_rerun_executes_nothing(&s);
-    eprintln!("real Slurm: {} jobs ({}) done in {:.1} s", rec.jobs.len(), ids.join(","), t0.elapsed().as_secs_f64());
+    eprintln!(
+        "real Slurm: {} jobs ({}) done in {:.1} s",
+        rec.jobs.len(),
+        ids.join(","),
+        t0.elapsed().as_secs_f64()
+    );
 }

@@ -15,8 +15,8 @@ use std::path::{Path, PathBuf};
 
 use report::chart::{Figure, Thumbnail, PALETTE};
 use report::figures::{self, ClusterBins, Group, MethodRun, ScatterData, SmallS2Window, XyPoint};
-use report::scene::{unit_cube_faces, Scene, SceneGrain};
 use report::result_tables::{MethodRow, PackingRow};
+use report::scene::{unit_cube_faces, Scene, SceneGrain};
 use report::{Table, Value};
 
 fn num(t: &Table, c: &str, i: usize) -> f64 {
@@ -36,14 +36,22 @@ fn text(t: &Table, c: &str, i: usize) -> String {
 /// Rotate v by the unit quaternion q = [w, i, j, k]: v + 2 w (u × v) + 2 u × (u × v).
 fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
     let (w, u) = (q[0], [q[1], q[2], q[3]]);
-    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    };
     let t = cross(u, v);
     let t2 = cross(u, t);
-    [v[0] + 2.0 * (w * t[0] + t2[0]), v[1] + 2.0 * (w * t[1] + t2[1]), v[2] + 2.0 * (w * t[2] + t2[2])]
+    [
+        v[0] + 2.0 * (w * t[0] + t2[0]),
+        v[1] + 2.0 * (w * t[1] + t2[1]),
+        v[2] + 2.0 * (w * t[2] + t2[2]),
+    ]
 }
 
 fn thumbs(path: &Path, bins: &ClusterBins) -> Vec<Thumbnail> {
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).expect("read thumbnails")).expect("parse thumbnails");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).expect("read thumbnails"))
+            .expect("parse thumbnails");
     let radius = (3.0 / (4.0 * std::f64::consts::PI)).cbrt();
     let f = |v: &serde_json::Value| v.as_f64().unwrap_or(0.0);
     json.as_array()
@@ -62,15 +70,33 @@ fn thumbs(path: &Path, bins: &ClusterBins) -> Vec<Thumbnail> {
                     }
                     let q = &t["orientations"][k];
                     let q = [f(&q[0]), f(&q[1]), f(&q[2]), f(&q[3])];
-                    let faces = unit_cube_faces([0.0; 3]).into_iter().map(|fc| fc.into_iter().map(|v| { let x = rotate(q, v); [x[0] + c[0], x[1] + c[1], x[2] + c[2]] }).collect()).collect();
-                    SceneGrain::polyhedron(faces, bins.index(t["cluster_size"][k].as_u64().unwrap_or(1).max(1) as usize))
+                    let faces = unit_cube_faces([0.0; 3])
+                        .into_iter()
+                        .map(|fc| {
+                            fc.into_iter()
+                                .map(|v| {
+                                    let x = rotate(q, v);
+                                    [x[0] + c[0], x[1] + c[1], x[2] + c[2]]
+                                })
+                                .collect()
+                        })
+                        .collect();
+                    SceneGrain::polyhedron(
+                        faces,
+                        bins.index(t["cluster_size"][k].as_u64().unwrap_or(1).max(1) as usize),
+                    )
                 })
                 .collect();
             let lat = &t["lattice"];
             let lv = |c: usize| [f(&lat[c][0]), f(&lat[c][1]), f(&lat[c][2])];
             let phi = t["phi_j"].as_f64().map(|p| format!("\nφ_J = {p:.4}")).unwrap_or_default();
             Thumbnail {
-                label: format!("{kind}, N = {}, seed {}, {} cell{phi}", t["n"], t["seed"], t["cell"].as_str().unwrap_or("")),
+                label: format!(
+                    "{kind}, N = {}, seed {}, {} cell{phi}",
+                    t["n"],
+                    t["seed"],
+                    t["cell"].as_str().unwrap_or("")
+                ),
                 scene: Scene { grains, lattice: Some([lv(0), lv(1), lv(2)]), origin: [0.0; 3] },
             }
         })
@@ -84,14 +110,17 @@ fn main() {
         std::process::exit(2);
     }
     let (data, out) = (PathBuf::from(&args[1]), PathBuf::from(&args[2]));
-    let pk = Table::read_parquet(&PackingRow::SPEC, &data.join("packings.parquet")).expect("packings");
+    let pk =
+        Table::read_parquet(&PackingRow::SPEC, &data.join("packings.parquet")).expect("packings");
     // Jammed cubes: the highest p_ext of each (N, seed, cell), analysed rows only.
     let mut top: BTreeMap<(u64, u64, String), usize> = BTreeMap::new();
     for i in 0..pk.len() {
         if text(&pk, "shape", i) != "cube" || num(&pk, "t_order", i).is_nan() {
             continue;
         }
-        let e = top.entry((num(&pk, "n", i) as u64, num(&pk, "seed", i) as u64, text(&pk, "cell", i))).or_insert(i);
+        let e = top
+            .entry((num(&pk, "n", i) as u64, num(&pk, "seed", i) as u64, text(&pk, "cell", i)))
+            .or_insert(i);
         if num(&pk, "p_ext", i) > num(&pk, "p_ext", *e) {
             *e = i;
         }
@@ -99,16 +128,35 @@ fn main() {
     let mut by_n: BTreeMap<u64, (Vec<XyPoint>, Vec<XyPoint>)> = BTreeMap::new();
     for (&(n, _, _), &i) in &top {
         let e = by_n.entry(n).or_default();
-        let open = matches!(pk.column("phi_j_reliable").map(|c| c.get(i)), Some(Value::Bool(false)));
-        e.0.push(XyPoint { x: num(&pk, "phi_j", i), y: num(&pk, "s2_literal", i), x_err: Some(num(&pk, "phi_j_err", i)), y_err: None, open });
+        let open =
+            matches!(pk.column("phi_j_reliable").map(|c| c.get(i)), Some(Value::Bool(false)));
+        e.0.push(XyPoint {
+            x: num(&pk, "phi_j", i),
+            y: num(&pk, "s2_literal", i),
+            x_err: Some(num(&pk, "phi_j_err", i)),
+            y_err: None,
+            open,
+        });
         e.1.push(XyPoint::new(num(&pk, "s2_literal", i), num(&pk, "z_ff", i)));
     }
     let bins = ClusterBins::default();
-    let mut a = ScatterData { groups: by_n.iter().map(|(n, (p, _))| Group { label: format!("N = {n}"), points: p.clone() }).collect(), ..Default::default() };
+    let mut a = ScatterData {
+        groups: by_n
+            .iter()
+            .map(|(n, (p, _))| Group { label: format!("N = {n}"), points: p.clone() })
+            .collect(),
+        ..Default::default()
+    };
     if let Some(p) = args.get(3) {
         a.thumbnails = thumbs(Path::new(p), &bins);
     }
-    let b = ScatterData { groups: by_n.iter().map(|(n, (_, p))| Group { label: format!("N = {n}"), points: p.clone() }).collect(), ..Default::default() };
+    let b = ScatterData {
+        groups: by_n
+            .iter()
+            .map(|(n, (_, p))| Group { label: format!("N = {n}"), points: p.clone() })
+            .collect(),
+        ..Default::default()
+    };
     println!("{}", figures::fig5a(&out, &a, &bins).expect("fig5a").display());
     println!("{}", figures::fig5b(&out, &b, &SmallS2Window::default()).expect("fig5b").display());
     let m = Table::read_parquet(&MethodRow::SPEC, &data.join("methods.parquet")).expect("methods");

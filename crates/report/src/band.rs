@@ -46,11 +46,7 @@ impl Band {
         half_width: f64,
         colour: Colour,
     ) -> Self {
-        let h = if half_width.is_finite() {
-            half_width.abs()
-        } else {
-            0.0
-        };
+        let h = if half_width.is_finite() { half_width.abs() } else { 0.0 };
         Band {
             label: label.into(),
             axis,
@@ -118,11 +114,7 @@ pub(crate) fn centre_samples(
     let along = |r: (f64, f64), k: usize| r.0 + (r.1 - r.0) * k as f64 / 20.0;
     let mut out = Vec::new();
     for b in bands {
-        let axis = if b.axis == BandAxis::X {
-            axes.0
-        } else {
-            axes.1
-        };
+        let axis = if b.axis == BandAxis::X { axes.0 } else { axes.1 };
         let Some((_, _, Some(c))) = b.to_plot(axis) else {
             continue;
         };
@@ -140,10 +132,7 @@ pub(crate) fn centre_samples(
 /// Fill and line styles of a band of colour `c`.
 pub(crate) fn styles(c: Colour) -> (ShapeStyle, ShapeStyle) {
     let rgb = c.rgb();
-    (
-        rgb.mix(0.16).filled(),
-        ShapeStyle::from(rgb.mix(0.9)).stroke_width(2),
-    )
+    (rgb.mix(0.16).filled(), ShapeStyle::from(rgb.mix(0.9)).stroke_width(2))
 }
 
 /// Draw `bands` on a chart whose plot coordinates span `xr` × `yr` (the axes as given);
@@ -161,11 +150,7 @@ where
     let (xr, yr) = ranges;
     let mut labelled = false;
     for b in bands {
-        let axis = if b.axis == BandAxis::X {
-            axes.0
-        } else {
-            axes.1
-        };
+        let axis = if b.axis == BandAxis::X { axes.0 } else { axes.1 };
         let Some((lo, hi, c)) = b.to_plot(axis) else {
             continue;
         };
@@ -192,9 +177,7 @@ where
                     .draw_series(DashedLineSeries::new(seg(c), 7, 4, line))
                     .map_err(|e| e.to_string())?
             } else {
-                chart
-                    .draw_series(LineSeries::new(seg(c), line))
-                    .map_err(|e| e.to_string())?
+                chart.draw_series(LineSeries::new(seg(c), line)).map_err(|e| e.to_string())?
             });
         }
         if let (Some(anno), false) = (anno, b.label.is_empty()) {
@@ -246,13 +229,7 @@ mod tests {
     fn a_band_spans_its_data_interval_and_widens_the_axis() {
         let mut p = Panel::new("P", Axis::linear("x", ""), Axis::linear("y", ""))
             .with(Series::scatter("data", vec![(0.0, 0.5), (1.0, 1.0)]));
-        p.bands.push(Band::around(
-            "baseline",
-            BandAxis::Y,
-            0.2,
-            0.1,
-            Colour::Palette(2),
-        ));
+        p.bands.push(Band::around("baseline", BandAxis::Y, 0.2, 0.1, Colour::Palette(2)));
         let svg = render_svg(&Figure::new("t", "T", vec![p], 1)).unwrap();
         assert!(svg.contains("baseline"), "legend entry");
         let rects = band_rects(&svg);
@@ -262,25 +239,16 @@ mod tests {
         let (y0, y1) = (tick_y(&svg, "0.2"), tick_y(&svg, "0.4"));
         let px = |v: f64| y0 + (y1 - y0) * (v - 0.2) / 0.2;
         assert!((top - px(0.3)).abs() < 2.0, "top {top} vs {}", px(0.3));
-        assert!(
-            (top + height - px(0.1)).abs() < 2.0,
-            "bottom {} vs {}",
-            top + height,
-            px(0.1)
-        );
+        assert!((top + height - px(0.1)).abs() < 2.0, "bottom {} vs {}", top + height, px(0.1));
     }
 
     #[test]
     fn a_line_without_width_has_no_strip_and_log_axes_clip() {
         let mut p = Panel::new("P", Axis::log("x", ""), Axis::linear("y", ""))
             .with(Series::scatter("", vec![(1.0, 0.0), (100.0, 1.0)]));
-        p.bands
-            .push(Band::line("", BandAxis::X, 10.0, Colour::Black));
+        p.bands.push(Band::line("", BandAxis::X, 10.0, Colour::Black));
         // Lower end below the log axis' domain: clipped to the upper end.
-        let b = Band {
-            lo: -1.0,
-            ..Band::around("", BandAxis::X, 5.0, 1.0, Colour::Grey)
-        };
+        let b = Band { lo: -1.0, ..Band::around("", BandAxis::X, 5.0, 1.0, Colour::Grey) };
         assert_eq!(
             b.to_plot(&Axis::log("x", "")),
             Some((6f64.log10(), 6f64.log10(), Some(5f64.log10())))

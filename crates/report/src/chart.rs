@@ -322,17 +322,32 @@ pub struct TitleLines {
 impl TitleLines {
     pub fn new(title: &str, width: f64, size: u32) -> Self {
         let font_px = f64::from(size) / SVG_FONT_SCALE;
-        TitleLines { lines: wrap(title, width.max(1.0), font_px), line_px: (1.25 * font_px).ceil() as u32, size }
+        TitleLines {
+            lines: wrap(title, width.max(1.0), font_px),
+            line_px: (1.25 * font_px).ceil() as u32,
+            size,
+        }
     }
     /// Height of the lines, px.
     pub fn height(&self) -> u32 {
         self.lines.len() as u32 * self.line_px
     }
     /// Draw the lines centred on x = `cx`, the first one's top at `top`.
-    fn draw(&self, area: &Area, cx: i32, top: i32, derr: &dyn Fn(&dyn std::fmt::Display) -> FigureError) -> Result<(), FigureError> {
+    fn draw(
+        &self,
+        area: &Area,
+        cx: i32,
+        top: i32,
+        derr: &dyn Fn(&dyn std::fmt::Display) -> FigureError,
+    ) -> Result<(), FigureError> {
         for (k, line) in self.lines.iter().enumerate() {
             let y = top + (k as u32 * self.line_px) as i32;
-            area.draw(&Text::new(line.clone(), (cx, y), text_style(self.size, Pos::new(HPos::Center, VPos::Top)))).map_err(|e| derr(&e))?;
+            area.draw(&Text::new(
+                line.clone(),
+                (cx, y),
+                text_style(self.size, Pos::new(HPos::Center, VPos::Top)),
+            ))
+            .map_err(|e| derr(&e))?;
         }
         Ok(())
     }
@@ -357,7 +372,12 @@ pub fn render_svg(fig: &Figure) -> Result<String, FigureError> {
         let root = SVGBackend::with_string(&mut out, (fig.width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| derr(&e))?;
         let (title_area, rest) = root.split_vertically(title_h);
-        title.draw(&title_area, fig.width as i32 / 2, ((title_h - title.height()) / 2) as i32, &derr)?;
+        title.draw(
+            &title_area,
+            fig.width as i32 / 2,
+            ((title_h - title.height()) / 2) as i32,
+            &derr,
+        )?;
         let (panels_area, thumbs_area) = rest.split_vertically(rows * fig.panel_height);
         let areas = panels_area.split_evenly((rows as usize, cols));
         for (panel, area) in fig.panels.iter().zip(areas.iter()) {
@@ -414,8 +434,16 @@ fn prepare(panel: &Panel) -> (Vec<Prepared>, usize) {
             for (i, &(x, y)) in s.points.iter().enumerate() {
                 match (panel.x.to_plot(x), panel.y.to_plot(y)) {
                     (Some(px), Some(py)) => {
-                        let xe = err_interval(&panel.x, x, s.x_err.as_ref().and_then(|v| v.get(i).copied()));
-                        let ye = err_interval(&panel.y, y, s.y_err.as_ref().and_then(|v| v.get(i).copied()));
+                        let xe = err_interval(
+                            &panel.x,
+                            x,
+                            s.x_err.as_ref().and_then(|v| v.get(i).copied()),
+                        );
+                        let ye = err_interval(
+                            &panel.y,
+                            y,
+                            s.y_err.as_ref().and_then(|v| v.get(i).copied()),
+                        );
                         pts.push((px, py, xe, ye));
                     }
                     _ => dropped += 1,
@@ -504,9 +532,20 @@ pub fn ticks(r: (f64, f64), scale: Scale) -> (Vec<f64>, Vec<f64>, f64) {
         let raw = (hi - lo) / 5.0;
         let mag = 10f64.powf(raw.log10().floor());
         let f = raw / mag;
-        let step = mag * if f < 1.5 { 1.0 } else if f < 3.0 { 2.0 } else if f < 7.0 { 5.0 } else { 10.0 };
+        let step = mag
+            * if f < 1.5 {
+                1.0
+            } else if f < 3.0 {
+                2.0
+            } else if f < 7.0 {
+                5.0
+            } else {
+                10.0
+            };
         let at = |k: f64| if (k * step).abs() < 1e-9 * step { 0.0 } else { k * step };
-        let bold: Vec<f64> = ((lo / step).ceil() as i64..=(hi / step).floor() as i64).map(|k| at(k as f64)).collect();
+        let bold: Vec<f64> = ((lo / step).ceil() as i64..=(hi / step).floor() as i64)
+            .map(|k| at(k as f64))
+            .collect();
         let half = step / 2.0;
         let light: Vec<f64> = ((lo / half).ceil() as i64..=(hi / half).floor() as i64)
             .filter(|k| k % 2 != 0)
@@ -542,7 +581,8 @@ pub fn ticks(r: (f64, f64), scale: Scale) -> (Vec<f64>, Vec<f64>, f64) {
                     // Fewer than three of 1, 2, 5 × 10^k in range (e.g. N = 100 … 400, where
                     // 400 would go unlabelled): linear ticks of the values, mapped back.
                     let (b, l, _) = nice(10f64.powf(lo), 10f64.powf(hi));
-                    let f = |v: Vec<f64>| v.into_iter().filter(|x| *x > 0.0).map(f64::log10).collect();
+                    let f =
+                        |v: Vec<f64>| v.into_iter().filter(|x| *x > 0.0).map(f64::log10).collect();
                     (f(b), f(l), 1.0)
                 }
             }
@@ -589,8 +629,16 @@ pub fn fmt_num(v: f64) -> String {
     if (1e-3..1e5).contains(&a) {
         let decimals = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
         let s = format!("{v:.decimals$}");
-        let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
-        if s == "-0" { "0".into() } else { s }
+        let s = if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        };
+        if s == "-0" {
+            "0".into()
+        } else {
+            s
+        }
     } else {
         let s = format!("{v:.2e}");
         let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
@@ -601,7 +649,12 @@ pub fn fmt_num(v: f64) -> String {
 
 /// Number of points in each corner band (order: upper right, upper left, lower right, lower
 /// left); `band` = (width, height) of the legend box as fractions of the plot.
-fn corner_counts(prepared: &[&Prepared], xr: (f64, f64), yr: (f64, f64), band: (f64, f64)) -> [usize; 4] {
+fn corner_counts(
+    prepared: &[&Prepared],
+    xr: (f64, f64),
+    yr: (f64, f64),
+    band: (f64, f64),
+) -> [usize; 4] {
     let mut counts = [0usize; 4];
     for &(x, y, _, _) in prepared.iter().flat_map(|p| &p.pts) {
         let fx = (x - xr.0) / (xr.1 - xr.0);
@@ -635,14 +688,23 @@ const SIDE_LEGEND_TEXT_X: f64 = 36.0;
 fn legend_labels(panel: &Panel) -> Vec<String> {
     let bands = panel.bands.iter().map(|b| b.label.clone());
     let lines = panel.hlines.iter().map(|(l, _)| l.clone());
-    bands.chain(lines).filter(|l| !l.is_empty()).chain(panel.series.iter().filter_map(|s| s.label.clone())).collect()
+    bands
+        .chain(lines)
+        .filter(|l| !l.is_empty())
+        .chain(panel.series.iter().filter_map(|s| s.label.clone()))
+        .collect()
 }
 
 /// The legend as a column beside the plot: per entry a sample (line, and marker if the series
 /// has one; grey dashed for reference lines) and the label, 20 px apart from below the title.
 fn draw_side_legend(area: &Area, panel: &Panel, figure: &str) -> Result<(), FigureError> {
-    let derr = |e: &dyn std::fmt::Display| FigureError::Draw { figure: figure.to_string(), message: e.to_string() };
-    let style = TextStyle::from((FONT, SIDE_LEGEND_FONT_PX * SVG_FONT_SCALE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+    let derr = |e: &dyn std::fmt::Display| FigureError::Draw {
+        figure: figure.to_string(),
+        message: e.to_string(),
+    };
+    let style = TextStyle::from((FONT, SIDE_LEGEND_FONT_PX * SVG_FONT_SCALE).into_font())
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Left, VPos::Center));
     let mut y = 56;
     for b in panel.bands.iter().filter(|b| !b.label.is_empty()) {
         let (fill, line) = band::styles(b.colour);
@@ -650,21 +712,25 @@ fn draw_side_legend(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figu
             area.draw(&Rectangle::new([(6, y - 5), (26, y + 5)], fill)).map_err(|e| derr(&e))?;
         }
         area.draw(&PathElement::new(vec![(6, y), (26, y)], line)).map_err(|e| derr(&e))?;
-        area.draw(&Text::new(b.label.clone(), (SIDE_LEGEND_TEXT_X as i32, y), style.clone())).map_err(|e| derr(&e))?;
+        area.draw(&Text::new(b.label.clone(), (SIDE_LEGEND_TEXT_X as i32, y), style.clone()))
+            .map_err(|e| derr(&e))?;
         y += 20;
     }
     let grey = ShapeStyle::from(RGBColor(128, 128, 128)).stroke_width(1);
     for (label, _) in panel.hlines.iter().filter(|(l, _)| !l.is_empty()) {
         area.draw(&PathElement::new(vec![(6, y), (12, y)], grey)).map_err(|e| derr(&e))?;
         area.draw(&PathElement::new(vec![(18, y), (26, y)], grey)).map_err(|e| derr(&e))?;
-        area.draw(&Text::new(label.clone(), (SIDE_LEGEND_TEXT_X as i32, y), style.clone())).map_err(|e| derr(&e))?;
+        area.draw(&Text::new(label.clone(), (SIDE_LEGEND_TEXT_X as i32, y), style.clone()))
+            .map_err(|e| derr(&e))?;
         y += 20;
     }
     for s in panel.series.iter().filter(|s| s.label.is_some()) {
         let rgb = s.colour.rgb();
         let line = ShapeStyle::from(rgb).stroke_width(2);
         match s.line {
-            LineKind::Solid => area.draw(&PathElement::new(vec![(6, y), (26, y)], line)).map_err(|e| derr(&e))?,
+            LineKind::Solid => {
+                area.draw(&PathElement::new(vec![(6, y), (26, y)], line)).map_err(|e| derr(&e))?
+            }
             LineKind::Dashed => {
                 area.draw(&PathElement::new(vec![(6, y), (12, y)], line)).map_err(|e| derr(&e))?;
                 area.draw(&PathElement::new(vec![(20, y), (26, y)], line)).map_err(|e| derr(&e))?;
@@ -672,11 +738,20 @@ fn draw_side_legend(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figu
             LineKind::None => {}
         }
         match s.marker {
-            Marker::Filled => area.draw(&Circle::new((16, y), 4, ShapeStyle::from(rgb).filled())).map_err(|e| derr(&e))?,
-            Marker::Hollow => area.draw(&Circle::new((16, y), 4, ShapeStyle::from(rgb).stroke_width(2))).map_err(|e| derr(&e))?,
+            Marker::Filled => area
+                .draw(&Circle::new((16, y), 4, ShapeStyle::from(rgb).filled()))
+                .map_err(|e| derr(&e))?,
+            Marker::Hollow => area
+                .draw(&Circle::new((16, y), 4, ShapeStyle::from(rgb).stroke_width(2)))
+                .map_err(|e| derr(&e))?,
             Marker::None => {}
         }
-        area.draw(&Text::new(s.label.clone().unwrap_or_default(), (SIDE_LEGEND_TEXT_X as i32, y), style.clone())).map_err(|e| derr(&e))?;
+        area.draw(&Text::new(
+            s.label.clone().unwrap_or_default(),
+            (SIDE_LEGEND_TEXT_X as i32, y),
+            style.clone(),
+        ))
+        .map_err(|e| derr(&e))?;
         y += 20;
     }
     Ok(())
@@ -694,7 +769,10 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
                 if e.len() != s.points.len() {
                     return Err(FigureError::LengthMismatch {
                         figure: figure.to_string(),
-                        what: format!("{what} of series {i} ({})", s.label.as_deref().unwrap_or("")),
+                        what: format!(
+                            "{what} of series {i} ({})",
+                            s.label.as_deref().unwrap_or("")
+                        ),
                         expected: s.points.len(),
                         got: e.len(),
                     });
@@ -711,9 +789,15 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         let top = 44 + title.height().saturating_sub(title.line_px) as i32;
         area.draw(&Rectangle::new([(70, top), (w as i32 - 20, h as i32 - 50)], BLACK.mix(0.4)))
             .map_err(|e| derr(&e))?;
-        let msg = panel.empty_message.clone().unwrap_or_else(|| format!("no data ({} vs {})", panel.y.description(), panel.x.description()));
-        area.draw(&Text::new(msg, (w as i32 / 2, h as i32 / 2), text_style(16, Pos::new(HPos::Center, VPos::Center))))
-            .map_err(|e| derr(&e))?;
+        let msg = panel.empty_message.clone().unwrap_or_else(|| {
+            format!("no data ({} vs {})", panel.y.description(), panel.x.description())
+        });
+        area.draw(&Text::new(
+            msg,
+            (w as i32 / 2, h as i32 / 2),
+            text_style(16, Pos::new(HPos::Center, VPos::Center)),
+        ))
+        .map_err(|e| derr(&e))?;
         return Ok(());
     }
     let mut xs = Vec::new();
@@ -749,7 +833,12 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
     );
     // Reference bands count as data where their centre lines cross the plot, so that the
     // legend does not sit on them.
-    let band_pts = Prepared { pts: band::centre_samples(&panel.bands, (&panel.x, &panel.y), (xr, yr)).into_iter().map(|(x, y)| (x, y, None, None)).collect() };
+    let band_pts = Prepared {
+        pts: band::centre_samples(&panel.bands, (&panel.x, &panel.y), (xr, yr))
+            .into_iter()
+            .map(|(x, y)| (x, y, None, None))
+            .collect(),
+    };
     let with_bands: Vec<&Prepared> = prepared.iter().chain(std::iter::once(&band_pts)).collect();
     let counts = corner_counts(&with_bands, xr, yr, band);
     let mut legend_pos = match panel.legend {
@@ -797,7 +886,11 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         .map_err(|e| derr(&e))?;
     let mut x_desc = panel.x.description();
     if dropped > 0 {
-        let why = if panel.x.scale == Scale::Log || panel.y.scale == Scale::Log { "non-finite or ≤ 0 on a log axis" } else { "non-finite" };
+        let why = if panel.x.scale == Scale::Log || panel.y.scale == Scale::Log {
+            "non-finite or ≤ 0 on a log axis"
+        } else {
+            "non-finite"
+        };
         let noun = if dropped == 1 { "point" } else { "points" };
         x_desc.push_str(&format!("   ({dropped} {noun} {why}, not shown)"));
     }
@@ -819,7 +912,8 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         .draw()
         .map_err(|e| derr(&e))?;
 
-    let mut any_label = band::draw(&mut chart, &panel.bands, (&panel.x, &panel.y), (xr, yr)).map_err(|e| derr(&e))?;
+    let mut any_label = band::draw(&mut chart, &panel.bands, (&panel.x, &panel.y), (xr, yr))
+        .map_err(|e| derr(&e))?;
     for (label, v) in &panel.hlines {
         if let Some(v) = panel.y.to_plot(*v) {
             let style = ShapeStyle::from(RGBColor(128, 128, 128)).stroke_width(1);
@@ -828,7 +922,8 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
                 .map_err(|e| derr(&e))?;
             if !label.is_empty() {
                 any_label = true;
-                anno.label(label.clone()).legend(move |(x, y)| PathElement::new(vec![(x - 10, y), (x + 10, y)], style));
+                anno.label(label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x - 10, y), (x + 10, y)], style));
             }
         }
     }
@@ -845,7 +940,9 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
                     vec![(x - cap_w, lo), (x + cap_w, lo)],
                     vec![(x - cap_w, hi), (x + cap_w, hi)],
                 ];
-                chart.draw_series(segs.into_iter().map(|v| PathElement::new(v, bar))).map_err(|e| derr(&e))?;
+                chart
+                    .draw_series(segs.into_iter().map(|v| PathElement::new(v, bar)))
+                    .map_err(|e| derr(&e))?;
             }
             if let Some((lo, hi)) = xe {
                 let segs = [
@@ -853,7 +950,9 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
                     vec![(lo, y - cap_h), (lo, y + cap_h)],
                     vec![(hi, y - cap_h), (hi, y + cap_h)],
                 ];
-                chart.draw_series(segs.into_iter().map(|v| PathElement::new(v, bar))).map_err(|e| derr(&e))?;
+                chart
+                    .draw_series(segs.into_iter().map(|v| PathElement::new(v, bar)))
+                    .map_err(|e| derr(&e))?;
             }
         }
         let line_style = ShapeStyle::from(rgb).stroke_width(2);
@@ -865,9 +964,19 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         };
         let mut anno = None;
         match s.line {
-            LineKind::Solid => anno = Some(chart.draw_series(LineSeries::new(xy.clone(), line_style)).map_err(|e| derr(&e))?),
+            LineKind::Solid => {
+                anno = Some(
+                    chart
+                        .draw_series(LineSeries::new(xy.clone(), line_style))
+                        .map_err(|e| derr(&e))?,
+                )
+            }
             LineKind::Dashed => {
-                anno = Some(chart.draw_series(DashedLineSeries::new(xy.clone(), 8, 5, line_style)).map_err(|e| derr(&e))?)
+                anno = Some(
+                    chart
+                        .draw_series(DashedLineSeries::new(xy.clone(), 8, 5, line_style))
+                        .map_err(|e| derr(&e))?,
+                )
             }
             LineKind::None => {}
         }
@@ -880,7 +989,8 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
         }
         if let (Some(anno), Some(label)) = (anno, &s.label) {
             any_label = true;
-            let legend_line = if s.line == LineKind::None { ShapeStyle::from(TRANSPARENT) } else { line_style };
+            let legend_line =
+                if s.line == LineKind::None { ShapeStyle::from(TRANSPARENT) } else { line_style };
             anno.label(label.clone()).legend(move |(x, y)| {
                 EmptyElement::at((x, y))
                     + PathElement::new(vec![(-10, 0), (10, 0)], legend_line)
@@ -891,7 +1001,11 @@ pub fn draw_panel(area: &Area, panel: &Panel, figure: &str) -> Result<(), Figure
     for a in &panel.annotations {
         if let (Some(x), Some(y)) = (panel.x.to_plot(a.x), panel.y.to_plot(a.y)) {
             chart
-                .draw_series(std::iter::once(Text::new(a.text.clone(), (x, y), text_style(13, Pos::new(HPos::Left, VPos::Bottom)))))
+                .draw_series(std::iter::once(Text::new(
+                    a.text.clone(),
+                    (x, y),
+                    text_style(13, Pos::new(HPos::Left, VPos::Bottom)),
+                )))
                 .map_err(|e| derr(&e))?;
         }
     }
@@ -977,36 +1091,60 @@ impl ThumbnailLayout {
 }
 
 fn draw_thumbnails(area: &Area, fig: &Figure, lay: &ThumbnailLayout) -> Result<(), FigureError> {
-    let derr = |e: &dyn std::fmt::Display| FigureError::Draw { figure: fig.id.clone(), message: e.to_string() };
+    let derr = |e: &dyn std::fmt::Display| FigureError::Draw {
+        figure: fig.id.clone(),
+        message: e.to_string(),
+    };
     let (_, h) = area.dim_in_pixel();
     let (grid, legend) = area.split_vertically(h - lay.legend_h);
     let cells = grid.split_evenly((lay.rows.max(1), lay.per_row));
     let palette: Vec<RGBColor> = fig.thumbnail_palette.iter().map(|(c, _)| *c).collect();
     let cap = &lay.captions;
     let pad = CaptionStyle::default().pad_px;
-    let caption_style = TextStyle::from((FONT, cap.font_px * SVG_FONT_SCALE).into_font()).color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top));
+    let caption_style = TextStyle::from((FONT, cap.font_px * SVG_FONT_SCALE).into_font())
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Center, VPos::Top));
     for ((t, cell), lines) in fig.thumbnails.iter().zip(cells.iter()).zip(&cap.lines) {
         let (cw, _) = cell.dim_in_pixel();
         for (j, line) in lines.iter().enumerate() {
             let y = (pad + j as f64 * cap.line_px).round() as i32;
-            cell.draw(&Text::new(line.clone(), (cw as i32 / 2, y), caption_style.clone())).map_err(|e| derr(&e))?;
+            cell.draw(&Text::new(line.clone(), (cw as i32 / 2, y), caption_style.clone()))
+                .map_err(|e| derr(&e))?;
         }
         let (_, body) = cell.split_vertically(cap.height_px);
         draw_scene(&body.margin(2, 6, 6, 6), &t.scene, &palette, &fig.view, &fig.id)?;
     }
     if lay.legend_h > 0 {
         let y_of = |row: usize| (LEGEND_ROW_PX / 2.0 + row as f64 * LEGEND_ROW_PX).round() as i32;
-        let title_style = TextStyle::from((FONT, LEGEND_TITLE_PX * SVG_FONT_SCALE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
-        let label_style = TextStyle::from((FONT, LEGEND_LABEL_PX * SVG_FONT_SCALE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+        let title_style = TextStyle::from((FONT, LEGEND_TITLE_PX * SVG_FONT_SCALE).into_font())
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Left, VPos::Center));
+        let label_style = TextStyle::from((FONT, LEGEND_LABEL_PX * SVG_FONT_SCALE).into_font())
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Left, VPos::Center));
         let (tx, trow) = lay.legend_x[0];
-        legend.draw(&Text::new(fig.thumbnail_legend_title.clone(), (tx.round() as i32, y_of(trow)), title_style)).map_err(|e| derr(&e))?;
+        legend
+            .draw(&Text::new(
+                fig.thumbnail_legend_title.clone(),
+                (tx.round() as i32, y_of(trow)),
+                title_style,
+            ))
+            .map_err(|e| derr(&e))?;
         for ((c, label), &(x, row)) in fig.thumbnail_palette.iter().zip(&lay.legend_x[1..]) {
             let (x, y) = (x.round() as i32, y_of(row));
             let s = SWATCH_PX as i32;
-            legend.draw(&Rectangle::new([(x, y - s / 2), (x + s, y + s / 2)], c.filled())).map_err(|e| derr(&e))?;
-            legend.draw(&Rectangle::new([(x, y - s / 2), (x + s, y + s / 2)], BLACK.stroke_width(1))).map_err(|e| derr(&e))?;
             legend
-                .draw(&Text::new(label.clone(), (x + s + SWATCH_GAP_PX as i32, y), label_style.clone()))
+                .draw(&Rectangle::new([(x, y - s / 2), (x + s, y + s / 2)], c.filled()))
+                .map_err(|e| derr(&e))?;
+            legend
+                .draw(&Rectangle::new([(x, y - s / 2), (x + s, y + s / 2)], BLACK.stroke_width(1)))
+                .map_err(|e| derr(&e))?;
+            legend
+                .draw(&Text::new(
+                    label.clone(),
+                    (x + s + SWATCH_GAP_PX as i32, y),
+                    label_style.clone(),
+                ))
                 .map_err(|e| derr(&e))?;
         }
     }
@@ -1079,9 +1217,17 @@ mod tests {
     #[test]
     fn markers_legend_and_units_are_in_the_svg() {
         let p = Panel::new("A title", Axis::linear("φ_J", ""), Axis::log("τ_max", "Y"))
-            .with(Series::scatter("first", vec![(0.6, 1e-5), (0.61, 2e-5), (0.62, 4e-5)]).y_err(vec![1e-6; 3]))
-            .with(Series::line("a line", vec![(0.6, 1e-5), (0.62, 3e-5)]).colour(Colour::Palette(1)))
-            .with(Series::scatter("", vec![(0.6, f64::NAN), (0.63, -1.0), (0.64, 1e-5)]).marker(Marker::Hollow));
+            .with(
+                Series::scatter("first", vec![(0.6, 1e-5), (0.61, 2e-5), (0.62, 4e-5)])
+                    .y_err(vec![1e-6; 3]),
+            )
+            .with(
+                Series::line("a line", vec![(0.6, 1e-5), (0.62, 3e-5)]).colour(Colour::Palette(1)),
+            )
+            .with(
+                Series::scatter("", vec![(0.6, f64::NAN), (0.63, -1.0), (0.64, 1e-5)])
+                    .marker(Marker::Hollow),
+            );
         let svg = render_svg(&Figure::new("t", "Fig title", vec![p], 1)).unwrap();
         assert!(svg.contains("Fig title") && svg.contains("A title"));
         assert!(svg.contains("τ_max [Y]") && svg.contains("φ_J"));
@@ -1095,15 +1241,23 @@ mod tests {
     fn empty_and_single_point_panels_render() {
         let empty = Panel::new("Empty", Axis::linear("x", "s"), Axis::linear("y", ""))
             .with(Series::scatter("nan", vec![(f64::NAN, 1.0)]));
-        let single = Panel::new("Single", Axis::log("x", ""), Axis::linear("y", "")).with(Series::scatter("one", vec![(1.0, 1.0)]));
-        let svg = render_svg(&Figure::new("t", "T", vec![empty, single, Panel::new("None", Axis::linear("a", ""), Axis::linear("b", ""))], 2)).unwrap();
+        let single = Panel::new("Single", Axis::log("x", ""), Axis::linear("y", ""))
+            .with(Series::scatter("one", vec![(1.0, 1.0)]));
+        let svg = render_svg(&Figure::new(
+            "t",
+            "T",
+            vec![empty, single, Panel::new("None", Axis::linear("a", ""), Axis::linear("b", ""))],
+            2,
+        ))
+        .unwrap();
         assert_eq!(count(&svg, "no data"), 2);
         assert_eq!(count(&svg, "<circle"), 2);
     }
 
     #[test]
     fn error_length_mismatch_is_typed() {
-        let p = Panel::new("E", Axis::linear("x", ""), Axis::linear("y", "")).with(Series::scatter("s", vec![(1.0, 1.0)]).y_err(vec![]));
+        let p = Panel::new("E", Axis::linear("x", ""), Axis::linear("y", ""))
+            .with(Series::scatter("s", vec![(1.0, 1.0)]).y_err(vec![]));
         let e = render_svg(&Figure::new("t", "T", vec![p], 1)).unwrap_err();
         assert!(matches!(e, FigureError::LengthMismatch { expected: 1, got: 0, .. }), "{e}");
     }
@@ -1128,13 +1282,21 @@ mod tests {
         attr_values(svg, "polygon", "points")
             .iter()
             .flat_map(|p| p.split_whitespace().map(str::to_string).collect::<Vec<_>>())
-            .filter_map(|xy| xy.split_once(',').and_then(|(x, y)| Some((x.parse().ok()?, y.parse().ok()?))))
+            .filter_map(|xy| {
+                xy.split_once(',').and_then(|(x, y)| Some((x.parse().ok()?, y.parse().ok()?)))
+            })
             .collect()
     }
 
     fn thumb_scene(k: usize) -> Scene {
-        let grains = (0..3).map(|i| crate::scene::tests::cube([1.3 * i as f64, 0.2 * k as f64, 0.0], i)).collect();
-        Scene { grains, lattice: Some([[4.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]), origin: [-0.5, -0.5, -0.5] }
+        let grains = (0..3)
+            .map(|i| crate::scene::tests::cube([1.3 * i as f64, 0.2 * k as f64, 0.0], i))
+            .collect();
+        Scene {
+            grains,
+            lattice: Some([[4.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]),
+            origin: [-0.5, -0.5, -0.5],
+        }
     }
 
     /// The caption band of every thumbnail: no two texts of the strip (captions, legend) overlap,
@@ -1147,7 +1309,11 @@ mod tests {
             for len in [0usize, 5, 20, 48, 90, 200, 400] {
                 let thumbs: Vec<Thumbnail> = (0..per_row + 1)
                     .map(|k| {
-                        let label = if k % 3 == 2 { "x".repeat(len) } else { words.repeat(8).chars().take(len + 7 * k).collect() };
+                        let label = if k % 3 == 2 {
+                            "x".repeat(len)
+                        } else {
+                            words.repeat(8).chars().take(len + 7 * k).collect()
+                        };
                         Thumbnail { label, scene: thumb_scene(k) }
                     })
                     .collect();
@@ -1156,27 +1322,47 @@ mod tests {
                 f.panel_height = 0;
                 f.thumbnails_per_row = per_row;
                 f.thumbnails = thumbs;
-                f.thumbnail_palette = (0..9).map(|i| (PALETTE[i % 8], format!("bin {i} with a label"))).collect();
+                f.thumbnail_palette =
+                    (0..9).map(|i| (PALETTE[i % 8], format!("bin {i} with a label"))).collect();
                 f.thumbnail_legend_title = "face-face cluster size:".into();
                 let svg = render_svg(&f).unwrap();
                 let texts: Vec<_> = svg_texts(&svg).into_iter().filter(|t| t.text != "T").collect();
                 for (i, a) in texts.iter().enumerate() {
-                    assert!(a.rect.x0 >= 0.0 && a.rect.x1 <= width as f64, "{width}/{per_row}/{len}: {:?} leaves the figure", a.text);
+                    assert!(
+                        a.rect.x0 >= 0.0 && a.rect.x1 <= width as f64,
+                        "{width}/{per_row}/{len}: {:?} leaves the figure",
+                        a.text
+                    );
                     for b in &texts[i + 1..] {
-                        assert!(!a.rect.intersects(&b.rect), "{width}/{per_row}/{len}: {:?} {:?} overlaps {:?} {:?}", a.text, a.rect, b.text, b.rect);
+                        assert!(
+                            !a.rect.intersects(&b.rect),
+                            "{width}/{per_row}/{len}: {:?} {:?} overlaps {:?} {:?}",
+                            a.text,
+                            a.rect,
+                            b.text,
+                            b.rect
+                        );
                     }
                 }
                 let pts = polygon_points(&svg);
                 assert!(!pts.is_empty());
                 for t in &texts {
                     let r: &Rect = &t.rect;
-                    assert!(pts.iter().all(|&(x, y)| !r.contains(x, y)), "{width}/{per_row}/{len}: a face reaches into {:?}", t.text);
+                    assert!(
+                        pts.iter().all(|&(x, y)| !r.contains(x, y)),
+                        "{width}/{per_row}/{len}: a face reaches into {:?}",
+                        t.text
+                    );
                 }
                 // Every character of a caption that fits in three lines is drawn.
                 if len <= 48 && width / per_row as u32 >= 200 {
-                    let drawn: String = texts.iter().map(|t| t.text.as_str()).collect::<Vec<_>>().concat();
+                    let drawn: String =
+                        texts.iter().map(|t| t.text.as_str()).collect::<Vec<_>>().concat();
                     let first: String = f.thumbnails[0].label.split_whitespace().collect();
-                    assert!(drawn.replace(' ', "").contains(&first), "{width}/{per_row}/{len}: {first:?} not drawn whole");
+                    assert!(
+                        drawn.replace(' ', "").contains(&first),
+                        "{width}/{per_row}/{len}: {first:?} not drawn whole"
+                    );
                 }
             }
         }
@@ -1184,10 +1370,21 @@ mod tests {
 
     #[test]
     fn sphere_thumbnails_render() {
-        let grains = (0..8).map(|i| SceneGrain::sphere([(i % 2) as f64, ((i / 2) % 2) as f64, (i / 4) as f64], 0.45, 0)).collect();
+        let grains = (0..8)
+            .map(|i| {
+                SceneGrain::sphere([(i % 2) as f64, ((i / 2) % 2) as f64, (i / 4) as f64], 0.45, 0)
+            })
+            .collect();
         let mut f = Figure::new("t", "T", vec![], 1);
         f.panel_height = 0;
-        f.thumbnails = vec![Thumbnail { label: "sphere, N = 8".into(), scene: Scene { grains, lattice: Some([[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]), origin: [-0.5; 3] } }];
+        f.thumbnails = vec![Thumbnail {
+            label: "sphere, N = 8".into(),
+            scene: Scene {
+                grains,
+                lattice: Some([[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]),
+                origin: [-0.5; 3],
+            },
+        }];
         f.thumbnail_palette = vec![(PALETTE[5], "sphere".into())];
         let svg = render_svg(&f).unwrap();
         assert_eq!(count(&svg, "<circle"), 8 * 4, "rim, outline and two highlights per sphere");
@@ -1198,19 +1395,30 @@ mod tests {
     #[test]
     fn crowded_legend_goes_beside_the_plot() {
         let corners = vec![(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (0.5, 0.5)];
-        let mut p = Panel::new("P", Axis::linear("x", ""), Axis::linear("y", "").range(-0.05, 1.05));
+        let mut p =
+            Panel::new("P", Axis::linear("x", ""), Axis::linear("y", "").range(-0.05, 1.05));
         for k in 0..6 {
-            p.series.push(Series::line_markers(&format!("method number {k}"), corners.clone()).colour(Colour::Palette(k)));
+            p.series.push(
+                Series::line_markers(&format!("method number {k}"), corners.clone())
+                    .colour(Colour::Palette(k)),
+            );
         }
         let svg = render_svg(&Figure::new("t", "T", vec![p], 1)).unwrap();
-        let cx: Vec<f64> = attr_values(&svg, "circle", "cx").iter().map(|v| v.parse().unwrap()).collect();
-        let cy: Vec<f64> = attr_values(&svg, "circle", "cy").iter().map(|v| v.parse().unwrap()).collect();
+        let cx: Vec<f64> =
+            attr_values(&svg, "circle", "cx").iter().map(|v| v.parse().unwrap()).collect();
+        let cy: Vec<f64> =
+            attr_values(&svg, "circle", "cy").iter().map(|v| v.parse().unwrap()).collect();
         assert_eq!(cx.len(), 6 * 5 + 6);
-        let legend: Vec<_> = svg_texts(&svg).into_iter().filter(|t| t.text.starts_with("method number")).collect();
+        let legend: Vec<_> =
+            svg_texts(&svg).into_iter().filter(|t| t.text.starts_with("method number")).collect();
         assert_eq!(legend.len(), 6);
         let data_right = cx[..30].iter().cloned().fold(0.0, f64::max);
         for t in &legend {
-            assert!(t.rect.x0 > data_right, "legend {:?} left of the data's right edge {data_right}", t.text);
+            assert!(
+                t.rect.x0 > data_right,
+                "legend {:?} left of the data's right edge {data_right}",
+                t.text
+            );
             assert!(cx.iter().zip(&cy).all(|(&x, &y)| !t.rect.contains(x, y)));
             assert!(t.rect.x1 <= 800.0);
         }
@@ -1221,20 +1429,44 @@ mod tests {
     #[test]
     fn long_titles_wrap_inside_their_panels() {
         let long = "face-face contact number against the edge-to-face length ratio of the octahedral family, every seed";
-        let panel = |t: &str| Panel::new(t, Axis::linear("x", ""), Axis::linear("y", "")).with(Series::scatter("", vec![(0.0, 0.0), (1.0, 1.0)]));
+        let panel = |t: &str| {
+            Panel::new(t, Axis::linear("x", ""), Axis::linear("y", ""))
+                .with(Series::scatter("", vec![(0.0, 0.0), (1.0, 1.0)]))
+        };
         let fig_title = format!("Fig. 8c — {long}, {long}");
-        let mut f = Figure::new("t", &fig_title, vec![panel(long), panel(long), panel("short"), Panel::new(long, Axis::linear("a", ""), Axis::linear("b", ""))], 2);
+        let mut f = Figure::new(
+            "t",
+            &fig_title,
+            vec![
+                panel(long),
+                panel(long),
+                panel("short"),
+                Panel::new(long, Axis::linear("a", ""), Axis::linear("b", "")),
+            ],
+            2,
+        );
         f.width = 800;
         let svg = render_svg(&f).unwrap();
         let texts = svg_texts(&svg);
         let words: Vec<&str> = long.split_whitespace().collect();
-        let title_texts: Vec<_> = texts.iter().filter(|t| words.iter().any(|w| t.text.split_whitespace().next() == Some(*w)) && t.text != "short").collect();
+        let title_texts: Vec<_> = texts
+            .iter()
+            .filter(|t| {
+                words.iter().any(|w| t.text.split_whitespace().next() == Some(*w))
+                    && t.text != "short"
+            })
+            .collect();
         for t in &title_texts {
             assert!(t.rect.x0 >= 0.0 && t.rect.x1 <= 800.0, "{:?} leaves the figure", t.text);
             // A panel title stays in its half of the figure.
             if !t.text.starts_with("Fig.") && t.rect.y0 > 60.0 {
                 let half = if t.rect.x0 < 400.0 { (0.0, 400.0) } else { (400.0, 800.0) };
-                assert!(t.rect.x0 >= half.0 && t.rect.x1 <= half.1, "{:?} {:?} crosses into the next panel", t.text, t.rect);
+                assert!(
+                    t.rect.x0 >= half.0 && t.rect.x1 <= half.1,
+                    "{:?} {:?} crosses into the next panel",
+                    t.text,
+                    t.rect
+                );
             }
         }
         for (i, a) in title_texts.iter().enumerate() {
@@ -1244,9 +1476,16 @@ mod tests {
         }
         let squeeze = |t: &str| t.chars().filter(|c| !c.is_whitespace()).collect::<String>();
         let drawn = squeeze(&texts.iter().map(|t| t.text.as_str()).collect::<String>());
-        assert_eq!(drawn.matches(&squeeze(long)).count(), 2 + 3, "the whole title in the figure title (twice) and in each of 3 panels");
+        assert_eq!(
+            drawn.matches(&squeeze(long)).count(),
+            2 + 3,
+            "the whole title in the figure title (twice) and in each of 3 panels"
+        );
         let t = TitleLines::new(long, 360.0, PANEL_TITLE_SIZE);
-        assert!(t.lines.len() >= 2 && t.lines.iter().all(|l| text_width(l, 17.0 / SVG_FONT_SCALE) <= 360.0));
+        assert!(
+            t.lines.len() >= 2
+                && t.lines.iter().all(|l| text_width(l, 17.0 / SVG_FONT_SCALE) <= 360.0)
+        );
     }
 
     #[test]

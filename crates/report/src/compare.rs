@@ -197,11 +197,7 @@ fn select<'a>(
         .filter(|r| r.study == study && r.shape == shape && cell.is_none_or(|c| r.cell == c))
         .collect();
     let (sizes, same) = pick_sizes(paper.sizes, &sizes_of(base.iter().copied()));
-    (
-        base.into_iter().filter(|r| sizes.contains(&r.n)).collect(),
-        sizes,
-        same,
-    )
+    (base.into_iter().filter(|r| sizes.contains(&r.n)).collect(), sizes, same)
 }
 
 fn ours(values: Vec<f64>, sizes: Vec<u64>, paper_sizes: bool) -> Ours {
@@ -237,13 +233,9 @@ pub fn measure(paper: &PaperNumber, rows: &[JammedPacking], yields: &[Yield]) ->
             let (r, sizes, same) = select(rows, paper, "tetrahedra", "tetrahedron", None);
             ours(r.iter().map(|x| x.z_ff).collect(), sizes, same)
         }
-        Claim::TetraFixedYield => yield_of(
-            paper,
-            yields,
-            "tetrahedra-shear",
-            "fixed-shape",
-            "oscillatory",
-        ),
+        Claim::TetraFixedYield => {
+            yield_of(paper, yields, "tetrahedra-shear", "fixed-shape", "oscillatory")
+        }
         Claim::CubeS2 => cube_s2(paper, rows),
         Claim::CubeZff => {
             let (r, sizes, same) = select(rows, paper, "cubes", "cube", Some("variable"));
@@ -254,10 +246,7 @@ pub fn measure(paper: &PaperNumber, rows: &[JammedPacking], yields: &[Yield]) ->
             let (r, sizes, same) =
                 select(rows, paper, "octahedral", "octahedral", Some("variable"));
             ours(
-                r.iter()
-                    .filter(|x| x.s.is_some_and(|s| s <= 0.5 + 1e-9))
-                    .map(|x| x.z_ff)
-                    .collect(),
+                r.iter().filter(|x| x.s.is_some_and(|s| s <= 0.5 + 1e-9)).map(|x| x.z_ff).collect(),
                 sizes,
                 same,
             )
@@ -265,18 +254,9 @@ pub fn measure(paper: &PaperNumber, rows: &[JammedPacking], yields: &[Yield]) ->
         Claim::FamilyZffHigh => {
             let (r, sizes, same) =
                 select(rows, paper, "octahedral", "octahedral", Some("variable"));
-            let top = r
-                .iter()
-                .filter_map(|x| x.s)
-                .fold(f64::NEG_INFINITY, f64::max);
-            let mut o = ours(
-                r.iter()
-                    .filter(|x| x.s == Some(top))
-                    .map(|x| x.z_ff)
-                    .collect(),
-                sizes,
-                same,
-            );
+            let top = r.iter().filter_map(|x| x.s).fold(f64::NEG_INFINITY, f64::max);
+            let mut o =
+                ours(r.iter().filter(|x| x.s == Some(top)).map(|x| x.z_ff).collect(), sizes, same);
             if top.is_finite() {
                 o.notes.push(format!("at s = {top}"));
             }
@@ -299,34 +279,16 @@ fn t_floor_note(r: &[&JammedPacking]) -> Option<String> {
 /// T's large-N limit (fit over realizations), with the fitted limit of the baseline.
 fn t_limit(r: &[&JammedPacking], sizes: Vec<u64>, same: bool) -> Ours {
     let fit = |f: &dyn Fn(&JammedPacking) -> Option<f64>| {
-        large_n_limit(
-            &r.iter()
-                .filter_map(|x| Some((x.n, f(x)?)))
-                .collect::<Vec<_>>(),
-        )
+        large_n_limit(&r.iter().filter_map(|x| Some((x.n, f(x)?))).collect::<Vec<_>>())
     };
     let mut o = ours(Vec::new(), sizes, same);
-    if let Some(LargeNLimit {
-        limit,
-        limit_err,
-        points,
-        ..
-    }) = fit(&|x| x.t)
-    {
-        o.stats = Some(Stats {
-            mean: limit,
-            sd: None,
-            n: points,
-        });
+    if let Some(LargeNLimit { limit, limit_err, points, .. }) = fit(&|x| x.t) {
+        o.stats = Some(Stats { mean: limit, sd: None, n: points });
         o.fit_err = limit_err;
-        o.notes
-            .push("fit T = T_∞ + a N^(-1/2) over every realization".into());
+        o.notes.push("fit T = T_∞ + a N^(-1/2) over every realization".into());
     }
     if let Some(b) = fit(&|x| x.t_random) {
-        o.notes.push(format!(
-            "the random baseline's own fit extrapolates to {:.4}",
-            b.limit
-        ));
+        o.notes.push(format!("the random baseline's own fit extrapolates to {:.4}", b.limit));
     }
     o
 }
@@ -335,30 +297,14 @@ fn t_limit(r: &[&JammedPacking], sizes: Vec<u64>, same: bool) -> Ours {
 /// 0.2 (within the quotation's rounding).
 fn cube_s2(paper: &PaperNumber, rows: &[JammedPacking]) -> Ours {
     let (r, sizes, same) = select(rows, paper, "cubes", "cube", Some("variable"));
-    let lit: Vec<f64> = r
-        .iter()
-        .filter_map(|x| x.s2)
-        .map(|s| 2.0 * s - 1.0)
-        .collect();
-    let near = lit
-        .iter()
-        .filter(|s| (**s - paper.value).abs() <= paper.rounding)
-        .count();
+    let lit: Vec<f64> = r.iter().filter_map(|x| x.s2).map(|s| 2.0 * s - 1.0).collect();
+    let near = lit.iter().filter(|s| (**s - paper.value).abs() <= paper.rounding).count();
     let mut o = ours(lit.clone(), sizes, same);
-    o.notes.push(format!(
-        "{near} of {} within {} ± {}",
-        lit.len(),
-        paper.value,
-        paper.rounding
-    ));
-    if let Some(b) = Stats::of(
-        &r.iter()
-            .filter_map(|x| x.s2_random)
-            .map(|s| 2.0 * s - 1.0)
-            .collect::<Vec<_>>(),
-    ) {
-        o.notes
-            .push(format!("random orientations give {:.3}", b.mean));
+    o.notes.push(format!("{near} of {} within {} ± {}", lit.len(), paper.value, paper.rounding));
+    if let Some(b) =
+        Stats::of(&r.iter().filter_map(|x| x.s2_random).map(|s| 2.0 * s - 1.0).collect::<Vec<_>>())
+    {
+        o.notes.push(format!("random orientations give {:.3}", b.mean));
     }
     o
 }
@@ -408,31 +354,17 @@ fn phi_j_rise(paper: &PaperNumber, rows: &[JammedPacking]) -> Ours {
         }
     }
     by_s.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let means: Vec<(f64, f64)> = by_s
-        .iter()
-        .filter_map(|(s, v)| Some((*s, Stats::of(v)?.mean)))
-        .collect();
+    let means: Vec<(f64, f64)> =
+        by_s.iter().filter_map(|(s, v)| Some((*s, Stats::of(v)?.mean))).collect();
     let mut o = ours(Vec::new(), sizes, same);
-    o.notes.push(
-        means
-            .iter()
-            .map(|(s, m)| format!("s = {s}: {m:.4}"))
-            .collect::<Vec<_>>()
-            .join(", "),
-    );
+    o.notes
+        .push(means.iter().map(|(s, m)| format!("s = {s}: {m:.4}")).collect::<Vec<_>>().join(", "));
     let steepest = means.windows(2).max_by(|a, b| {
         ((a[1].1 - a[0].1) / (a[1].0 - a[0].0)).total_cmp(&((b[1].1 - b[0].1) / (b[1].0 - b[0].0)))
     });
     if let Some(w) = steepest {
-        o.stats = Some(Stats {
-            mean: 0.5 * (w[0].0 + w[1].0),
-            sd: None,
-            n: r.len(),
-        });
-        o.notes.push(format!(
-            "steepest rise between s = {} and {}",
-            w[0].0, w[1].0
-        ));
+        o.stats = Some(Stats { mean: 0.5 * (w[0].0 + w[1].0), sd: None, n: r.len() });
+        o.notes.push(format!("steepest rise between s = {} and {}", w[0].0, w[1].0));
         o.resolution = 0.5 * (w[1].0 - w[0].0);
     }
     o
@@ -447,12 +379,7 @@ pub fn judge(paper: &PaperNumber, ours: Ours) -> Comparison {
             "nothing to compare: see ours"
         }
         .to_string();
-        return Comparison {
-            paper: *paper,
-            ours,
-            agrees: None,
-            verdict,
-        };
+        return Comparison { paper: *paper, ours, agrees: None, verdict };
     };
     let se = ours.fit_err.or(stats.sd.map(|sd| sd / (stats.n as f64).sqrt()));
     let sigma = se.map(|e| e * (1.0 + stats.n as f64 / paper.realizations as f64).sqrt());
@@ -461,10 +388,7 @@ pub fn judge(paper: &PaperNumber, ours: Ours) -> Comparison {
     let agrees = diff.abs() <= tol;
     let mut why = Vec::new();
     if !ours.paper_sizes {
-        why.push(format!(
-            "at N = {} (not the paper's sizes)",
-            join(&ours.sizes)
-        ));
+        why.push(format!("at N = {} (not the paper's sizes)", join(&ours.sizes)));
     }
     if sigma.is_none() {
         why.push("no spread (one realization or a two-point fit)".to_string());
@@ -476,40 +400,20 @@ pub fn judge(paper: &PaperNumber, ours: Ours) -> Comparison {
             .filter(|s| *s > 0.0)
             .map(|s| format!(", {:.1} σ", diff.abs() / s))
             .unwrap_or_default();
-        format!(
-            "differs by {}{k} (tolerance {})",
-            fmt_signed(diff),
-            fmt(tol)
-        )
+        format!("differs by {}{k} (tolerance {})", fmt_signed(diff), fmt(tol))
     };
-    let verdict = if why.is_empty() {
-        head
-    } else {
-        format!("{head}; {}", why.join("; "))
-    };
-    Comparison {
-        paper: *paper,
-        ours,
-        agrees: Some(agrees),
-        verdict,
-    }
+    let verdict = if why.is_empty() { head } else { format!("{head}; {}", why.join("; ")) };
+    Comparison { paper: *paper, ours, agrees: Some(agrees), verdict }
 }
 
 /// Every number of the paper, measured and judged.
 pub fn compare_all(rows: &[JammedPacking], yields: &[Yield]) -> Vec<Comparison> {
-    crate::paper::PAPER
-        .iter()
-        .map(|p| judge(p, measure(p, rows, yields)))
-        .collect()
+    crate::paper::PAPER.iter().map(|p| judge(p, measure(p, rows, yields))).collect()
 }
 
 /// Sizes as "100, 400, 1600".
 pub fn join(sizes: &[u64]) -> String {
-    sizes
-        .iter()
-        .map(u64::to_string)
-        .collect::<Vec<_>>()
-        .join(", ")
+    sizes.iter().map(u64::to_string).collect::<Vec<_>>().join(", ")
 }
 
 /// Four significant digits, plain or scientific as the magnitude needs.
@@ -567,74 +471,40 @@ mod tests {
         let rows: Vec<JammedPacking> = (0..12)
             .map(|k| JammedPacking {
                 phi_j: Some(0.645 + if k % 2 == 0 { d } else { -d }),
-                ..row(
-                    "tetrahedra",
-                    "tetrahedron",
-                    [100, 400, 1600][k % 3],
-                    k as u64,
-                    "variable",
-                )
+                ..row("tetrahedra", "tetrahedron", [100, 400, 1600][k % 3], k as u64, "variable")
             })
             .collect();
-        let c = judge(
-            number(Claim::TetraPhiJ),
-            measure(number(Claim::TetraPhiJ), &rows, &[]),
-        );
+        let c = judge(number(Claim::TetraPhiJ), measure(number(Claim::TetraPhiJ), &rows, &[]));
         let stats = c.ours.stats.unwrap();
         assert!(
-            (stats.mean - 0.645).abs() < 1e-12 && (stats.sd.unwrap() - 0.003).abs() < 1e-12 && stats.n == 12
+            (stats.mean - 0.645).abs() < 1e-12
+                && (stats.sd.unwrap() - 0.003).abs() < 1e-12
+                && stats.n == 12
         );
         assert_eq!(c.agrees, Some(false));
-        assert_eq!(
-            c.verdict,
-            "differs by +0.01800, 14.7 σ (tolerance 0.002949)"
-        );
+        assert_eq!(c.verdict, "differs by +0.01800, 14.7 σ (tolerance 0.002949)");
         // The same spread about 0.628 agrees.
         let near: Vec<JammedPacking> = rows
             .iter()
-            .map(|r| JammedPacking {
-                phi_j: r.phi_j.map(|p| p - 0.017),
-                ..r.clone()
-            })
+            .map(|r| JammedPacking { phi_j: r.phi_j.map(|p| p - 0.017), ..r.clone() })
             .collect();
-        let c = judge(
-            number(Claim::TetraPhiJ),
-            measure(number(Claim::TetraPhiJ), &near, &[]),
-        );
+        let c = judge(number(Claim::TetraPhiJ), measure(number(Claim::TetraPhiJ), &near, &[]));
         assert_eq!(c.agrees, Some(true), "{}", c.verdict);
     }
 
     #[test]
     fn missing_sizes_fall_back_to_the_largest_and_say_so() {
-        assert_eq!(
-            pick_sizes(Sizes::Exactly(1600), &[50, 100, 200]),
-            (vec![200], false)
-        );
-        assert_eq!(
-            pick_sizes(Sizes::Exactly(1600), &[100, 1600]),
-            (vec![1600], true)
-        );
-        assert_eq!(
-            pick_sizes(Sizes::AtLeast(400), &[100, 400, 1600]),
-            (vec![400, 1600], true)
-        );
-        assert_eq!(
-            pick_sizes(Sizes::AtLeast(400), &[50, 100]),
-            (vec![100], false)
-        );
-        assert_eq!(
-            pick_sizes(Sizes::All(&[100, 400]), &[100, 400]),
-            (vec![100, 400], true)
-        );
+        assert_eq!(pick_sizes(Sizes::Exactly(1600), &[50, 100, 200]), (vec![200], false));
+        assert_eq!(pick_sizes(Sizes::Exactly(1600), &[100, 1600]), (vec![1600], true));
+        assert_eq!(pick_sizes(Sizes::AtLeast(400), &[100, 400, 1600]), (vec![400, 1600], true));
+        assert_eq!(pick_sizes(Sizes::AtLeast(400), &[50, 100]), (vec![100], false));
+        assert_eq!(pick_sizes(Sizes::All(&[100, 400]), &[100, 400]), (vec![100, 400], true));
         let rows = vec![JammedPacking {
             t: Some(0.07),
             t_random: Some(0.02),
             ..row("tetrahedra", "tetrahedron", 200, 1, "variable")
         }];
-        let c = judge(
-            number(Claim::TetraT1600),
-            measure(number(Claim::TetraT1600), &rows, &[]),
-        );
+        let c = judge(number(Claim::TetraT1600), measure(number(Claim::TetraT1600), &rows, &[]));
         assert!(
             c.verdict.contains("at N = 200 (not the paper's sizes)")
                 && c.verdict.contains("no spread"),
@@ -668,13 +538,7 @@ mod tests {
     #[test]
     fn the_phi_j_rise_is_located_between_two_shapes() {
         let mut rows = Vec::new();
-        for (s, p) in [
-            (0.0, 0.60),
-            (0.25, 0.605),
-            (0.5, 0.61),
-            (0.625, 0.66),
-            (1.0, 0.70),
-        ] {
+        for (s, p) in [(0.0, 0.60), (0.25, 0.605), (0.5, 0.61), (0.625, 0.66), (1.0, 0.70)] {
             rows.push(JammedPacking {
                 s: Some(s),
                 phi_j: Some(p),
@@ -719,10 +583,7 @@ mod tests {
         );
         let o = measure(number(Claim::CubeYield), &[], &[y(1, None)]);
         assert!(o.stats.is_none());
-        assert_eq!(
-            o.notes,
-            vec!["1 of 1 histories did not yield up to |Δτ_xy|/p = 0.05"]
-        );
+        assert_eq!(o.notes, vec!["1 of 1 histories did not yield up to |Δτ_xy|/p = 0.05"]);
     }
 
     #[test]
@@ -746,10 +607,7 @@ mod tests {
         let t = Table::from_rows(&[p(1e-5, Some(0.2)), p(1e-4, Some(0.1)), p(1e-3, None)]);
         let j = jammed_rows(&t);
         assert_eq!(j.len(), 1);
-        assert_eq!(
-            (j[0].t, j[0].t_random, j[0].phi_j),
-            (Some(0.1), Some(0.07), Some(0.62))
-        );
+        assert_eq!((j[0].t, j[0].t_random, j[0].phi_j), (Some(0.1), Some(0.07), Some(0.62)));
     }
 
     #[test]

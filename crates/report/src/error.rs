@@ -7,27 +7,13 @@ use std::path::PathBuf;
 pub enum TableError {
     /// A column was given with a different number of values than the others.
     #[error("table `{table}`: column `{column}` has {got} values, expected {expected}")]
-    LengthMismatch {
-        table: &'static str,
-        column: String,
-        expected: usize,
-        got: usize,
-    },
+    LengthMismatch { table: &'static str, column: String, expected: usize, got: usize },
     /// A row was pushed with the wrong number of values.
     #[error("table `{table}`: row has {got} values, the table has {expected} columns")]
-    RowWidth {
-        table: &'static str,
-        expected: usize,
-        got: usize,
-    },
+    RowWidth { table: &'static str, expected: usize, got: usize },
     /// A value or column does not have the declared type.
     #[error("table `{table}`: column `{column}` is declared {expected}, got {got}")]
-    TypeMismatch {
-        table: &'static str,
-        column: String,
-        expected: &'static str,
-        got: String,
-    },
+    TypeMismatch { table: &'static str, column: String, expected: &'static str, got: String },
     /// A column named in the input is not declared in the table's dictionary.
     #[error("table `{table}`: unknown column `{column}`")]
     UnknownColumn { table: &'static str, column: String },
@@ -36,11 +22,7 @@ pub enum TableError {
     MissingColumn { table: &'static str, column: String },
     /// A non-nullable column holds a null.
     #[error("table `{table}`: column `{column}` is not nullable but row {row} is null")]
-    NullInRequired {
-        table: &'static str,
-        column: String,
-        row: usize,
-    },
+    NullInRequired { table: &'static str, column: String, row: usize },
     /// The file name's table is not one this crate declares.
     #[error("unknown table `{0}`")]
     UnknownTable(String),
@@ -62,12 +44,7 @@ pub enum TableError {
 pub enum FigureError {
     /// Parallel input arrays of one series differ in length.
     #[error("figure {figure}: `{what}` has {got} values, expected {expected}")]
-    LengthMismatch {
-        figure: String,
-        what: String,
-        expected: usize,
-        got: usize,
-    },
+    LengthMismatch { figure: String, what: String, expected: usize, got: usize },
     /// A face refers to a vertex that does not exist, or has fewer than 3 vertices.
     #[error("figure {figure}: bad polygon: {what}")]
     BadPolygon { figure: String, what: String },

@@ -45,22 +45,13 @@ pub fn t_limit_panel(pts: &[TPoint]) -> Panel {
     );
     let ns = sizes(pts);
     for (i, &n) in ns.iter().enumerate() {
-        let xy = pts
-            .iter()
-            .filter(|q| q.n == n)
-            .map(|q| (x_of(n), q.t))
-            .collect();
-        p.series
-            .push(Series::scatter(&format!("N = {n}"), xy).colour(Colour::Palette(i)));
+        let xy = pts.iter().filter(|q| q.n == n).map(|q| (x_of(n), q.t)).collect();
+        p.series.push(Series::scatter(&format!("N = {n}"), xy).colour(Colour::Palette(i)));
     }
     let floor: Vec<(f64, f64)> = ns
         .iter()
         .filter_map(|&n| {
-            let v: Vec<f64> = pts
-                .iter()
-                .filter(|q| q.n == n)
-                .filter_map(|q| q.t_random)
-                .collect();
+            let v: Vec<f64> = pts.iter().filter(|q| q.n == n).filter_map(|q| q.t_random).collect();
             (!v.is_empty()).then(|| (x_of(n), v.iter().sum::<f64>() / v.len() as f64))
         })
         .collect();
@@ -81,15 +72,10 @@ pub fn t_limit_panel(pts: &[TPoint]) -> Panel {
             )
             .colour(Colour::Black),
         );
-        let err = f
-            .limit_err
-            .map(|e| format!(" ± {}", fmt(e)))
-            .unwrap_or_default();
-        let mut lim = Series::scatter(
-            &format!("T_∞ = {}{err}", fmt(f.limit)),
-            vec![(0.0, f.limit)],
-        )
-        .colour(Colour::Black);
+        let err = f.limit_err.map(|e| format!(" ± {}", fmt(e))).unwrap_or_default();
+        let mut lim =
+            Series::scatter(&format!("T_∞ = {}{err}", fmt(f.limit)), vec![(0.0, f.limit)])
+                .colour(Colour::Black);
         if let Some(e) = f.limit_err {
             lim = lim.y_err(vec![e]);
         }
@@ -131,16 +117,10 @@ mod tests {
         let (t_inf, err) = t_infinity(&pts).unwrap();
         assert!((t_inf - 0.058).abs() < 1e-12, "{t_inf}");
         assert!(err.unwrap() > 0.0);
-        assert!(
-            labels.iter().any(|l| l.starts_with("T_∞ = 0.05800 ± ")),
-            "{labels:?}"
-        );
+        assert!(labels.iter().any(|l| l.starts_with("T_∞ = 0.05800 ± ")), "{labels:?}");
         assert!(labels.contains(&"paper: 0.064 at N = 1600, 0.058 at N → ∞"));
         // One size: no fit, the rest still drawn.
         let one = t_limit_panel(&pts[..2]);
-        assert!(one
-            .series
-            .iter()
-            .all(|s| !s.label.as_deref().unwrap_or("").starts_with("fit")));
+        assert!(one.series.iter().all(|s| !s.label.as_deref().unwrap_or("").starts_with("fit")));
     }
 }

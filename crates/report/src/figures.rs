@@ -12,7 +12,10 @@ use std::path::{Path, PathBuf};
 use plotters::style::RGBColor;
 
 use crate::band::{Band, BandAxis};
-use crate::chart::{write_figure, Annotation, Axis, Colour, Figure, LegendPos, LineKind, Marker, Panel, Series, Thumbnail};
+use crate::chart::{
+    write_figure, Annotation, Axis, Colour, Figure, LegendPos, LineKind, Marker, Panel, Series,
+    Thumbnail,
+};
 use crate::error::FigureError;
 use crate::scene::{faces_from_indices, Scene, SceneGrain};
 
@@ -122,7 +125,12 @@ impl ClusterBins {
 
 fn check_len(figure: &str, what: &str, expected: usize, got: usize) -> Result<(), FigureError> {
     if expected != got {
-        return Err(FigureError::LengthMismatch { figure: figure.into(), what: what.into(), expected, got });
+        return Err(FigureError::LengthMismatch {
+            figure: figure.into(),
+            what: what.into(),
+            expected,
+            got,
+        });
     }
     Ok(())
 }
@@ -156,13 +164,19 @@ fn scatter_panel(title: &str, x: Axis, y: Axis, d: &ScatterData) -> Panel {
     for (i, g) in d.groups.iter().enumerate() {
         p.series.extend(group_series(i, g));
     }
-    let any_open = d.groups.iter().flat_map(|g| &g.points).any(|q| q.open && q.x.is_finite() && q.y.is_finite());
+    let any_open = d
+        .groups
+        .iter()
+        .flat_map(|g| &g.points)
+        .any(|q| q.open && q.x.is_finite() && q.y.is_finite());
     if let (true, Some(note)) = (any_open, &d.open_note) {
         p.series.push(Series::scatter(note, vec![]).colour(Colour::Black).marker(Marker::Hollow));
     }
     p.bands = d.bands.clone();
     for r in &d.references {
-        p.series.push(Series::scatter("", vec![(r.x, r.y)]).colour(Colour::Black).marker(Marker::Hollow));
+        p.series.push(
+            Series::scatter("", vec![(r.x, r.y)]).colour(Colour::Black).marker(Marker::Hollow),
+        );
         p.annotations.push(Annotation { x: r.x, y: r.y, text: format!("  {}", r.label) });
     }
     p.hlines = d.hlines.clone();
@@ -215,7 +229,11 @@ pub struct RdfCurve {
 
 /// Fig. 2a: RDFs of jammed tetrahedra, T in the legend.
 pub fn fig2a(dir: &Path, curves: &[RdfCurve]) -> Result<PathBuf, FigureError> {
-    let mut p = Panel::new("radial distribution function", Axis::linear("r / R_min", ""), Axis::linear("g(r)", ""));
+    let mut p = Panel::new(
+        "radial distribution function",
+        Axis::linear("r / R_min", ""),
+        Axis::linear("g(r)", ""),
+    );
     for (i, c) in curves.iter().enumerate() {
         check_len("2a", &format!("g of `{}`", c.label), c.r_over_rmin.len(), c.g.len())?;
         let label = match c.t_order {
@@ -227,34 +245,67 @@ pub fn fig2a(dir: &Path, curves: &[RdfCurve]) -> Result<PathBuf, FigureError> {
     }
     p.hlines.push(("g = 1".into(), 1.0));
     p.legend = LegendPos::UpperRight;
-    write_figure(&Figure::new("2a", "Fig. 2a — RDF of hydrostatically jammed tetrahedra", vec![p], 1), dir)
+    write_figure(
+        &Figure::new("2a", "Fig. 2a — RDF of hydrostatically jammed tetrahedra", vec![p], 1),
+        dir,
+    )
 }
 
 /// Fig. 2b: T against φ_J per N (groups) with the fitted large-N limit T_∞ as a line, T
 /// against N^(-1/2) with that fit and T's random baseline beside it
 /// ([`crate::fig2b_limit`], from `limit`: every realization's N, T and baseline), and
 /// cluster-coloured thumbnails.
-pub fn fig2b(dir: &Path, d: &ScatterData, limit: &[crate::fig2b_limit::TPoint], bins: &ClusterBins) -> Result<PathBuf, FigureError> {
-    let mut p = scatter_panel("translational order against jamming threshold", Axis::linear("φ_J", ""), Axis::linear("T", ""), d);
+pub fn fig2b(
+    dir: &Path,
+    d: &ScatterData,
+    limit: &[crate::fig2b_limit::TPoint],
+    bins: &ClusterBins,
+) -> Result<PathBuf, FigureError> {
+    let mut p = scatter_panel(
+        "translational order against jamming threshold",
+        Axis::linear("φ_J", ""),
+        Axis::linear("T", ""),
+        d,
+    );
     if let Some((t, err)) = crate::fig2b_limit::t_infinity(limit) {
         let err = err.map(|e| format!(" ± {}", crate::compare::fmt(e))).unwrap_or_default();
         p.hlines.push((format!("T_∞ = {}{err} (fit over N)", crate::compare::fmt(t)), t));
     }
     let panels = vec![p, crate::fig2b_limit::t_limit_panel(limit)];
-    let f = with_thumbnails(Figure::new("2b", "Fig. 2b — T vs φ_J, variable cells (tetrahedra)", panels, 2), &d.thumbnails, bins);
+    let f = with_thumbnails(
+        Figure::new("2b", "Fig. 2b — T vs φ_J, variable cells (tetrahedra)", panels, 2),
+        &d.thumbnails,
+        bins,
+    );
     write_figure(&f, dir)
 }
 
 /// Fig. 3a: Z_ff against T, fixed vs variable cell (groups), literature references.
 pub fn fig3a(dir: &Path, d: &ScatterData) -> Result<PathBuf, FigureError> {
-    let p = scatter_panel("face-face contacts against translational order", Axis::linear("T", ""), Axis::linear("Z_ff", ""), d);
-    write_figure(&Figure::new("3a", "Fig. 3a — Z_ff vs T, fixed and variable cells", vec![p], 1), dir)
+    let p = scatter_panel(
+        "face-face contacts against translational order",
+        Axis::linear("T", ""),
+        Axis::linear("Z_ff", ""),
+        d,
+    );
+    write_figure(
+        &Figure::new("3a", "Fig. 3a — Z_ff vs T, fixed and variable cells", vec![p], 1),
+        dir,
+    )
 }
 
 /// Fig. 3b: T against τ_max (log axis: the variable cell's τ_max is near zero).
 pub fn fig3b(dir: &Path, d: &ScatterData) -> Result<PathBuf, FigureError> {
-    let p = scatter_panel("translational order against residual shear stress", Axis::log("τ_max", "Y"), Axis::linear("T", ""), d);
-    write_figure(&Figure::new("3b", "Fig. 3b — T vs τ_max, fixed and variable cells", vec![p], 1), dir)
+    let p = scatter_panel(
+        "translational order against residual shear stress",
+        Axis::log("τ_max", "Y"),
+        Axis::linear("T", ""),
+        d,
+    );
+    write_figure(
+        &Figure::new("3b", "Fig. 3b — T vs τ_max, fixed and variable cells", vec![p], 1),
+        dir,
+    )
 }
 
 /// One shear history (Figs. 4a, 4b).
@@ -304,29 +355,52 @@ pub fn fig4a(dir: &Path, hs: &[ShearSeries]) -> Result<PathBuf, FigureError> {
         for (p, v) in panels.iter_mut().zip([&h.dtau_over_p, &h.eps_xy, &h.eps_v]) {
             let pts: Vec<(f64, f64)> = h.t.iter().copied().zip(v.iter().copied()).collect();
             if let Some(k) = h.yield_index.filter(|&k| k < pts.len()) {
-                p.annotations.push(Annotation { x: pts[k].0, y: pts[k].1, text: format!(" {}", yield_text(h)) });
+                p.annotations.push(Annotation {
+                    x: pts[k].0,
+                    y: pts[k].1,
+                    text: format!(" {}", yield_text(h)),
+                });
             }
             p.series.push(Series::line(&h.label, pts).colour(Colour::Palette(i)));
         }
     }
-    let mut f = Figure::new("4a", "Fig. 4a — strain response to oscillatory shear stress (tetrahedra)", panels, 1);
+    let mut f = Figure::new(
+        "4a",
+        "Fig. 4a — strain response to oscillatory shear stress (tetrahedra)",
+        panels,
+        1,
+    );
     f.panel_height = 300;
     write_figure(&f, dir)
 }
 
 /// Fig. 4b: Lissajous–Bowditch curves ε_xy against Δτ_xy/p, yield point marked.
 pub fn fig4b(dir: &Path, hs: &[ShearSeries]) -> Result<PathBuf, FigureError> {
-    let mut p = Panel::new("Lissajous–Bowditch curves", Axis::linear("Δτ_xy / p_ext", ""), Axis::linear("ε_xy", ""));
+    let mut p = Panel::new(
+        "Lissajous–Bowditch curves",
+        Axis::linear("Δτ_xy / p_ext", ""),
+        Axis::linear("ε_xy", ""),
+    );
     for (i, h) in hs.iter().enumerate() {
         check_history("4b", h)?;
-        let pts: Vec<(f64, f64)> = h.dtau_over_p.iter().copied().zip(h.eps_xy.iter().copied()).collect();
+        let pts: Vec<(f64, f64)> =
+            h.dtau_over_p.iter().copied().zip(h.eps_xy.iter().copied()).collect();
         if let Some(k) = h.yield_index.filter(|&k| k < pts.len()) {
-            p.series.push(Series::scatter("", vec![pts[k]]).colour(Colour::Black).marker(Marker::Hollow));
-            p.annotations.push(Annotation { x: pts[k].0, y: pts[k].1, text: format!("  {}", yield_text(h)) });
+            p.series.push(
+                Series::scatter("", vec![pts[k]]).colour(Colour::Black).marker(Marker::Hollow),
+            );
+            p.annotations.push(Annotation {
+                x: pts[k].0,
+                y: pts[k].1,
+                text: format!("  {}", yield_text(h)),
+            });
         }
         p.series.push(Series::line(&h.label, pts).colour(Colour::Palette(i)));
     }
-    write_figure(&Figure::new("4b", "Fig. 4b — ε_xy vs Δτ_xy (tetrahedra, N = 100)", vec![p], 1), dir)
+    write_figure(
+        &Figure::new("4b", "Fig. 4b — ε_xy vs Δτ_xy (tetrahedra, N = 100)", vec![p], 1),
+        dir,
+    )
 }
 
 /// The S2 axis of Figs. 5a, 5b, 6 and 8c. They plot the paper's convention, its own formula
@@ -346,15 +420,30 @@ pub fn s2_baseline_label(what: &str) -> String {
 
 /// The random-orientation baseline of S2 at one N as a band on `axis`: mean ± [`BASELINE_SDS`]
 /// sd, in colour `colour` (that of the N's group), labelled `label` ("" = no legend entry).
-pub fn s2_baseline_band(label: &str, axis: BandAxis, mean: f64, sd: Option<f64>, colour: Colour) -> Band {
+pub fn s2_baseline_band(
+    label: &str,
+    axis: BandAxis,
+    mean: f64,
+    sd: Option<f64>,
+    colour: Colour,
+) -> Band {
     Band::around(label, axis, mean, BASELINE_SDS * sd.unwrap_or(0.0), colour)
 }
 
 /// Fig. 5a: S2 against φ_J for cubes, thumbnails, the random-orientation baseline at each N
 /// as a band (`d.bands`), φ_J open where unreliable.
 pub fn fig5a(dir: &Path, d: &ScatterData, bins: &ClusterBins) -> Result<PathBuf, FigureError> {
-    let p = scatter_panel("nematic order against jamming threshold", Axis::linear("φ_J", ""), Axis::linear(S2_AXIS, ""), d);
-    let f = with_thumbnails(Figure::new("5a", "Fig. 5a — S_2 vs φ_J, cubes in variable cells", vec![p], 1), &d.thumbnails, bins);
+    let p = scatter_panel(
+        "nematic order against jamming threshold",
+        Axis::linear("φ_J", ""),
+        Axis::linear(S2_AXIS, ""),
+        d,
+    );
+    let f = with_thumbnails(
+        Figure::new("5a", "Fig. 5a — S_2 vs φ_J, cubes in variable cells", vec![p], 1),
+        &d.thumbnails,
+        bins,
+    );
     write_figure(&f, dir)
 }
 
@@ -392,7 +481,8 @@ impl SmallS2Window {
         v.sort_by(f64::total_cmp);
         let (lo, hi) = (v[0], v[v.len() - 1]);
         let by_range = lo + self.range_fraction.clamp(0.0, 1.0) * (hi - lo);
-        let k = ((self.min_share.clamp(0.0, 1.0) * v.len() as f64).ceil() as usize).clamp(1, v.len());
+        let k =
+            ((self.min_share.clamp(0.0, 1.0) * v.len() as f64).ceil() as usize).clamp(1, v.len());
         let cut = by_range.max(v[k - 1]);
         Some(match self.cap {
             Some(c) if c.is_finite() => cut.min(c),
@@ -405,14 +495,31 @@ impl SmallS2Window {
 /// window is [`SmallS2Window`]). The detail panel says "no data at this scale" when no point
 /// falls in the window (only possible with a cap, or without data).
 pub fn fig5b(dir: &Path, d: &ScatterData, window: &SmallS2Window) -> Result<PathBuf, FigureError> {
-    let full = scatter_panel("face-face contacts against nematic order", Axis::linear(S2_AXIS, ""), Axis::linear("Z_ff", ""), d);
-    let all_s2: Vec<f64> = d.groups.iter().flat_map(|g| g.points.iter().filter(|p| p.y.is_finite()).map(|p| p.x)).collect();
+    let full = scatter_panel(
+        "face-face contacts against nematic order",
+        Axis::linear(S2_AXIS, ""),
+        Axis::linear("Z_ff", ""),
+        d,
+    );
+    let all_s2: Vec<f64> = d
+        .groups
+        .iter()
+        .flat_map(|g| g.points.iter().filter(|p| p.y.is_finite()).map(|p| p.x))
+        .collect();
     let cut = window.cut(&all_s2);
     let small = ScatterData {
         groups: d
             .groups
             .iter()
-            .map(|g| Group { label: g.label.clone(), points: g.points.iter().copied().filter(|p| cut.is_some_and(|c| p.x <= c)).collect() })
+            .map(|g| Group {
+                label: g.label.clone(),
+                points: g
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|p| cut.is_some_and(|c| p.x <= c))
+                    .collect(),
+            })
             .collect(),
         bands: d.bands.clone(),
         ..ScatterData::default()
@@ -421,7 +528,8 @@ pub fn fig5b(dir: &Path, d: &ScatterData, window: &SmallS2Window) -> Result<Path
         Some(c) => format!("detail: small S_2 (S_2 ≤ {})", crate::chart::fmt_num(c)),
         None => "detail: small S_2".to_string(),
     };
-    let mut zoom = scatter_panel(&title, Axis::linear(S2_AXIS, ""), Axis::linear("Z_ff", ""), &small);
+    let mut zoom =
+        scatter_panel(&title, Axis::linear(S2_AXIS, ""), Axis::linear("Z_ff", ""), &small);
     zoom.empty_message = Some(match cut {
         Some(c) => format!("no data at this scale (no S_2 ≤ {})", crate::chart::fmt_num(c)),
         None => "no data at this scale".to_string(),
@@ -451,13 +559,20 @@ pub struct RampData {
 /// The yield bracket (lo, hi] as two dashed vertical lines over the finite range of `v`,
 /// the first labelled for the legend.
 fn bracket_lines(panel: &mut Panel, (lo, hi): (f64, f64), v: &[f64]) {
-    let (min, max) = v.iter().filter(|y| y.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| (a.min(y), b.max(y)));
+    let (min, max) = v
+        .iter()
+        .filter(|y| y.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| (a.min(y), b.max(y)));
     if min > max {
         return; // no finite value
     }
     let label = format!("yield: τ_y/p_ext ∈ ({lo:.4}, {hi:.4}]");
     for (x, l) in [(lo, label.as_str()), (hi, "")] {
-        panel.series.push(Series::line(l, vec![(x, min), (x, max)]).colour(Colour::Black).line_kind(LineKind::Dashed));
+        panel.series.push(
+            Series::line(l, vec![(x, min), (x, max)])
+                .colour(Colour::Black)
+                .line_kind(LineKind::Dashed),
+        );
     }
 }
 
@@ -477,13 +592,26 @@ pub fn fig6(dir: &Path, d: &RampData) -> Result<PathBuf, FigureError> {
     let x = Axis::linear("τ_xy / p_ext", "");
     let mk = |title: &str, y: Axis, v: &[f64]| {
         let pts: Vec<(f64, f64)> = d.tau_over_p.iter().copied().zip(v.iter().copied()).collect();
-        let (up, down) = if pts.is_empty() { (vec![], vec![]) } else { (pts[..=turn].to_vec(), pts[turn..].to_vec()) };
+        let (up, down) = if pts.is_empty() {
+            (vec![], vec![])
+        } else {
+            (pts[..=turn].to_vec(), pts[turn..].to_vec())
+        };
         Panel::new(title, x.clone(), y)
             .with(Series::line_markers("loading", up).colour(Colour::Palette(0)))
-            .with(Series::line_markers("unloading", down).colour(Colour::Palette(1)).marker(Marker::Hollow).line_kind(LineKind::Dashed))
+            .with(
+                Series::line_markers("unloading", down)
+                    .colour(Colour::Palette(1))
+                    .marker(Marker::Hollow)
+                    .line_kind(LineKind::Dashed),
+            )
     };
     let mut panels = Vec::new();
-    for (title, y, v) in [("volumetric strain", "ε_V", &d.eps_v), ("face-face contacts", "Z_ff", &d.z_ff), ("nematic order", S2_AXIS, &d.s2)] {
+    for (title, y, v) in [
+        ("volumetric strain", "ε_V", &d.eps_v),
+        ("face-face contacts", "Z_ff", &d.z_ff),
+        ("nematic order", S2_AXIS, &d.s2),
+    ] {
         let mut p = mk(title, Axis::linear(y, ""), v);
         if let Some(b) = d.yield_bracket {
             bracket_lines(&mut p, b, v);
@@ -491,7 +619,13 @@ pub fn fig6(dir: &Path, d: &RampData) -> Result<PathBuf, FigureError> {
         panels.push(p);
     }
     if let Some((mean, sd)) = d.s2_random {
-        panels[2].bands.push(s2_baseline_band(&s2_baseline_label(&format!("N = {}", d.n)), BandAxis::Y, mean, sd, Colour::Grey));
+        panels[2].bands.push(s2_baseline_band(
+            &s2_baseline_label(&format!("N = {}", d.n)),
+            BandAxis::Y,
+            mean,
+            sd,
+            Colour::Grey,
+        ));
     }
     let mut f = Figure::new("6", &format!("Fig. 6 — shear ramp of {} cubes", d.n), panels, 1);
     f.panel_height = 300;
@@ -515,18 +649,37 @@ pub struct ShapeView {
 pub fn fig7a(dir: &Path, shapes: &[ShapeView]) -> Result<PathBuf, FigureError> {
     let mut thumbs = Vec::new();
     for sh in shapes {
-        check_len("7a", &format!("face_class of s = {}", sh.s), sh.faces.len(), sh.face_class.len())?;
+        check_len(
+            "7a",
+            &format!("face_class of s = {}", sh.s),
+            sh.faces.len(),
+            sh.face_class.len(),
+        )?;
         let faces = faces_from_indices(&sh.vertices, &sh.faces, "7a")?;
-        let grain = SceneGrain::polyhedron_by_face(faces, sh.face_class.iter().map(|&c| c.min(2)).collect());
-        thumbs.push(Thumbnail { label: format!("s = {:.2}", sh.s), scene: Scene { grains: vec![grain], lattice: None, origin: [0.0; 3] } });
+        let grain = SceneGrain::polyhedron_by_face(
+            faces,
+            sh.face_class.iter().map(|&c| c.min(2)).collect(),
+        );
+        thumbs.push(Thumbnail {
+            label: format!("s = {:.2}", sh.s),
+            scene: Scene { grains: vec![grain], lattice: None, origin: [0.0; 3] },
+        });
     }
-    let mut f = Figure::new("7a", "Fig. 7a — octahedrally symmetric grains against shape parameter s", vec![], 1);
+    let mut f = Figure::new(
+        "7a",
+        "Fig. 7a — octahedrally symmetric grains against shape parameter s",
+        vec![],
+        1,
+    );
     f.panel_height = 0;
     f.thumbnails_per_row = shapes.len().clamp(1, 6);
     f.thumbnail_height = 200;
     f.width = 1200;
     f.thumbnails = thumbs;
-    f.thumbnail_palette = vec![(RGBColor(40, 170, 70), "{100} faces".into()), (RGBColor(50, 100, 210), "{111} faces".into())];
+    f.thumbnail_palette = vec![
+        (RGBColor(40, 170, 70), "{100} faces".into()),
+        (RGBColor(50, 100, 210), "{111} faces".into()),
+    ];
     // The grey class only when some face is neither {100} nor {111}.
     if shapes.iter().any(|sh| sh.face_class.iter().any(|&c| c >= 2)) {
         f.thumbnail_palette.push((RGBColor(160, 160, 160), "other".into()));
@@ -541,16 +694,31 @@ pub fn fig7a(dir: &Path, shapes: &[ShapeView]) -> Result<PathBuf, FigureError> {
 
 /// Fig. 7b: φ_J against s per seed (groups), black mean line.
 pub fn fig7b(dir: &Path, d: &ScatterData) -> Result<PathBuf, FigureError> {
-    let p = with_mean_line(scatter_panel("jamming threshold against shape", Axis::linear("s", ""), Axis::linear("φ_J", ""), d), &d.groups);
+    let p = with_mean_line(
+        scatter_panel(
+            "jamming threshold against shape",
+            Axis::linear("s", ""),
+            Axis::linear("φ_J", ""),
+            d,
+        ),
+        &d.groups,
+    );
     write_figure(&Figure::new("7b", "Fig. 7b — φ_J vs s, octahedral family", vec![p], 1), dir)
 }
 
 /// Fig. 8a: PDF of θ_ff per s (curves; x in degrees, y in 1/deg).
 pub fn fig8a(dir: &Path, curves: &[Curve]) -> Result<PathBuf, FigureError> {
-    let mut p = Panel::new("face-face alignment angle", Axis::linear("θ_ff", "deg"), Axis::linear("PDF", "1/deg"));
+    let mut p = Panel::new(
+        "face-face alignment angle",
+        Axis::linear("θ_ff", "deg"),
+        Axis::linear("PDF", "1/deg"),
+    );
     for (i, c) in curves.iter().enumerate() {
         check_len("8a", &format!("y of `{}`", c.label), c.x.len(), c.y.len())?;
-        p.series.push(Series::line(&c.label, c.x.iter().copied().zip(c.y.iter().copied()).collect()).colour(Colour::Palette(i)));
+        p.series.push(
+            Series::line(&c.label, c.x.iter().copied().zip(c.y.iter().copied()).collect())
+                .colour(Colour::Palette(i)),
+        );
     }
     p.legend = LegendPos::UpperRight;
     write_figure(&Figure::new("8a", "Fig. 8a — PDF of θ_ff, octahedral family", vec![p], 1), dir)
@@ -558,20 +726,54 @@ pub fn fig8a(dir: &Path, curves: &[Curve]) -> Result<PathBuf, FigureError> {
 
 /// Fig. 8b: Z_ff against s per seed, mean line, cluster thumbnails.
 pub fn fig8b(dir: &Path, d: &ScatterData, bins: &ClusterBins) -> Result<PathBuf, FigureError> {
-    let p = with_mean_line(scatter_panel("face-face contacts against shape", Axis::linear("s", ""), Axis::linear("Z_ff", ""), d), &d.groups);
-    let f = with_thumbnails(Figure::new("8b", "Fig. 8b — Z_ff vs s, octahedral family", vec![p], 1), &d.thumbnails, bins);
+    let p = with_mean_line(
+        scatter_panel(
+            "face-face contacts against shape",
+            Axis::linear("s", ""),
+            Axis::linear("Z_ff", ""),
+            d,
+        ),
+        &d.groups,
+    );
+    let f = with_thumbnails(
+        Figure::new("8b", "Fig. 8b — Z_ff vs s, octahedral family", vec![p], 1),
+        &d.thumbnails,
+        bins,
+    );
     write_figure(&f, dir)
 }
 
 /// Fig. 8c: Z_ff against l_e/l_f per seed with mean line (left), Z_ff against S2 (right).
-pub fn fig8c(dir: &Path, by_edge_ratio: &ScatterData, by_s2: &ScatterData) -> Result<PathBuf, FigureError> {
+pub fn fig8c(
+    dir: &Path,
+    by_edge_ratio: &ScatterData,
+    by_s2: &ScatterData,
+) -> Result<PathBuf, FigureError> {
     let a = with_mean_line(
-        scatter_panel("against edge-to-face length ratio", Axis::linear("l_e / l_f", ""), Axis::linear("Z_ff", ""), by_edge_ratio),
+        scatter_panel(
+            "against edge-to-face length ratio",
+            Axis::linear("l_e / l_f", ""),
+            Axis::linear("Z_ff", ""),
+            by_edge_ratio,
+        ),
         &by_edge_ratio.groups,
     );
-    let b = scatter_panel("against nematic order", Axis::linear(S2_AXIS, ""), Axis::linear("Z_ff", ""), by_s2);
+    let b = scatter_panel(
+        "against nematic order",
+        Axis::linear(S2_AXIS, ""),
+        Axis::linear("Z_ff", ""),
+        by_s2,
+    );
     // Stacked for the reason given at Fig. 5b.
-    write_figure(&Figure::new("8c", "Fig. 8c — Z_ff vs l_e/l_f and vs S_2, octahedral family", vec![a, b], 1), dir)
+    write_figure(
+        &Figure::new(
+            "8c",
+            "Fig. 8c — Z_ff vs l_e/l_f and vs S_2, octahedral family",
+            vec![a, b],
+            1,
+        ),
+        dir,
+    )
 }
 
 /// One run of a method comparison.
@@ -604,7 +806,12 @@ fn by_method(runs: &[MethodRun]) -> BTreeMap<&str, Vec<&MethodRun>> {
 }
 
 /// Split runs into converged (filled) and not converged (hollow, unlabelled) series.
-fn method_series(i: usize, name: &str, runs: &[&MethodRun], xy: impl Fn(&MethodRun) -> Option<(f64, f64)>) -> Vec<Series> {
+fn method_series(
+    i: usize,
+    name: &str,
+    runs: &[&MethodRun],
+    xy: impl Fn(&MethodRun) -> Option<(f64, f64)>,
+) -> Vec<Series> {
     let ok: Vec<(f64, f64)> = runs.iter().filter(|r| r.converged).filter_map(|r| xy(r)).collect();
     let bad: Vec<(f64, f64)> = runs.iter().filter(|r| !r.converged).filter_map(|r| xy(r)).collect();
     let mut v = vec![Series::scatter(name, ok).colour(Colour::Palette(i))];
@@ -628,15 +835,27 @@ pub fn fig_speed_accuracy(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, Fig
     let panels = studies
         .into_iter()
         .map(|(study, rs)| {
-            let title = if study.is_empty() { "φ_J error against cost (open: not converged)".to_string() } else { format!("{study}: φ_J error against cost (open: not converged)") };
-            let mut p = Panel::new(&title, Axis::log("grain evaluations (N × evaluations)", ""), Axis::log("|φ_J − φ_J,ref|", ""));
+            let title = if study.is_empty() {
+                "φ_J error against cost (open: not converged)".to_string()
+            } else {
+                format!("{study}: φ_J error against cost (open: not converged)")
+            };
+            let mut p = Panel::new(
+                &title,
+                Axis::log("grain evaluations (N × evaluations)", ""),
+                Axis::log("|φ_J − φ_J,ref|", ""),
+            );
             for (i, (name, rs)) in by_method(&rs).into_iter().enumerate() {
-                p.series.extend(method_series(i, name, &rs, |r| r.phi_j_error.map(|e| (r.cost, e))));
+                p.series
+                    .extend(method_series(i, name, &rs, |r| r.phi_j_error.map(|e| (r.cost, e))));
             }
             p
         })
         .collect();
-    write_figure(&Figure::new("_speed_accuracy", "Speed against accuracy of the φ_J estimate", panels, 1), dir)
+    write_figure(
+        &Figure::new("_speed_accuracy", "Speed against accuracy of the φ_J estimate", panels, 1),
+        dir,
+    )
 }
 
 /// Sideways offset between neighbouring methods in the converged-fraction panel, in decades
@@ -646,7 +865,11 @@ const DODGE_DECADES: f64 = 0.03;
 /// Where methods fail: iterations against p_ext per method (open = not converged), and the
 /// fraction of converged runs against p_ext (methods dodged sideways by [`DODGE_DECADES`]).
 pub fn fig_method_failure(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, FigureError> {
-    let mut it = Panel::new("iterations (open: not converged)", Axis::log("p_ext", "Y"), Axis::log("iterations", ""));
+    let mut it = Panel::new(
+        "iterations (open: not converged)",
+        Axis::log("p_ext", "Y"),
+        Axis::log("iterations", ""),
+    );
     let mut frac = Panel::new(
         "fraction of runs converged (methods dodged sideways)",
         Axis::log("p_ext", "Y"),
@@ -667,12 +890,16 @@ pub fn fig_method_failure(dir: &Path, runs: &[MethodRun]) -> Result<PathBuf, Fig
                 e.2 += 1;
             }
         }
-        let mut pts: Vec<(f64, f64)> = at.into_values().map(|(p, ok, n)| (p * dodge, ok as f64 / n as f64)).collect();
+        let mut pts: Vec<(f64, f64)> =
+            at.into_values().map(|(p, ok, n)| (p * dodge, ok as f64 / n as f64)).collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         frac.series.push(Series::line_markers(name, pts).colour(Colour::Palette(i)));
     }
     // Stacked for the reason given at Fig. 5b.
-    write_figure(&Figure::new("_method_failure", "Where the minimizers fail", vec![it, frac], 1), dir)
+    write_figure(
+        &Figure::new("_method_failure", "Where the minimizers fail", vec![it, frac], 1),
+        dir,
+    )
 }
 
 #[cfg(test)]
@@ -688,20 +915,37 @@ mod tests {
         s.matches("<circle").count()
     }
     fn hollow_circles(s: &str) -> usize {
-        s.split("<circle").skip(1).filter(|c| c[..c.find('>').unwrap_or(c.len())].contains("fill=\"none\"")).count()
+        s.split("<circle")
+            .skip(1)
+            .filter(|c| c[..c.find('>').unwrap_or(c.len())].contains("fill=\"none\""))
+            .count()
     }
     fn pt(x: f64, y: f64) -> XyPoint {
         XyPoint::new(x, y)
     }
     fn groups() -> Vec<Group> {
         vec![
-            Group { label: "N = 100".into(), points: vec![XyPoint { x: 0.62, y: 0.07, x_err: Some(0.002), y_err: None, open: false }, pt(0.63, 0.06)] },
-            Group { label: "N = 400".into(), points: vec![pt(0.625, 0.065), pt(0.628, 0.062), pt(0.63, 0.061)] },
+            Group {
+                label: "N = 100".into(),
+                points: vec![
+                    XyPoint { x: 0.62, y: 0.07, x_err: Some(0.002), y_err: None, open: false },
+                    pt(0.63, 0.06),
+                ],
+            },
+            Group {
+                label: "N = 400".into(),
+                points: vec![pt(0.625, 0.065), pt(0.628, 0.062), pt(0.63, 0.061)],
+            },
         ]
     }
     fn scene(colours: &[usize]) -> Scene {
-        let grains = colours.iter().enumerate().map(|(i, &c)| cube([1.2 * i as f64, 0.5, 0.5], c)).collect();
-        Scene { grains, lattice: Some([[4.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.2, 0.0, 2.0]]), origin: [-0.5, -0.5, -0.5] }
+        let grains =
+            colours.iter().enumerate().map(|(i, &c)| cube([1.2 * i as f64, 0.5, 0.5], c)).collect();
+        Scene {
+            grains,
+            lattice: Some([[4.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.2, 0.0, 2.0]]),
+            origin: [-0.5, -0.5, -0.5],
+        }
     }
 
     #[test]
@@ -709,11 +953,28 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let r: Vec<f64> = (0..40).map(|i| 0.1 * i as f64).collect();
         let c = vec![
-            RdfCurve { label: "variable cell".into(), g: r.iter().map(|x| if *x < 1.0 { 0.0 } else { 1.0 + (-(x - 1.0)).exp() }).collect(), r_over_rmin: r.clone(), t_order: Some(0.0641) },
-            RdfCurve { label: "fixed cell".into(), g: vec![1.0; 40], r_over_rmin: r, t_order: None },
+            RdfCurve {
+                label: "variable cell".into(),
+                g: r.iter()
+                    .map(|x| if *x < 1.0 { 0.0 } else { 1.0 + (-(x - 1.0)).exp() })
+                    .collect(),
+                r_over_rmin: r.clone(),
+                t_order: Some(0.0641),
+            },
+            RdfCurve {
+                label: "fixed cell".into(),
+                g: vec![1.0; 40],
+                r_over_rmin: r,
+                t_order: None,
+            },
         ];
         let s = read(&fig2a(dir.path(), &c).unwrap());
-        assert!(s.contains("variable cell (T = 0.064)") && s.contains("fixed cell") && s.contains("r / R_min") && s.contains("g(r)"));
+        assert!(
+            s.contains("variable cell (T = 0.064)")
+                && s.contains("fixed cell")
+                && s.contains("r / R_min")
+                && s.contains("g(r)")
+        );
     }
 
     #[test]
@@ -723,18 +984,43 @@ mod tests {
         let d = ScatterData {
             groups: groups(),
             thumbnails: vec![
-                Thumbnail { label: "N = 100, seed 1".into(), scene: scene(&[bins.index(1), bins.index(3), bins.index(30)]) },
+                Thumbnail {
+                    label: "N = 100, seed 1".into(),
+                    scene: scene(&[bins.index(1), bins.index(3), bins.index(30)]),
+                },
                 Thumbnail { label: "N = 400, seed 2".into(), scene: scene(&[0]) },
             ],
             ..Default::default()
         };
-        let limit: Vec<crate::fig2b_limit::TPoint> =
-            d.groups.iter().flat_map(|g| g.points.iter().map(move |p| crate::fig2b_limit::TPoint { n: g.label[4..].parse().unwrap(), t: p.y, t_random: Some(0.5 / g.label[4..].parse::<f64>().unwrap().sqrt()) })).collect();
+        let limit: Vec<crate::fig2b_limit::TPoint> = d
+            .groups
+            .iter()
+            .flat_map(|g| {
+                g.points.iter().map(move |p| crate::fig2b_limit::TPoint {
+                    n: g.label[4..].parse().unwrap(),
+                    t: p.y,
+                    t_random: Some(0.5 / g.label[4..].parse::<f64>().unwrap().sqrt()),
+                })
+            })
+            .collect();
         let s = read(&fig2b(dir.path(), &d, &limit, &bins).unwrap());
         // Left: 5 points + 2 legend markers. Right: the same 5 + 2, the baseline's 2 + 1, T_∞'s
         // 1 + 1, the paper's 2 + 1.
         assert_eq!(circles(&s), 5 + 2 + (5 + 2) + (2 + 1) + (1 + 1) + (2 + 1));
-        for t in ["Fig. 2b", "φ_J", "N = 100", "N = 400", "N = 100, seed 1", "face-face cluster size", "3–4", "≥ 20", "N^(-1/2)", "T_∞ = ", "random baseline", "paper: 0.064"] {
+        for t in [
+            "Fig. 2b",
+            "φ_J",
+            "N = 100",
+            "N = 400",
+            "N = 100, seed 1",
+            "face-face cluster size",
+            "3–4",
+            "≥ 20",
+            "N^(-1/2)",
+            "T_∞ = ",
+            "random baseline",
+            "paper: 0.064",
+        ] {
             assert!(s.contains(t), "{t}");
         }
         // 4 cubes x 3 visible faces, each a filled polygon.
@@ -761,7 +1047,10 @@ mod tests {
         };
         let s = read(&fig3b(dir.path(), &d).unwrap());
         assert!(s.contains("τ_max [Y]"));
-        assert!(s.contains("1 point non-finite or ≤ 0 on a log axis"), "τ_max = 0 is dropped and said");
+        assert!(
+            s.contains("1 point non-finite or ≤ 0 on a log axis"),
+            "τ_max = 0 is dropped and said"
+        );
         assert_eq!(circles(&s), 3 + 2);
     }
 
@@ -783,11 +1072,20 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let hs = vec![history("variable cell", None), history("fixed cell", Some(12))];
         let s = read(&fig4a(dir.path(), &hs).unwrap());
-        for t in ["pseudo-time t", "Δτ_xy / p_ext", "ε_xy", "ε_V", "variable cell", "yield, Δτ_xy/p ∈ (4.5e-4, 5.9e-4] (fixed cell)"] {
+        for t in [
+            "pseudo-time t",
+            "Δτ_xy / p_ext",
+            "ε_xy",
+            "ε_V",
+            "variable cell",
+            "yield, Δτ_xy/p ∈ (4.5e-4, 5.9e-4] (fixed cell)",
+        ] {
             assert!(s.contains(t), "{t}");
         }
         let s = read(&fig4b(dir.path(), &hs).unwrap());
-        assert!(s.contains("Lissajous") && s.contains("yield, Δτ_xy/p ∈ (4.5e-4, 5.9e-4] (fixed cell)"));
+        assert!(
+            s.contains("Lissajous") && s.contains("yield, Δτ_xy/p ∈ (4.5e-4, 5.9e-4] (fixed cell)")
+        );
         assert_eq!(circles(&s), 1, "the yield marker");
         let mut bad = history("x", None);
         bad.eps_v.pop();
@@ -806,30 +1104,50 @@ mod tests {
                 Group { label: "N = 100".into(), points: vec![pt(0.74, 0.45), pt(0.75, 0.5)] },
             ],
             bands: vec![
-                s2_baseline_band(&s2_baseline_label("at each N"), BandAxis::Y, 0.3, Some(0.05), Colour::Palette(0)),
+                s2_baseline_band(
+                    &s2_baseline_label("at each N"),
+                    BandAxis::Y,
+                    0.3,
+                    Some(0.05),
+                    Colour::Palette(0),
+                ),
                 s2_baseline_band("", BandAxis::Y, 0.2, Some(0.025), Colour::Palette(1)),
             ],
             open_note: Some("open: φ_J unreliable".into()),
             ..Default::default()
         };
         let s = read(&fig5a(dir.path(), &d, &ClusterBins::default()).unwrap());
-        assert!(s.contains(S2_AXIS) && s.contains("S_2 of random orientations, at each N (mean ± 2 sd)") && s.contains("open: φ_J unreliable"));
+        assert!(
+            s.contains(S2_AXIS)
+                && s.contains("S_2 of random orientations, at each N (mean ± 2 sd)")
+                && s.contains("open: φ_J unreliable")
+        );
         // Points 4 (one hollow) + legend markers for 2 groups and the note.
         assert_eq!(circles(&s), 4 + 3);
         assert_eq!(hollow_circles(&s), 2, "the open point and the note's marker");
         // Two strips, the first in palette colour 0 (#0072B2), 0.3 ± 0.1 in data units.
-        let strips: Vec<&str> = s.split("<rect").skip(1).filter(|r| r.contains("opacity=\"0.16\"") && !r.contains("width=\"20\"")).collect();
+        let strips: Vec<&str> = s
+            .split("<rect")
+            .skip(1)
+            .filter(|r| r.contains("opacity=\"0.16\"") && !r.contains("width=\"20\""))
+            .collect();
         assert_eq!(strips.len(), 2, "two strips; the legend's one swatch aside");
         assert!(strips[0].contains("#0072B2") && strips[1].contains("#D55E00"));
         let d_no_note = ScatterData { open_note: None, ..d };
-        assert_eq!(circles(&read(&fig5a(dir.path(), &d_no_note, &ClusterBins::default()).unwrap())), 4 + 2);
+        assert_eq!(
+            circles(&read(&fig5a(dir.path(), &d_no_note, &ClusterBins::default()).unwrap())),
+            4 + 2
+        );
     }
 
     #[test]
     fn fig5_cubes() {
         let dir = tempfile::tempdir().unwrap();
         let d = ScatterData {
-            groups: vec![Group { label: "N = 1600".into(), points: vec![pt(0.78, 0.2), pt(0.8, 0.05), pt(0.79, 0.22)] }],
+            groups: vec![Group {
+                label: "N = 1600".into(),
+                points: vec![pt(0.78, 0.2), pt(0.8, 0.05), pt(0.79, 0.22)],
+            }],
             hlines: vec![("random orientations".into(), 0.03)],
             thumbnails: vec![Thumbnail { label: "seed 3".into(), scene: scene(&[1, 2]) }],
             ..Default::default()
@@ -837,7 +1155,13 @@ mod tests {
         let s = read(&fig5a(dir.path(), &d, &ClusterBins::default()).unwrap());
         assert!(s.contains("S_2") && s.contains("random orientations") && s.contains("seed 3"));
         assert_eq!(circles(&s), 3 + 1);
-        let d = ScatterData { groups: vec![Group { label: "N = 1600".into(), points: vec![pt(0.2, 2.0), pt(0.05, 1.0), pt(0.22, 2.1)] }], ..Default::default() };
+        let d = ScatterData {
+            groups: vec![Group {
+                label: "N = 1600".into(),
+                points: vec![pt(0.2, 2.0), pt(0.05, 1.0), pt(0.22, 2.1)],
+            }],
+            ..Default::default()
+        };
         // Window: max(0.05 + 0.5 (0.22 - 0.05), 2nd smallest 0.2) = 0.2: two points.
         let s = read(&fig5b(dir.path(), &d, &SmallS2Window::default()).unwrap());
         assert!(s.contains("detail: small S_2 (S_2 ≤ 0.2)"), "{s}");
@@ -870,7 +1194,10 @@ mod tests {
         assert_eq!(circles(&s), 4 + 2);
         // No data at all: both panels say so, neither is blank.
         let s = read(&fig5b(dir.path(), &ScatterData::default(), &w).unwrap());
-        assert!(s.contains("no data at this scale") && s.contains("no data (Z_ff vs S_2 = 2 λ_max(Q) − 1)"));
+        assert!(
+            s.contains("no data at this scale")
+                && s.contains("no data (Z_ff vs S_2 = 2 λ_max(Q) − 1)")
+        );
         assert_eq!(w.cut(&[f64::NAN]), None);
         assert_eq!(w.cut(&[0.3]), Some(0.3));
     }
@@ -890,8 +1217,16 @@ mod tests {
             yield_bracket: None,
         };
         let s = read(&fig6(dir.path(), &d).unwrap());
-        assert!(s.contains("loading") && s.contains("unloading") && s.contains("τ_xy / p_ext") && s.contains("1600 cubes"));
-        assert!(s.contains("S_2 = 2 λ_max(Q) − 1") && s.contains("S_2 of random orientations, N = 1600 (mean ± 2 sd)"));
+        assert!(
+            s.contains("loading")
+                && s.contains("unloading")
+                && s.contains("τ_xy / p_ext")
+                && s.contains("1600 cubes")
+        );
+        assert!(
+            s.contains("S_2 = 2 λ_max(Q) − 1")
+                && s.contains("S_2 of random orientations, N = 1600 (mean ± 2 sd)")
+        );
         assert!(!s.contains("yield"));
         // 11 loading + 10 unloading points (the turning point is in both) per panel, plus 2
         // legend markers per panel.
@@ -913,13 +1248,29 @@ mod tests {
             vertices.extend(f.iter().copied());
         }
         let shapes = vec![
-            ShapeView { s: 1.0, vertices: vertices.clone(), faces: faces.clone(), face_class: vec![0; 6] },
-            ShapeView { s: 0.5, vertices: vertices.clone(), faces: faces.clone(), face_class: vec![0, 1, 0, 1, 0, 1] },
+            ShapeView {
+                s: 1.0,
+                vertices: vertices.clone(),
+                faces: faces.clone(),
+                face_class: vec![0; 6],
+            },
+            ShapeView {
+                s: 0.5,
+                vertices: vertices.clone(),
+                faces: faces.clone(),
+                face_class: vec![0, 1, 0, 1, 0, 1],
+            },
         ];
         let s = read(&fig7a(dir.path(), &shapes).unwrap());
-        assert!(s.contains("s = 1.00") && s.contains("s = 0.50") && s.contains("{100} faces") && s.contains("{111} faces"));
+        assert!(
+            s.contains("s = 1.00")
+                && s.contains("s = 0.50")
+                && s.contains("{100} faces")
+                && s.contains("{111} faces")
+        );
         assert_eq!(s.matches("<polygon").count(), 6);
-        let bad = vec![ShapeView { s: 0.0, vertices, faces: vec![vec![0, 1, 99]], face_class: vec![0] }];
+        let bad =
+            vec![ShapeView { s: 0.0, vertices, faces: vec![vec![0, 1, 99]], face_class: vec![0] }];
         assert!(matches!(fig7a(dir.path(), &bad), Err(FigureError::BadPolygon { .. })));
         let s = read(&fig7a(dir.path(), &[]).unwrap());
         assert!(s.contains("no data"));
@@ -929,13 +1280,23 @@ mod tests {
     fn fig7b_8b_8c_mean_lines() {
         let dir = tempfile::tempdir().unwrap();
         let seeds = vec![
-            Group { label: "seed 1".into(), points: vec![pt(0.0, 0.60), pt(0.5, 0.66), pt(1.0, 0.7)] },
-            Group { label: "seed 2".into(), points: vec![pt(0.0, 0.62), pt(0.5, 0.68), pt(1.0, f64::NAN)] },
+            Group {
+                label: "seed 1".into(),
+                points: vec![pt(0.0, 0.60), pt(0.5, 0.66), pt(1.0, 0.7)],
+            },
+            Group {
+                label: "seed 2".into(),
+                points: vec![pt(0.0, 0.62), pt(0.5, 0.68), pt(1.0, f64::NAN)],
+            },
         ];
         assert_eq!(mean_by_x(&seeds), vec![(0.0, 0.61), (0.5, 0.67), (1.0, 0.7)]);
         let d = ScatterData { groups: seeds, ..Default::default() };
         let s = read(&fig7b(dir.path(), &d).unwrap());
-        assert!(s.contains("mean over realizations") && s.contains("seed 2") && s.contains("1 point non-finite"));
+        assert!(
+            s.contains("mean over realizations")
+                && s.contains("seed 2")
+                && s.contains("1 point non-finite")
+        );
         assert_eq!(circles(&s), 5 + 2);
         let s = read(&fig8b(dir.path(), &d, &ClusterBins::default()).unwrap());
         assert!(s.contains("Z_ff"));
@@ -948,7 +1309,11 @@ mod tests {
     fn fig8a_pdfs() {
         let dir = tempfile::tempdir().unwrap();
         let x: Vec<f64> = (0..50).map(|i| i as f64 * 0.2).collect();
-        let curves = vec![Curve { label: "s = 0.25".into(), y: x.iter().map(|t| (-t).exp()).collect(), x: x.clone() }];
+        let curves = vec![Curve {
+            label: "s = 0.25".into(),
+            y: x.iter().map(|t| (-t).exp()).collect(),
+            x: x.clone(),
+        }];
         let s = read(&fig8a(dir.path(), &curves).unwrap());
         assert!(s.contains("θ_ff [deg]") && s.contains("PDF [1/deg]") && s.contains("s = 0.25"));
         let bad = vec![Curve { label: "b".into(), x, y: vec![] }];
@@ -958,7 +1323,15 @@ mod tests {
     #[test]
     fn method_charts() {
         let dir = tempfile::tempdir().unwrap();
-        let run = |m: &str, p: f64, it: u64, ok: bool, e: Option<f64>| MethodRun { study: "speed".into(), method: m.into(), p_ext: p, iterations: it, cost: it as f64 * 120.0, converged: ok, phi_j_error: e };
+        let run = |m: &str, p: f64, it: u64, ok: bool, e: Option<f64>| MethodRun {
+            study: "speed".into(),
+            method: m.into(),
+            p_ext: p,
+            iterations: it,
+            cost: it as f64 * 120.0,
+            converged: ok,
+            phi_j_error: e,
+        };
         let runs = vec![
             run("lbfgs", 1e-4, 500, true, Some(1e-4)),
             run("lbfgs", 1e-6, 900, true, Some(2e-5)),
@@ -968,12 +1341,20 @@ mod tests {
         ];
         let s = read(&fig_speed_accuracy(dir.path(), &runs).unwrap());
         assert!(dir.path().join("fig_speed_accuracy.svg").exists());
-        assert!(s.contains("grain evaluations (N × evaluations)") && s.contains("lbfgs") && s.contains("fire") && s.contains("cg"));
+        assert!(
+            s.contains("grain evaluations (N × evaluations)")
+                && s.contains("lbfgs")
+                && s.contains("fire")
+                && s.contains("cg")
+        );
         // Points with an error: 4 (3 filled in 3 labelled series + 1 hollow); legend: 3.
         assert_eq!(circles(&s), 4 + 3);
         // A second study gets a panel of its own, titled by the study.
         let mut two = runs.clone();
-        two.push(MethodRun { study: "protocols".into(), ..run("lbfgs", 1e-6, 700, true, Some(3e-5)) });
+        two.push(MethodRun {
+            study: "protocols".into(),
+            ..run("lbfgs", 1e-6, 700, true, Some(3e-5))
+        });
         let s = read(&fig_speed_accuracy(dir.path(), &two).unwrap());
         assert!(s.contains("protocols: φ_J error") && s.contains("speed: φ_J error"));
         assert_eq!(circles(&s), 4 + 3 + 1 + 1);
@@ -999,18 +1380,36 @@ mod tests {
             fig8a(dir.path(), &[]).unwrap(),
             fig_speed_accuracy(dir.path(), &[]).unwrap(),
             fig_method_failure(dir.path(), &[]).unwrap(),
-            fig6(dir.path(), &RampData { n: 0, tau_over_p: vec![f64::NAN], eps_v: vec![f64::NAN], z_ff: vec![1.0], s2: vec![1.0], s2_random: None, yield_bracket: Some((0.01, 0.02)) }).unwrap(),
+            fig6(
+                dir.path(),
+                &RampData {
+                    n: 0,
+                    tau_over_p: vec![f64::NAN],
+                    eps_v: vec![f64::NAN],
+                    z_ff: vec![1.0],
+                    s2: vec![1.0],
+                    s2_random: None,
+                    yield_bracket: Some((0.01, 0.02)),
+                },
+            )
+            .unwrap(),
         ] {
             assert!(read(&p).contains("no data"), "{}", p.display());
         }
-        let nan = ScatterData { groups: vec![Group { label: "nan".into(), points: vec![pt(f64::NAN, f64::NAN)] }], ..Default::default() };
+        let nan = ScatterData {
+            groups: vec![Group { label: "nan".into(), points: vec![pt(f64::NAN, f64::NAN)] }],
+            ..Default::default()
+        };
         assert!(read(&fig3a(dir.path(), &nan).unwrap()).contains("no data"));
     }
 
     #[test]
     fn cluster_bins() {
         let b = ClusterBins::default();
-        assert_eq!([1, 2, 3, 4, 5, 9, 10, 19, 20, 1600].map(|s| b.index(s)), [0, 1, 2, 2, 3, 3, 4, 4, 5, 5]);
+        assert_eq!(
+            [1, 2, 3, 4, 5, 9, 10, 19, 20, 1600].map(|s| b.index(s)),
+            [0, 1, 2, 2, 3, 3, 4, 4, 5, 5]
+        );
         let labels: Vec<String> = b.palette().into_iter().map(|(_, l)| l).collect();
         assert_eq!(labels, ["1", "2", "3–4", "5–9", "10–19", "≥ 20"]);
     }

@@ -43,11 +43,8 @@ pub fn large_n_limit(points: &[(u64, f64)]) -> Option<LargeNLimit> {
         .filter(|(n, y)| *n > 0 && y.is_finite())
         .map(|&(n, y)| (1.0 / (n as f64).sqrt(), y))
         .collect();
-    let mut sizes: Vec<u64> = points
-        .iter()
-        .filter(|(n, y)| *n > 0 && y.is_finite())
-        .map(|p| p.0)
-        .collect();
+    let mut sizes: Vec<u64> =
+        points.iter().filter(|(n, y)| *n > 0 && y.is_finite()).map(|p| p.0).collect();
     sizes.sort_unstable();
     sizes.dedup();
     if sizes.len() < 2 {
@@ -61,26 +58,13 @@ pub fn large_n_limit(points: &[(u64, f64)]) -> Option<LargeNLimit> {
     let slope = sxy / sxx;
     let limit = ybar - slope * xbar;
     let (limit_err, slope_err) = if pts.len() > 2 {
-        let ssr: f64 = pts
-            .iter()
-            .map(|p| (p.1 - limit - slope * p.0).powi(2))
-            .sum();
+        let ssr: f64 = pts.iter().map(|p| (p.1 - limit - slope * p.0).powi(2)).sum();
         let s = (ssr / (m - 2.0)).sqrt();
-        (
-            Some(s * (1.0 / m + xbar * xbar / sxx).sqrt()),
-            Some(s / sxx.sqrt()),
-        )
+        (Some(s * (1.0 / m + xbar * xbar / sxx).sqrt()), Some(s / sxx.sqrt()))
     } else {
         (None, None)
     };
-    Some(LargeNLimit {
-        limit,
-        limit_err,
-        slope,
-        slope_err,
-        points: pts.len(),
-        sizes,
-    })
+    Some(LargeNLimit { limit, limit_err, slope, slope_err, points: pts.len(), sizes })
 }
 
 #[cfg(test)]
@@ -95,10 +79,7 @@ mod tests {
             .flat_map(|&n| [(n, 0.058 + 0.24 / (n as f64).sqrt()); 2])
             .collect();
         let f = large_n_limit(&pts).unwrap();
-        assert!(
-            (f.limit - 0.058).abs() < 1e-15 && (f.slope - 0.24).abs() < 1e-13,
-            "{f:?}"
-        );
+        assert!((f.limit - 0.058).abs() < 1e-15 && (f.slope - 0.24).abs() < 1e-13, "{f:?}");
         assert!(f.limit_err.unwrap() < 1e-14);
         assert!((f.at(1600.0) - 0.064).abs() < 1e-15);
         assert_eq!(f.sizes, vec![100, 400, 1600]);

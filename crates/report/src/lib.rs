@@ -34,19 +34,21 @@ pub mod compare;
 pub mod error;
 pub mod fig2b_limit;
 pub mod figures;
+pub mod finite_size;
 pub mod literature;
 pub mod minimization;
-pub mod finite_size;
 pub mod paper;
 pub mod phi_j_gap;
+pub mod release;
 pub mod report_md;
+pub mod result_tables;
 pub mod scene;
 pub mod summary;
-pub mod release;
 pub mod table;
-pub mod result_tables;
 pub mod text;
 
 pub use error::{FigureError, TableError};
 pub use release::{export, Format};
-pub use table::{CellValue, ColumnData, ColumnSpec, CsvFormat, DType, Row, Table, TableSpec, Value};
+pub use table::{
+    CellValue, ColumnData, ColumnSpec, CsvFormat, DType, Row, Table, TableSpec, Value,
+};

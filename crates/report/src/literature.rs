@@ -261,12 +261,7 @@ mod tests {
 
     #[test]
     fn bands_span_the_quoted_error() {
-        let b = band(
-            Mark::MrjTetrahedraZff,
-            &[Mark::MrjTetrahedraPhi],
-            BandAxis::Y,
-            Colour::Black,
-        );
+        let b = band(Mark::MrjTetrahedraZff, &[Mark::MrjTetrahedraPhi], BandAxis::Y, Colour::Black);
         assert_eq!(
             b.label,
             "MRJ hard tetrahedra: Z_ff = 2.21 ± 0.01, φ = 0.763 ± 0.005 (Jiao & Torquato 2011)"
@@ -276,10 +271,7 @@ mod tests {
         );
         let l = band(Mark::SoftSpheresPhiJ, &[], BandAxis::Y, Colour::Grey);
         assert_eq!((l.lo, l.hi), (0.639, 0.639));
-        assert_eq!(
-            l.label,
-            "monodisperse soft spheres: φ_J ≈ 0.639 (O'Hern et al. 2003)"
-        );
+        assert_eq!(l.label, "monodisperse soft spheres: φ_J ≈ 0.639 (O'Hern et al. 2003)");
     }
 
     #[test]

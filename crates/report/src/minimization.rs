@@ -27,17 +27,12 @@ pub struct CellFreedMark {
 impl CellFreedMark {
     /// Legend text: "cell shape freed at iteration 52 (φ = 0.081, Z = 1.02, p_int/p_ext = 0.1)".
     pub fn label(&self) -> String {
-        let parts: Vec<String> = [
-            ("φ", self.phi),
-            ("Z", self.z),
-            ("p_int/p_ext", self.p_ratio),
-        ]
-        .into_iter()
-        .filter_map(|(k, v)| {
-            v.filter(|v| v.is_finite())
-                .map(|v| format!("{k} = {}", fmt_num(v)))
-        })
-        .collect();
+        let parts: Vec<String> = [("φ", self.phi), ("Z", self.z), ("p_int/p_ext", self.p_ratio)]
+            .into_iter()
+            .filter_map(|(k, v)| {
+                v.filter(|v| v.is_finite()).map(|v| format!("{k} = {}", fmt_num(v)))
+            })
+            .collect();
         let at = format!("cell shape freed at iteration {}", fmt_num(self.iteration));
         if parts.is_empty() {
             at
@@ -88,21 +83,17 @@ impl TraceData {
 }
 
 /// Legend labels of the two stages.
-pub const STAGE_LABELS: [&str; 2] = [
-    "stage 0: fixed-shape precompression",
-    "stage 1: final minimization, variable cell",
-];
+pub const STAGE_LABELS: [&str; 2] =
+    ["stage 0: fixed-shape precompression", "stage 1: final minimization, variable cell"];
 
 /// One panel: `v` against iteration + 1, a series per stage (stage 0 dashed), the freed mark.
 fn stage_panel(d: &TraceData, title: &str, y: Axis, v: &[f64], legend: bool) -> Panel {
     let x = Axis::log("iteration + 1", "");
     let mut p = Panel::new(title, x, y);
-    for (stage, (label, line, colour)) in [
-        (STAGE_LABELS[0], LineKind::Dashed, 1),
-        (STAGE_LABELS[1], LineKind::Solid, 0),
-    ]
-    .into_iter()
-    .enumerate()
+    for (stage, (label, line, colour)) in
+        [(STAGE_LABELS[0], LineKind::Dashed, 1), (STAGE_LABELS[1], LineKind::Solid, 0)]
+            .into_iter()
+            .enumerate()
     {
         let pts: Vec<(f64, f64)> = (0..v.len())
             .filter(|&k| d.stage[k] == stage as u64)
@@ -112,16 +103,11 @@ fn stage_panel(d: &TraceData, title: &str, y: Axis, v: &[f64], legend: bool) -> 
             continue;
         }
         let label = if legend { label } else { "" };
-        p.series.push(
-            Series::line(label, pts)
-                .colour(Colour::Palette(colour))
-                .line_kind(line),
-        );
+        p.series.push(Series::line(label, pts).colour(Colour::Palette(colour)).line_kind(line));
     }
     if let Some(m) = d.freed_mark() {
         let label = if legend { m.label() } else { String::new() };
-        p.bands
-            .push(Band::line(&label, BandAxis::X, m.iteration + 1.0, Colour::Black).solid());
+        p.bands.push(Band::line(&label, BandAxis::X, m.iteration + 1.0, Colour::Black).solid());
     }
     p
 }
@@ -157,13 +143,7 @@ pub fn fig1c(dir: &Path, d: &TraceData) -> Result<PathBuf, FigureError> {
     let panels = vec![
         stage_panel(d, "packing fraction", Axis::linear("φ", ""), &d.phi, true),
         ratio,
-        stage_panel(
-            d,
-            "generalized enthalpy",
-            Axis::log("H", "Y V_p"),
-            &d.enthalpy,
-            false,
-        ),
+        stage_panel(d, "generalized enthalpy", Axis::log("H", "Y V_p"), &d.enthalpy, false),
     ];
     let scope = if n == 0 || d.has_stage0() {
         ""
@@ -195,18 +175,9 @@ mod tests {
         TraceData {
             n: 1600,
             p_ext: 1e-4,
-            phi: it
-                .iter()
-                .map(|i| 0.001 + 0.63 * (1.0 - (-i / 400.0).exp()))
-                .collect(),
-            p_ratio: it
-                .iter()
-                .map(|i| 1e-3 + (1.0 - (-i / 300.0).exp()))
-                .collect(),
-            enthalpy: it
-                .iter()
-                .map(|i| 0.25 + 160.0 * (-i / 20.0).exp())
-                .collect(),
+            phi: it.iter().map(|i| 0.001 + 0.63 * (1.0 - (-i / 400.0).exp())).collect(),
+            p_ratio: it.iter().map(|i| 1e-3 + (1.0 - (-i / 300.0).exp())).collect(),
+            enthalpy: it.iter().map(|i| 0.25 + 160.0 * (-i / 20.0).exp()).collect(),
             iteration: it,
             stage,
             cell_freed: Some(CellFreedMark {
@@ -235,8 +206,7 @@ mod tests {
                 .unwrap_or("")
                 .split_whitespace()
                 .filter_map(|p| {
-                    p.split_once(',')
-                        .and_then(|(x, y)| Some((x.parse().ok()?, y.parse().ok()?)))
+                    p.split_once(',').and_then(|(x, y)| Some((x.parse().ok()?, y.parse().ok()?)))
                 })
                 .collect();
             if pts.len() == 2 && pts[0].0 == pts[1].0 && pts[0].1 != pts[1].1 {
@@ -274,10 +244,8 @@ mod tests {
         };
         let (x10, x100) = (ticks("10")[0], ticks("100")[0]);
         let at = x10 + (x100 - x10) * (46f64.log10() - 1.0);
-        let marks: Vec<f64> = vertical_black_lines(&s)
-            .into_iter()
-            .filter(|x| (x - at).abs() < 2.0)
-            .collect();
+        let marks: Vec<f64> =
+            vertical_black_lines(&s).into_iter().filter(|x| (x - at).abs() < 2.0).collect();
         assert_eq!(
             marks.len(),
             3,
@@ -288,19 +256,12 @@ mod tests {
 
     #[test]
     fn the_mark_falls_back_to_the_stage_boundary() {
-        let d = TraceData {
-            cell_freed: None,
-            ..two_stage()
-        };
+        let d = TraceData { cell_freed: None, ..two_stage() };
         let m = d.freed_mark().unwrap();
         assert_eq!((m.iteration, m.phi), (50.0, None));
         assert_eq!(m.label(), "cell shape freed at iteration 50");
         // A trace recorded before stages were kept: all stage 1, no mark, and the title says so.
-        let old = TraceData {
-            stage: vec![1; 25],
-            cell_freed: None,
-            ..two_stage()
-        };
+        let old = TraceData { stage: vec![1; 25], cell_freed: None, ..two_stage() };
         assert_eq!(old.freed_mark(), None);
         let dir = tempfile::tempdir().unwrap();
         let s = std::fs::read_to_string(fig1c(dir.path(), &old).unwrap()).unwrap();
@@ -314,14 +275,8 @@ mod tests {
     #[test]
     fn lengths_are_checked_and_empty_says_no_data() {
         let dir = tempfile::tempdir().unwrap();
-        let bad = TraceData {
-            stage: vec![0],
-            ..two_stage()
-        };
-        assert!(matches!(
-            fig1c(dir.path(), &bad),
-            Err(FigureError::LengthMismatch { .. })
-        ));
+        let bad = TraceData { stage: vec![0], ..two_stage() };
+        assert!(matches!(fig1c(dir.path(), &bad), Err(FigureError::LengthMismatch { .. })));
         let empty = TraceData {
             n: 0,
             p_ext: f64::NAN,

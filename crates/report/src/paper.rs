@@ -194,10 +194,7 @@ pub const PAPER: [PaperNumber; 11] = [
 
 /// The paper's number for `claim`.
 pub fn number(claim: Claim) -> &'static PaperNumber {
-    PAPER
-        .iter()
-        .find(|p| p.claim == claim)
-        .expect("PAPER lists every claim")
+    PAPER.iter().find(|p| p.claim == claim).expect("PAPER lists every claim")
 }
 
 #[cfg(test)]
@@ -208,11 +205,7 @@ mod tests {
     fn every_claim_appears_once_with_its_rounding() {
         for (i, a) in PAPER.iter().enumerate() {
             assert_eq!(number(a.claim), a);
-            assert!(
-                PAPER[i + 1..].iter().all(|b| b.claim != a.claim),
-                "{:?} twice",
-                a.claim
-            );
+            assert!(PAPER[i + 1..].iter().all(|b| b.claim != a.claim), "{:?} twice", a.claim);
             assert!(a.figure.starts_with("fig"), "{}", a.figure);
             assert!(a.realizations >= 1);
         }

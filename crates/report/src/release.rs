@@ -5,8 +5,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::error::TableError;
-use crate::table::{write_atomic, CsvFormat, Table, TableSpec};
 use crate::result_tables::all_specs;
+use crate::table::{write_atomic, CsvFormat, Table, TableSpec};
 
 /// File format of an export.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -202,7 +202,28 @@ mod tests {
         let cols: usize = all_specs().iter().map(|s| s.columns.len()).sum();
         assert_eq!(lines, cols);
         // The packing columns are all there.
-        for c in ["phi_j", "phi_j_err", "phi_j_reliable", "phi_j_rungs_used", "phi_j_pressures_used", "t_order", "t_order_random", "t_bin_width", "z", "z_ff", "s2_lambda_q", "s2_prime", "s2_literal", "s2_literal_random", "tau_max", "p_ratio", "iterations", "status", "code_fingerprint", "cache_key"] {
+        for c in [
+            "phi_j",
+            "phi_j_err",
+            "phi_j_reliable",
+            "phi_j_rungs_used",
+            "phi_j_pressures_used",
+            "t_order",
+            "t_order_random",
+            "t_bin_width",
+            "z",
+            "z_ff",
+            "s2_lambda_q",
+            "s2_prime",
+            "s2_literal",
+            "s2_literal_random",
+            "tau_max",
+            "p_ratio",
+            "iterations",
+            "status",
+            "code_fingerprint",
+            "cache_key",
+        ] {
             assert!(PackingRow::SPEC.index_of(c).is_some(), "{c}");
         }
     }
@@ -225,7 +246,8 @@ mod tests {
         reversed.reverse();
         write_release(a.path(), &[Table::from_rows(&rows)]).unwrap();
         write_release(b.path(), &[Table::from_rows(&reversed)]).unwrap();
-        for f in ["packings.csv", "packings.parquet", "summary.csv", "summary.parquet", "README.md"] {
+        for f in ["packings.csv", "packings.parquet", "summary.csv", "summary.parquet", "README.md"]
+        {
             let x = std::fs::read(a.path().join(f)).unwrap();
             let y = std::fs::read(b.path().join(f)).unwrap();
             assert_eq!(x, y, "{f} differs between runs with the rows in another order");
@@ -234,7 +256,11 @@ mod tests {
         assert_eq!(back.len(), 2, "packings and the derived summary");
         assert_eq!(back[0], Table::from_rows(&rows).sorted());
         let csv = std::fs::read_to_string(a.path().join("packings.csv")).unwrap();
-        assert!(csv.lines().nth(1).unwrap().starts_with("tet,tetrahedron,,100,1,variable,1.000000000e-4,6.300000000e-1,"));
+        assert!(csv
+            .lines()
+            .nth(1)
+            .unwrap()
+            .starts_with("tet,tetrahedron,,100,1,variable,1.000000000e-4,6.300000000e-1,"));
     }
 
     #[test]
@@ -249,7 +275,8 @@ mod tests {
         assert!(!dst.path().join("packings.parquet").exists());
         let dst2 = tempfile::tempdir().unwrap();
         export(std::slice::from_ref(&t), dst2.path(), Format::Parquet).unwrap();
-        let back = Table::read_parquet(&PackingRow::SPEC, &dst2.path().join("packings.parquet")).unwrap();
+        let back =
+            Table::read_parquet(&PackingRow::SPEC, &dst2.path().join("packings.parquet")).unwrap();
         assert_eq!(back, t);
         assert!("xml".parse::<Format>().is_err());
     }
@@ -259,8 +286,12 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = Table::from_rows(&[packing(1, 0.6)]).write_parquet(dir.path()).unwrap();
         let e = Table::read_parquet(&LadderRow::SPEC, &p).unwrap_err();
-        assert!(matches!(e, TableError::UnknownColumn { .. } | TableError::MissingColumn { .. }), "{e}");
-        let e = Table::read_parquet(&LadderRow::SPEC, &dir.path().join("nope.parquet")).unwrap_err();
+        assert!(
+            matches!(e, TableError::UnknownColumn { .. } | TableError::MissingColumn { .. }),
+            "{e}"
+        );
+        let e =
+            Table::read_parquet(&LadderRow::SPEC, &dir.path().join("nope.parquet")).unwrap_err();
         assert!(matches!(e, TableError::Io { .. }));
     }
 }

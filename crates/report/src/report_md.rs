@@ -33,10 +33,8 @@ pub fn report_markdown(input: &ReportInput) -> String {
     s.push_str("| figure | file | quantity | paper | ours: mean ± spread (n) | N | verdict |\n| --- | --- | --- | --- | --- | --- | --- |\n");
     for id in input.figures.iter().filter(|f| f.starts_with("fig")) {
         let file = format!("[`figures/{id}.svg`](figures/{id}.svg)");
-        let here: Vec<&Comparison> = comparisons
-            .iter()
-            .filter(|c| c.paper.figure == id.as_str())
-            .collect();
+        let here: Vec<&Comparison> =
+            comparisons.iter().filter(|c| c.paper.figure == id.as_str()).collect();
         if here.is_empty() {
             let _ = writeln!(s, "| {id} | {file} | — | no number quoted | — | — | — |");
         }
@@ -53,14 +51,14 @@ pub fn report_markdown(input: &ReportInput) -> String {
         }
     }
     s.push_str(&t_section(input.rows));
-    s.push_str(&crate::phi_j_gap::gap_section(&crate::phi_j_gap::GapInput { rows: input.rows, methods: input.methods, ladder: input.ladder }));
+    s.push_str(&crate::phi_j_gap::gap_section(&crate::phi_j_gap::GapInput {
+        rows: input.rows,
+        methods: input.methods,
+        ladder: input.ladder,
+    }));
     s.push_str("\nSources of the paper's numbers:\n\n");
     for c in &comparisons {
-        let _ = writeln!(
-            s,
-            "- {} ({}): {}",
-            c.paper.quoted, c.paper.figure, c.paper.source
-        );
+        let _ = writeln!(s, "- {} ({}): {}", c.paper.quoted, c.paper.figure, c.paper.source);
     }
     s
 }
@@ -76,10 +74,7 @@ the schedule's step. S2 is the paper's 2 λ_max(Q) − 1.\n\n";
 /// Whether the run has the paper's sizes: a quick profile's report says so first. Read off the
 /// data (not the profile's name), so the same data give the same file.
 fn sizes_note(comparisons: &[Comparison]) -> String {
-    let off = comparisons
-        .iter()
-        .filter(|c| c.ours.stats.is_some() && !c.ours.paper_sizes)
-        .count();
+    let off = comparisons.iter().filter(|c| c.ours.stats.is_some() && !c.ours.paper_sizes).count();
     if off == 0 {
         "Every number below is at the paper's sizes.\n\n".into()
     } else {
@@ -98,7 +93,9 @@ fn cell(s: &str) -> String {
 fn ours_cell(c: &Comparison) -> String {
     let mut v = match (c.ours.stats, c.ours.fit_err) {
         (None, _) => "—".to_string(),
-        (Some(stats), Some(e)) => format!("{} ± {} (fit, n = {})", fmt(stats.mean), fmt(e), stats.n),
+        (Some(stats), Some(e)) => {
+            format!("{} ± {} (fit, n = {})", fmt(stats.mean), fmt(e), stats.n)
+        }
         (Some(stats), None) => match stats.sd {
             Some(sd) => format!("{} ± {} (n = {})", fmt(stats.mean), fmt(sd), stats.n),
             None => format!("{} (n = {})", fmt(stats.mean), stats.n),
@@ -147,16 +144,9 @@ fn t_section(rows: &[JammedPacking]) -> String {
             fmt(t.mean - b.mean)
         );
     }
-    match large_n_limit(
-        &r.iter()
-            .filter_map(|x| Some((x.n, x.t?)))
-            .collect::<Vec<_>>(),
-    ) {
+    match large_n_limit(&r.iter().filter_map(|x| Some((x.n, x.t?))).collect::<Vec<_>>()) {
         Some(f) => {
-            let err = f
-                .limit_err
-                .map(|e| format!(" ± {}", fmt(e)))
-                .unwrap_or_default();
+            let err = f.limit_err.map(|e| format!(" ± {}", fmt(e))).unwrap_or_default();
             let _ = writeln!(
                 s,
                 "\nFit T = T_∞ + a N^(-1/2) over {} realizations at N = {}: T_∞ = {}{err}, a = {} (the paper: {} at N = 1600, {} extrapolated).",
@@ -203,10 +193,8 @@ mod tests {
                 (1..=3).map(move |k| tetra(n, k, 0.05 + 0.3 / (n as f64).sqrt() + 0.001 * k as f64))
             })
             .collect();
-        let figures: Vec<String> = ["fig1c", "fig2b", "fig6", "spheres"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let figures: Vec<String> =
+            ["fig1c", "fig2b", "fig6", "spheres"].iter().map(|s| s.to_string()).collect();
         let no_methods = crate::table::Table::new(&crate::result_tables::MethodRow::SPEC);
         let no_ladder = crate::table::Table::new(&crate::result_tables::LadderRow::SPEC);
         let md = report_markdown(&ReportInput {
@@ -226,18 +214,13 @@ mod tests {
         assert!(!md.contains("| spheres |"), "only the paper's figures");
         // Seven cells per row: a verdict's |Δ| is escaped, not a cell boundary.
         for l in md.lines().filter(|l| l.starts_with("| fig")) {
-            let bars = l
-                .char_indices()
-                .filter(|&(i, c)| c == '|' && !l[..i].ends_with('\\'))
-                .count();
+            let bars =
+                l.char_indices().filter(|&(i, c)| c == '|' && !l[..i].ends_with('\\')).count();
             assert_eq!(bars, 8, "{l}");
         }
         assert_eq!(cell("agrees: |Δ| ≤ 1"), "agrees: \\|Δ\\| ≤ 1");
         // T per N with the baseline: N = 50 has T mean 0.05 + 0.3/√50 + 0.002 = 0.09443.
-        assert!(
-            md.contains("| 50 | 3 | 0.09443 ± 0.001000 | 0.1075 | -0.01305 |"),
-            "{md}"
-        );
+        assert!(md.contains("| 50 | 3 | 0.09443 ± 0.001000 | 0.1075 | -0.01305 |"), "{md}");
         // The fit recovers T_∞ = 0.052 (the seeds' offsets average to 0.002).
         assert!(md.contains("T_∞ = 0.05200 ± "), "{md}");
         assert_eq!(
@@ -261,9 +244,6 @@ mod tests {
             methods: &no_methods,
             ladder: &no_ladder,
         });
-        assert!(
-            paper.contains("Every number below is at the paper's sizes."),
-            "{paper}"
-        );
+        assert!(paper.contains("Every number below is at the paper's sizes."), "{paper}");
     }
 }

@@ -179,18 +179,29 @@ const SPHERE_RIM_SHADE: f64 = 0.62;
 /// first).
 pub fn project(scene: &Scene, view: &View, figure: &str) -> Result<Vec<Projected>, FigureError> {
     let (right, up, d) = camera(view);
-    let light = norm([d[0] + 0.4 * up[0] + 0.3 * right[0], d[1] + 0.4 * up[1] + 0.3 * right[1], d[2] + 0.4 * up[2] + 0.3 * right[2]]);
+    let light = norm([
+        d[0] + 0.4 * up[0] + 0.3 * right[0],
+        d[1] + 0.4 * up[1] + 0.3 * right[1],
+        d[2] + 0.4 * up[2] + 0.3 * right[2],
+    ]);
     let bad = |what: String| FigureError::BadPolygon { figure: figure.into(), what };
     let mut order: Vec<(f64, usize)> = Vec::with_capacity(scene.grains.len());
     for (gi, g) in scene.grains.iter().enumerate() {
         match &g.body {
             SceneBody::Polyhedron { faces, face_colours } => {
                 if !face_colours.is_empty() && face_colours.len() != faces.len() {
-                    return Err(bad(format!("grain {gi}: {} face colours for {} faces", face_colours.len(), faces.len())));
+                    return Err(bad(format!(
+                        "grain {gi}: {} face colours for {} faces",
+                        face_colours.len(),
+                        faces.len()
+                    )));
                 }
                 for (fi, f) in faces.iter().enumerate() {
                     if f.len() < 3 || f.iter().any(|p| p.iter().any(|c| !c.is_finite())) {
-                        return Err(bad(format!("grain {gi} face {fi}: needs at least 3 finite vertices, has {}", f.len())));
+                        return Err(bad(format!(
+                            "grain {gi} face {fi}: needs at least 3 finite vertices, has {}",
+                            f.len()
+                        )));
                     }
                 }
             }
@@ -209,7 +220,10 @@ pub fn project(scene: &Scene, view: &View, figure: &str) -> Result<Vec<Projected
         match &g.body {
             SceneBody::Sphere { centre, radius } => {
                 out.push(Projected {
-                    flat: Flat::Disc { centre: (dot(*centre, right), dot(*centre, up)), radius: *radius },
+                    flat: Flat::Disc {
+                        centre: (dot(*centre, right), dot(*centre, up)),
+                        radius: *radius,
+                    },
                     colour: g.colour,
                     shade: SPHERE_RIM_SHADE,
                 });
@@ -227,7 +241,13 @@ pub fn project(scene: &Scene, view: &View, figure: &str) -> Result<Vec<Projected
                     }
                     let colour = if face_colours.is_empty() { g.colour } else { face_colours[fi] };
                     let shade = 0.45 + 0.55 * dot(n, light).max(0.0);
-                    out.push(Projected { flat: Flat::Polygon(f.iter().map(|&p| (dot(p, right), dot(p, up))).collect()), colour, shade });
+                    out.push(Projected {
+                        flat: Flat::Polygon(
+                            f.iter().map(|&p| (dot(p, right), dot(p, up))).collect(),
+                        ),
+                        colour,
+                        shade,
+                    });
                 }
             }
         }
@@ -240,7 +260,9 @@ fn cell_edges(scene: &Scene, view: &View) -> Vec<[(f64, f64); 2]> {
     let Some(a) = scene.lattice else { return Vec::new() };
     let (right, up, _) = camera(view);
     let corner = |i: usize, j: usize, k: usize| {
-        let p: V3 = std::array::from_fn(|c| scene.origin[c] + i as f64 * a[0][c] + j as f64 * a[1][c] + k as f64 * a[2][c]);
+        let p: V3 = std::array::from_fn(|c| {
+            scene.origin[c] + i as f64 * a[0][c] + j as f64 * a[1][c] + k as f64 * a[2][c]
+        });
         (dot(p, right), dot(p, up))
     };
     let mut e = Vec::with_capacity(12);
@@ -256,12 +278,22 @@ fn cell_edges(scene: &Scene, view: &View) -> Vec<[(f64, f64); 2]> {
 
 /// Draw `scene` fitted into `area` (aspect preserved). Colour index i maps to `palette[i]`
 /// (grey if out of range).
-pub fn draw_scene(area: &Area, scene: &Scene, palette: &[RGBColor], view: &View, figure: &str) -> Result<(), FigureError> {
-    let derr = |e: &dyn std::fmt::Display| FigureError::Draw { figure: figure.into(), message: e.to_string() };
+pub fn draw_scene(
+    area: &Area,
+    scene: &Scene,
+    palette: &[RGBColor],
+    view: &View,
+    figure: &str,
+) -> Result<(), FigureError> {
+    let derr = |e: &dyn std::fmt::Display| FigureError::Draw {
+        figure: figure.into(),
+        message: e.to_string(),
+    };
     let faces = project(scene, view, figure)?;
     let edges = cell_edges(scene, view);
     let (w, h) = area.dim_in_pixel();
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut x1, mut y0, mut y1) =
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for (x, y) in faces.iter().flat_map(Projected::extent).chain(edges.iter().flatten().copied()) {
         x0 = x0.min(x);
         x1 = x1.max(x);
@@ -269,7 +301,12 @@ pub fn draw_scene(area: &Area, scene: &Scene, palette: &[RGBColor], view: &View,
         y1 = y1.max(y);
     }
     if !x0.is_finite() {
-        area.draw(&Text::new("no data", (w as i32 / 2 - 25, h as i32 / 2), ("sans-serif", 14).into_font())).map_err(|e| derr(&e))?;
+        area.draw(&Text::new(
+            "no data",
+            (w as i32 / 2 - 25, h as i32 / 2),
+            ("sans-serif", 14).into_font(),
+        ))
+        .map_err(|e| derr(&e))?;
         return Ok(());
     }
     let span = (x1 - x0).max(y1 - y0).max(1e-12);
@@ -283,7 +320,11 @@ pub fn draw_scene(area: &Area, scene: &Scene, palette: &[RGBColor], view: &View,
     };
     let shaded = |base: RGBColor, f: f64| {
         let f = f.clamp(0.0, 1.0);
-        RGBColor((base.0 as f64 * f).round() as u8, (base.1 as f64 * f).round() as u8, (base.2 as f64 * f).round() as u8)
+        RGBColor(
+            (base.0 as f64 * f).round() as u8,
+            (base.1 as f64 * f).round() as u8,
+            (base.2 as f64 * f).round() as u8,
+        )
     };
     let outline = ShapeStyle::from(RGBColor(30, 30, 30).mix(0.6)).stroke_width(1);
     for f in &faces {
@@ -291,7 +332,8 @@ pub fn draw_scene(area: &Area, scene: &Scene, palette: &[RGBColor], view: &View,
         match &f.flat {
             Flat::Polygon(poly) => {
                 let pts: Vec<(i32, i32)> = poly.iter().map(|&p| px(p)).collect();
-                area.draw(&Polygon::new(pts.clone(), shaded(base, f.shade).filled())).map_err(|e| derr(&e))?;
+                area.draw(&Polygon::new(pts.clone(), shaded(base, f.shade).filled()))
+                    .map_err(|e| derr(&e))?;
                 let mut closed = pts;
                 closed.push(closed[0]);
                 area.draw(&PathElement::new(closed, outline)).map_err(|e| derr(&e))?;
@@ -301,18 +343,28 @@ pub fn draw_scene(area: &Area, scene: &Scene, palette: &[RGBColor], view: &View,
                 // brighten to full colour: a three-step Lambert look without gradients.
                 let r = (radius * scale).max(1.0);
                 let c = px(*centre);
-                area.draw(&Circle::new(c, r.round() as i32, shaded(base, f.shade).filled())).map_err(|e| derr(&e))?;
+                area.draw(&Circle::new(c, r.round() as i32, shaded(base, f.shade).filled()))
+                    .map_err(|e| derr(&e))?;
                 area.draw(&Circle::new(c, r.round() as i32, outline)).map_err(|e| derr(&e))?;
                 for (k, (frac, off)) in [(0.68, 0.2), (0.34, 0.38)].into_iter().enumerate() {
                     let shade = f.shade + (1.0 - f.shade) * (k + 1) as f64 / 2.0;
-                    let ck = (c.0 + (off * r * 0.6).round() as i32, c.1 - (off * r * 0.8).round() as i32);
-                    area.draw(&Circle::new(ck, (frac * r).round().max(1.0) as i32, shaded(base, shade).filled())).map_err(|e| derr(&e))?;
+                    let ck = (
+                        c.0 + (off * r * 0.6).round() as i32,
+                        c.1 - (off * r * 0.8).round() as i32,
+                    );
+                    area.draw(&Circle::new(
+                        ck,
+                        (frac * r).round().max(1.0) as i32,
+                        shaded(base, shade).filled(),
+                    ))
+                    .map_err(|e| derr(&e))?;
                 }
             }
         }
     }
     for [a, b] in edges {
-        area.draw(&PathElement::new(vec![px(a), px(b)], BLACK.stroke_width(2))).map_err(|e| derr(&e))?;
+        area.draw(&PathElement::new(vec![px(a), px(b)], BLACK.stroke_width(2)))
+            .map_err(|e| derr(&e))?;
     }
     Ok(())
 }
@@ -333,7 +385,11 @@ pub fn unit_cube_faces(c: [f64; 3]) -> Vec<Vec<[f64; 3]>> {
 }
 
 /// Lab-frame faces of a convex polyhedron given by vertices and faces as index loops.
-pub fn faces_from_indices(vertices: &[[f64; 3]], faces: &[Vec<usize>], figure: &str) -> Result<Vec<Vec<[f64; 3]>>, FigureError> {
+pub fn faces_from_indices(
+    vertices: &[[f64; 3]],
+    faces: &[Vec<usize>],
+    figure: &str,
+) -> Result<Vec<Vec<[f64; 3]>>, FigureError> {
     faces
         .iter()
         .enumerate()
@@ -342,7 +398,10 @@ pub fn faces_from_indices(vertices: &[[f64; 3]], faces: &[Vec<usize>], figure: &
                 .map(|&i| {
                     vertices.get(i).copied().ok_or_else(|| FigureError::BadPolygon {
                         figure: figure.into(),
-                        what: format!("face {fi} refers to vertex {i}, there are {}", vertices.len()),
+                        what: format!(
+                            "face {fi} refers to vertex {i}, there are {}",
+                            vertices.len()
+                        ),
                     })
                 })
                 .collect()
@@ -375,7 +434,11 @@ pub(crate) mod tests {
         let view = View::default();
         let (_, _, d) = camera(&view);
         let near = [3.0 * d[0], 3.0 * d[1], 3.0 * d[2]];
-        let s = Scene { grains: vec![cube(near, 1), cube([0.0; 3], 2)], lattice: None, origin: [0.0; 3] };
+        let s = Scene {
+            grains: vec![cube(near, 1), cube([0.0; 3], 2)],
+            lattice: None,
+            origin: [0.0; 3],
+        };
         let p = project(&s, &view, "t").unwrap();
         assert_eq!(p.len(), 6);
         assert!(p[..3].iter().all(|f| f.colour == 2), "the far cube is painted first");
@@ -391,8 +454,14 @@ pub(crate) mod tests {
         let s = Scene { grains: vec![g], ..Default::default() };
         assert!(matches!(project(&s, &View::default(), "t"), Err(FigureError::BadPolygon { .. })));
         for radius in [0.0, -1.0, f64::NAN] {
-            let s = Scene { grains: vec![SceneGrain::sphere([0.0; 3], radius, 0)], ..Default::default() };
-            assert!(matches!(project(&s, &View::default(), "t"), Err(FigureError::BadPolygon { .. })), "radius {radius}");
+            let s = Scene {
+                grains: vec![SceneGrain::sphere([0.0; 3], radius, 0)],
+                ..Default::default()
+            };
+            assert!(
+                matches!(project(&s, &View::default(), "t"), Err(FigureError::BadPolygon { .. })),
+                "radius {radius}"
+            );
         }
         let e = faces_from_indices(&[[0.0; 3]], &[vec![0, 1, 2]], "t").unwrap_err();
         assert!(matches!(e, FigureError::BadPolygon { .. }));
@@ -400,7 +469,11 @@ pub(crate) mod tests {
 
     #[test]
     fn cell_has_twelve_edges() {
-        let s = Scene { grains: vec![], lattice: Some([[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]), origin: [0.0; 3] };
+        let s = Scene {
+            grains: vec![],
+            lattice: Some([[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]),
+            origin: [0.0; 3],
+        };
         assert_eq!(cell_edges(&s, &View::default()).len(), 12);
     }
 
@@ -410,14 +483,21 @@ pub(crate) mod tests {
         let (right, up, d) = camera(&view);
         let c = [1.0, 2.0, 3.0];
         let near = [c[0] + 2.0 * d[0], c[1] + 2.0 * d[1], c[2] + 2.0 * d[2]];
-        let s = Scene { grains: vec![SceneGrain::sphere(near, 0.3, 1), SceneGrain::sphere(c, 0.62, 2)], lattice: None, origin: [0.0; 3] };
+        let s = Scene {
+            grains: vec![SceneGrain::sphere(near, 0.3, 1), SceneGrain::sphere(c, 0.62, 2)],
+            lattice: None,
+            origin: [0.0; 3],
+        };
         let p = project(&s, &view, "t").unwrap();
         assert_eq!(p.len(), 2);
         assert_eq!(p[0].colour, 2, "the far sphere is painted first");
         match p[0].flat {
             Flat::Disc { centre, radius } => {
                 assert_eq!(radius, 0.62);
-                assert!((centre.0 - dot(c, right)).abs() < 1e-12 && (centre.1 - dot(c, up)).abs() < 1e-12);
+                assert!(
+                    (centre.0 - dot(c, right)).abs() < 1e-12
+                        && (centre.1 - dot(c, up)).abs() < 1e-12
+                );
             }
             _ => panic!("a sphere is a disc"),
         }
@@ -425,8 +505,13 @@ pub(crate) mod tests {
 
     #[test]
     fn sphere_scene_draws_one_rim_per_sphere() {
-        let grains: Vec<SceneGrain> = (0..5).map(|i| SceneGrain::sphere([i as f64, 0.0, 0.0], 0.4, i)).collect();
-        let s = Scene { grains, lattice: Some([[5.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), origin: [-0.5, -0.5, -0.5] };
+        let grains: Vec<SceneGrain> =
+            (0..5).map(|i| SceneGrain::sphere([i as f64, 0.0, 0.0], 0.4, i)).collect();
+        let s = Scene {
+            grains,
+            lattice: Some([[5.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+            origin: [-0.5, -0.5, -0.5],
+        };
         let mut svg = String::new();
         {
             let root = SVGBackend::with_string(&mut svg, (300, 200)).into_drawing_area();

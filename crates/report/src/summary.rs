@@ -5,8 +5,8 @@
 use std::collections::BTreeMap;
 
 use crate::error::TableError;
-use crate::table::{ColumnData, Table, Value};
 use crate::result_tables::PackingRow;
+use crate::table::{ColumnData, Table, Value};
 
 crate::declare_table! {
     /// Means over the seeds of one configuration.
@@ -41,7 +41,8 @@ fn mean(v: &[f64]) -> Option<f64> {
 /// Sample standard deviation (divisor n − 1) of the non-null values; null for fewer than two.
 fn sample_sd(v: &[f64]) -> Option<f64> {
     let m = mean(v)?;
-    (v.len() >= 2).then(|| (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt())
+    (v.len() >= 2)
+        .then(|| (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt())
 }
 
 /// Group the `packings` table by configuration and average over seeds. Nulls (e.g. S2 of
@@ -70,7 +71,8 @@ pub fn summarize_packings(packings: &Table) -> Result<Table, TableError> {
         Value::U64(x) => x,
         _ => 0,
     };
-    let (study, shape, s, cell, n, p_ext) = (col("study")?, col("shape")?, col("s")?, col("cell")?, col("n")?, col("p_ext")?);
+    let (study, shape, s, cell, n, p_ext) =
+        (col("study")?, col("shape")?, col("s")?, col("cell")?, col("n")?, col("p_ext")?);
     let observables = ["phi", "phi_j", "t_order", "z", "z_ff", "s2_literal", "tau_max"]
         .into_iter()
         .map(col)
@@ -139,15 +141,32 @@ mod tests {
     use super::*;
     use crate::table::{ColumnData, Value};
 
-    fn row(shape: &str, seed: u64, phi_j: Option<f64>, s2: Option<f64>, status: &str) -> PackingRow {
-        PackingRow { shape: shape.into(), seed, phi_j, s2_literal: s2, z_ff: 1.0 + seed as f64, status: status.into(), ..crate::result_tables::tests::packing_row() }
+    fn row(
+        shape: &str,
+        seed: u64,
+        phi_j: Option<f64>,
+        s2: Option<f64>,
+        status: &str,
+    ) -> PackingRow {
+        PackingRow {
+            shape: shape.into(),
+            seed,
+            phi_j,
+            s2_literal: s2,
+            z_ff: 1.0 + seed as f64,
+            status: status.into(),
+            ..crate::result_tables::tests::packing_row()
+        }
     }
 
     #[test]
     fn means_over_seeds_match_hand_computation() {
         let rows = vec![
             row("tetrahedron", 1, Some(0.62), None, "converged"),
-            PackingRow { phi_j_reliable: Some(false), ..row("tetrahedron", 2, Some(0.64), None, "max-iterations") },
+            PackingRow {
+                phi_j_reliable: Some(false),
+                ..row("tetrahedron", 2, Some(0.64), None, "max-iterations")
+            },
             row("tetrahedron", 3, None, None, "converged"),
             row("cube", 1, Some(0.8), Some(0.2), "converged"),
         ];

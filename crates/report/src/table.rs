@@ -541,12 +541,8 @@ impl Table {
 
     /// The rows reordered by the spec's sort keys (stable).
     pub fn sorted(&self) -> Table {
-        let keys: Vec<usize> = self
-            .spec
-            .sort_by
-            .iter()
-            .filter_map(|k| self.spec.index_of(k))
-            .collect();
+        let keys: Vec<usize> =
+            self.spec.sort_by.iter().filter_map(|k| self.spec.index_of(k)).collect();
         let mut perm: Vec<usize> = (0..self.len()).collect();
         perm.sort_by(|&a, &b| {
             keys.iter()
@@ -554,22 +550,14 @@ impl Table {
                 .find(|o| o.is_ne())
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
-        Table {
-            spec: self.spec,
-            columns: self.columns.iter().map(|c| c.permuted(&perm)).collect(),
-        }
+        Table { spec: self.spec, columns: self.columns.iter().map(|c| c.permuted(&perm)).collect() }
     }
 
     /// The rows (sorted) as a polars `DataFrame`.
     pub fn to_dataframe(&self) -> Result<DataFrame, TableError> {
         let s = self.sorted();
-        let cols = self
-            .spec
-            .columns
-            .iter()
-            .zip(&s.columns)
-            .map(|(c, d)| d.to_column(c.name))
-            .collect();
+        let cols =
+            self.spec.columns.iter().zip(&s.columns).map(|(c, d)| d.to_column(c.name)).collect();
         DataFrame::new(self.len(), cols).map_err(|e| TableError::Polars {
             path: PathBuf::from(self.spec.name),
             message: e.to_string(),
@@ -625,10 +613,8 @@ impl Table {
     /// Read a Parquet file written by [`Table::write_parquet`] back, checking it against `spec`
     /// (every declared column present with its type; extra columns are an error).
     pub fn read_parquet(spec: &'static TableSpec, path: &Path) -> Result<Table, TableError> {
-        let file = fs::File::open(path).map_err(|source| TableError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let file = fs::File::open(path)
+            .map_err(|source| TableError::Io { path: path.to_path_buf(), source })?;
         let pe = |e: PolarsError| TableError::Polars {
             path: path.to_path_buf(),
             message: e.to_string(),
@@ -684,10 +670,7 @@ impl Table {
 /// Write `bytes` to `path` through a temporary file in the same directory and a rename, so a
 /// reader never sees a half-written file. Creates the directory if needed.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TableError> {
-    let io = |source| TableError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
+    let io = |source| TableError::Io { path: path.to_path_buf(), source };
     if let Some(dir) = path.parent() {
         fs::create_dir_all(dir).map_err(io)?;
     }
@@ -723,15 +706,15 @@ mod tests {
     #[test]
     fn rows_sorted_by_keys_nan_last() {
         let t = Table::from_rows(&rows()).sorted();
-        assert_eq!(
-            t.column("n"),
-            Some(&ColumnData::U64(vec![Some(2), Some(1), Some(3)]))
-        );
+        assert_eq!(t.column("n"), Some(&ColumnData::U64(vec![Some(2), Some(1), Some(3)])));
     }
 
     #[test]
     fn csv_format_fixed() {
-        let csv = String::from_utf8(Table::from_rows(&rows()).to_csv_bytes(CsvFormat::default()).unwrap()).unwrap();
+        let csv = String::from_utf8(
+            Table::from_rows(&rows()).to_csv_bytes(CsvFormat::default()).unwrap(),
+        )
+        .unwrap();
         let lines: Vec<&str> = csv.lines().collect();
         assert_eq!(lines[0], "k,x,n,o,b");
         assert_eq!(lines[1], "a,-1.000000000e0,2,5.000000000e-1,true");
@@ -775,12 +758,24 @@ mod tests {
             .unwrap_err();
         assert!(matches!(e, TableError::TypeMismatch { ref column, .. } if column == "x"));
         let e = t
-            .push_row(vec![Value::Null, Value::F64(1.0), Value::U64(1), Value::Null, Value::Bool(true)])
+            .push_row(vec![
+                Value::Null,
+                Value::F64(1.0),
+                Value::U64(1),
+                Value::Null,
+                Value::Bool(true),
+            ])
             .unwrap_err();
         assert!(matches!(e, TableError::TypeMismatch { ref column, .. } if column == "k"));
         assert!(t.is_empty(), "a rejected row leaves the table unchanged");
-        t.push_row(vec![Value::Str("a".into()), Value::F64(1.0), Value::U64(1), Value::Null, Value::Bool(true)])
-            .unwrap();
+        t.push_row(vec![
+            Value::Str("a".into()),
+            Value::F64(1.0),
+            Value::U64(1),
+            Value::Null,
+            Value::Bool(true),
+        ])
+        .unwrap();
         assert_eq!(t.len(), 1);
         let e = Table::from_columns(&SPEC, vec![("zz", ColumnData::F64(vec![]))]).unwrap_err();
         assert!(matches!(e, TableError::UnknownColumn { .. }));

@@ -20,18 +20,45 @@ pub const SVG_FONT_SCALE: f64 = 1.24;
 
 /// Advance widths of ASCII 32..=126 in 1/1000 em (DejaVu Sans).
 const ASCII_ADVANCE: [u16; 95] = [
-    317, 400, 459, 837, 636, 950, 779, 274, 390, 390, 500, 837, 317, 360, 317, 336, 636, 636, 636, 636, 636, 636, 636, 636,
-    636, 636, 336, 336, 837, 837, 837, 530, 1000, 684, 686, 698, 770, 631, 575, 774, 751, 294, 294, 655, 557, 862, 748, 787,
-    603, 787, 694, 634, 610, 731, 684, 988, 685, 610, 685, 390, 336, 390, 837, 500, 500, 612, 634, 549, 634, 615, 352, 634,
-    633, 277, 277, 579, 277, 974, 633, 611, 634, 634, 411, 520, 392, 633, 591, 817, 591, 591, 524, 636, 336, 636, 837,
+    317, 400, 459, 837, 636, 950, 779, 274, 390, 390, 500, 837, 317, 360, 317, 336, 636, 636, 636,
+    636, 636, 636, 636, 636, 636, 636, 336, 336, 837, 837, 837, 530, 1000, 684, 686, 698, 770, 631,
+    575, 774, 751, 294, 294, 655, 557, 862, 748, 787, 603, 787, 694, 634, 610, 731, 684, 988, 685,
+    610, 685, 390, 336, 390, 837, 500, 500, 612, 634, 549, 634, 615, 352, 634, 633, 277, 277, 579,
+    277, 974, 633, 611, 634, 634, 411, 520, 392, 633, 591, 817, 591, 591, 524, 636, 336, 636, 837,
 ];
 
 /// Advance widths of the non-ASCII characters the figures use, 1/1000 em (DejaVu Sans).
 const OTHER_ADVANCE: [(char, u16); 30] = [
-    ('φ', 659), ('τ', 602), ('ε', 540), ('θ', 611), ('Δ', 684), ('σ', 633), ('δ', 611), ('λ', 591), ('μ', 636),
-    ('π', 602), ('ρ', 634), ('χ', 577), ('α', 659), ('β', 638), ('γ', 591), ('Σ', 631), ('Φ', 787), ('≤', 837),
-    ('≥', 837), ('≈', 837), ('–', 500), ('—', 1000), ('−', 837), ('·', 317), ('°', 500), ('×', 837), ('±', 837),
-    ('…', 1000), ('’', 317), ('→', 837),
+    ('φ', 659),
+    ('τ', 602),
+    ('ε', 540),
+    ('θ', 611),
+    ('Δ', 684),
+    ('σ', 633),
+    ('δ', 611),
+    ('λ', 591),
+    ('μ', 636),
+    ('π', 602),
+    ('ρ', 634),
+    ('χ', 577),
+    ('α', 659),
+    ('β', 638),
+    ('γ', 591),
+    ('Σ', 631),
+    ('Φ', 787),
+    ('≤', 837),
+    ('≥', 837),
+    ('≈', 837),
+    ('–', 500),
+    ('—', 1000),
+    ('−', 837),
+    ('·', 317),
+    ('°', 500),
+    ('×', 837),
+    ('±', 837),
+    ('…', 1000),
+    ('’', 317),
+    ('→', 837),
 ];
 
 /// Advance of `c` in em.
@@ -114,7 +141,14 @@ pub struct CaptionStyle {
 impl Default for CaptionStyle {
     /// 11.3 px (plotters size 14) down to 8 px, three lines, 1.25 em spacing, 6 px padding.
     fn default() -> Self {
-        CaptionStyle { font_px: 14.0 / SVG_FONT_SCALE, min_font_px: 8.0, shrink: 0.9, max_lines: 3, line_spacing_em: 1.25, pad_px: 6.0 }
+        CaptionStyle {
+            font_px: 14.0 / SVG_FONT_SCALE,
+            min_font_px: 8.0,
+            shrink: 0.9,
+            max_lines: 3,
+            line_spacing_em: 1.25,
+            pad_px: 6.0,
+        }
     }
 }
 
@@ -206,7 +240,11 @@ pub fn layout_captions(labels: &[String], cell_w: f64, style: &CaptionStyle) -> 
     // Whole pixels, so that text placed at integer coordinates keeps the spacing exactly.
     let line_px = (style.line_spacing_em * font).ceil();
     let n = lines.iter().map(Vec::len).max().unwrap_or(0);
-    let height_px = if n == 0 { 0 } else { (style.pad_px + n as f64 * line_px + 0.5 * style.pad_px).ceil() as u32 };
+    let height_px = if n == 0 {
+        0
+    } else {
+        (style.pad_px + n as f64 * line_px + 0.5 * style.pad_px).ceil() as u32
+    };
     CaptionLayout { font_px: font, line_px, lines, height_px }
 }
 
@@ -226,7 +264,11 @@ fn attr(tag: &str, name: &str) -> Option<String> {
 }
 
 fn unescape(s: &str) -> String {
-    s.replace("&lt;", "<").replace("&gt;", ">").replace("&quot;", "\"").replace("&apos;", "'").replace("&amp;", "&")
+    s.replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&quot;", "\"")
+        .replace("&apos;", "'")
+        .replace("&amp;", "&")
 }
 
 /// Every `<text>` of an SVG written by plotters, with the box it covers. A test aid: the

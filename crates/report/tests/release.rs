@@ -20,7 +20,16 @@ fn synthetic(spec: &'static report::TableSpec, rows: usize) -> Table {
                     return Value::Null;
                 }
                 match c.dtype {
-                    DType::F64 if i == 1 && j == spec.columns.iter().position(|c| c.dtype == DType::F64).unwrap() => Value::F64(f64::NAN),
+                    DType::F64
+                        if i == 1
+                            && j == spec
+                                .columns
+                                .iter()
+                                .position(|c| c.dtype == DType::F64)
+                                .unwrap() =>
+                    {
+                        Value::F64(f64::NAN)
+                    }
                     DType::F64 => Value::F64((rows - i) as f64 * 1.0e-3 + j as f64 * 0.1 + 1e-17),
                     DType::I64 => Value::I64(i as i64 - 3),
                     DType::U64 => Value::U64((rows - i) as u64),
@@ -44,7 +53,11 @@ fn every_table_round_trips_and_bytes_are_stable() {
     write_release(b.path(), &tables).unwrap();
     for p in &written {
         let name = p.file_name().unwrap();
-        assert_eq!(std::fs::read(p).unwrap(), std::fs::read(b.path().join(name)).unwrap(), "{name:?} differs between two runs");
+        assert_eq!(
+            std::fs::read(p).unwrap(),
+            std::fs::read(b.path().join(name)).unwrap(),
+            "{name:?} differs between two runs"
+        );
     }
     let back = read_release(a.path()).unwrap();
     assert_eq!(back.len(), tables.len());
@@ -56,7 +69,13 @@ fn every_table_round_trips_and_bytes_are_stable() {
             let (x, y) = (orig.column(c.name).unwrap(), back.column(c.name).unwrap());
             for i in 0..orig.len() {
                 match (x.get(i), y.get(i)) {
-                    (Value::F64(u), Value::F64(v)) => assert_eq!(u.to_bits(), v.to_bits(), "{}.{} row {i}", orig.spec().name, c.name),
+                    (Value::F64(u), Value::F64(v)) => assert_eq!(
+                        u.to_bits(),
+                        v.to_bits(),
+                        "{}.{} row {i}",
+                        orig.spec().name,
+                        c.name
+                    ),
                     (u, v) => assert_eq!(u, v, "{}.{} row {i}", orig.spec().name, c.name),
                 }
             }

@@ -157,7 +157,11 @@ impl FakeSlurm {
     /// The calls so far.
     pub fn calls(&self) -> Vec<Call> {
         let s = std::fs::read_to_string(self.state.join("calls")).unwrap_or_default();
-        s.lines().map(|l| Call { args: l.trim_end_matches('\t').split('\t').map(String::from).collect() }).collect()
+        s.lines()
+            .map(|l| Call {
+                args: l.trim_end_matches('\t').split('\t').map(String::from).collect(),
+            })
+            .collect()
     }
 
     /// Run every queued job in dependency order; returns (success, per-job `id status` lines).
@@ -168,7 +172,14 @@ impl FakeSlurm {
             c.env(k, v);
         }
         let out = c.output().unwrap();
-        (out.status.success(), format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr)))
+        (
+            out.status.success(),
+            format!(
+                "{}{}",
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            ),
+        )
     }
 
     /// The `ran` log: `start ID`, `end ID STATUS`, `cancel ID` lines in order.

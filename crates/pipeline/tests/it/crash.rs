@@ -13,7 +13,10 @@ const DIR_ENV: &str = "PIPELINE_TEST_DIR";
 const ABORT_AT: &str = "phi_j/tetrahedron/N8/seed2/variable";
 
 fn spawn(mode: &str, dir: &Path) -> Child {
-    child_test("crash::child_process", &[(CHILD_ENV, mode.as_ref()), (DIR_ENV, dir.as_os_str())]).stderr(std::process::Stdio::null()).spawn().unwrap()
+    child_test("crash::child_process", &[(CHILD_ENV, mode.as_ref()), (DIR_ENV, dir.as_os_str())])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap()
 }
 
 /// Child side: `abort` runs with -j1 and aborts the process inside one task;
@@ -31,7 +34,8 @@ fn child_process() {
             unreachable!("the runner aborts the process");
         }
         "concurrent" => {
-            let r = StandIn { sleep_ms: 40, log: Some(dir.join("executed.log")), ..Default::default() };
+            let r =
+                StandIn { sleep_ms: 40, log: Some(dir.join("executed.log")), ..Default::default() };
             let s = execute(&plan, &r, &opts(2)).unwrap();
             assert_eq!(s.exit_code(), 0);
         }
@@ -55,9 +59,17 @@ fn a_killed_run_leaves_no_corrupt_entry_and_finished_tasks_are_not_redone() {
     assert_eq!(sum.exit_code(), 0);
     for t in &sum.tasks {
         if matches!(t.outcome, Outcome::Ran { .. }) {
-            assert!(!finished.contains(t.key.as_ref().unwrap()), "{} was finished before the kill but ran again", t.name);
+            assert!(
+                !finished.contains(t.key.as_ref().unwrap()),
+                "{} was finished before the kill but ran again",
+                t.name
+            );
         } else {
-            assert!(finished.contains(t.key.as_ref().unwrap()), "{} is cached but was not finished", t.name);
+            assert!(
+                finished.contains(t.key.as_ref().unwrap()),
+                "{} is cached but was not finished",
+                t.name
+            );
         }
     }
     assert!(sum.executed().contains(&ABORT_AT));

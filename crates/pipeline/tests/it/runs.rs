@@ -35,7 +35,11 @@ fn second_run_executes_nothing_and_publishes_figures() {
 fn changing_one_ladder_pressure_reruns_exactly_the_affected_tasks() {
     let s = Scratch::new();
     execute(&s.plan(None), &StandIn::default(), &opts(2)).unwrap();
-    s.edit("studies/tiny.yaml", "cells: [variable]", "cells: [variable]\nladder: {steps: [5.0e-5, 1.0e-5]}");
+    s.edit(
+        "studies/tiny.yaml",
+        "cells: [variable]",
+        "cells: [variable]\nladder: {steps: [5.0e-5, 1.0e-5]}",
+    );
     let plan = s.plan(None);
 
     // The plan says why, with old and new values, before anything runs.
@@ -56,7 +60,9 @@ fn changing_one_ladder_pressure_reruns_exactly_the_affected_tasks() {
         expected.push(format!("relax/{pk}/step2"));
         expected.push(format!("phi_j/{pk}"));
     }
-    expected.extend(["aggregate/tiny", "figure/order", "figure/phi", "tables", "report"].map(String::from));
+    expected.extend(
+        ["aggregate/tiny", "figure/order", "figure/phi", "tables", "report"].map(String::from),
+    );
     assert_eq!(sorted(sum.executed()), sorted(&expected));
 }
 
@@ -69,14 +75,36 @@ fn changed_analysis_fingerprint_reruns_only_analysis_and_downstream() {
     let plan = s.plan(None);
     let e = plan.explain(&s.cache(), &v2, &[]).unwrap();
     let a = e.items.iter().find(|t| t.name == format!("analyze/{SEED1}/step0")).unwrap();
-    assert_eq!(a.reasons.iter().map(|r| r.render()).collect::<Vec<_>>(), vec!["code changed: analyze fingerprint v1 -> v2"]);
+    assert_eq!(
+        a.reasons.iter().map(|r| r.render()).collect::<Vec<_>>(),
+        vec!["code changed: analyze fingerprint v1 -> v2"]
+    );
 
     let sum = execute(&plan, &v2, &opts(2)).unwrap();
-    let mut expected: Vec<String> = [SEED1, SEED2, FIXED].iter().map(|pk| format!("analyze/{pk}/step0")).collect();
-    expected.extend(["aggregate/tiny", "aggregate/tiny-shear", "figure/order", "figure/phi", "figure/shear", "tables", "report"].map(String::from));
+    let mut expected: Vec<String> =
+        [SEED1, SEED2, FIXED].iter().map(|pk| format!("analyze/{pk}/step0")).collect();
+    expected.extend(
+        [
+            "aggregate/tiny",
+            "aggregate/tiny-shear",
+            "figure/order",
+            "figure/phi",
+            "figure/shear",
+            "tables",
+            "report",
+        ]
+        .map(String::from),
+    );
     assert_eq!(sorted(sum.executed()), sorted(&expected));
     for t in &sum.tasks {
-        if matches!(t.kind, TaskKind::Jam | TaskKind::Relax | TaskKind::PhiJ | TaskKind::Shear | TaskKind::AnalyzeShear) {
+        if matches!(
+            t.kind,
+            TaskKind::Jam
+                | TaskKind::Relax
+                | TaskKind::PhiJ
+                | TaskKind::Shear
+                | TaskKind::AnalyzeShear
+        ) {
             assert_eq!(t.outcome, Outcome::Cached, "{}", t.name);
         }
     }
@@ -107,12 +135,29 @@ fn a_failure_skips_its_dependents_only_and_a_rerun_finishes_the_rest() {
     let sum = execute(&plan, &r, &opts(2)).unwrap();
     assert_eq!(sum.exit_code(), 1);
     assert_eq!(sum.failures(), vec![(bad.as_str(), "stand-in failure: minimizer diverged")]);
-    let skipped: Vec<&str> = sum.tasks.iter().filter(|t| matches!(t.outcome, Outcome::Skipped { .. })).map(|t| t.name.as_str()).collect();
-    let expected = [format!("relax/{SEED2}/step2"), format!("phi_j/{SEED2}"), "aggregate/tiny".into(), "figure/order".into(), "figure/phi".into(), "tables".into(), "report".into()];
+    let skipped: Vec<&str> = sum
+        .tasks
+        .iter()
+        .filter(|t| matches!(t.outcome, Outcome::Skipped { .. }))
+        .map(|t| t.name.as_str())
+        .collect();
+    let expected = [
+        format!("relax/{SEED2}/step2"),
+        format!("phi_j/{SEED2}"),
+        "aggregate/tiny".into(),
+        "figure/order".into(),
+        "figure/phi".into(),
+        "tables".into(),
+        "report".into(),
+    ];
     assert_eq!(sorted(skipped), sorted(&expected));
     assert_eq!(sum.executed().len(), 25 - 1 - expected.len());
     let text = sum.render();
-    assert!(text.contains(&format!("FAILED {bad}: stand-in failure: minimizer diverged")) && text.contains("7 dependent task(s) skipped"), "{text}");
+    assert!(
+        text.contains(&format!("FAILED {bad}: stand-in failure: minimizer diverged"))
+            && text.contains("7 dependent task(s) skipped"),
+        "{text}"
+    );
 
     let again = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
     let mut rerun = expected.to_vec();
@@ -127,13 +172,26 @@ fn a_target_runs_only_what_it_needs() {
     let plan = s.plan(None);
     let o = pipeline::ExecOptions { targets: vec!["shear".into()], ..opts(2) };
     let sum = execute(&plan, &StandIn::default(), &o).unwrap();
-    let mut expected = vec![format!("jam/{SEED1}"), format!("analyze/{SEED1}/step0"), format!("jam/{FIXED}"), format!("analyze/{FIXED}/step0")];
+    let mut expected = vec![
+        format!("jam/{SEED1}"),
+        format!("analyze/{SEED1}/step0"),
+        format!("jam/{FIXED}"),
+        format!("analyze/{FIXED}/step0"),
+    ];
     for pk in [SEED1, FIXED] {
-        expected.extend([format!("shear/{pk}/osc/cycle1"), format!("shear/{pk}/osc/cycle2"), format!("analyze_shear/{pk}/osc")]);
+        expected.extend([
+            format!("shear/{pk}/osc/cycle1"),
+            format!("shear/{pk}/osc/cycle2"),
+            format!("analyze_shear/{pk}/osc"),
+        ]);
     }
     expected.extend(["aggregate/tiny-shear".to_string(), "figure/shear".to_string()]);
     assert_eq!(sorted(sum.executed()), sorted(&expected));
-    assert!(sum.tasks.iter().filter(|t| t.kind == TaskKind::Relax).all(|t| t.outcome == Outcome::NotNeeded));
+    assert!(sum
+        .tasks
+        .iter()
+        .filter(|t| t.kind == TaskKind::Relax)
+        .all(|t| t.outcome == Outcome::NotNeeded));
     let bad = pipeline::ExecOptions { targets: vec!["fig9".into()], ..opts(2) };
     let err = execute(&plan, &StandIn::default(), &bad).unwrap_err();
     assert!(err.is_bad_input() && err.to_string().contains("unknown target `fig9`"), "{err}");
@@ -145,7 +203,9 @@ fn outputs_are_identical_whatever_the_number_of_jobs() {
     for jobs in [1, 2] {
         let s = Scratch::new();
         let sum = execute(&s.plan(Some("big")), &StandIn::default(), &opts(jobs)).unwrap();
-        hashes.push(sum.tasks.iter().map(|t| (t.name.clone(), t.output_hash.clone().unwrap())).collect());
+        hashes.push(
+            sum.tasks.iter().map(|t| (t.name.clone(), t.output_hash.clone().unwrap())).collect(),
+        );
     }
     assert_eq!(hashes[0], hashes[1]);
 }
@@ -187,7 +247,11 @@ fn tasks_run_on_pools_of_their_demand_and_record_cpu_seconds() {
     for (name, threads, granted, alone) in &pools {
         let t = plan.tasks().iter().find(|t| &t.name == name).unwrap();
         assert_eq!(threads, granted, "{name}");
-        assert!(*granted == t.threads || (*alone && *granted == 2), "{name}: granted {granted}, demand {}, alone {alone}", t.threads);
+        assert!(
+            *granted == t.threads || (*alone && *granted == 2),
+            "{name}: granted {granted}, demand {}, alone {alone}",
+            t.threads
+        );
     }
     assert!(pools.iter().any(|p| p.2 == 1), "{pools:?}");
     // A task that runs alone (here the only one needed) gets both cores.
@@ -199,9 +263,15 @@ fn tasks_run_on_pools_of_their_demand_and_record_cpu_seconds() {
     assert_eq!(*r1.pools.lock().unwrap(), vec![(one, 2, 2, true)]);
     let cache = s.cache();
     for t in &sum.tasks {
-        let Outcome::Ran { seconds, cpu_seconds } = t.outcome else { panic!("{} did not run", t.name) };
+        let Outcome::Ran { seconds, cpu_seconds } = t.outcome else {
+            panic!("{} did not run", t.name)
+        };
         let cpu = cpu_seconds.expect("CLOCK_THREAD_CPUTIME_ID on the test platforms");
-        assert!(seconds >= 0.06 && cpu >= 0.0 && cpu < 0.5 * seconds, "{}: {seconds} s wall, {cpu} s CPU", t.name);
+        assert!(
+            seconds >= 0.06 && cpu >= 0.0 && cpu < 0.5 * seconds,
+            "{}: {seconds} s wall, {cpu} s CPU",
+            t.name
+        );
         // Read back through JSON (serde_json parses floats to within an ulp).
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
         let m = cache.lookup(t.key.as_ref().unwrap()).unwrap();
@@ -231,7 +301,11 @@ fn a_damaged_entry_is_found_removed_and_rerun_with_early_cutoff() {
     let mut out = Vec::new();
     assert_eq!(pipeline::cli::cache_verify(&s.pipeline(), false, &mut out).unwrap(), 1);
     let text = String::from_utf8(out).unwrap();
-    assert!(text.contains(&format!("DAMAGED {key}")) && text.contains("run `jamflow cache verify --fix`"), "{text}");
+    assert!(
+        text.contains(&format!("DAMAGED {key}"))
+            && text.contains("run `jamflow cache verify --fix`"),
+        "{text}"
+    );
     let mut out = Vec::new();
     assert_eq!(pipeline::cli::cache_verify(&s.pipeline(), true, &mut out).unwrap(), 0);
     let e = plan.explain(&cache, &StandIn::default(), &[]).unwrap();
@@ -294,15 +368,29 @@ fn time_budget_defers_the_rest_and_a_rerun_resumes() {
     let s = Scratch::new();
     let plan = s.plan(None);
     // A zero budget starts nothing.
-    let none = execute(&plan, &StandIn::default(), &ExecOptions { stop_after: Some(Duration::ZERO), ..opts(2) }).unwrap();
+    let none = execute(
+        &plan,
+        &StandIn::default(),
+        &ExecOptions { stop_after: Some(Duration::ZERO), ..opts(2) },
+    )
+    .unwrap();
     assert!(none.executed().is_empty());
     assert_eq!(none.deferred(), 25);
     assert_eq!(none.exit_code(), 3);
-    assert!(none.render().contains("time budget reached: 25 task(s) not started"), "{}", none.render());
+    assert!(
+        none.render().contains("time budget reached: 25 task(s) not started"),
+        "{}",
+        none.render()
+    );
 
     // 100 ms tasks on 2 cores with a 250 ms budget: the first waves run, the rest waits.
     let slow = StandIn { sleep_ms: 100, ..StandIn::default() };
-    let part = execute(&plan, &slow, &ExecOptions { stop_after: Some(Duration::from_millis(250)), ..opts(2) }).unwrap();
+    let part = execute(
+        &plan,
+        &slow,
+        &ExecOptions { stop_after: Some(Duration::from_millis(250)), ..opts(2) },
+    )
+    .unwrap();
     let ran = part.executed().len();
     assert!((2..25).contains(&ran), "{}", part.render());
     assert_eq!(ran + part.deferred(), 25, "{}", part.render());
@@ -312,7 +400,12 @@ fn time_budget_defers_the_rest_and_a_rerun_resumes() {
     let rest = execute(&plan, &StandIn::default(), &opts(2)).unwrap();
     assert_eq!(rest.executed().len(), 25 - ran, "{}", rest.render());
     assert_eq!(rest.exit_code(), 0);
-    let after = execute(&plan, &StandIn::default(), &ExecOptions { stop_after: Some(Duration::ZERO), ..opts(2) }).unwrap();
+    let after = execute(
+        &plan,
+        &StandIn::default(),
+        &ExecOptions { stop_after: Some(Duration::ZERO), ..opts(2) },
+    )
+    .unwrap();
     assert_eq!(after.exit_code(), 0, "{}", after.render());
     assert!(after.tasks.iter().all(|t| t.outcome == Outcome::Cached));
 }
@@ -327,7 +420,8 @@ fn gc_keeps_the_entries_of_tasks_waiting_on_a_removed_upstream_entry() {
     // Everything downstream of the removed jam waits: its entries are reused if the jam's
     // rerun gives the same output, so gc must not remove them.
     let e = plan.explain(&s.cache(), &StandIn::default(), &[]).unwrap();
-    let waiting: Vec<&str> = e.items.iter().filter(|t| t.state == State::Waits).map(|t| t.name.as_str()).collect();
+    let waiting: Vec<&str> =
+        e.items.iter().filter(|t| t.state == State::Waits).map(|t| t.name.as_str()).collect();
     assert!(waiting.len() >= 4, "{waiting:?}");
     let before = s.cache().keys().unwrap().len();
     let mut out = Vec::new();
@@ -346,11 +440,17 @@ fn a_task_failing_on_a_damaged_input_entry_points_to_cache_verify() {
     let s = Scratch::new();
     let plan = s.plan(None);
     let key = run_and_damage_the_seed2_jam(&s, &plan);
-    std::fs::write(s.dir.path().join("cache/entries").join(&key).join("out/packing.json"), b"{\"phi\": ").unwrap();
+    std::fs::write(
+        s.dir.path().join("cache/entries").join(&key).join("out/packing.json"),
+        b"{\"phi\": ",
+    )
+    .unwrap();
     // The first ladder step changes: the relaxations rerun from the (damaged) jam.
     s.edit("pipeline.yaml", "steps: [5.0e-5, 2.0e-5]", "steps: [4.0e-5, 2.0e-5]");
     let mut out = Vec::new();
-    let code = pipeline::cli::run(&s.pipeline(), None, &StandIn::default(), &opts(2), false, &mut out).unwrap();
+    let code =
+        pipeline::cli::run(&s.pipeline(), None, &StandIn::default(), &opts(2), false, &mut out)
+            .unwrap();
     let text = String::from_utf8(out).unwrap();
     assert_eq!(code, 1, "{text}");
     assert!(text.contains(&key) && text.contains("jamflow cache verify --fix"), "{text}");

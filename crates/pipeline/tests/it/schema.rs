@@ -18,7 +18,10 @@ fn diagnostics(file: &Path) -> String {
     } else {
         let good = std::fs::read_to_string(data_dir().join("good/pipeline.yaml")).unwrap();
         let text = good
-            .replace("studies:\n  - studies/tiny.yaml\n  - studies/tiny-shear.yaml\n", &format!("studies:\n  - {}\n", file.display()))
+            .replace(
+                "studies:\n  - studies/tiny.yaml\n  - studies/tiny-shear.yaml\n",
+                &format!("studies:\n  - {}\n", file.display()),
+            )
             .replace("    studies:\n      tiny: {seeds: [1, 2, 3]}\n", "");
         let p = tmp.path().join("pipeline.yaml");
         std::fs::write(&p, text).unwrap();
@@ -29,8 +32,18 @@ fn diagnostics(file: &Path) -> String {
         Err(Error::Invalid(d)) => {
             let mut s = String::new();
             for x in &d.0 {
-                let shown = x.file.strip_prefix(bad_dir).map(|p| p.to_path_buf()).unwrap_or_else(|_| x.file.clone());
-                s.push_str(&format!("{}:{}:{}: {}\n", shown.display(), x.line, x.column, x.message));
+                let shown = x
+                    .file
+                    .strip_prefix(bad_dir)
+                    .map(|p| p.to_path_buf())
+                    .unwrap_or_else(|_| x.file.clone());
+                s.push_str(&format!(
+                    "{}:{}:{}: {}\n",
+                    shown.display(),
+                    x.line,
+                    x.column,
+                    x.message
+                ));
             }
             s
         }
@@ -41,7 +54,11 @@ fn diagnostics(file: &Path) -> String {
 #[test]
 fn bad_files_report_every_problem_with_file_line_and_column() {
     let dir = data_dir().join("bad");
-    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "yaml")).collect();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .collect();
     files.sort();
     assert!(files.len() >= 6);
     let mut failures = Vec::new();
@@ -63,7 +80,10 @@ fn the_repository_pipeline_validates_in_every_profile() {
     let names: Vec<&str> = plans.iter().map(|p| p.profile.as_str()).collect();
     assert_eq!(names, vec!["quick", "paper", "paper-residuals"]);
     // The paper profile publishes its release apart from the quick profile's scratch output.
-    let reports: Vec<PathBuf> = plans.iter().map(|p| p.reports_dir.strip_prefix(root.parent().unwrap()).unwrap().to_path_buf()).collect();
+    let reports: Vec<PathBuf> = plans
+        .iter()
+        .map(|p| p.reports_dir.strip_prefix(root.parent().unwrap()).unwrap().to_path_buf())
+        .collect();
     assert_eq!(reports, ["reports", "reports/paper", "reports/paper-residuals"].map(PathBuf::from));
     for p in &plans {
         for id in p.figures.keys() {
@@ -74,11 +94,20 @@ fn the_repository_pipeline_validates_in_every_profile() {
     let (quick, paper) = (&plans[0], &plans[1]);
     assert!(quick.tasks().len() < paper.tasks().len());
     // Paper: tetrahedra N = 100, 400, 1600 x 4 seeds x {variable, fixed} jams, each with a phi_J.
-    let tet_phij = paper.tasks().iter().filter(|t| t.kind == TaskKind::PhiJ && t.studies.contains(&"tetrahedra".to_string())).count();
+    let tet_phij = paper
+        .tasks()
+        .iter()
+        .filter(|t| t.kind == TaskKind::PhiJ && t.studies.contains(&"tetrahedra".to_string()))
+        .count();
     assert_eq!(tet_phij, 3 * 4 * 2);
     // Quick speed sweep: L-BFGS at 2 tolerances x 2 ladder lengths x 3 memories, FIRE and CG
     // at 2 x 2 without a memory axis: 20 phi_J estimates of its one realization.
-    let speed: Vec<&str> = quick.tasks().iter().filter(|t| t.kind == TaskKind::PhiJ && t.studies.contains(&"speed".to_string())).map(|t| t.name.as_str()).collect();
+    let speed: Vec<&str> = quick
+        .tasks()
+        .iter()
+        .filter(|t| t.kind == TaskKind::PhiJ && t.studies.contains(&"speed".to_string()))
+        .map(|t| t.name.as_str())
+        .collect();
     assert_eq!(speed.len(), 20, "{speed:?}");
     // (The m120 variant at the profile's tolerance and ladder equals its defaults and shares
     // the tetrahedra study's task and name.)
@@ -92,17 +121,37 @@ fn the_repository_pipeline_validates_in_every_profile() {
     // the profile's tolerance is the tetrahedra (cubes) study's own computation, the residual
     // one the paper-residuals profile's, and all four variants at a tolerance share one jam.
     let residuals = &plans[2];
-    for (study, of, realizations) in [("protocols-tetrahedra", "tetrahedra", 8), ("protocols-cubes", "cubes", 4)] {
-        let phij: Vec<_> = paper.tasks().iter().filter(|t| t.kind == TaskKind::PhiJ && t.studies.contains(&study.to_string())).collect();
+    for (study, of, realizations) in
+        [("protocols-tetrahedra", "tetrahedra", 8), ("protocols-cubes", "cubes", 4)]
+    {
+        let phij: Vec<_> = paper
+            .tasks()
+            .iter()
+            .filter(|t| t.kind == TaskKind::PhiJ && t.studies.contains(&study.to_string()))
+            .collect();
         assert_eq!(phij.len(), 4 * realizations, "{study}");
         let shared = phij.iter().filter(|t| t.studies.contains(&of.to_string())).count();
         assert_eq!(shared, realizations, "{study}: settled variants at 1e-4 shared with {of}");
-        let in_residuals = |t: &&&pipeline::TaskSpec| residuals.tasks().iter().any(|r| r.identity == t.identity && r.studies.contains(&of.to_string()));
-        assert_eq!(phij.iter().filter(in_residuals).count(), realizations, "{study}: residual variants at 1e-4 are paper-residuals' {of}");
-        let jams = paper.tasks().iter().filter(|t| t.kind == TaskKind::Jam && t.studies.contains(&study.to_string())).count();
+        let in_residuals = |t: &&&pipeline::TaskSpec| {
+            residuals
+                .tasks()
+                .iter()
+                .any(|r| r.identity == t.identity && r.studies.contains(&of.to_string()))
+        };
+        assert_eq!(
+            phij.iter().filter(in_residuals).count(),
+            realizations,
+            "{study}: residual variants at 1e-4 are paper-residuals' {of}"
+        );
+        let jams = paper
+            .tasks()
+            .iter()
+            .filter(|t| t.kind == TaskKind::Jam && t.studies.contains(&study.to_string()))
+            .count();
         assert_eq!(jams, 2 * realizations, "{study}: one jam per tolerance");
     }
     // The shear study's N = 100 jams are the tetrahedra study's (same computation, one task).
-    let shared = paper.tasks().iter().filter(|t| t.kind == TaskKind::Jam && t.studies.len() > 1).count();
+    let shared =
+        paper.tasks().iter().filter(|t| t.kind == TaskKind::Jam && t.studies.len() > 1).count();
     assert!(shared >= 2, "{shared}");
 }

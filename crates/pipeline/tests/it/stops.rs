@@ -21,14 +21,27 @@ fn a_full_file_system_stops_the_run_stores_nothing_partial_and_a_rerun_resumes()
     let full = StandIn { full_on: Some(FULL_AT.into()), ..Default::default() };
     let first = execute(&plan, &full, &opts(1)).unwrap();
     let why = first.halted.clone().expect("the run says why it stopped");
-    assert!(why.contains(FULL_AT) && why.contains("/dev/full") && why.contains("No space left on device"), "{why}");
+    assert!(
+        why.contains(FULL_AT)
+            && why.contains("/dev/full")
+            && why.contains("No space left on device"),
+        "{why}"
+    );
     assert_eq!(first.exit_code(), 1);
     let r = first.render();
-    assert!(r.contains("STOPPED: the file system is full") && r.contains("free space, then rerun the same command"), "{r}");
+    assert!(
+        r.contains("STOPPED: the file system is full")
+            && r.contains("free space, then rerun the same command"),
+        "{r}"
+    );
     // With one core nothing ran after the failure: every other task completed before it, or
     // was skipped (its dependents) or not started.
     let t = first.get(FULL_AT).unwrap();
-    assert!(matches!(&t.outcome, Outcome::Failed { error } if error.contains("No space left on device")), "{:?}", t.outcome);
+    assert!(
+        matches!(&t.outcome, Outcome::Failed { error } if error.contains("No space left on device")),
+        "{:?}",
+        t.outcome
+    );
     let order: Vec<String> = full.runs.lock().unwrap().clone();
     let before = order.len();
     assert!(before > 0 && first.deferred() > 0, "{r}");
@@ -56,7 +69,10 @@ fn a_full_file_system_stops_the_run_stores_nothing_partial_and_a_rerun_resumes()
 }
 
 fn spawn(dir: &Path) -> Child {
-    child_test("stops::child_process", &[(CHILD_ENV, "run".as_ref()), (DIR_ENV, dir.as_os_str())]).stderr(std::process::Stdio::piped()).spawn().unwrap()
+    child_test("stops::child_process", &[(CHILD_ENV, "run".as_ref()), (DIR_ENV, dir.as_os_str())])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
 }
 
 /// Child side: the whole plan with slow tasks on 2 cores, stopping on signals.
@@ -73,7 +89,12 @@ fn child_process() {
 
 /// The staging directories in the cache's tmp/.
 fn staging(dir: &Path) -> Vec<String> {
-    std::fs::read_dir(dir.join("cache/tmp")).into_iter().flatten().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect()
+    std::fs::read_dir(dir.join("cache/tmp"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect()
 }
 
 /// Start a child run, wait until it has completed a few tasks and runs two, signal it.
@@ -82,7 +103,8 @@ fn interrupt_with(signal: i32) {
     let child = spawn(s.dir.path());
     let t0 = Instant::now();
     loop {
-        let entries = std::fs::read_dir(s.dir.path().join("cache/entries")).map(|d| d.count()).unwrap_or(0);
+        let entries =
+            std::fs::read_dir(s.dir.path().join("cache/entries")).map(|d| d.count()).unwrap_or(0);
         if entries >= 3 && staging(s.dir.path()).len() == 2 {
             break;
         }
@@ -96,7 +118,12 @@ fn interrupt_with(signal: i32) {
     assert_eq!(out.status.code(), Some(128 + signal), "{err}");
     // It stopped tasks that were still running (the executor notices within 250 ms; each
     // task takes 400 ms), without waiting for them.
-    assert!(err.contains("interrupted by") && err.contains("running task(s) (") && err.contains("rerun the same command to resume"), "{err}");
+    assert!(
+        err.contains("interrupted by")
+            && err.contains("running task(s) (")
+            && err.contains("rerun the same command to resume"),
+        "{err}"
+    );
     assert!(staging(s.dir.path()).is_empty(), "staging left: {:?}", staging(s.dir.path()));
     let cache = s.cache();
     let rep = cache.verify().unwrap();
@@ -108,7 +135,13 @@ fn interrupt_with(signal: i32) {
     assert_eq!(sum.exit_code(), 0);
     for t in &sum.tasks {
         let done_before = finished.contains(t.key.as_ref().unwrap());
-        assert_eq!(matches!(t.outcome, Outcome::Ran { .. }), !done_before, "{}: {:?}", t.name, t.outcome);
+        assert_eq!(
+            matches!(t.outcome, Outcome::Ran { .. }),
+            !done_before,
+            "{}: {:?}",
+            t.name,
+            t.outcome
+        );
     }
     assert_eq!(finished.len() + sum.executed().len(), 25);
 }

@@ -7,7 +7,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use pipeline::task::{JamParams, RelaxParams};
-use pipeline::{ExecOptions, InputArtifact, ProgressMode, RunContext, TaskError, TaskKind, TaskRunner, TaskSpec};
+use pipeline::{
+    ExecOptions, InputArtifact, ProgressMode, RunContext, TaskError, TaskKind, TaskRunner, TaskSpec,
+};
 use serde_json::{json, Value};
 
 /// Stand-in task kinds: deterministic arithmetic on the parameters and inputs, written as
@@ -61,7 +63,8 @@ impl Default for StandIn {
 /// Read an input's JSON file; errors name the file, as the real task kinds' do.
 fn read(input: &InputArtifact, file: &str) -> Result<Value, TaskError> {
     let path = input.file(file);
-    let named = |e: &dyn std::fmt::Display| -> TaskError { format!("{}: {e}", path.display()).into() };
+    let named =
+        |e: &dyn std::fmt::Display| -> TaskError { format!("{}: {e}", path.display()).into() };
     serde_json::from_slice(&std::fs::read(&path).map_err(|e| named(&e))?).map_err(|e| named(&e))
 }
 
@@ -79,11 +82,22 @@ impl TaskRunner for StandIn {
         self.fingerprints.get(&kind).cloned().unwrap_or_else(|| "v1".into())
     }
 
-    fn run(&self, task: &TaskSpec, inputs: &[InputArtifact], out: &Path, ctx: &RunContext) -> Result<(), TaskError> {
+    fn run(
+        &self,
+        task: &TaskSpec,
+        inputs: &[InputArtifact],
+        out: &Path,
+        ctx: &RunContext,
+    ) -> Result<(), TaskError> {
         let before = self.busy.fetch_add(ctx.threads, Ordering::SeqCst);
         let now = before + ctx.threads;
         self.peak.fetch_max(now, Ordering::SeqCst);
-        self.pools.lock().unwrap().push((task.name.clone(), rayon::current_num_threads(), ctx.threads, before == 0));
+        self.pools.lock().unwrap().push((
+            task.name.clone(),
+            rayon::current_num_threads(),
+            ctx.threads,
+            before == 0,
+        ));
         let r = self.compute(task, inputs, out);
         self.busy.fetch_sub(ctx.threads, Ordering::SeqCst);
         r?;
@@ -97,7 +111,12 @@ impl TaskRunner for StandIn {
 }
 
 impl StandIn {
-    fn compute(&self, task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(), TaskError> {
+    fn compute(
+        &self,
+        task: &TaskSpec,
+        inputs: &[InputArtifact],
+        out: &Path,
+    ) -> Result<(), TaskError> {
         if self.sleep_ms > 0 {
             std::thread::sleep(std::time::Duration::from_millis(self.sleep_ms));
         }
@@ -111,14 +130,25 @@ impl StandIn {
         if self.full_on.as_deref() == Some(task.name.as_str()) {
             std::fs::write(out.join("partial.json"), b"{\"half\": ")?;
             let full = Path::new("/dev/full");
-            std::fs::write(full, b"the rest of the output").map_err(|e| -> TaskError { format!("writing {}: {e}", full.display()).into() })?;
+            std::fs::write(full, b"the rest of the output")
+                .map_err(|e| -> TaskError { format!("writing {}: {e}", full.display()).into() })?;
         }
         match task.kind {
             TaskKind::Jam => {
                 let p: JamParams = task.params_as()?;
-                let phi = 0.60 + 0.001 * (p.realization.seed % 7) as f64 + 0.0001 * (p.realization.n % 10) as f64;
-                let phi = if p.realization.cell == pipeline::study::CellMode::Fixed { phi - 0.005 } else { phi };
-                write(out, "packing.json", &json!({"phi": fixed(phi), "p": fixed(p.p_ext), "delta": fixed(p.p_ext * 100.0)}))
+                let phi = 0.60
+                    + 0.001 * (p.realization.seed % 7) as f64
+                    + 0.0001 * (p.realization.n % 10) as f64;
+                let phi = if p.realization.cell == pipeline::study::CellMode::Fixed {
+                    phi - 0.005
+                } else {
+                    phi
+                };
+                write(
+                    out,
+                    "packing.json",
+                    &json!({"phi": fixed(phi), "p": fixed(p.p_ext), "delta": fixed(p.p_ext * 100.0)}),
+                )
             }
             TaskKind::Relax => {
                 let p: RelaxParams = task.params_as()?;
@@ -126,7 +156,11 @@ impl StandIn {
                 let phi: f64 = prev["phi"].as_str().unwrap_or("0").parse()?;
                 let p_in: f64 = prev["p"].as_str().unwrap_or("0").parse()?;
                 let phi = phi - 20.0 * (p_in - p.p_ext);
-                write(out, "packing.json", &json!({"phi": fixed(phi), "p": fixed(p.p_ext), "delta": fixed(p.p_ext * 100.0)}))
+                write(
+                    out,
+                    "packing.json",
+                    &json!({"phi": fixed(phi), "p": fixed(p.p_ext), "delta": fixed(p.p_ext * 100.0)}),
+                )
             }
             TaskKind::PhiJ => {
                 // Least-squares line phi = phi_J + b <delta>; phi_J is the intercept.
@@ -145,27 +179,47 @@ impl StandIn {
                 let sxx: f64 = pts.iter().map(|(x, _)| (x - mx) * (x - mx)).sum();
                 let sxy: f64 = pts.iter().map(|(x, y)| (x - mx) * (y - my)).sum();
                 let slope = sxy / sxx;
-                write(out, "phi_j.json", &json!({"phi_j": fixed(my - slope * mx), "points": pts.len()}))
+                write(
+                    out,
+                    "phi_j.json",
+                    &json!({"phi_j": fixed(my - slope * mx), "points": pts.len()}),
+                )
             }
             TaskKind::Analyze => {
                 let v = read(&inputs[0], "packing.json")?;
                 let phi: f64 = v["phi"].as_str().unwrap_or("0").parse()?;
                 let theta = task.params["analysis"]["theta_ff_deg"].as_f64().unwrap_or(1.0);
                 let t = 0.1 * phi + 0.001 * theta * self.analyze_version as f64;
-                write(out, "analysis.json", &json!({"T": fixed(t), "version": self.analyze_version}))
+                write(
+                    out,
+                    "analysis.json",
+                    &json!({"T": fixed(t), "version": self.analyze_version}),
+                )
             }
             TaskKind::Shear => {
                 let seg = task.params["segment"].as_u64().unwrap_or(0);
                 let base = match inputs.get(1) {
-                    Some(prev) => read(prev, "history.json")?["end"].as_str().unwrap_or("0").parse::<f64>()?,
-                    None => read(&inputs[0], "packing.json")?["phi"].as_str().unwrap_or("0").parse::<f64>()?,
+                    Some(prev) => {
+                        read(prev, "history.json")?["end"].as_str().unwrap_or("0").parse::<f64>()?
+                    }
+                    None => read(&inputs[0], "packing.json")?["phi"]
+                        .as_str()
+                        .unwrap_or("0")
+                        .parse::<f64>()?,
                 };
                 write(out, "history.json", &json!({"segment": seg, "end": fixed(base + 1e-4)}))
             }
-            TaskKind::AnalyzeShear | TaskKind::Aggregate | TaskKind::Figure | TaskKind::Tables | TaskKind::Report => {
-                let rows: Vec<String> = inputs.iter().map(|i| format!("{},{}", i.name, &i.output_hash[..16])).collect();
+            TaskKind::AnalyzeShear
+            | TaskKind::Aggregate
+            | TaskKind::Figure
+            | TaskKind::Tables
+            | TaskKind::Report => {
+                let rows: Vec<String> =
+                    inputs.iter().map(|i| format!("{},{}", i.name, &i.output_hash[..16])).collect();
                 let file = match task.kind {
-                    TaskKind::Figure => format!("{}.svg", task.params["id"].as_str().unwrap_or("figure")),
+                    TaskKind::Figure => {
+                        format!("{}.svg", task.params["id"].as_str().unwrap_or("figure"))
+                    }
                     TaskKind::Tables => "packings.csv".into(),
                     TaskKind::Report => "REPORT.md".into(),
                     _ => "rows.csv".into(),
@@ -218,7 +272,8 @@ impl Scratch {
 /// (`module::name`), with `env` set: how the crash and signal tests get a real process.
 pub fn child_test(test: &str, env: &[(&str, &std::ffi::OsStr)]) -> std::process::Command {
     let mut c = std::process::Command::new(std::env::current_exe().unwrap());
-    c.args(["--ignored", "--exact", test, "--test-threads=1", "--nocapture"]).stdout(std::process::Stdio::null());
+    c.args(["--ignored", "--exact", test, "--test-threads=1", "--nocapture"])
+        .stdout(std::process::Stdio::null());
     for (k, v) in env {
         c.env(k, v);
     }

@@ -27,7 +27,17 @@ pub struct RealSlurm {
 }
 
 /// Job states after which a job does not change any more.
-const FINAL: [&str; 9] = ["COMPLETED", "FAILED", "CANCELLED", "TIMEOUT", "NODE_FAIL", "OUT_OF_MEMORY", "BOOT_FAIL", "DEADLINE", "PREEMPTED"];
+const FINAL: [&str; 9] = [
+    "COMPLETED",
+    "FAILED",
+    "CANCELLED",
+    "TIMEOUT",
+    "NODE_FAIL",
+    "OUT_OF_MEMORY",
+    "BOOT_FAIL",
+    "DEADLINE",
+    "PREEMPTED",
+];
 
 fn script() -> PathBuf {
     let mut d = Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf();
@@ -43,13 +53,26 @@ fn script() -> PathBuf {
 /// Start the local cluster; its `SLURM_CONF`, or the reason it did not start.
 fn start_local() -> Result<PathBuf, String> {
     let s = script();
-    let out = Command::new("bash").arg(&s).arg("start").output().map_err(|e| format!("cannot run {}: {e}", s.display()))?;
+    let out = Command::new("bash")
+        .arg(&s)
+        .arg("start")
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", s.display()))?;
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let report = format!("{} start: {}\nstdout:\n{stdout}\nstderr:\n{}", s.display(), out.status, String::from_utf8_lossy(&out.stderr));
+    let report = format!(
+        "{} start: {}\nstdout:\n{stdout}\nstderr:\n{}",
+        s.display(),
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
     if !out.status.success() {
         return Err(report);
     }
-    stdout.lines().find_map(|l| l.strip_prefix("export SLURM_CONF=")).map(PathBuf::from).ok_or(report)
+    stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("export SLURM_CONF="))
+        .map(PathBuf::from)
+        .ok_or(report)
 }
 
 impl RealSlurm {
@@ -86,7 +109,10 @@ impl RealSlurm {
     /// the real one with this cluster's `SLURM_CONF`.
     pub fn sbatch_in(&self, dir: &Path) -> PathBuf {
         let p = dir.join("sbatch");
-        let conf = self.conf.as_ref().map_or(String::new(), |c| format!("export SLURM_CONF='{}'\n", c.display()));
+        let conf = self
+            .conf
+            .as_ref()
+            .map_or(String::new(), |c| format!("export SLURM_CONF='{}'\n", c.display()));
         std::fs::write(&p, format!("#!/bin/sh\n{conf}exec sbatch \"$@\"\n")).unwrap();
         use std::os::unix::fs::PermissionsExt;
         std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
@@ -98,8 +124,16 @@ impl RealSlurm {
         if ids.is_empty() {
             return BTreeMap::new();
         }
-        let out = self.command("squeue").args(["-h", "-t", "all", "-o", "%i %T", "-j", &ids.join(",")]).output().expect("squeue runs");
-        String::from_utf8_lossy(&out.stdout).lines().filter_map(|l| l.split_once(' ')).map(|(i, s)| (i.to_string(), s.trim().to_string())).collect()
+        let out = self
+            .command("squeue")
+            .args(["-h", "-t", "all", "-o", "%i %T", "-j", &ids.join(",")])
+            .output()
+            .expect("squeue runs");
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter_map(|l| l.split_once(' '))
+            .map(|(i, s)| (i.to_string(), s.trim().to_string()))
+            .collect()
     }
 
     /// Wait until every job is in a final state (or forgotten) and return the states; panics
