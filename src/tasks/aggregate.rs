@@ -423,7 +423,9 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     // choice among memories, which reach different jammed states: the table's φ_J errors
     // between memories measure that protocol dependence, not an inaccuracy).
     let refs: BTreeMap<String, f64> = {
-        let mut best: BTreeMap<String, ((f64, i64, u8, u8, u64), f64)> = BTreeMap::new();
+        // (tolerance, −ladder length, not residuals, not L-BFGS, memory): smallest is tightest.
+        type Rank = (f64, i64, u8, u8, u64);
+        let mut best: BTreeMap<String, (Rank, f64)> = BTreeMap::new();
         for (p, m) in &methods {
             let Some(phi) = m.phi_j else { continue };
             let k = packing_key(&p.real);

@@ -19,7 +19,7 @@
 //! use report::{result_tables::MethodRow, Table};
 //! let rows = vec![MethodRow {
 //!     study: "speed".into(), shape: "tetrahedron".into(), n: 100, seed: 1,
-//!     cell: "variable".into(), minimizer: "lbfgs".into(), lbfgs_memory: Some(10), settings: "tol=1e-8".into(),
+//!     cell: "variable".into(), minimizer: "lbfgs".into(), lbfgs_memory: Some(10), stop: "residuals".into(), settings: "tol=1e-8".into(),
 //!     tolerance: 1e-8, ladder_len: 6, p_ext: 1e-6, iterations: 900, evaluations: 950, task_keys: "k1;k2".into(),
 //!     converged: true, status: "converged".into(), phi_j: Some(0.62), phi_j_error: Some(1e-4),
 //! }];

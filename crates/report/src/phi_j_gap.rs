@@ -170,11 +170,12 @@ fn intercept(pts: &[(f64, f64)], degree: usize) -> Option<f64> {
         if a[col][col].abs() < 1e-300 {
             return None;
         }
-        for r in 0..k {
+        let pivot = a[col].clone();
+        for (r, row) in a.iter_mut().enumerate() {
             if r != col {
-                let f = a[r][col] / a[col][col];
-                for c in col..=k {
-                    a[r][c] -= f * a[col][c];
+                let f = row[col] / pivot[col];
+                for (v, p) in row.iter_mut().zip(&pivot).skip(col) {
+                    *v -= f * p;
                 }
             }
         }
