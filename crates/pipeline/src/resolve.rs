@@ -187,43 +187,48 @@ fn distinct<T: PartialEq + std::fmt::Debug>(ctx: &mut Ctx, list: &[T], at: &At, 
 /// Load `pipeline.yaml` and its studies and resolve them at `profile` (the file's
 /// `default_profile` when `None`). Every problem in every file is reported at once.
 pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> {
-    let psrc = Source::read(pipeline_path).map_err(|e| Error::io(pipeline_path, e))?;
-    let pspec: PipelineSpec =
-        spec::parse_file(&psrc).map_err(|d| Error::Invalid(Diagnostics(d)))?;
+    let pipeline_src = Source::read(pipeline_path).map_err(|e| Error::io(pipeline_path, e))?;
+    let pipeline_spec: PipelineSpec =
+        spec::parse_file(&pipeline_src).map_err(|d| Error::Invalid(Diagnostics(d)))?;
     let mut ctx = Ctx { diags: Vec::new() };
     let root = pipeline_path.parent().map(Path::to_path_buf).unwrap_or_default();
     let r = YamlPath::root();
 
-    match pspec.version {
+    match pipeline_spec.version {
         Some(PIPELINE_VERSION) => {}
-        Some(v) => ctx.push(psrc.at(
+        Some(v) => ctx.push(pipeline_src.at(
             &r.key("version"),
             format!("unsupported version {v}: expected {PIPELINE_VERSION}"),
         )),
         None => ctx.push(
-            psrc.at(&r, format!("missing `version`: expected `version: {PIPELINE_VERSION}`")),
+            pipeline_src
+                .at(&r, format!("missing `version`: expected `version: {PIPELINE_VERSION}`")),
         ),
     }
-    let figures = pspec.figures.clone().unwrap_or_default();
+    let figures = pipeline_spec.figures.clone().unwrap_or_default();
     if figures.is_empty() {
-        ctx.push(psrc.at_key(&r.key("figures"), "`figures` must declare at least one figure id"));
+        ctx.push(
+            pipeline_src.at_key(&r.key("figures"), "`figures` must declare at least one figure id"),
+        );
     }
     for id in figures.keys() {
         if !is_name(id) {
-            ctx.push(psrc.at_key(
+            ctx.push(pipeline_src.at_key(
                 &r.key("figures").key(id),
                 format!("figure id `{id}` must be lowercase letters, digits, `-` or `_`"),
             ));
         }
     }
-    let profiles = pspec.profiles.clone().unwrap_or_default();
+    let profiles = pipeline_spec.profiles.clone().unwrap_or_default();
     if profiles.is_empty() {
-        ctx.push(psrc.at_key(&r.key("profiles"), "`profiles` must define at least one profile"));
+        ctx.push(
+            pipeline_src.at_key(&r.key("profiles"), "`profiles` must define at least one profile"),
+        );
     }
-    let default_profile = match &pspec.default_profile {
+    let default_profile = match &pipeline_spec.default_profile {
         Some(p) if profiles.contains_key(p) => Some(p.clone()),
         Some(p) => {
-            ctx.push(psrc.at(
+            ctx.push(pipeline_src.at(
                 &r.key("default_profile"),
                 format!(
                     "default profile `{p}` is not defined; expected one of: {}",
@@ -233,14 +238,16 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
             None
         }
         None => {
-            ctx.push(psrc.at(&r, "missing `default_profile`: expected the name of a profile"));
+            ctx.push(
+                pipeline_src.at(&r, "missing `default_profile`: expected the name of a profile"),
+            );
             None
         }
     };
     let profile_name = match profile {
         Some(p) if profiles.contains_key(p) => Some(p.to_string()),
         Some(p) => {
-            ctx.push(psrc.at_key(
+            ctx.push(pipeline_src.at_key(
                 &r.key("profiles"),
                 format!("unknown profile `{p}`: expected one of: {}", list(profiles.keys())),
             ));
@@ -250,9 +257,11 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     };
 
     // Study files.
-    let study_paths = pspec.studies.clone().unwrap_or_default();
+    let study_paths = pipeline_spec.studies.clone().unwrap_or_default();
     if study_paths.is_empty() {
-        ctx.push(psrc.at_key(&r.key("studies"), "`studies` must list at least one study file"));
+        ctx.push(
+            pipeline_src.at_key(&r.key("studies"), "`studies` must list at least one study file"),
+        );
     }
     let mut sources = Vec::new();
     // A study that did not load (unreadable, malformed, no valid name) may be the one a profile
@@ -261,14 +270,14 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     for (i, rel) in study_paths.iter().enumerate() {
         let at = r.key("studies").index(i);
         if study_paths[..i].contains(rel) {
-            ctx.push(psrc.at(&at, format!("study file `{rel}` is listed twice")));
+            ctx.push(pipeline_src.at(&at, format!("study file `{rel}` is listed twice")));
             continue;
         }
         let path = root.join(rel);
         match Source::read(&path) {
             Ok(src) => sources.push(src),
             Err(e) => {
-                ctx.push(psrc.at(
+                ctx.push(pipeline_src.at(
                     &at,
                     format!("cannot read study file `{rel}` (relative to pipeline.yaml): {e}"),
                 ));
@@ -321,7 +330,7 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     for (pname, p) in &profiles {
         for sname in p.studies.iter().flat_map(|m| m.keys()) {
             if !names.contains_key(sname) && !some_study_unnamed {
-                ctx.push(psrc.at_key(
+                ctx.push(pipeline_src.at_key(
                     &r.key("profiles").key(pname).key("studies").key(sname),
                     format!(
                         "profile `{pname}` overrides unknown study `{sname}`; expected one of: {}",
@@ -336,7 +345,9 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     if let Some(pn) = &profile_name {
         let prof = &profiles[pn];
         for (src, s) in &specs {
-            if let Some(st) = resolve_study(&mut ctx, &psrc, &pspec, pn, prof, src, s) {
+            if let Some(st) =
+                resolve_study(&mut ctx, &pipeline_src, &pipeline_spec, pn, prof, src, s)
+            {
                 studies.push(st);
             }
         }
@@ -345,7 +356,7 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
             studies.iter().flat_map(|s| s.figures.iter().map(String::as_str)).collect();
         for id in figures.keys() {
             if !fed.contains(id.as_str()) && ctx.diags.is_empty() {
-                ctx.push(psrc.at_key(
+                ctx.push(pipeline_src.at_key(
                     &r.key("figures").key(id),
                     format!("figure `{id}` is declared but no study feeds it in profile `{pn}`"),
                 ));
@@ -369,9 +380,11 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     // The cache and report directories: blank values name the pipeline's own directory, and
     // the cache must be a directory of its own (crate::dirs).
     let blank = |at: YamlPath, key: &str| {
-        psrc.at(&at, format!("`{key}` is blank: expected a directory path, relative to pipeline.yaml (such as `{key}: {}`)", key.trim_end_matches("_dir")))
+        pipeline_src.at(&at, format!("`{key}` is blank: expected a directory path, relative to pipeline.yaml (such as `{key}: {}`)", key.trim_end_matches("_dir")))
     };
-    for (v, key) in [(&pspec.cache_dir, "cache_dir"), (&pspec.reports_dir, "reports_dir")] {
+    for (v, key) in
+        [(&pipeline_spec.cache_dir, "cache_dir"), (&pipeline_spec.reports_dir, "reports_dir")]
+    {
         if v.as_deref().is_some_and(crate::dirs::is_blank) {
             ctx.push(blank(r.key(key), key));
         }
@@ -388,14 +401,14 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     {
         Some((p, d)) => (root.join(d), Some(r.key("profiles").key(p).key("reports_dir"))),
         None => (
-            dir(&pspec.reports_dir, "reports"),
-            pspec.reports_dir.as_ref().map(|_| r.key("reports_dir")),
+            dir(&pipeline_spec.reports_dir, "reports"),
+            pipeline_spec.reports_dir.as_ref().map(|_| r.key("reports_dir")),
         ),
     };
     // A blank JAMFLOW_CACHE_DIR is reported after the files' problems.
     let env_value = cache_dir_override(&root, std::env::var_os(CACHE_DIR_ENV).as_deref());
     let env_cache = env_value.as_ref().ok().cloned().flatten();
-    let cache_dir = env_cache.clone().unwrap_or_else(|| dir(&pspec.cache_dir, "cache"));
+    let cache_dir = env_cache.clone().unwrap_or_else(|| dir(&pipeline_spec.cache_dir, "cache"));
     let cache_problem = ctx
         .diags
         .is_empty()
@@ -404,12 +417,12 @@ pub fn resolve(pipeline_path: &Path, profile: Option<&str>) -> Result<Resolved> 
     if let (Some(problem), None) = (&cache_problem, &env_cache) {
         // Point at the key that chose the cache directory, else at the report directory that
         // collides with the default one, else at the file.
-        let at = match (&pspec.cache_dir, &reports_at) {
+        let at = match (&pipeline_spec.cache_dir, &reports_at) {
             (Some(_), _) => r.key("cache_dir"),
             (None, Some(at)) => at.clone(),
             (None, None) => r.clone(),
         };
-        ctx.push(psrc.at(&at, format!("cache directory {problem}")));
+        ctx.push(pipeline_src.at(&at, format!("cache directory {problem}")));
     }
     if !ctx.diags.is_empty() {
         let mut d = Diagnostics(ctx.diags);
@@ -470,8 +483,8 @@ fn list<'a>(it: impl Iterator<Item = &'a String>) -> String {
 #[allow(clippy::too_many_arguments)]
 fn resolve_study(
     ctx: &mut Ctx,
-    psrc: &Source,
-    pspec: &PipelineSpec,
+    pipeline_src: &Source,
+    pipeline_spec: &PipelineSpec,
     pname: &str,
     prof: &ProfileSpec,
     src: &Source,
@@ -480,16 +493,18 @@ fn resolve_study(
     let before = ctx.diags.len();
     let r = YamlPath::root();
     let name = s.name.clone().unwrap_or_default();
-    let ov: Option<&OverrideSpec> = prof.studies.as_ref().and_then(|m| m.get(&name));
-    let ov_path = r.key("profiles").key(pname).key("studies").key(&name);
-    let ov_layer = Layer { spec: ov, src: psrc, path: ov_path.clone() };
+    let study_override: Option<&OverrideSpec> = prof.studies.as_ref().and_then(|m| m.get(&name));
+    let override_path = r.key("profiles").key(pname).key("studies").key(&name);
+    let override_layer =
+        Layer { spec: study_override, src: pipeline_src, path: override_path.clone() };
     let study_layer = Layer { spec: Some(s), src, path: r.clone() };
-    let pdef = Layer {
+    let profile_defaults = Layer {
         spec: prof.defaults.as_ref(),
-        src: psrc,
+        src: pipeline_src,
         path: r.key("profiles").key(pname).key("defaults"),
     };
-    let gdef = Layer { spec: pspec.defaults.as_ref(), src: psrc, path: r.key("defaults") };
+    let global_defaults =
+        Layer { spec: pipeline_spec.defaults.as_ref(), src: pipeline_src, path: r.key("defaults") };
 
     // Shapes.
     let mut shapes = Vec::new();
@@ -501,9 +516,9 @@ fn resolve_study(
         Some(list) => {
             for (i, sh) in list.iter().enumerate() {
                 let at = r.key("shapes").index(i);
-                let s_override = ov
+                let s_override = study_override
                     .and_then(|o| o.s.as_ref())
-                    .map(|v| (v, At { src: psrc, path: ov_path.key("s") }));
+                    .map(|v| (v, At { src: pipeline_src, path: override_path.key("s") }));
                 match (sh.kind, &sh.s) {
                     (ShapeKind::Octahedral, None) => ctx.push(src.at(
                         &at,
@@ -540,23 +555,26 @@ fn resolve_study(
         }
     }
 
-    if let (Some(_), Some(list)) = (ov.and_then(|o| o.s.as_ref()), &s.shapes) {
+    if let (Some(_), Some(list)) = (study_override.and_then(|o| o.s.as_ref()), &s.shapes) {
         if !list.iter().any(|sh| sh.kind == ShapeKind::Octahedral) {
-            ctx.push(psrc.at_key(
-                &ov_path.key("s"),
+            ctx.push(pipeline_src.at_key(
+                &override_path.key("s"),
                 format!("profile `{pname}` overrides `s` of study `{name}`, which has no octahedral shape: expected no `s` here"),
             ));
         }
     }
 
     // Sizes and seeds.
-    let sizes =
-        pick(&[Layer { spec: ov, src: psrc, path: ov_path.clone() }], "sizes", |o| o.sizes.clone())
-            .or_else(|| pick(std::slice::from_ref(&study_layer), "sizes", |s| s.sizes.clone()));
-    let seeds = pick(std::slice::from_ref(&ov_layer), "seeds", |o| o.seeds.clone())
+    let sizes = pick(
+        &[Layer { spec: study_override, src: pipeline_src, path: override_path.clone() }],
+        "sizes",
+        |o| o.sizes.clone(),
+    )
+    .or_else(|| pick(std::slice::from_ref(&study_layer), "sizes", |s| s.sizes.clone()));
+    let seeds = pick(std::slice::from_ref(&override_layer), "seeds", |o| o.seeds.clone())
         .or_else(|| pick(std::slice::from_ref(&study_layer), "seeds", |s| s.seeds.clone()));
     let by_size =
-        pick(std::slice::from_ref(&ov_layer), "seeds_by_size", |o| o.seeds_by_size.clone())
+        pick(std::slice::from_ref(&override_layer), "seeds_by_size", |o| o.seeds_by_size.clone())
             .or_else(|| {
                 pick(std::slice::from_ref(&study_layer), "seeds_by_size", |s| {
                     s.seeds_by_size.clone()
@@ -608,17 +626,17 @@ fn resolve_study(
 
     // Ladder, protocol, analysis: field-wise over four layers.
     let ladder_layers = [
-        ov_layer.sub("ladder", |o| o.ladder.as_ref()),
+        override_layer.sub("ladder", |o| o.ladder.as_ref()),
         study_layer.sub("ladder", |s| s.ladder.as_ref()),
-        pdef.sub("ladder", |d: &DefaultsSpec| d.ladder.as_ref()),
-        gdef.sub("ladder", |d: &DefaultsSpec| d.ladder.as_ref()),
+        profile_defaults.sub("ladder", |d: &DefaultsSpec| d.ladder.as_ref()),
+        global_defaults.sub("ladder", |d: &DefaultsSpec| d.ladder.as_ref()),
     ];
     let ladder = resolve_ladder(ctx, src, &ladder_layers);
     let proto_layers = [
-        ov_layer.sub("protocol", |o| o.protocol.as_ref()),
+        override_layer.sub("protocol", |o| o.protocol.as_ref()),
         study_layer.sub("protocol", |s| s.protocol.as_ref()),
-        pdef.sub("protocol", |d: &DefaultsSpec| d.protocol.as_ref()),
-        gdef.sub("protocol", |d: &DefaultsSpec| d.protocol.as_ref()),
+        profile_defaults.sub("protocol", |d: &DefaultsSpec| d.protocol.as_ref()),
+        global_defaults.sub("protocol", |d: &DefaultsSpec| d.protocol.as_ref()),
     ];
     let (protocol, threads) = resolve_protocol(ctx, src, &proto_layers);
     // The jam's dilute random initial state must hold N grains (sim::protocol::initial_state).
@@ -641,17 +659,17 @@ fn resolve_study(
         }
     }
     let an_layers = [
-        ov_layer.sub("analysis", |o| o.analysis.as_ref()),
+        override_layer.sub("analysis", |o| o.analysis.as_ref()),
         study_layer.sub("analysis", |s| s.analysis.as_ref()),
-        pdef.sub("analysis", |d: &DefaultsSpec| d.analysis.as_ref()),
-        gdef.sub("analysis", |d: &DefaultsSpec| d.analysis.as_ref()),
+        profile_defaults.sub("analysis", |d: &DefaultsSpec| d.analysis.as_ref()),
+        global_defaults.sub("analysis", |d: &DefaultsSpec| d.analysis.as_ref()),
     ];
     let (analysis, analyze_at) = resolve_analysis(ctx, src, &an_layers);
 
     // Shear.
     let mut shear = Vec::new();
-    let sov = ov.and_then(|o| o.shear.as_ref());
-    let sov_at = |f: &str| At { src: psrc, path: ov_path.key("shear").key(f) };
+    let shear_override = study_override.and_then(|o| o.shear.as_ref());
+    let sov_at = |f: &str| At { src: pipeline_src, path: override_path.key("shear").key(f) };
     for (i, sh) in s.shear.iter().flatten().enumerate() {
         let at = At { src, path: r.key("shear").index(i) };
         if !is_name(&sh.name) {
@@ -722,13 +740,19 @@ fn resolve_study(
                 let steps_per_period = int(
                     ctx,
                     sh.steps_per_period,
-                    sov.and_then(|o| o.steps_per_period),
+                    shear_override.and_then(|o| o.steps_per_period),
                     "steps_per_period",
                     MIN_STEPS_PER_PERIOD,
                     MAX_SHEAR_STEPS,
                 );
-                let cycles =
-                    int(ctx, sh.cycles, sov.and_then(|o| o.cycles), "cycles", 1, MAX_CYCLES);
+                let cycles = int(
+                    ctx,
+                    sh.cycles,
+                    shear_override.and_then(|o| o.cycles),
+                    "cycles",
+                    1,
+                    MAX_CYCLES,
+                );
                 shear.push(ShearSchedule::Oscillatory {
                     name: sh.name.clone(),
                     amplitude_over_p,
@@ -757,7 +781,7 @@ fn resolve_study(
                         f64::NAN
                     }
                 };
-                let steps = match (sov.and_then(|o| o.steps), sh.steps) {
+                let steps = match (shear_override.and_then(|o| o.steps), sh.steps) {
                     (Some(v), _) => {
                         ctx.in_range(v, 1, MAX_SHEAR_STEPS, &sov_at("steps"), "`steps`")
                     }
@@ -777,7 +801,7 @@ fn resolve_study(
         }
     }
 
-    if let Some(o) = sov {
+    if let Some(o) = shear_override {
         let schedules: Vec<ShearKind> = s.shear.iter().flatten().map(|sh| sh.kind).collect();
         for (f, present, kind) in [
             ("steps_per_period", o.steps_per_period.is_some(), ShearKind::Oscillatory),
@@ -786,8 +810,8 @@ fn resolve_study(
         ] {
             if present && !schedules.contains(&kind) {
                 let which = if kind == ShearKind::Oscillatory { "oscillatory" } else { "ramp" };
-                ctx.push(psrc.at_key(
-                    &ov_path.key("shear").key(f),
+                ctx.push(pipeline_src.at_key(
+                    &override_path.key("shear").key(f),
                     format!("profile `{pname}` overrides shear `{f}` of study `{name}`, which has no {which} schedule: expected no `{f}` here"),
                 ));
             }
@@ -795,7 +819,7 @@ fn resolve_study(
     }
 
     // Sweep -> variants.
-    let sweep = pick(std::slice::from_ref(&ov_layer), "sweep", |o| o.sweep.clone())
+    let sweep = pick(std::slice::from_ref(&override_layer), "sweep", |o| o.sweep.clone())
         .or_else(|| pick(std::slice::from_ref(&study_layer), "sweep", |s| s.sweep.clone()));
     let mut variants = Vec::new();
     if let (Some(protocol), Some(ladder)) = (&protocol, &ladder) {
