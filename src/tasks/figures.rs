@@ -23,7 +23,7 @@ use serde_json::Value;
 
 use pipeline::task::FigureParams;
 use pipeline::{InputArtifact, TaskSpec};
-use report::band::{Band, BandAxis};
+use report::chart::band::{Band, BandAxis};
 use report::chart::{write_figure, Axis, Colour, Figure, Marker, Panel, Series, Thumbnail};
 use report::figures::{
     self as fig, CellFreedMark, ClusterBins, Curve, Group, MethodRun, RampData, RdfCurve,
@@ -749,7 +749,7 @@ fn spheres(
     );
     f.thumbnails = thumbs;
     f.thumbnail_palette = vec![(
-        report::chart::PALETTE[5],
+        report::canvas::PALETTE[5],
         format!("sphere of unit volume, radius {:.3}", (3.0 / (4.0 * std::f64::consts::PI)).cbrt()),
     )];
     f.thumbnail_legend_title = "grains:".into();

@@ -25,7 +25,7 @@ use super::util::{load_table, read_json};
 /// Write the release of every study feeding `task`.
 pub fn tables(_task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()> {
     let mut all = Vec::new();
-    for spec in report::result_tables::all_specs() {
+    for spec in report::release::all_specs() {
         // `summary` is derived by write_release from `packings`; `timings` is not an output.
         if spec.name == report::summary::SummaryRow::SPEC.name || spec.name == TimingRow::SPEC.name
         {

@@ -13,7 +13,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use report::chart::{Figure, Thumbnail, PALETTE};
+use report::canvas::PALETTE;
+use report::chart::{Figure, Thumbnail};
 use report::figures::{self, ClusterBins, Group, MethodRun, ScatterData, SmallS2Window, XyPoint};
 use report::result_tables::{MethodRow, PackingRow};
 use report::scene::{unit_cube_faces, Scene, SceneGrain};

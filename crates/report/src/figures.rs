@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::style::RGBColor;
 
-use crate::band::{Band, BandAxis};
+use crate::chart::band::{Band, BandAxis};
 use crate::chart::{
     write_figure, Annotation, Axis, Colour, Figure, LegendPos, LineKind, Marker, Panel, Series,
     Thumbnail,

@@ -6,7 +6,7 @@
 //!   [`declare_table!`] (column name, type, unit, meaning); rows are written as CSV and Parquet
 //!   through polars, deterministically, with a generated data dictionary
 //!   (`reports/data/README.md`).
-//! * Figures ([`chart`], [`band`], [`scene`], [`figures`], [`minimization`], [`text`]):
+//! * Figures ([`chart`] (with its reference bands, [`chart::band`]), [`canvas`], [`scene`], [`figures`], [`minimization`], [`text`]):
 //!   plotters, SVG backend only, text as SVG text, laid out with estimated text extents so that
 //!   labels do not overlap and long titles wrap.
 //! * Literature values the figures mark, with their sources: [`literature`], one table.
@@ -28,7 +28,7 @@
 //! assert_eq!(written.len(), 3); // methods.csv, methods.parquet, README.md
 //! ```
 
-pub mod band;
+pub mod canvas;
 pub mod chart;
 pub mod compare;
 pub mod error;

@@ -21,7 +21,7 @@
 //! assert!(mrj.label().contains("Jiao & Torquato 2011"));
 //! ```
 
-use crate::band::{Band, BandAxis};
+use crate::chart::band::{Band, BandAxis};
 use crate::chart::Colour;
 
 /// What a literature value measures.

@@ -9,7 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::band::{Band, BandAxis};
+use crate::chart::band::{Band, BandAxis};
 use crate::chart::{fmt_num, write_figure, Axis, Colour, Figure, LineKind, Panel, Series};
 use crate::error::FigureError;
 

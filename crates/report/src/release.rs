@@ -5,8 +5,31 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::error::TableError;
-use crate::result_tables::all_specs;
 use crate::table::{write_atomic, CsvFormat, Table, TableSpec};
+use crate::{result_tables, summary};
+
+/// Every table of the data release, in the order of the data dictionary.
+pub fn all_specs() -> [&'static TableSpec; 11] {
+    static ALL: [TableSpec; 11] = [
+        result_tables::PackingRow::SPEC,
+        result_tables::LadderRow::SPEC,
+        result_tables::ShearRow::SPEC,
+        result_tables::ShearSummaryRow::SPEC,
+        result_tables::RdfRow::SPEC,
+        result_tables::ThetaFfRow::SPEC,
+        result_tables::ClusterRow::SPEC,
+        result_tables::TraceRow::SPEC,
+        result_tables::MethodRow::SPEC,
+        summary::SummaryRow::SPEC,
+        result_tables::TimingRow::SPEC,
+    ];
+    std::array::from_fn(|i| &ALL[i])
+}
+
+/// The spec of the table named `name`, if it is one of [`all_specs`].
+pub fn spec_by_name(name: &str) -> Option<&'static TableSpec> {
+    all_specs().into_iter().find(|s| s.name == name)
+}
 
 /// File format of an export.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

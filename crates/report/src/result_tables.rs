@@ -9,8 +9,6 @@
 //! `seed` (the ChaCha seed of the initial state); they are declared once, in
 //! [`declare_table!`](crate::declare_table)'s `..realization` columns.
 
-use crate::table::TableSpec;
-
 crate::declare_table! {
     /// One row per packing (a jammed state at one external pressure).
     pub struct PackingRow => "packings",
@@ -221,29 +219,6 @@ crate::declare_table! {
         wall_s: f64 ["s"] "wall time of the run that produced the entry",
         cpu_s: Option<f64> ["s"] "CPU time of the task's threads in that run; null for entries cached before the executor recorded CPU time",
     }
-}
-
-/// Every table of the data release, in the order of the data dictionary.
-pub fn all_specs() -> [&'static TableSpec; 11] {
-    static ALL: [TableSpec; 11] = [
-        PackingRow::SPEC,
-        LadderRow::SPEC,
-        ShearRow::SPEC,
-        ShearSummaryRow::SPEC,
-        RdfRow::SPEC,
-        ThetaFfRow::SPEC,
-        ClusterRow::SPEC,
-        TraceRow::SPEC,
-        MethodRow::SPEC,
-        crate::summary::SummaryRow::SPEC,
-        TimingRow::SPEC,
-    ];
-    std::array::from_fn(|i| &ALL[i])
-}
-
-/// The spec of the table named `name`, if it is one of [`all_specs`].
-pub fn spec_by_name(name: &str) -> Option<&'static TableSpec> {
-    all_specs().into_iter().find(|s| s.name == name)
 }
 
 #[cfg(test)]

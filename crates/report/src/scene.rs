@@ -13,7 +13,7 @@
 
 use plotters::prelude::*;
 
-use crate::chart::Area;
+use crate::canvas::Area;
 use crate::error::FigureError;
 
 /// The body of one grain, lab frame, lengths in V_p^(1/3).
@@ -515,7 +515,7 @@ pub(crate) mod tests {
         let mut svg = String::new();
         {
             let root = SVGBackend::with_string(&mut svg, (300, 200)).into_drawing_area();
-            draw_scene(&root, &s, &crate::chart::PALETTE, &View::default(), "t").unwrap();
+            draw_scene(&root, &s, &crate::canvas::PALETTE, &View::default(), "t").unwrap();
             root.present().unwrap();
         }
         // Per sphere: filled rim, its outline, two highlight discs.

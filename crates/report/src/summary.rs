@@ -190,7 +190,7 @@ mod tests {
 
     #[test]
     fn wrong_table_is_typed_error() {
-        let t = Table::new(crate::result_tables::all_specs()[1]);
+        let t = Table::new(&crate::result_tables::LadderRow::SPEC);
         assert!(matches!(summarize_packings(&t), Err(TableError::UnknownTable(_))));
     }
 }

@@ -2,8 +2,8 @@
 //! type (nulls and NaN included), written as CSV + Parquet, read back bit-exact, twice with
 //! identical bytes.
 
+use report::release::all_specs;
 use report::release::{read_release, write_release};
-use report::result_tables::all_specs;
 use report::{DType, Table, Value};
 
 /// Row `i` of a table: a value per column derived from its type, null in nullable columns on

@@ -10,7 +10,7 @@
 use plotters::coord::ranged1d::Ranged;
 use plotters::prelude::*;
 
-use crate::chart::{Axis, Colour};
+use super::model::{Axis, Colour};
 
 /// Which axis a band spans values of.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
