@@ -13,7 +13,7 @@
 //! | phi_j | crates geom, cell, packing, sim; src/tasks/{phi_j,util}.rs |
 //! | shear | crates geom, cell, packing, sim; src/tasks/{shear,state_json,util}.rs |
 //! | analyze, analyze_shear | crates geom, cell, packing, analysis; src/tasks/{analyze,util}.rs |
-//! | aggregate | crate report; src/tasks/{aggregate,util}.rs |
+//! | aggregate | crates report, analysis; src/tasks/{aggregate,records,util}.rs |
 //! | figure | crates report, geom; src/tasks/{figures,util}.rs |
 //! | tables | crate report; src/tasks/{tables,util}.rs |
 //!
@@ -67,7 +67,10 @@ fn main() {
         &["geom", "cell", "packing", "analysis"],
         &["src/tasks/analyze.rs", "src/tasks/util.rs"],
     );
-    let aggregate = sources(&["report"], &["src/tasks/aggregate.rs", "src/tasks/util.rs"]);
+    let aggregate = sources(
+        &["report", "analysis"],
+        &["src/tasks/aggregate.rs", "src/tasks/records.rs", "src/tasks/util.rs"],
+    );
     let figure = sources(&["report", "geom"], &["src/tasks/figures.rs", "src/tasks/util.rs"]);
     let tables = sources(&["report"], &["src/tasks/tables.rs", "src/tasks/util.rs"]);
     for (var, srcs) in [

@@ -30,7 +30,8 @@ use report::result_tables::{
 };
 use report::Table;
 
-use super::util::{cache_key, read_json, read_packing, write_json};
+use super::records::{self, PhiJFile, ShearAnalysisFile, StateFile, TraceRecord};
+use super::util::{cache_key, read_packing, write_json};
 
 /// Labels shared by the rows of one realization.
 struct Labels {
@@ -81,26 +82,23 @@ fn bits(h: &[f64]) -> Vec<u64> {
 struct StepOutput<'a> {
     real: Realization,
     history: Vec<f64>,
-    state: Value,
+    state: StateFile,
     input: &'a InputArtifact,
 }
 
 struct PhiJ {
     real: Realization,
     pressures: Vec<f64>,
-    fit: Value,
+    fit: PhiJFile,
 }
 
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
-}
-
-fn u(v: &Value) -> u64 {
-    v.as_u64().unwrap_or(0)
-}
-
-fn s_of(v: &Value) -> String {
-    v.as_str().unwrap_or("").to_string()
+/// One analysed shear history: its parameters, its analysis (typed, and raw for the parts
+/// passed on to `shear.json`) and its cache key.
+struct ShearHistory {
+    params: AnalyzeShearParams,
+    analysis: ShearAnalysisFile,
+    raw: Value,
+    key: String,
 }
 
 /// Run the aggregate of `study` over its tasks' outputs.
@@ -109,9 +107,9 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let study = study.study;
     let engine_fp = env!("JAMFLOW_FP_ENGINE");
     let mut steps: Vec<StepOutput> = Vec::new();
-    let mut analyses: BTreeMap<(String, Vec<u64>), Value> = BTreeMap::new();
+    let mut analyses: BTreeMap<(String, Vec<u64>), analysis::Analysis> = BTreeMap::new();
     let mut phijs: Vec<PhiJ> = Vec::new();
-    let mut shears: Vec<(AnalyzeShearParams, Value, String)> = Vec::new();
+    let mut shears: Vec<ShearHistory> = Vec::new();
     for i in inputs {
         let spec = TaskSpec {
             name: i.name.clone(),
@@ -128,7 +126,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 steps.push(StepOutput {
                     real: p.realization,
                     history: vec![p.p_ext],
-                    state: read_json(&i.file("state.json"))?,
+                    state: records::read(&i.file("state.json"))?,
                     input: i,
                 });
             }
@@ -139,7 +137,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 steps.push(StepOutput {
                     real: p.realization,
                     history: h,
-                    state: read_json(&i.file("state.json"))?,
+                    state: records::read(&i.file("state.json"))?,
                     input: i,
                 });
             }
@@ -147,7 +145,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 let p: AnalyzeParams = spec.params_as()?;
                 analyses.insert(
                     (realization_key(&p.realization), bits(&p.history)),
-                    read_json(&i.file("analysis.json"))?,
+                    records::read_analysis(&i.file("analysis.json"))?,
                 );
             }
             TaskKind::PhiJ => {
@@ -155,12 +153,18 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 phijs.push(PhiJ {
                     real: p.realization,
                     pressures: p.pressures,
-                    fit: read_json(&i.file("phi_j.json"))?,
+                    fit: records::read(&i.file("phi_j.json"))?,
                 });
             }
             TaskKind::AnalyzeShear => {
                 let p: AnalyzeShearParams = spec.params_as()?;
-                shears.push((p, read_json(&i.file("shear_analysis.json"))?, cache_key(i)));
+                let path = i.file("shear_analysis.json");
+                shears.push(ShearHistory {
+                    params: p,
+                    analysis: records::read(&path)?,
+                    raw: records::read_raw(&path)?,
+                    key: cache_key(i),
+                });
             }
             _ => {}
         }
@@ -188,16 +192,15 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let mut thumbs: BTreeMap<(String, String, u64, String), (u64, Value)> = BTreeMap::new();
     for step in &steps {
         let l = labels(&step.real);
-        let sum = &step.state["summary"];
-        let rep = &step.state["report"];
+        let sum = &step.state.summary;
         let p_ext = *step.history.last().unwrap_or(&f64::NAN);
         let phi_j_fit = best_phi_j(step);
         let analysis = analyses.get(&(realization_key(&step.real), bits(&step.history)));
         let key = cache_key(step.input);
-        let iterations = u(&rep["iterations"]) + u(&step.state["precompression"]["iterations"]);
+        let iterations = step.state.iterations();
         let fit = phi_j_fit.map(|p| FitRungs::read(&p.fit));
-        let freed = CellFreedJson::read(&step.state["cell_freed"]);
-        let nematic = analysis.map(|a| NematicJson::read(&a["nematic"])).unwrap_or_default();
+        let freed = step.state.cell_freed.as_ref();
+        let nematic = NematicJson::read(analysis.and_then(|a| a.nematic.as_ref()));
         packings.push(PackingRow {
             study: study.clone(),
             shape: l.shape.clone(),
@@ -206,19 +209,19 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             seed: l.seed,
             cell: l.cell.clone(),
             p_ext,
-            phi: f(&sum["phi"]),
-            phi_j: phi_j_fit.and_then(|p| p.fit["phi_j"].as_f64()),
-            phi_j_err: phi_j_fit.and_then(|p| p.fit["phi_j_stderr"].as_f64()),
-            phi_j_reliable: fit.as_ref().and_then(|r| r.reliable),
+            phi: sum.phi,
+            phi_j: phi_j_fit.and_then(|p| p.fit.phi_j),
+            phi_j_err: phi_j_fit.and_then(|p| p.fit.phi_j_stderr),
+            phi_j_reliable: fit.as_ref().map(|r| r.reliable),
             phi_j_rungs_used: fit.as_ref().map(|r| r.used.len() as u64),
             phi_j_pressures_used: fit.as_ref().map(FitRungs::pressures_text),
-            t_order: analysis.and_then(|a| a["translational_order"]["t"].as_f64()),
-            t_order_literal: analysis.and_then(|a| a["translational_order"]["t_literal"].as_f64()),
-            t_order_random: analysis.and_then(|a| a["translational_order"]["t_random"].as_f64()),
-            t_bin_width: analysis.and_then(|a| a["translational_order"]["bin_width"].as_f64()),
-            z: f(&sum["z"]),
-            z_no_rattlers: analysis.map_or(f64::NAN, |a| f(&a["contacts"]["z_no_rattlers"])),
-            z_ff: analysis.map_or(f64::NAN, |a| f(&a["contacts"]["z_ff"])),
+            t_order: analysis.map(|a| a.translational_order.t),
+            t_order_literal: analysis.map(|a| a.translational_order.t_literal),
+            t_order_random: analysis.map(|a| a.translational_order.t_random),
+            t_bin_width: analysis.map(|a| a.translational_order.bin_width),
+            z: sum.z,
+            z_no_rattlers: analysis.map_or(f64::NAN, |a| a.contacts.z_no_rattlers),
+            z_ff: analysis.map_or(f64::NAN, |a| a.contacts.z_ff),
             s2_lambda_q: nematic.order.lambda_q,
             s2_prime: nematic.order.prime,
             s2_literal: nematic.order.literal,
@@ -228,16 +231,16 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             s2_prime_random_sd: nematic.random_sd.prime,
             s2_literal_random: nematic.random.literal,
             s2_literal_random_sd: nematic.random_sd.literal,
-            tau_max: f(&sum["tau_max"]),
-            p_ratio: f(&sum["p_int_over_p_ext"]),
-            cell_freed_iteration: freed.as_ref().and_then(|c| c.iteration),
-            cell_freed_phi: freed.as_ref().and_then(|c| c.phi),
-            cell_freed_z: freed.as_ref().and_then(|c| c.z),
-            cell_freed_p_ratio: freed.as_ref().and_then(|c| c.p_ratio),
-            cell_freed_reason: freed.as_ref().and_then(|c| c.reason.clone()),
-            enthalpy: f(&sum["enthalpy"]),
+            tau_max: sum.tau_max,
+            p_ratio: sum.p_int_over_p_ext,
+            cell_freed_iteration: freed.map(|c| c.iteration),
+            cell_freed_phi: freed.map(|c| c.phi),
+            cell_freed_z: freed.map(|c| c.z),
+            cell_freed_p_ratio: freed.map(|c| c.p_int_over_p_ext),
+            cell_freed_reason: freed.map(|c| c.reason.clone()),
+            enthalpy: sum.enthalpy,
             iterations,
-            status: s_of(&rep["status"]),
+            status: step.state.report.status.clone(),
             code_fingerprint: engine_fp.to_string(),
             cache_key: key.clone(),
         });
@@ -250,24 +253,21 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             cell: l.cell.clone(),
             step: step.history.len() as u64 - 1,
             p_ext,
-            phi: f(&sum["phi"]),
-            mean_depth: f(&sum["mean_depth"]),
-            z: f(&sum["z"]),
-            p_ratio: f(&sum["p_int_over_p_ext"]),
+            phi: sum.phi,
+            mean_depth: sum.mean_depth,
+            z: sum.z,
+            p_ratio: sum.p_int_over_p_ext,
             in_fit: fit.as_ref().is_some_and(|r| r.uses(p_ext)),
             iterations,
-            status: s_of(&rep["status"]),
+            status: step.state.report.status.clone(),
             cache_key: key.clone(),
         });
-        if let Some(tr) =
-            step.state.get("trace").filter(|t| !t.is_null() && step.history.len() == 1)
-        {
+        if let Some(tr) = step.state.trace.as_ref().filter(|_| step.history.len() == 1) {
             trace.extend(trace_rows(&study, &l, p_ext, tr));
         }
         let Some(a) = analysis else { continue };
-        let rmin = f(&a["rdf"]["r_min_length"]);
-        let g = a["rdf"]["g"].as_array().cloned().unwrap_or_default();
-        for (k, r) in a["rdf"]["r"].as_array().cloned().unwrap_or_default().iter().enumerate() {
+        let rmin = a.rdf.r_min_length;
+        for (&r, &g) in a.rdf.r.iter().zip(&a.rdf.g) {
             rdf.push(RdfRow {
                 study: study.clone(),
                 shape: l.shape.clone(),
@@ -276,14 +276,13 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 seed: l.seed,
                 cell: l.cell.clone(),
                 p_ext,
-                r: f(r) * rmin,
-                r_over_rmin: f(r),
-                g: f(&g[k]),
+                r: r * rmin,
+                r_over_rmin: r,
+                g,
             });
         }
-        let pdf = &a["theta_ff_pdf"];
-        let dens = pdf["density"].as_array().cloned().unwrap_or_default();
-        for (k, x) in pdf["x"].as_array().cloned().unwrap_or_default().iter().enumerate() {
+        let pdf = &a.theta_ff_pdf;
+        for (&x, &density) in pdf.x.iter().zip(&pdf.density) {
             theta.push(ThetaFfRow {
                 study: study.clone(),
                 shape: l.shape.clone(),
@@ -291,14 +290,12 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 n: l.n,
                 seed: l.seed,
                 cell: l.cell.clone(),
-                theta_deg: f(x),
-                pdf: f(&dens[k]),
-                bandwidth_deg: f(&pdf["bandwidth"]),
+                theta_deg: x,
+                pdf: density,
+                bandwidth_deg: pdf.bandwidth,
             });
         }
-        for (k, c) in
-            a["clusters"]["clusters"].as_array().cloned().unwrap_or_default().iter().enumerate()
-        {
+        for (k, c) in a.clusters.clusters.iter().enumerate() {
             clusters.push(ClusterRow {
                 study: study.clone(),
                 shape: l.shape.clone(),
@@ -307,10 +304,10 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 seed: l.seed,
                 cell: l.cell.clone(),
                 cluster: k as u64,
-                size: u(&c["size"]),
-                face_contacts: u(&c["n_edges"]),
-                winding_rank: u(&c["winding_rank"]),
-                percolating: u(&c["winding_rank"]) > 0,
+                size: c.size as u64,
+                face_contacts: c.n_edges as u64,
+                winding_rank: c.winding_rank as u64,
+                percolating: c.winding_rank > 0,
             });
         }
         // One thumbnail per (shape, s, N, cell): the jammed packing of the smallest seed.
@@ -334,9 +331,9 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                         l.seed,
                         json!({
                             "shape": step.real.shape, "n": l.n, "seed": l.seed, "cell": l.cell, "s": l.s,
-                            "phi_j": phi_j_fit.and_then(|p| p.fit["phi_j"].as_f64()),
+                            "phi_j": phi_j_fit.and_then(|p| p.fit.phi_j),
                             "lattice": lattice, "positions": r, "orientations": q,
-                            "cluster_size": a["clusters"]["size_of_grain"],
+                            "cluster_size": a.clusters.size_of_grain,
                         }),
                     ),
                 );
@@ -356,25 +353,13 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                         == bits(&s.history)
             })
             .collect();
-        let iterations: u64 = chain
-            .iter()
-            .map(|s| {
-                u(&s.state["report"]["iterations"]) + u(&s.state["precompression"]["iterations"])
-            })
-            .sum();
-        let evaluations: u64 = chain
-            .iter()
-            .map(|s| {
-                u(&s.state["report"]["evaluations"]) + u(&s.state["precompression"]["evaluations"])
-            })
-            .sum();
+        let iterations: u64 = chain.iter().map(|s| s.state.iterations()).sum();
+        let evaluations: u64 = chain.iter().map(|s| s.state.evaluations()).sum();
         let mut ordered = chain.clone();
         ordered.sort_by_key(|s| s.history.len());
         let task_keys = ordered.iter().map(|s| cache_key(s.input)).collect::<Vec<_>>().join(";");
-        let converged = chain.len() == p.pressures.len()
-            && chain.iter().all(|s| {
-                matches!(s.state["report"]["status"].as_str(), Some("converged" | "settled"))
-            });
+        let converged =
+            chain.len() == p.pressures.len() && chain.iter().all(|s| s.state.accepted());
         let last = chain.iter().max_by_key(|s| s.history.len());
         let pr = &p.real.protocol;
         let minimizer = match pr.minimizer {
@@ -396,7 +381,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                     pr.tolerances.gradient,
                     pr.tolerances.stress,
                     p.pressures.len(),
-                    p.fit["fit_points"],
+                    p.fit.fit_points,
                     pr.max_iterations,
                     pr.preconditioning,
                     pr.lbfgs_memory,
@@ -411,8 +396,8 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 evaluations,
                 task_keys,
                 converged,
-                status: last.map(|s| s_of(&s.state["report"]["status"])).unwrap_or_default(),
-                phi_j: p.fit["phi_j"].as_f64(),
+                status: last.map(|s| s.state.report.status.clone()).unwrap_or_default(),
+                phi_j: p.fit.phi_j,
                 phi_j_error: None,
             },
         ));
@@ -457,11 +442,12 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let mut shear_rows = Vec::new();
     let mut shear_extra = Vec::new();
     let mut shear_summaries = Vec::new();
-    for (p, a, key) in &shears {
+    for h in &shears {
+        let (p, a, key) = (&h.params, &h.analysis, &h.key);
         let l = labels(&p.realization);
         let protocol = protocol_name(&p.schedule);
-        for (k, shear_step) in a["steps"].as_array().cloned().unwrap_or_default().iter().enumerate()
-        {
+        for (k, st) in a.steps.iter().enumerate() {
+            let s2 = st.s2.map(S2Conventions::from_lambda_q);
             shear_rows.push(ShearRow {
                 study: study.clone(),
                 shape: l.shape.clone(),
@@ -471,36 +457,34 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 cell: l.cell.clone(),
                 protocol: protocol.into(),
                 step: k as u64,
-                t: f(&shear_step["pseudo_time"]),
+                t: st.pseudo_time,
                 p_ext: p.p_ext,
-                dtau_xy: f(&shear_step["dtau_xy"]),
-                tau_xy: f(&shear_step["tau_xy"]),
-                eps_xy: f(&shear_step["eps_xy"]),
-                eps_v: f(&shear_step["eps_v"]),
-                sigma_int_xy: f(&shear_step["sigma_int_xy"]),
-                phi: f(&shear_step["phi"]),
-                z_ff: f(&shear_step["z_ff"]),
-                s2_lambda_q: shear_step["s2"].as_f64(),
-                s2_prime: shear_step["s2"]
-                    .as_f64()
-                    .and_then(|x| S2Conventions::from_lambda_q(x).prime),
-                s2_literal: shear_step["s2"]
-                    .as_f64()
-                    .and_then(|x| S2Conventions::from_lambda_q(x).literal),
-                iterations: u(&shear_step["iterations"]),
-                status: s_of(&shear_step["status"]),
-                stable: shear_step["stable"].as_bool().unwrap_or(false),
-                strain_jump: shear_step["strain_jump"].as_f64(),
+                dtau_xy: st.dtau_xy,
+                tau_xy: st.tau_xy,
+                eps_xy: st.eps_xy,
+                eps_v: st.eps_v,
+                sigma_int_xy: st.sigma_int_xy,
+                phi: st.phi,
+                z_ff: st.z_ff,
+                s2_lambda_q: st.s2,
+                s2_prime: s2.and_then(|c| c.prime),
+                s2_literal: s2.and_then(|c| c.literal),
+                iterations: st.iterations,
+                status: st.status.clone(),
+                stable: st.stable,
+                strain_jump: st.strain_jump,
                 cache_key: key.clone(),
             });
         }
         shear_summaries.push(shear_summary(&study, p, a, key));
+        let raw = &h.raw;
         shear_extra.push(json!({
             "shape": l.shape, "s": l.s, "n": l.n, "seed": l.seed, "cell": l.cell, "protocol": protocol,
             "schedule": p.schedule.name(), "p_ext": p.p_ext,
-            "modulus": a["modulus"], "yield": a["yield"], "loops": a["loops"],
+            "modulus": raw["modulus"], "yield": raw["yield"], "loops": raw["loops"],
             // The first unstable step and its stress: the upper end of the bracket in `yield`.
-            "yield_index": a["yield"]["index"], "yield_dtau_over_p": a["yield"]["first_unstable_over_p"],
+            "yield_index": a.yielded.as_ref().map(|y| y.index),
+            "yield_dtau_over_p": a.yielded.as_ref().map(|y| y.first_unstable_over_p),
         }));
     }
 
@@ -531,11 +515,15 @@ fn protocol_name(s: &pipeline::study::ShearSchedule) -> &'static str {
     }
 }
 
-/// The `shear_summary` row of one analysed shear history (`a`: its `shear_analysis.json`).
-fn shear_summary(study: &str, p: &AnalyzeShearParams, a: &Value, key: &str) -> ShearSummaryRow {
+/// The `shear_summary` row of one analysed shear history.
+fn shear_summary(
+    study: &str,
+    p: &AnalyzeShearParams,
+    a: &ShearAnalysisFile,
+    key: &str,
+) -> ShearSummaryRow {
     let l = labels(&p.realization);
-    let steps = a["steps"].as_array().map_or(&[][..], Vec::as_slice);
-    let y = &a["yield"];
+    let y = a.yielded.as_ref();
     ShearSummaryRow {
         study: study.to_string(),
         shape: l.shape,
@@ -546,51 +534,33 @@ fn shear_summary(study: &str, p: &AnalyzeShearParams, a: &Value, key: &str) -> S
         protocol: protocol_name(&p.schedule).into(),
         schedule: p.schedule.name().into(),
         p_ext: p.p_ext,
-        steps: steps.len() as u64,
-        max_dtau_over_p: steps
-            .iter()
-            .map(|step| f(&step["dtau_xy"]).abs() / p.p_ext)
-            .fold(0.0, f64::max),
-        modulus: a["modulus"]["slope"].as_f64(),
-        yielded: y.is_object(),
-        yield_reason: y["reason"].as_str().map(String::from),
-        yield_step: y["index"].as_u64(),
-        yield_t: y["index"]
-            .as_u64()
-            .and_then(|k| steps.get(k as usize))
-            .and_then(|step| step["pseudo_time"].as_f64()),
-        tau_y_last_stable_over_p: y["last_stable_over_p"].as_f64(),
-        tau_y_first_unstable_over_p: y["first_unstable_over_p"].as_f64(),
-        tau_y_bracketed: y["bracketed"].as_bool(),
-        yield_strain_jump: y["strain_jump"].as_f64(),
+        steps: a.steps.len() as u64,
+        max_dtau_over_p: a.steps.iter().map(|st| st.dtau_xy.abs() / p.p_ext).fold(0.0, f64::max),
+        modulus: a.modulus.as_ref().map(|m| m.slope),
+        yielded: y.is_some(),
+        yield_reason: y.map(|y| y.reason.clone()),
+        yield_step: y.map(|y| y.index),
+        yield_t: y.and_then(|y| a.steps.get(y.index as usize)).map(|st| st.pseudo_time),
+        tau_y_last_stable_over_p: y.map(|y| y.last_stable_over_p),
+        tau_y_first_unstable_over_p: y.map(|y| y.first_unstable_over_p),
+        tau_y_bracketed: y.map(|y| y.bracketed),
+        yield_strain_jump: y.and_then(|y| y.strain_jump),
         cache_key: key.to_string(),
     }
 }
 
 /// What a φ_J fit says of its rungs: the pressures that entered the fit and whether the fit is
-/// reliable. `phi_j.json` lists `rungs` (`p_ext`, `used`, ...) and `reliable` (false when fewer
-/// than 3 converged rungs entered); files without them give the pressures from
-/// `pressures_used` and no flag.
+/// reliable (false when fewer than 3 converged rungs entered).
 #[derive(Debug, Clone, PartialEq)]
 struct FitRungs {
     used: Vec<f64>,
-    reliable: Option<bool>,
+    reliable: bool,
 }
 
 impl FitRungs {
-    fn read(fit: &Value) -> Self {
-        let used = match fit["rungs"].as_array() {
-            Some(rungs) => rungs
-                .iter()
-                .filter(|r| r["used"].as_bool() == Some(true))
-                .map(|r| f(&r["p_ext"]))
-                .collect(),
-            None => fit["pressures_used"]
-                .as_array()
-                .map(|v| v.iter().map(f).collect())
-                .unwrap_or_default(),
-        };
-        FitRungs { used, reliable: fit["reliable"].as_bool() }
+    fn read(fit: &PhiJFile) -> Self {
+        let used = fit.rungs.iter().filter(|r| r.used).map(|r| r.p_ext).collect();
+        FitRungs { used, reliable: fit.reliable }
     }
     fn uses(&self, p_ext: f64) -> bool {
         self.used.iter().any(|p| p.to_bits() == p_ext.to_bits())
@@ -598,34 +568,6 @@ impl FitRungs {
     /// The used pressures joined by ';' in ladder order (`{:e}`: 1e-4;5e-5).
     fn pressures_text(&self) -> String {
         self.used.iter().map(|p| format!("{p:e}")).collect::<Vec<_>>().join(";")
-    }
-}
-
-/// The state of the cell when a variable-cell jam freed its shape (`state.json`'s
-/// `cell_freed`: iteration, phi, z, p_int_over_p_ext, reason); `None` when null or absent.
-#[derive(Debug, Clone, PartialEq)]
-struct CellFreedJson {
-    iteration: Option<u64>,
-    phi: Option<f64>,
-    z: Option<f64>,
-    p_ratio: Option<f64>,
-    reason: Option<String>,
-}
-
-impl CellFreedJson {
-    fn read(v: &Value) -> Option<Self> {
-        let o = v.as_object()?;
-        let reason = o
-            .get("reason")
-            .filter(|r| !r.is_null())
-            .map(|r| r.as_str().map_or_else(|| r.to_string(), str::to_string));
-        Some(CellFreedJson {
-            iteration: o.get("iteration").and_then(Value::as_u64),
-            phi: o.get("phi").and_then(Value::as_f64),
-            z: o.get("z").and_then(Value::as_f64),
-            p_ratio: o.get("p_int_over_p_ext").and_then(Value::as_f64),
-            reason,
-        })
     }
 }
 
@@ -650,11 +592,8 @@ impl S2Conventions {
             literal: Some(2.0 * l - 1.0),
         }
     }
-    /// The three read from `o` under the keys `<stem>`, `<stem>_prime`, `<stem>_literal` plus
-    /// `suffix` (the analysis' order: "s2", ""; its baseline: "s2", "_mean" or "_std").
-    fn read(o: &Value, suffix: &str) -> Self {
-        let g = |k: &str| o[format!("{k}{suffix}")].as_f64();
-        S2Conventions { lambda_q: g("s2"), prime: g("s2_prime"), literal: g("s2_literal") }
+    fn of(lambda_q: f64, prime: f64, literal: f64) -> Self {
+        S2Conventions { lambda_q: Some(lambda_q), prime: Some(prime), literal: Some(literal) }
     }
 }
 
@@ -668,34 +607,35 @@ struct NematicJson {
 }
 
 impl NematicJson {
-    /// From `analysis.json`'s `nematic` (`order`, `baseline`; null when absent).
-    fn read(n: &Value) -> Self {
+    /// From the analysis' nematic order and its baseline (either absent: `None`s).
+    fn read(n: Option<&analysis::nematic::Nematic>) -> Self {
+        let Some(n) = n else { return NematicJson::default() };
+        let o = &n.order;
+        let b = n.baseline.as_ref();
         NematicJson {
-            order: S2Conventions::read(&n["order"], ""),
-            random: S2Conventions::read(&n["baseline"], "_mean"),
-            random_sd: S2Conventions::read(&n["baseline"], "_std"),
+            order: S2Conventions::of(o.s2, o.s2_prime, o.s2_literal),
+            random: b.map_or_else(S2Conventions::default, |b| {
+                S2Conventions::of(b.s2_mean, b.s2_prime_mean, b.s2_literal_mean)
+            }),
+            random_sd: b.map_or_else(S2Conventions::default, |b| {
+                S2Conventions::of(b.s2_std, b.s2_prime_std, b.s2_literal_std)
+            }),
         }
     }
 }
 
-/// The rows of a jam's minimization trace (Fig. 1c). `tr` is `state.json`'s `trace`: parallel
-/// arrays `iteration`, `residual`, `observables` (rows of values named by `names`: "phi",
-/// "p_int/p_ext", "H" and, when recorded, "delta") and `stage` (0 = fixed-shape
-/// precompression, 1 = final minimization); a trace without `stage` is all stage 1.
-fn trace_rows(study: &str, l: &Labels, p_ext: f64, tr: &Value) -> Vec<TraceRow> {
-    let names: Vec<String> =
-        tr["names"].as_array().map(|v| v.iter().map(s_of).collect()).unwrap_or_default();
-    let col = |n: &str| names.iter().position(|x| x == n);
+/// The rows of a jam's minimization trace (Fig. 1c): one per traced iteration, the
+/// observables "phi", "p_int/p_ext", "H" and, when recorded, "delta" picked by name (NaN when
+/// a column is missing), the stage (0 = fixed-shape precompression, 1 = final minimization).
+fn trace_rows(study: &str, l: &Labels, p_ext: f64, tr: &TraceRecord) -> Vec<TraceRow> {
+    let col = |n: &str| tr.names.iter().position(|x| x == n);
     let (ip, ir, ih, id) = (col("phi"), col("p_int/p_ext"), col("H"), col("delta"));
-    let empty = Vec::new();
-    let obs = tr["observables"].as_array().unwrap_or(&empty);
-    let iterations = tr["iteration"].as_array().unwrap_or(&empty);
-    iterations
+    tr.iteration
         .iter()
         .enumerate()
-        .map(|(k, it)| {
-            let o = obs.get(k).unwrap_or(&Value::Null);
-            let get = |c: Option<usize>| c.map_or(f64::NAN, |c| f(&o[c]));
+        .map(|(k, &iteration)| {
+            let o = tr.observables.get(k).map_or(&[][..], Vec::as_slice);
+            let get = |c: Option<usize>| c.and_then(|c| o.get(c).copied());
             TraceRow {
                 study: study.to_string(),
                 shape: l.shape.clone(),
@@ -704,13 +644,13 @@ fn trace_rows(study: &str, l: &Labels, p_ext: f64, tr: &Value) -> Vec<TraceRow> 
                 seed: l.seed,
                 cell: l.cell.clone(),
                 p_ext,
-                iteration: u(it),
-                stage: tr["stage"][k].as_u64().unwrap_or(1),
-                phi: get(ip),
-                p_ratio: get(ir),
-                enthalpy: get(ih),
-                mean_depth: id.and_then(|c| o[c].as_f64()),
-                grad_norm: f(&tr["residual"][k]),
+                iteration,
+                stage: tr.stage.get(k).map_or(1, |&s| u64::from(s)),
+                phi: get(ip).unwrap_or(f64::NAN),
+                p_ratio: get(ir).unwrap_or(f64::NAN),
+                enthalpy: get(ih).unwrap_or(f64::NAN),
+                mean_depth: get(id).filter(|d| !d.is_nan()),
+                grad_norm: tr.residual.get(k).copied().unwrap_or(f64::NAN),
             }
         })
         .collect()
@@ -758,11 +698,19 @@ mod tests {
             output_hash: String::new(),
             files: Vec::new(),
         };
-        let state = |real: &Realization, history: Vec<f64>| StepOutput {
+        let state = |real: &Realization, history: Vec<f64>| {
+            StepOutput {
             real: real.clone(),
             history,
-            state: Value::Null,
+            state: serde_json::from_value(json!({
+                "schema": "jamflow.state/2",
+                "summary": {"phi": 0.6, "z": 6.0, "tau_max": 0.0, "p_int_over_p_ext": 1.0, "enthalpy": 0.0, "mean_depth": 0.01},
+                "report": {"status": "converged", "iterations": 1, "evaluations": 1},
+                "precompression": null, "cell_freed": null, "trace": null
+            }))
+            .unwrap(),
             input: &input,
+        }
         };
         let mut residual = r.clone();
         residual.protocol.stop = pipeline::study::StopRule::Residuals;
@@ -775,54 +723,37 @@ mod tests {
     }
 
     #[test]
-    fn fit_rungs_from_rungs_or_from_pressures_used() {
-        let new = json!({
-            "pressures_used": [1e-4, 5e-5, 2e-5],
+    fn fit_rungs_are_the_used_rungs() {
+        let fit: PhiJFile = serde_json::from_value(json!({
+            "schema": "jamflow.phi_j/2", "fit_points": 3, "phi_j": 0.63, "phi_j_stderr": null,
             "rungs": [
                 {"p_ext": 1e-4, "phi": 0.64, "mean_depth": 0.017, "status": "converged", "used": true},
                 {"p_ext": 5e-5, "phi": 0.637, "mean_depth": 0.012, "status": "iteration_cap", "used": false},
                 {"p_ext": 2e-5, "phi": 0.634, "mean_depth": 0.008, "status": "converged", "used": true}
             ],
             "reliable": false
-        });
-        let r = FitRungs::read(&new);
-        assert_eq!(r, FitRungs { used: vec![1e-4, 2e-5], reliable: Some(false) });
+        }))
+        .unwrap();
+        let r = FitRungs::read(&fit);
+        assert_eq!(r, FitRungs { used: vec![1e-4, 2e-5], reliable: false });
         assert_eq!(r.pressures_text(), "1e-4;2e-5");
         assert!(r.uses(2e-5) && !r.uses(5e-5));
-        // A file written before the rungs were kept: the used pressures, no flag.
-        let old = FitRungs::read(&json!({ "pressures_used": [1e-4, 5e-5] }));
-        assert_eq!(old, FitRungs { used: vec![1e-4, 5e-5], reliable: None });
-        assert_eq!(FitRungs::read(&json!({})).pressures_text(), "");
     }
 
-    #[test]
-    fn cell_freed_is_read_or_none() {
-        let c = CellFreedJson::read(&json!({"iteration": 52, "phi": 0.081, "z": 1.02, "p_int_over_p_ext": 0.1, "reason": "p_int >= 0.1 p_ext"})).unwrap();
-        assert_eq!(
-            (c.iteration, c.phi, c.z, c.p_ratio),
-            (Some(52), Some(0.081), Some(1.02), Some(0.1))
-        );
-        assert_eq!(c.reason.as_deref(), Some("p_int >= 0.1 p_ext"));
-        assert_eq!(CellFreedJson::read(&Value::Null), None);
-        assert_eq!(
-            CellFreedJson::read(&json!({"iteration": 3, "reason": {"phi": 0.2}}))
-                .unwrap()
-                .reason
-                .as_deref(),
-            Some(r#"{"phi":0.2}"#)
-        );
+    fn trace(v: Value) -> TraceRecord {
+        serde_json::from_value(v).unwrap()
     }
 
     #[test]
     fn trace_rows_carry_the_stage_and_the_depth() {
-        let tr = json!({
+        let tr = trace(json!({
             "names": ["phi", "p_int/p_ext", "H", "U", "Z", "V", "delta"],
             "iteration": [0, 40, 50],
             "value": [160.0, 1.0, 0.3],
             "residual": [1.0, 0.5, 1e-5],
             "observables": [[0.001, 0.0, 160.0, 0.0, 0.0, 1.6e6, 0.0], [0.08, 0.1, 2.0, 1e-3, 1.0, 2e4, 0.003], [0.63, 1.0, 0.25, 1e-5, 6.0, 2540.0, 0.015]],
             "stage": [0, 0, 1]
-        });
+        }));
         let rows = trace_rows("tet", &labels(), 1e-4, &tr);
         assert_eq!(
             rows.iter().map(|r| (r.iteration, r.stage)).collect::<Vec<_>>(),
@@ -833,11 +764,15 @@ mod tests {
             (0.001, 0.1, 0.25, Some(0.015))
         );
         assert_eq!(rows[2].grad_norm, 1e-5);
-        // A trace without stages or depth (written before they were kept): stage 1, no depth.
-        let old = json!({"names": ["phi", "p_int/p_ext", "H"], "iteration": [0, 10], "residual": [1.0, 0.1], "observables": [[0.08, 0.1, 2.0], [0.6, 1.0, 0.3]]});
-        let rows = trace_rows("tet", &labels(), 1e-4, &old);
+        // A trace without the depth column, and a non-finite value (written as null): no
+        // depth, NaN.
+        let tr = trace(
+            json!({"names": ["phi", "p_int/p_ext", "H"], "stage": [1, 1], "iteration": [0, 10], "residual": [1.0, null], "observables": [[0.08, 0.1, 2.0], [0.6, null, 0.3]]}),
+        );
+        let rows = trace_rows("tet", &labels(), 1e-4, &tr);
         assert!(rows.iter().all(|r| r.stage == 1 && r.mean_depth.is_none()));
         assert_eq!(rows[1].phi, 0.6);
+        assert!(rows[1].p_ratio.is_nan() && rows[1].grad_norm.is_nan());
     }
 
     /// The conversions from λ_max(Q) agree with the analysis crate's own three conventions.
@@ -849,13 +784,6 @@ mod tests {
         let c = S2Conventions::from_lambda_q(b.s2_mean);
         assert!((c.prime.unwrap() - b.s2_prime_mean).abs() < 1e-12, "{c:?} {b:?}");
         assert!((c.literal.unwrap() - b.s2_literal_mean).abs() < 1e-12, "{c:?} {b:?}");
-        let v = serde_json::to_value(&b).unwrap();
-        let (m, sd) = (S2Conventions::read(&v, "_mean"), S2Conventions::read(&v, "_std"));
-        assert_eq!(
-            (m.lambda_q, m.prime, m.literal),
-            (Some(b.s2_mean), Some(b.s2_prime_mean), Some(b.s2_literal_mean))
-        );
-        assert_eq!(sd.literal, Some(b.s2_literal_std));
-        assert_eq!(NematicJson::read(&Value::Null), NematicJson::default());
+        assert_eq!(NematicJson::read(None), NematicJson::default());
     }
 }

@@ -31,6 +31,7 @@ pub mod analyze;
 #[rustfmt::skip]
 pub mod engine;
 pub mod figures;
+pub mod records;
 #[rustfmt::skip]
 pub mod phi_j;
 #[rustfmt::skip]
