@@ -12,10 +12,10 @@
 //! | jam, relax | crates geom, cell, packing, sim; src/tasks/{engine,state_json,util}.rs |
 //! | phi_j | crates geom, cell, packing, sim; src/tasks/{phi_j,util}.rs |
 //! | shear | crates geom, cell, packing, sim; src/tasks/{shear,state_json,util}.rs |
-//! | analyze, analyze_shear | crates geom, cell, packing, analysis; src/tasks/{analyze,util}.rs |
+//! | analyze, analyze_shear | crates geom, cell, packing, analysis; src/tasks/{analyze,records,util}.rs |
 //! | aggregate | crates report, analysis; src/tasks/{aggregate,records,util}.rs |
-//! | figure | crates report, geom; src/tasks/{figures,util}.rs |
-//! | tables | crate report; src/tasks/{tables,util}.rs |
+//! | figure | crates report, geom, analysis; src/tasks/{figures,records,util}.rs |
+//! | tables | crates report, analysis; src/tasks/{tables,records,util}.rs |
 //!
 //! A crate's sources are what is compiled into its library: `src/` and `Cargo.toml`
 //! (`CRATE_SOURCES`) without the `#[cfg(test)]` items in them, not its `tests/`, `examples/`
@@ -65,14 +65,20 @@ fn main() {
         sources(&sim, &["src/tasks/shear.rs", "src/tasks/state_json.rs", "src/tasks/util.rs"]);
     let analysis = sources(
         &["geom", "cell", "packing", "analysis"],
-        &["src/tasks/analyze.rs", "src/tasks/util.rs"],
+        &["src/tasks/analyze.rs", "src/tasks/records.rs", "src/tasks/util.rs"],
     );
     let aggregate = sources(
         &["report", "analysis"],
         &["src/tasks/aggregate.rs", "src/tasks/records.rs", "src/tasks/util.rs"],
     );
-    let figure = sources(&["report", "geom"], &["src/tasks/figures.rs", "src/tasks/util.rs"]);
-    let tables = sources(&["report"], &["src/tasks/tables.rs", "src/tasks/util.rs"]);
+    let figure = sources(
+        &["report", "geom", "analysis"],
+        &["src/tasks/figures.rs", "src/tasks/records.rs", "src/tasks/util.rs"],
+    );
+    let tables = sources(
+        &["report", "analysis"],
+        &["src/tasks/tables.rs", "src/tasks/records.rs", "src/tasks/util.rs"],
+    );
     for (var, srcs) in [
         ("ENGINE", &engine[..]),
         ("PHI_J", &phi_j[..]),

@@ -30,8 +30,10 @@ use report::result_tables::{
 };
 use report::Table;
 
-use super::records::{self, PhiJFile, ShearAnalysisFile, StateFile, TraceRecord};
-use super::util::{cache_key, read_packing, write_json};
+use super::records::{
+    self, PhiJFile, ShearAnalysisFile, ShearHistoryRecord, StateFile, ThumbnailRecord, TraceRecord,
+};
+use super::util::{cache_key, read_packing};
 
 /// Labels shared by the rows of one realization.
 struct Labels {
@@ -43,17 +45,15 @@ struct Labels {
 }
 
 fn labels(r: &Realization) -> Labels {
-    let (shape, s) = match r.shape {
-        Shape::Tetrahedron => ("tetrahedron", None),
-        Shape::Cube => ("cube", None),
-        Shape::Sphere => ("sphere", None),
-        Shape::Octahedral { s } => ("octahedral", Some(s)),
+    let s = match r.shape {
+        Shape::Octahedral { s } => Some(s),
+        Shape::Tetrahedron | Shape::Cube | Shape::Sphere => None,
     };
     let cell = match r.cell {
         CellMode::Variable => "variable",
         CellMode::Fixed => "fixed-shape",
     };
-    Labels { shape: shape.into(), s, n: r.n, seed: r.seed, cell: cell.into() }
+    Labels { shape: r.shape.kind().into(), s, n: r.n, seed: r.seed, cell: cell.into() }
 }
 
 /// The realization as a canonical string (serde_json maps are sorted), for matching tasks.
@@ -189,7 +189,8 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     let mut theta = Vec::new();
     let mut clusters = Vec::new();
     let mut trace = Vec::new();
-    let mut thumbs: BTreeMap<(String, String, u64, String), (u64, Value)> = BTreeMap::new();
+    let mut thumbs: BTreeMap<(String, String, u64, String), (u64, ThumbnailRecord)> =
+        BTreeMap::new();
     for step in &steps {
         let l = labels(&step.real);
         let sum = &step.state.summary;
@@ -325,18 +326,19 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                 let q: Vec<[f64; 4]> = p.q.iter().map(|q| [q.w, q.i, q.j, q.k]).collect();
                 let lattice: Vec<[f64; 3]> =
                     (0..3).map(|c| [h[(0, c)], h[(1, c)], h[(2, c)]]).collect();
-                thumbs.insert(
-                    tk,
-                    (
-                        l.seed,
-                        json!({
-                            "shape": step.real.shape, "n": l.n, "seed": l.seed, "cell": l.cell, "s": l.s,
-                            "phi_j": phi_j_fit.and_then(|p| p.fit.phi_j),
-                            "lattice": lattice, "positions": r, "orientations": q,
-                            "cluster_size": a.clusters.size_of_grain,
-                        }),
-                    ),
-                );
+                let thumb = ThumbnailRecord {
+                    shape: step.real.shape,
+                    s: l.s,
+                    n: l.n,
+                    seed: l.seed,
+                    cell: l.cell.clone(),
+                    phi_j: phi_j_fit.and_then(|p| p.fit.phi_j),
+                    lattice,
+                    positions: r,
+                    orientations: q,
+                    cluster_size: a.clusters.size_of_grain.clone(),
+                };
+                thumbs.insert(tk, (l.seed, thumb));
             }
         }
     }
@@ -478,14 +480,21 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
         }
         shear_summaries.push(shear_summary(&study, p, a, key));
         let raw = &h.raw;
-        shear_extra.push(json!({
-            "shape": l.shape, "s": l.s, "n": l.n, "seed": l.seed, "cell": l.cell, "protocol": protocol,
-            "schedule": p.schedule.name(), "p_ext": p.p_ext,
-            "modulus": raw["modulus"], "yield": raw["yield"], "loops": raw["loops"],
-            // The first unstable step and its stress: the upper end of the bracket in `yield`.
-            "yield_index": a.yielded.as_ref().map(|y| y.index),
-            "yield_dtau_over_p": a.yielded.as_ref().map(|y| y.first_unstable_over_p),
-        }));
+        shear_extra.push(ShearHistoryRecord {
+            shape: l.shape,
+            s: l.s,
+            n: l.n,
+            seed: l.seed,
+            cell: l.cell,
+            protocol: protocol.into(),
+            schedule: p.schedule.name().into(),
+            p_ext: p.p_ext,
+            modulus: raw["modulus"].clone(),
+            yielded: raw["yield"].clone(),
+            loops: raw["loops"].clone(),
+            yield_index: a.yielded.as_ref().map(|y| y.index),
+            yield_dtau_over_p: a.yielded.as_ref().map(|y| y.first_unstable_over_p),
+        });
     }
 
     let tables = [
@@ -502,9 +511,9 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
     for t in &tables {
         t.sorted().write_parquet(out)?;
     }
-    let thumbs: Vec<Value> = thumbs.into_values().map(|(_, v)| v).collect();
-    write_json(&out.join("thumbnails.json"), &Value::Array(thumbs))?;
-    write_json(&out.join("shear.json"), &Value::Array(shear_extra))
+    let thumbs: Vec<ThumbnailRecord> = thumbs.into_values().map(|(_, v)| v).collect();
+    records::write_list(&out.join("thumbnails.json"), &thumbs)?;
+    records::write_list(&out.join("shear.json"), &shear_extra)
 }
 
 /// `oscillatory` or `ramp`: the `protocol` label of the shear tables.

@@ -15,7 +15,8 @@ use pipeline::study::{Analysis as AnalysisSpec, ShearSchedule};
 use pipeline::task::AnalyzeShearParams;
 use pipeline::{InputArtifact, TaskSpec};
 
-use super::util::{read_json, read_packing, write_json};
+use super::records::{self, ShearFile};
+use super::util::{read_packing, write_json};
 
 /// The analysis crate's settings from a study's analysis block: the face-face threshold
 /// θ_ff (degrees), g(r) on `rdf_bins` bins over [0, rdf_r_max] R_min with T integrated over
@@ -104,38 +105,38 @@ pub fn analyze_shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> R
     let (mut eps_xy, mut dtau, mut stable) = (Vec::new(), Vec::new(), Vec::new());
     let mut up = 0;
     for (k, seg) in inputs.iter().skip(1).enumerate() {
-        let sh = read_json(&seg.file("shear.json"))?;
-        let h0 = parse_mat(&sh["h0"]).ok_or_else(|| anyhow!("{}: no h0", seg.name))?;
-        for st in sh["steps"].as_array().cloned().unwrap_or_default() {
-            let t = st["t"].as_u64().unwrap_or(0);
+        let sh: ShearFile = records::read(&seg.file("shear.json"))?;
+        let h0 = Matrix3::from_fn(|r, c| sh.h0[r][c]);
+        for st in &sh.steps {
+            let t = st.t;
             let packing = read_packing(&seg.file(&format!("step_{t}.xyz")))?;
             let a = analysis::adapt::analyze_packing(&packing, Some(h0), &settings)
                 .with_context(|| format!("analysing shear step {t}"))?;
-            let e = st["strain"][0][1].as_f64().unwrap_or(f64::NAN);
+            let e = st.strain[0][1];
             // Stresses are compression positive, strains extension positive: a positive
             // Δτ_xy shortens the xy diagonal, so the response is read on γ' = −ε_xy.
             let e_resp = -e;
-            let d = st["dtau_xy"].as_f64().unwrap_or(f64::NAN);
+            let d = st.dtau_xy;
             eps_xy.push(e_resp);
             dtau.push(d);
-            stable.push(st["stable"].as_bool().unwrap_or(false));
+            stable.push(st.stable);
             up += usize::from(k == 0);
             rows.push(json!({
                 "t": t,
-                "pseudo_time": st["pseudo_time"],
+                "pseudo_time": st.pseudo_time,
                 "dtau_xy": d,
-                "tau_xy": st["tau_xy"],
+                "tau_xy": st.tau_xy,
                 "eps_xy": e,
-                "eps_v": st["eps_v"],
+                "eps_v": st.eps_v,
                 "sigma_int_xy": a.stress.as_ref().map(|s| s.symmetric[0][1]),
                 "phi": a.phi,
                 "z": a.contacts.z,
                 "z_ff": a.contacts.z_ff,
                 "s2": a.nematic.as_ref().map(|n| n.order.s2),
-                "iterations": st["report"]["iterations"],
-                "status": st["report"]["status"],
-                "stable": st["stable"],
-                "strain_jump": st["strain_jump"],
+                "iterations": st.report.iterations,
+                "status": st.report.status,
+                "stable": st.stable,
+                "strain_jump": st.strain_jump,
             }));
         }
     }
@@ -163,16 +164,6 @@ pub fn analyze_shear(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> R
         "loops": loops,
     });
     write_json(&out.join("shear_analysis.json"), &v)
-}
-
-fn parse_mat(v: &Value) -> Option<Matrix3<f64>> {
-    let mut m = Matrix3::zeros();
-    for r in 0..3 {
-        for c in 0..3 {
-            m[(r, c)] = v.get(r)?.get(c)?.as_f64()?;
-        }
-    }
-    Some(m)
 }
 
 #[cfg(test)]

@@ -19,7 +19,6 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::{anyhow, bail, Result};
-use serde_json::Value;
 
 use pipeline::task::FigureParams;
 use pipeline::{InputArtifact, TaskSpec};
@@ -36,7 +35,8 @@ use report::result_tables::{
 use report::scene::{Scene, SceneGrain};
 use report::{Table, Value as Cell};
 
-use super::util::{load_table, read_json};
+use super::records::{self, ThumbnailRecord};
+use super::util::load_table;
 
 /// Row access by column name.
 struct Rows(Table);
@@ -249,7 +249,7 @@ fn thumbnails(
     inputs: &[InputArtifact],
     bins: &ClusterBins,
     max: usize,
-    keep: impl Fn(&Value) -> bool,
+    keep: impl Fn(&ThumbnailRecord) -> bool,
 ) -> Result<Vec<Thumbnail>> {
     let mut out = Vec::new();
     for i in inputs {
@@ -257,73 +257,51 @@ fn thumbnails(
         if !path.exists() {
             continue;
         }
-        for t in read_json(&path)?.as_array().cloned().unwrap_or_default() {
+        for t in records::read_list::<ThumbnailRecord>(&path)? {
             if out.len() >= max || !keep(&t) {
                 continue;
             }
-            let shape: pipeline::study::Shape = serde_json::from_value(t["shape"].clone())?;
-            let geo =
-                geom::Shape::new(super::util::shape_kind(&shape)).map_err(|e| anyhow!("{e}"))?;
-            let pos = t["positions"].as_array().cloned().unwrap_or_default();
-            let ori = t["orientations"].as_array().cloned().unwrap_or_default();
-            let sizes = t["cluster_size"].as_array().cloned().unwrap_or_default();
-            let mut grains = Vec::with_capacity(pos.len());
-            for (k, r) in pos.iter().enumerate() {
-                let g = |v: &Value, j: usize| v[j].as_f64().unwrap_or(0.0);
-                let c = nalgebra::Vector3::new(g(r, 0), g(r, 1), g(r, 2));
-                if geo.polyhedron().is_none() {
-                    // A sphere's inradius is its radius.
-                    grains.push(SceneGrain::sphere([c.x, c.y, c.z], geo.inradius(), 0));
-                    continue;
-                }
-                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                    g(&ori[k], 0),
-                    g(&ori[k], 1),
-                    g(&ori[k], 2),
-                    g(&ori[k], 3),
-                ));
-                let faces = geo
-                    .faces()
-                    .iter()
-                    .map(|f| {
-                        f.iter()
-                            .map(|&v| {
-                                let x = q * geo.vertices()[v] + c;
-                                [x.x, x.y, x.z]
-                            })
-                            .collect()
-                    })
-                    .collect();
-                let size = sizes.get(k).and_then(Value::as_u64).unwrap_or(1).max(1) as usize;
-                grains.push(SceneGrain::polyhedron(faces, bins.index(size)));
-            }
-            let lat = &t["lattice"];
-            let lv = |c: usize| {
-                [
-                    lat[c][0].as_f64().unwrap_or(0.0),
-                    lat[c][1].as_f64().unwrap_or(0.0),
-                    lat[c][2].as_f64().unwrap_or(0.0),
-                ]
-            };
-            let phi = t["phi_j"].as_f64().map(|p| format!("\nφ_J = {p:.4}")).unwrap_or_default();
-            let s = t["s"].as_f64().map(|s| format!(" s = {s}")).unwrap_or_default();
-            out.push(Thumbnail {
-                label: format!(
-                    "{}{s}, N = {}, seed {}, {} cell{phi}",
-                    t["shape"]["kind"].as_str().unwrap_or(""),
-                    t["n"],
-                    t["seed"],
-                    t["cell"].as_str().unwrap_or("")
-                ),
-                scene: Scene {
-                    grains,
-                    lattice: Some([lv(0), lv(1), lv(2)]),
-                    origin: [0.0, 0.0, 0.0],
-                },
-            });
+            out.push(thumbnail(&t, bins)?);
         }
     }
     Ok(out)
+}
+
+/// One thumbnail: its grains in the lab frame, the cell, and a caption naming the packing.
+fn thumbnail(t: &ThumbnailRecord, bins: &ClusterBins) -> Result<Thumbnail> {
+    let geo = geom::Shape::new(super::util::shape_kind(&t.shape)).map_err(|e| anyhow!("{e}"))?;
+    let mut grains = Vec::with_capacity(t.positions.len());
+    for (k, r) in t.positions.iter().enumerate() {
+        let c = nalgebra::Vector3::from(*r);
+        if geo.polyhedron().is_none() {
+            // A sphere's inradius is its radius.
+            grains.push(SceneGrain::sphere([c.x, c.y, c.z], geo.inradius(), 0));
+            continue;
+        }
+        let [w, x, y, z] = t.orientations.get(k).copied().unwrap_or([1.0, 0.0, 0.0, 0.0]);
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        let faces = geo
+            .faces()
+            .iter()
+            .map(|f| {
+                f.iter()
+                    .map(|&v| {
+                        let x = q * geo.vertices()[v] + c;
+                        [x.x, x.y, x.z]
+                    })
+                    .collect()
+            })
+            .collect();
+        let size = t.cluster_size.get(k).copied().unwrap_or(1).max(1);
+        grains.push(SceneGrain::polyhedron(faces, bins.index(size)));
+    }
+    let lv = |c: usize| t.lattice.get(c).copied().unwrap_or([0.0; 3]);
+    let phi = t.phi_j.map(|p| format!("\nφ_J = {p:.4}")).unwrap_or_default();
+    let s = t.s.map(|s| format!(" s = {s}")).unwrap_or_default();
+    Ok(Thumbnail {
+        label: format!("{}{s}, N = {}, seed {}, {} cell{phi}", t.shape.kind(), t.n, t.seed, t.cell),
+        scene: Scene { grains, lattice: Some([lv(0), lv(1), lv(2)]), origin: [0.0, 0.0, 0.0] },
+    })
 }
 
 /// One shear history of the `shear_history` table: its label, rows in step order, N, and
@@ -486,7 +464,7 @@ pub fn figure(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<(
                 BandAxis::X,
                 Colour::Grey,
             ));
-            d.thumbnails = thumbnails(inputs, &bins, 3, |t| t["cell"] == "variable")?;
+            d.thumbnails = thumbnails(inputs, &bins, 3, |t| t.cell == "variable")?;
             let limit: Vec<report::fig2b_limit::TPoint> = variable
                 .iter()
                 .filter_map(|&i| {

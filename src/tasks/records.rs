@@ -13,7 +13,7 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use serde::de::DeserializeOwned;
-use serde::{Deserialize, Deserializer};
+use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::Value;
 
 /// A result file with a schema tag; [`read`] checks it.
@@ -279,6 +279,100 @@ pub struct YieldRecord {
     #[serde(deserialize_with = "nan_null")]
     pub first_unstable_over_p: f64,
     pub bracketed: bool,
+}
+
+/// `shear.json` of one shear segment (the shear task): the reference cell and each step.
+#[derive(Debug, Clone, Deserialize)]
+pub struct ShearFile {
+    pub schema: String,
+    /// The jammed cell's lattice vectors h̃₀ (rows of the matrix as written), the strain
+    /// reference.
+    pub h0: [[f64; 3]; 3],
+    pub steps: Vec<ShearTaskStep>,
+}
+
+impl Record for ShearFile {
+    const SCHEMA: &'static str = "jamflow.shear/2";
+    fn schema(&self) -> &str {
+        &self.schema
+    }
+}
+
+/// One step of a shear segment: the applied stress, the strain it produced and the verdict.
+#[derive(Debug, Clone, Deserialize)]
+pub struct ShearTaskStep {
+    /// Step index of the schedule (the packing is `step_<t>.xyz`).
+    pub t: u64,
+    #[serde(deserialize_with = "nan_null")]
+    pub pseudo_time: f64,
+    /// Applied Δτ_xy (Y).
+    #[serde(deserialize_with = "nan_null")]
+    pub dtau_xy: f64,
+    #[serde(deserialize_with = "nan_null")]
+    pub tau_xy: f64,
+    /// Strain tensor against h̃₀ (extension positive).
+    pub strain: [[f64; 3]; 3],
+    #[serde(deserialize_with = "nan_null")]
+    pub eps_v: f64,
+    pub stable: bool,
+    #[serde(deserialize_with = "nullable")]
+    pub strain_jump: Option<f64>,
+    pub report: RunReport,
+}
+
+/// One entry of the aggregate's `thumbnails.json`: the jammed packing of the smallest seed
+/// per (shape, s, N, cell), lab frame, with each grain's face-face cluster size.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ThumbnailRecord {
+    pub shape: pipeline::study::Shape,
+    pub s: Option<f64>,
+    pub n: u64,
+    pub seed: u64,
+    /// `variable` or `fixed-shape`.
+    pub cell: String,
+    pub phi_j: Option<f64>,
+    /// The cell's lattice vectors (columns of h̃, each as [x, y, z]).
+    pub lattice: Vec<[f64; 3]>,
+    /// Centroids wrapped into the cell.
+    pub positions: Vec<[f64; 3]>,
+    /// Orientations as quaternions [w, i, j, k].
+    pub orientations: Vec<[f64; 4]>,
+    pub cluster_size: Vec<usize>,
+}
+
+/// One entry of the aggregate's `shear.json`: a shear history's labels, its yield step and
+/// stress, and its analysis' modulus, yield and loops as that file has them.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ShearHistoryRecord {
+    pub shape: String,
+    pub s: Option<f64>,
+    pub n: u64,
+    pub seed: u64,
+    pub cell: String,
+    /// `oscillatory` or `ramp`.
+    pub protocol: String,
+    pub schedule: String,
+    pub p_ext: f64,
+    pub modulus: Value,
+    #[serde(rename = "yield")]
+    pub yielded: Value,
+    pub loops: Value,
+    /// The first unstable step, and its Δτ_xy / p_ext (the upper end of the yield bracket).
+    pub yield_index: Option<u64>,
+    pub yield_dtau_over_p: Option<f64>,
+}
+
+/// Write `items` as a JSON array the way `util::write_json` writes any value (keys sorted).
+pub fn write_list<T: Serialize>(path: &Path, items: &[T]) -> Result<()> {
+    let v = serde_json::to_value(items).context("encoding a record list")?;
+    super::util::write_json(path, &v)
+}
+
+/// Read a JSON array of records.
+pub fn read_list<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_slice(&bytes)
+        .with_context(|| format!("{}: not the expected list", path.display()))
 }
 
 /// The raw JSON of a record file, for the parts a task passes on unread (the thumbnails'

@@ -12,7 +12,6 @@
 use std::path::Path;
 
 use anyhow::{anyhow, Context, Result};
-use serde_json::Value;
 
 use pipeline::task::{AggregateParams, ReportParams};
 use pipeline::{InputArtifact, TaskSpec};
@@ -20,7 +19,8 @@ use report::compare::{jammed_rows, Yield};
 use report::result_tables::{LadderRow, MethodRow, PackingRow, ShearRow, TimingRow};
 use report::{Table, Value as Cell};
 
-use super::util::{load_table, read_json};
+use super::records::{self, ShearHistoryRecord};
+use super::util::load_table;
 
 /// Write the release of every study feeding `task`.
 pub fn tables(_task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()> {
@@ -84,21 +84,17 @@ fn yields(inputs: &[InputArtifact]) -> Result<Vec<Yield>> {
             .unwrap_or_default();
         let hist = report::Table::read_parquet(&ShearRow::SPEC, &i.file("shear_history.parquet"))
             .map_err(|e| anyhow!("{}: {e}", i.name))?;
-        for e in read_json(&path)?.as_array().cloned().unwrap_or_default() {
+        for e in records::read_list::<ShearHistoryRecord>(&path)? {
             out.push(one_yield(&study, &e, &hist));
         }
     }
     Ok(out)
 }
 
-fn one_yield(study: &str, e: &Value, hist: &Table) -> Yield {
-    let (n, seed) = (e["n"].as_u64().unwrap_or(0), e["seed"].as_u64().unwrap_or(0));
-    let (cell, protocol) = (
-        e["cell"].as_str().unwrap_or("").to_string(),
-        e["protocol"].as_str().unwrap_or("").to_string(),
-    );
-    let shape = e["shape"].as_str().unwrap_or("");
-    let p = e["p_ext"].as_f64().unwrap_or(f64::NAN);
+fn one_yield(study: &str, e: &ShearHistoryRecord, hist: &Table) -> Yield {
+    let (n, seed, p) = (e.n, e.seed, e.p_ext);
+    let (cell, protocol) = (e.cell.clone(), e.protocol.clone());
+    let shape = e.shape.as_str();
     let mut dtau: Vec<(f64, f64)> = (0..hist.len())
         .filter(|&k| {
             cell_str(hist, "shape", k) == shape
@@ -111,7 +107,7 @@ fn one_yield(study: &str, e: &Value, hist: &Table) -> Yield {
         .collect();
     dtau.sort_by(|a, b| a.0.total_cmp(&b.0));
     let steps: Vec<f64> = dtau.windows(2).map(|w| (w[1].1 - w[0].1).abs()).collect();
-    let at = e["yield_index"].as_u64().map(|k| k as usize);
+    let at = e.yield_index.map(|k| k as usize);
     let step_over_p = match at {
         Some(k) if k >= 1 && k <= steps.len() => steps[k - 1],
         _ => steps.iter().copied().fold(0.0, f64::max),
@@ -122,7 +118,7 @@ fn one_yield(study: &str, e: &Value, hist: &Table) -> Yield {
         seed,
         cell,
         protocol,
-        over_p: e["yield_dtau_over_p"].as_f64(),
+        over_p: e.yield_dtau_over_p,
         amplitude_over_p: dtau.iter().map(|d| d.1.abs()).fold(0.0, f64::max),
         step_over_p,
     }

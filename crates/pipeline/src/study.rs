@@ -34,6 +34,17 @@ pub enum Shape {
 }
 
 impl Shape {
+    /// The shape's kind as the study files and tables name it (`tetrahedron`, `cube`,
+    /// `sphere`, `octahedral`).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Shape::Tetrahedron => "tetrahedron",
+            Shape::Cube => "cube",
+            Shape::Sphere => "sphere",
+            Shape::Octahedral { .. } => "octahedral",
+        }
+    }
+
     /// A label for task names: `tetrahedron`, `octahedral-s0.25`.
     pub fn label(&self) -> String {
         match self {
