@@ -103,77 +103,112 @@ struct ShearHistory {
 
 /// Run the aggregate of `study` over its tasks' outputs.
 pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Result<()> {
-    let study: pipeline::task::AggregateParams = task.params_as()?;
-    let study = study.study;
-    let engine_fp = env!("JAMFLOW_FP_ENGINE");
-    let mut steps: Vec<StepOutput> = Vec::new();
-    let mut analyses: BTreeMap<(String, Vec<u64>), analysis::Analysis> = BTreeMap::new();
-    let mut phijs: Vec<PhiJ> = Vec::new();
-    let mut shears: Vec<ShearHistory> = Vec::new();
-    for i in inputs {
-        let spec = TaskSpec {
-            name: i.name.clone(),
-            kind: i.kind,
-            params: i.params.clone(),
-            identity: String::new(),
-            threads: 1,
-            publish: None,
-            studies: Vec::new(),
-        };
-        match i.kind {
-            TaskKind::Jam => {
-                let p: JamParams = spec.params_as()?;
-                steps.push(StepOutput {
-                    real: p.realization,
-                    history: vec![p.p_ext],
-                    state: records::read(&i.file("state.json"))?,
-                    input: i,
-                });
-            }
-            TaskKind::Relax => {
-                let p: RelaxParams = spec.params_as()?;
-                let mut h = p.history.clone();
-                h.push(p.p_ext);
-                steps.push(StepOutput {
-                    real: p.realization,
-                    history: h,
-                    state: records::read(&i.file("state.json"))?,
-                    input: i,
-                });
-            }
-            TaskKind::Analyze => {
-                let p: AnalyzeParams = spec.params_as()?;
-                analyses.insert(
-                    (realization_key(&p.realization), bits(&p.history)),
-                    records::read_analysis(&i.file("analysis.json"))?,
-                );
-            }
-            TaskKind::PhiJ => {
-                let p: PhiJParams = spec.params_as()?;
-                phijs.push(PhiJ {
-                    real: p.realization,
-                    pressures: p.pressures,
-                    fit: records::read(&i.file("phi_j.json"))?,
-                });
-            }
-            TaskKind::AnalyzeShear => {
-                let p: AnalyzeShearParams = spec.params_as()?;
-                let path = i.file("shear_analysis.json");
-                shears.push(ShearHistory {
-                    params: p,
-                    analysis: records::read(&path)?,
-                    raw: records::read_raw(&path)?,
-                    key: cache_key(i),
-                });
-            }
-            _ => {}
-        }
+    let study = task.params_as::<pipeline::task::AggregateParams>()?.study;
+    let g = Gathered::read(inputs)?;
+    let st = structure_tables(&study, &g)?;
+    let methods = method_rows(&study, &g);
+    let sh = shear_tables(&study, &g);
+    let tables = [
+        Table::from_rows(&st.packings),
+        Table::from_rows(&st.ladder),
+        Table::from_rows(&sh.history),
+        Table::from_rows(&sh.summaries),
+        Table::from_rows(&st.rdf),
+        Table::from_rows(&st.theta),
+        Table::from_rows(&st.clusters),
+        Table::from_rows(&st.trace),
+        Table::from_rows(&methods),
+    ];
+    for t in &tables {
+        t.sorted().write_parquet(out)?;
     }
-    // The best φ_J of a packing: the longest ladder through its history, run by the rung's
-    // own stop rule; a jam that several stop rules share takes the residual rule's.
-    let best_phi_j = |step: &StepOutput| -> Option<&PhiJ> {
+    let thumbs: Vec<ThumbnailRecord> = st.thumbs.into_values().map(|(_, v)| v).collect();
+    records::write_list(&out.join("thumbnails.json"), &thumbs)?;
+    records::write_list(&out.join("shear.json"), &sh.extra)
+}
+
+/// A study's upstream outputs, read through their records: the ladder steps (jams and rungs),
+/// the analyses by realization and history, the φ_J fits and the shear histories.
+struct Gathered<'a> {
+    steps: Vec<StepOutput<'a>>,
+    analyses: BTreeMap<(String, Vec<u64>), analysis::Analysis>,
+    phijs: Vec<PhiJ>,
+    shears: Vec<ShearHistory>,
+}
+
+impl<'a> Gathered<'a> {
+    fn read(inputs: &'a [InputArtifact]) -> Result<Self> {
+        let mut steps: Vec<StepOutput> = Vec::new();
+        let mut analyses = BTreeMap::new();
+        let mut phijs: Vec<PhiJ> = Vec::new();
+        let mut shears: Vec<ShearHistory> = Vec::new();
+        for i in inputs {
+            let spec = TaskSpec {
+                name: i.name.clone(),
+                kind: i.kind,
+                params: i.params.clone(),
+                identity: String::new(),
+                threads: 1,
+                publish: None,
+                studies: Vec::new(),
+            };
+            match i.kind {
+                TaskKind::Jam => {
+                    let p: JamParams = spec.params_as()?;
+                    steps.push(StepOutput {
+                        real: p.realization,
+                        history: vec![p.p_ext],
+                        state: records::read(&i.file("state.json"))?,
+                        input: i,
+                    });
+                }
+                TaskKind::Relax => {
+                    let p: RelaxParams = spec.params_as()?;
+                    let mut h = p.history.clone();
+                    h.push(p.p_ext);
+                    steps.push(StepOutput {
+                        real: p.realization,
+                        history: h,
+                        state: records::read(&i.file("state.json"))?,
+                        input: i,
+                    });
+                }
+                TaskKind::Analyze => {
+                    let p: AnalyzeParams = spec.params_as()?;
+                    analyses.insert(
+                        (realization_key(&p.realization), bits(&p.history)),
+                        records::read_analysis(&i.file("analysis.json"))?,
+                    );
+                }
+                TaskKind::PhiJ => {
+                    let p: PhiJParams = spec.params_as()?;
+                    phijs.push(PhiJ {
+                        real: p.realization,
+                        pressures: p.pressures,
+                        fit: records::read(&i.file("phi_j.json"))?,
+                    });
+                }
+                TaskKind::AnalyzeShear => {
+                    let p: AnalyzeShearParams = spec.params_as()?;
+                    let path = i.file("shear_analysis.json");
+                    shears.push(ShearHistory {
+                        params: p,
+                        analysis: records::read(&path)?,
+                        raw: records::read_raw(&path)?,
+                        key: cache_key(i),
+                    });
+                }
+                _ => {}
+            }
+        }
+        Ok(Gathered { steps, analyses, phijs, shears })
+    }
+
+    /// The best φ_J of a packing: the longest ladder through its history, run by the rung's
+    /// own stop rule; a jam that several stop rules share takes the residual rule's.
+    fn best_phi_j(&self, step: &StepOutput) -> Option<&PhiJ> {
         let h = &step.history;
-        phijs
+        self.phijs
             .iter()
             .filter(|p| {
                 in_run(step, &p.real)
@@ -181,173 +216,232 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
                     && bits(&p.pressures[..h.len()]) == bits(h)
             })
             .max_by_key(|p| (p.pressures.len(), p.real.protocol.stop == StopRule::Residuals))
-    };
+    }
 
-    let mut packings = Vec::new();
-    let mut ladder = Vec::new();
-    let mut rdf = Vec::new();
-    let mut theta = Vec::new();
-    let mut clusters = Vec::new();
-    let mut trace = Vec::new();
-    let mut thumbs: BTreeMap<(String, String, u64, String), (u64, ThumbnailRecord)> =
-        BTreeMap::new();
-    for step in &steps {
+    /// The analysis of a step's packing, if the study analysed it.
+    fn analysis(&self, step: &StepOutput) -> Option<&analysis::Analysis> {
+        self.analyses.get(&(realization_key(&step.real), bits(&step.history)))
+    }
+}
+
+/// The tables with one row (or several) per packing, and the thumbnails: per (shape, s, N,
+/// cell) the jammed packing of the smallest seed.
+#[derive(Default)]
+struct StructureTables {
+    packings: Vec<PackingRow>,
+    ladder: Vec<LadderRow>,
+    rdf: Vec<RdfRow>,
+    theta: Vec<ThetaFfRow>,
+    clusters: Vec<ClusterRow>,
+    trace: Vec<TraceRow>,
+    thumbs: BTreeMap<(String, String, u64, String), (u64, ThumbnailRecord)>,
+}
+
+fn structure_tables(study: &str, g: &Gathered) -> Result<StructureTables> {
+    let mut t = StructureTables::default();
+    for step in &g.steps {
         let l = labels(&step.real);
-        let sum = &step.state.summary;
         let p_ext = *step.history.last().unwrap_or(&f64::NAN);
-        let phi_j_fit = best_phi_j(step);
-        let analysis = analyses.get(&(realization_key(&step.real), bits(&step.history)));
-        let key = cache_key(step.input);
-        let iterations = step.state.iterations();
+        let phi_j_fit = g.best_phi_j(step);
+        let analysis = g.analysis(step);
         let fit = phi_j_fit.map(|p| FitRungs::read(&p.fit));
-        let freed = step.state.cell_freed.as_ref();
-        let nematic = NematicJson::read(analysis.and_then(|a| a.nematic.as_ref()));
-        packings.push(PackingRow {
-            study: study.clone(),
-            shape: l.shape.clone(),
-            s: l.s,
-            n: l.n,
-            seed: l.seed,
-            cell: l.cell.clone(),
-            p_ext,
-            phi: sum.phi,
-            phi_j: phi_j_fit.and_then(|p| p.fit.phi_j),
-            phi_j_err: phi_j_fit.and_then(|p| p.fit.phi_j_stderr),
-            phi_j_reliable: fit.as_ref().map(|r| r.reliable),
-            phi_j_rungs_used: fit.as_ref().map(|r| r.used.len() as u64),
-            phi_j_pressures_used: fit.as_ref().map(FitRungs::pressures_text),
-            t_order: analysis.map(|a| a.translational_order.t),
-            t_order_literal: analysis.map(|a| a.translational_order.t_literal),
-            t_order_random: analysis.map(|a| a.translational_order.t_random),
-            t_bin_width: analysis.map(|a| a.translational_order.bin_width),
-            z: sum.z,
-            z_no_rattlers: analysis.map_or(f64::NAN, |a| a.contacts.z_no_rattlers),
-            z_ff: analysis.map_or(f64::NAN, |a| a.contacts.z_ff),
-            s2_lambda_q: nematic.order.lambda_q,
-            s2_prime: nematic.order.prime,
-            s2_literal: nematic.order.literal,
-            s2_lambda_q_random: nematic.random.lambda_q,
-            s2_lambda_q_random_sd: nematic.random_sd.lambda_q,
-            s2_prime_random: nematic.random.prime,
-            s2_prime_random_sd: nematic.random_sd.prime,
-            s2_literal_random: nematic.random.literal,
-            s2_literal_random_sd: nematic.random_sd.literal,
-            tau_max: sum.tau_max,
-            p_ratio: sum.p_int_over_p_ext,
-            cell_freed_iteration: freed.map(|c| c.iteration),
-            cell_freed_phi: freed.map(|c| c.phi),
-            cell_freed_z: freed.map(|c| c.z),
-            cell_freed_p_ratio: freed.map(|c| c.p_int_over_p_ext),
-            cell_freed_reason: freed.map(|c| c.reason.clone()),
-            enthalpy: sum.enthalpy,
-            iterations,
-            status: step.state.report.status.clone(),
-            code_fingerprint: engine_fp.to_string(),
-            cache_key: key.clone(),
-        });
-        ladder.push(LadderRow {
-            study: study.clone(),
-            shape: l.shape.clone(),
-            s: l.s,
-            n: l.n,
-            seed: l.seed,
-            cell: l.cell.clone(),
-            step: step.history.len() as u64 - 1,
-            p_ext,
-            phi: sum.phi,
-            mean_depth: sum.mean_depth,
-            z: sum.z,
-            p_ratio: sum.p_int_over_p_ext,
-            in_fit: fit.as_ref().is_some_and(|r| r.uses(p_ext)),
-            iterations,
-            status: step.state.report.status.clone(),
-            cache_key: key.clone(),
-        });
+        t.packings.push(packing_row(study, step, &l, phi_j_fit, fit.as_ref(), analysis));
+        t.ladder.push(ladder_row(study, step, &l, fit.as_ref()));
         if let Some(tr) = step.state.trace.as_ref().filter(|_| step.history.len() == 1) {
-            trace.extend(trace_rows(&study, &l, p_ext, tr));
+            t.trace.extend(trace_rows(study, &l, p_ext, tr));
         }
         let Some(a) = analysis else { continue };
-        let rmin = a.rdf.r_min_length;
-        for (&r, &g) in a.rdf.r.iter().zip(&a.rdf.g) {
-            rdf.push(RdfRow {
-                study: study.clone(),
-                shape: l.shape.clone(),
-                s: l.s,
-                n: l.n,
-                seed: l.seed,
-                cell: l.cell.clone(),
-                p_ext,
-                r: r * rmin,
-                r_over_rmin: r,
-                g,
-            });
-        }
-        let pdf = &a.theta_ff_pdf;
-        for (&x, &density) in pdf.x.iter().zip(&pdf.density) {
-            theta.push(ThetaFfRow {
-                study: study.clone(),
-                shape: l.shape.clone(),
-                s: l.s,
-                n: l.n,
-                seed: l.seed,
-                cell: l.cell.clone(),
-                theta_deg: x,
-                pdf: density,
-                bandwidth_deg: pdf.bandwidth,
-            });
-        }
-        for (k, c) in a.clusters.clusters.iter().enumerate() {
-            clusters.push(ClusterRow {
-                study: study.clone(),
-                shape: l.shape.clone(),
-                s: l.s,
-                n: l.n,
-                seed: l.seed,
-                cell: l.cell.clone(),
-                cluster: k as u64,
-                size: c.size as u64,
-                face_contacts: c.n_edges as u64,
-                winding_rank: c.winding_rank as u64,
-                percolating: c.winding_rank > 0,
-            });
-        }
-        // One thumbnail per (shape, s, N, cell): the jammed packing of the smallest seed.
+        analysis_rows(study, &l, p_ext, a, &mut t);
         if step.history.len() == 1 {
             let tk = (l.shape.clone(), format!("{:?}", l.s), l.n, l.cell.clone());
-            if thumbs.get(&tk).is_none_or(|(seed, _)| l.seed < *seed) {
-                let p = read_packing(&step.input.file("packing.xyz"))?;
-                let h = p.cell.h();
-                // Centroids wrapped into the cell (r = h~ (s - floor s)) so the thumbnail is the cell.
-                let r: Vec<[f64; 3]> =
-                    p.s.iter()
-                        .map(|s| h * s.map(|x| x - x.floor()))
-                        .map(|v| [v.x, v.y, v.z])
-                        .collect();
-                let q: Vec<[f64; 4]> = p.q.iter().map(|q| [q.w, q.i, q.j, q.k]).collect();
-                let lattice: Vec<[f64; 3]> =
-                    (0..3).map(|c| [h[(0, c)], h[(1, c)], h[(2, c)]]).collect();
-                let thumb = ThumbnailRecord {
-                    shape: step.real.shape,
-                    s: l.s,
-                    n: l.n,
-                    seed: l.seed,
-                    cell: l.cell.clone(),
-                    phi_j: phi_j_fit.and_then(|p| p.fit.phi_j),
-                    lattice,
-                    positions: r,
-                    orientations: q,
-                    cluster_size: a.clusters.size_of_grain.clone(),
-                };
-                thumbs.insert(tk, (l.seed, thumb));
+            if t.thumbs.get(&tk).is_none_or(|(seed, _)| l.seed < *seed) {
+                let thumb = thumbnail(step, &l, phi_j_fit.and_then(|p| p.fit.phi_j), a)?;
+                t.thumbs.insert(tk, (l.seed, thumb));
             }
         }
     }
+    Ok(t)
+}
 
-    // Methods: one row per φ_J estimate (a run of a minimizer and its settings down a ladder).
+/// The `packings` row of one ladder step.
+fn packing_row(
+    study: &str,
+    step: &StepOutput,
+    l: &Labels,
+    phi_j_fit: Option<&PhiJ>,
+    fit: Option<&FitRungs>,
+    analysis: Option<&analysis::Analysis>,
+) -> PackingRow {
+    let sum = &step.state.summary;
+    let p_ext = *step.history.last().unwrap_or(&f64::NAN);
+    let freed = step.state.cell_freed.as_ref();
+    let nematic = NematicJson::read(analysis.and_then(|a| a.nematic.as_ref()));
+    let (study, key, iterations) =
+        (study.to_string(), cache_key(step.input), step.state.iterations());
+    let engine_fp = env!("JAMFLOW_FP_ENGINE");
+    PackingRow {
+        study: study.clone(),
+        shape: l.shape.clone(),
+        s: l.s,
+        n: l.n,
+        seed: l.seed,
+        cell: l.cell.clone(),
+        p_ext,
+        phi: sum.phi,
+        phi_j: phi_j_fit.and_then(|p| p.fit.phi_j),
+        phi_j_err: phi_j_fit.and_then(|p| p.fit.phi_j_stderr),
+        phi_j_reliable: fit.map(|r| r.reliable),
+        phi_j_rungs_used: fit.map(|r| r.used.len() as u64),
+        phi_j_pressures_used: fit.map(FitRungs::pressures_text),
+        t_order: analysis.map(|a| a.translational_order.t),
+        t_order_literal: analysis.map(|a| a.translational_order.t_literal),
+        t_order_random: analysis.map(|a| a.translational_order.t_random),
+        t_bin_width: analysis.map(|a| a.translational_order.bin_width),
+        z: sum.z,
+        z_no_rattlers: analysis.map_or(f64::NAN, |a| a.contacts.z_no_rattlers),
+        z_ff: analysis.map_or(f64::NAN, |a| a.contacts.z_ff),
+        s2_lambda_q: nematic.order.lambda_q,
+        s2_prime: nematic.order.prime,
+        s2_literal: nematic.order.literal,
+        s2_lambda_q_random: nematic.random.lambda_q,
+        s2_lambda_q_random_sd: nematic.random_sd.lambda_q,
+        s2_prime_random: nematic.random.prime,
+        s2_prime_random_sd: nematic.random_sd.prime,
+        s2_literal_random: nematic.random.literal,
+        s2_literal_random_sd: nematic.random_sd.literal,
+        tau_max: sum.tau_max,
+        p_ratio: sum.p_int_over_p_ext,
+        cell_freed_iteration: freed.map(|c| c.iteration),
+        cell_freed_phi: freed.map(|c| c.phi),
+        cell_freed_z: freed.map(|c| c.z),
+        cell_freed_p_ratio: freed.map(|c| c.p_int_over_p_ext),
+        cell_freed_reason: freed.map(|c| c.reason.clone()),
+        enthalpy: sum.enthalpy,
+        iterations,
+        status: step.state.report.status.clone(),
+        code_fingerprint: engine_fp.to_string(),
+        cache_key: key.clone(),
+    }
+}
+
+/// The `ladder` row of one ladder step; `in_fit` when its pressure entered the φ_J fit.
+fn ladder_row(study: &str, step: &StepOutput, l: &Labels, fit: Option<&FitRungs>) -> LadderRow {
+    let sum = &step.state.summary;
+    let p_ext = *step.history.last().unwrap_or(&f64::NAN);
+    let (study, key, iterations) =
+        (study.to_string(), cache_key(step.input), step.state.iterations());
+    LadderRow {
+        study: study.clone(),
+        shape: l.shape.clone(),
+        s: l.s,
+        n: l.n,
+        seed: l.seed,
+        cell: l.cell.clone(),
+        step: step.history.len() as u64 - 1,
+        p_ext,
+        phi: sum.phi,
+        mean_depth: sum.mean_depth,
+        z: sum.z,
+        p_ratio: sum.p_int_over_p_ext,
+        in_fit: fit.is_some_and(|r| r.uses(p_ext)),
+        iterations,
+        status: step.state.report.status.clone(),
+        cache_key: key.clone(),
+    }
+}
+
+/// The `rdf`, `theta_ff` and `clusters` rows of one analysed packing.
+fn analysis_rows(
+    study: &str,
+    l: &Labels,
+    p_ext: f64,
+    a: &analysis::Analysis,
+    t: &mut StructureTables,
+) {
+    let study = study.to_string();
+    let rmin = a.rdf.r_min_length;
+    for (&r, &g) in a.rdf.r.iter().zip(&a.rdf.g) {
+        t.rdf.push(RdfRow {
+            study: study.clone(),
+            shape: l.shape.clone(),
+            s: l.s,
+            n: l.n,
+            seed: l.seed,
+            cell: l.cell.clone(),
+            p_ext,
+            r: r * rmin,
+            r_over_rmin: r,
+            g,
+        });
+    }
+    let pdf = &a.theta_ff_pdf;
+    for (&x, &density) in pdf.x.iter().zip(&pdf.density) {
+        t.theta.push(ThetaFfRow {
+            study: study.clone(),
+            shape: l.shape.clone(),
+            s: l.s,
+            n: l.n,
+            seed: l.seed,
+            cell: l.cell.clone(),
+            theta_deg: x,
+            pdf: density,
+            bandwidth_deg: pdf.bandwidth,
+        });
+    }
+    for (k, c) in a.clusters.clusters.iter().enumerate() {
+        t.clusters.push(ClusterRow {
+            study: study.clone(),
+            shape: l.shape.clone(),
+            s: l.s,
+            n: l.n,
+            seed: l.seed,
+            cell: l.cell.clone(),
+            cluster: k as u64,
+            size: c.size as u64,
+            face_contacts: c.n_edges as u64,
+            winding_rank: c.winding_rank as u64,
+            percolating: c.winding_rank > 0,
+        });
+    }
+}
+
+/// The thumbnail of a jammed packing, lab frame, each grain with its face-face cluster size.
+fn thumbnail(
+    step: &StepOutput,
+    l: &Labels,
+    phi_j: Option<f64>,
+    a: &analysis::Analysis,
+) -> Result<ThumbnailRecord> {
+    let p = read_packing(&step.input.file("packing.xyz"))?;
+    let h = p.cell.h();
+    // Centroids wrapped into the cell (r = h~ (s - floor s)) so the thumbnail is the cell.
+    let r: Vec<[f64; 3]> =
+        p.s.iter().map(|s| h * s.map(|x| x - x.floor())).map(|v| [v.x, v.y, v.z]).collect();
+    let q: Vec<[f64; 4]> = p.q.iter().map(|q| [q.w, q.i, q.j, q.k]).collect();
+    let lattice: Vec<[f64; 3]> = (0..3).map(|c| [h[(0, c)], h[(1, c)], h[(2, c)]]).collect();
+    Ok(ThumbnailRecord {
+        shape: step.real.shape,
+        s: l.s,
+        n: l.n,
+        seed: l.seed,
+        cell: l.cell.clone(),
+        phi_j,
+        lattice,
+        positions: r,
+        orientations: q,
+        cluster_size: a.clusters.size_of_grain.clone(),
+    })
+}
+
+/// The `methods` rows: one per φ_J estimate (a run of a minimizer and its settings down a
+/// ladder), each with its φ_J error against its packing's reference run.
+fn method_rows(study: &str, g: &Gathered) -> Vec<MethodRow> {
+    let study = study.to_string();
     let mut methods = Vec::new();
-    for p in &phijs {
+    for p in &g.phijs {
         let l = labels(&p.real);
-        let chain: Vec<&StepOutput> = steps
+        let chain: Vec<&StepOutput> = g
+            .steps
             .iter()
             .filter(|s| {
                 in_run(s, &p.real)
@@ -404,33 +498,8 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             },
         ));
     }
-    // Reference of each packing (shape, s, N, seed, cell): its tightest run — smallest
-    // gradient tolerance, then the longest ladder, then rungs stopped on residuals (the
-    // settle rule stops earlier), then L-BFGS first, then the smallest L-BFGS memory (a fixed
-    // choice among memories, which reach different jammed states: the table's φ_J errors
-    // between memories measure that protocol dependence, not an inaccuracy).
-    let refs: BTreeMap<String, f64> = {
-        // (tolerance, −ladder length, not residuals, not L-BFGS, memory): smallest is tightest.
-        type Rank = (f64, i64, u8, u8, u64);
-        let mut best: BTreeMap<String, (Rank, f64)> = BTreeMap::new();
-        for (p, m) in &methods {
-            let Some(phi) = m.phi_j else { continue };
-            let k = packing_key(&p.real);
-            let rank = (
-                m.tolerance,
-                -(m.ladder_len as i64),
-                u8::from(p.real.protocol.stop != StopRule::Residuals),
-                u8::from(m.minimizer != "lbfgs"),
-                m.lbfgs_memory.unwrap_or(0),
-            );
-            let e = best.entry(k).or_insert((rank, phi));
-            if rank < e.0 {
-                *e = (rank, phi);
-            }
-        }
-        best.into_iter().map(|(k, v)| (k, v.1)).collect()
-    };
-    let methods: Vec<MethodRow> = methods
+    let refs = reference_phi_j(&methods);
+    methods
         .into_iter()
         .map(|(p, mut m)| {
             m.phi_j_error = match (m.phi_j, refs.get(&packing_key(&p.real))) {
@@ -439,12 +508,49 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             };
             m
         })
-        .collect();
+        .collect()
+}
 
+/// Reference of each packing (shape, s, N, seed, cell): its tightest run — smallest
+/// gradient tolerance, then the longest ladder, then rungs stopped on residuals (the
+/// settle rule stops earlier), then L-BFGS first, then the smallest L-BFGS memory (a fixed
+/// choice among memories, which reach different jammed states: the table's φ_J errors
+/// between memories measure that protocol dependence, not an inaccuracy).
+fn reference_phi_j(methods: &[(&PhiJ, MethodRow)]) -> BTreeMap<String, f64> {
+    // (tolerance, −ladder length, not residuals, not L-BFGS, memory): smallest is tightest.
+    type Rank = (f64, i64, u8, u8, u64);
+    let mut best: BTreeMap<String, (Rank, f64)> = BTreeMap::new();
+    for (p, m) in methods {
+        let Some(phi) = m.phi_j else { continue };
+        let k = packing_key(&p.real);
+        let rank = (
+            m.tolerance,
+            -(m.ladder_len as i64),
+            u8::from(p.real.protocol.stop != StopRule::Residuals),
+            u8::from(m.minimizer != "lbfgs"),
+            m.lbfgs_memory.unwrap_or(0),
+        );
+        let e = best.entry(k).or_insert((rank, phi));
+        if rank < e.0 {
+            *e = (rank, phi);
+        }
+    }
+    best.into_iter().map(|(k, v)| (k, v.1)).collect()
+}
+
+/// The shear tables of a study and the entries of the aggregate's `shear.json`.
+struct ShearTables {
+    history: Vec<ShearRow>,
+    summaries: Vec<ShearSummaryRow>,
+    extra: Vec<ShearHistoryRecord>,
+}
+
+fn shear_tables(study: &str, g: &Gathered) -> ShearTables {
+    let study = study.to_string();
     let mut shear_rows = Vec::new();
     let mut shear_extra = Vec::new();
     let mut shear_summaries = Vec::new();
-    for h in &shears {
+    for h in &g.shears {
         let (p, a, key) = (&h.params, &h.analysis, &h.key);
         let l = labels(&p.realization);
         let protocol = protocol_name(&p.schedule);
@@ -496,24 +602,7 @@ pub fn aggregate(task: &TaskSpec, inputs: &[InputArtifact], out: &Path) -> Resul
             yield_dtau_over_p: a.yielded.as_ref().map(|y| y.first_unstable_over_p),
         });
     }
-
-    let tables = [
-        Table::from_rows(&packings),
-        Table::from_rows(&ladder),
-        Table::from_rows(&shear_rows),
-        Table::from_rows(&shear_summaries),
-        Table::from_rows(&rdf),
-        Table::from_rows(&theta),
-        Table::from_rows(&clusters),
-        Table::from_rows(&trace),
-        Table::from_rows(&methods),
-    ];
-    for t in &tables {
-        t.sorted().write_parquet(out)?;
-    }
-    let thumbs: Vec<ThumbnailRecord> = thumbs.into_values().map(|(_, v)| v).collect();
-    records::write_list(&out.join("thumbnails.json"), &thumbs)?;
-    records::write_list(&out.join("shear.json"), &shear_extra)
+    ShearTables { history: shear_rows, summaries: shear_summaries, extra: shear_extra }
 }
 
 /// `oscillatory` or `ramp`: the `protocol` label of the shear tables.
